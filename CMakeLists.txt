@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.25)
+project(hydroctl VERSION 0.1.0 LANGUAGES C CXX)
+
+# Components in dependency order. HYDRO_COMPONENTS lets a developer build only
+# some of them (e.g. "common;fis") while another component is mid-change.
+set(HYDRO_ALL_COMPONENTS common fis protocol firmware sim core link history app telemetry cli)
+set(HYDRO_COMPONENTS "all" CACHE STRING "Semicolon list of components to build, or 'all'")
+option(HYDRO_BUILD_FIRMWARE "Build the Mega 2560 firmware (needs gcc-avr, avr-libc, arduino-core-avr)" ON)
+option(HYDRO_BUILD_TESTS "Build tests and benchmarks" ON)
+option(HYDRO_WERROR "Treat warnings as errors" OFF)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+include(cmake/Warnings.cmake)
+include(GNUInstallDirs)
+
+if(HYDRO_COMPONENTS STREQUAL "all")
+  set(HYDRO_COMPONENTS ${HYDRO_ALL_COMPONENTS})
+endif()
+function(hydro_component name dir)
+  if(name IN_LIST HYDRO_COMPONENTS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endfunction()
+
+if(HYDRO_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+
+hydro_component(common    daemon/common)
+hydro_component(fis       daemon/fis)
+hydro_component(protocol  firmware-bridge/protocol)
+hydro_component(firmware  firmware-bridge/firmware)
+hydro_component(sim       firmware-bridge/sim)
+hydro_component(core      daemon/core)
+hydro_component(link      daemon/link)
+hydro_component(history   daemon/history)
+hydro_component(telemetry daemon/telemetry)
+hydro_component(app       daemon/app)
+hydro_component(cli       daemon/hydroctl)
+
+if(HYDRO_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,219 @@
+#include "hydro/common/config_reader.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+namespace hydro::config {
+
+using nlohmann::json;
+
+void Issues::error(std::string path, std::string message) {
+  errors_.push_back({std::move(path), std::move(message)});
+}
+void Issues::warning(std::string path, std::string message) {
+  warnings_.push_back({std::move(path), std::move(message)});
+}
+std::string Issues::str() const {
+  std::string out;
+  for (const auto& e : errors_) {
+    if (!out.empty()) out += '\n';
+    out += e.str();
+  }
+  return out;
+}
+
+json parse_json_text(std::string_view text, std::string_view origin) {
+  try {
+    return json::parse(text.begin(), text.end(), nullptr, /*allow_exceptions=*/true,
+                       /*ignore_comments=*/true);
+  } catch (const json::parse_error& e) {
+    // nlohmann reports a byte offset; growers edit by line and column.
+    std::size_t line = 1, col = 1;
+    const std::size_t end = std::min<std::size_t>(e.byte == 0 ? 0 : e.byte - 1, text.size());
+    for (std::size_t i = 0; i < end; ++i) {
+      if (text[i] == '\n') {
+        ++line;
+        col = 1;
+      } else {
+        ++col;
+      }
+    }
+    std::string what = e.what();
+    // Strip nlohmann's "[json.exception.parse_error.101] parse error at line 1, column 2: ".
+    if (auto pos = what.find(": "); pos != std::string::npos) what = what.substr(pos + 2);
+    throw std::runtime_error(std::string(origin) + ":" + std::to_string(line) + ":" +
+                             std::to_string(col) + ": invalid JSON: " + what);
+  }
+}
+
+json load_json_file(const std::string& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw std::runtime_error(file + ": cannot open file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return parse_json_text(ss.str(), file);
+}
+
+std::string join(std::string_view base, std::string_view key) {
+  if (base.empty()) return std::string(key);
+  return std::string(base) + "." + std::string(key);
+}
+std::string index(std::string_view base, std::size_t i) {
+  return std::string(base) + "[" + std::to_string(i) + "]";
+}
+
+ObjectReader::ObjectReader(const json* value, std::string path, Issues& issues)
+    : value_(value), path_(std::move(path)), issues_(issues) {
+  if (value_ != nullptr && !value_->is_object()) {
+    issues_.error(path_.empty() ? "(root)" : path_,
+                  std::string("must be an object, not ") + value_->type_name());
+    value_ = nullptr;
+  }
+}
+
+bool ObjectReader::has(std::string_view key) const {
+  return value_ != nullptr && value_->contains(key);
+}
+
+std::string ObjectReader::child_path(std::string_view key) const { return join(path_, key); }
+
+const json* ObjectReader::raw(std::string_view key) const {
+  if (value_ == nullptr) return nullptr;
+  auto it = value_->find(key);
+  return it == value_->end() ? nullptr : &*it;
+}
+
+void ObjectReader::error(std::string_view key, std::string message) {
+  issues_.error(child_path(key), std::move(message));
+}
+
+const json* ObjectReader::member(std::string_view key, std::string_view expected_type,
+                                 bool required) {
+  seen_.emplace_back(key);
+  const json* v = raw(key);
+  if (v == nullptr) {
+    if (required) error(key, "is required");
+    return nullptr;
+  }
+  bool ok = false;
+  if (expected_type == "number") ok = v->is_number();
+  else if (expected_type == "integer") ok = v->is_number_integer() ||
+                                            (v->is_number_float() && std::floor(v->get<double>()) == v->get<double>());
+  else if (expected_type == "boolean") ok = v->is_boolean();
+  else if (expected_type == "string") ok = v->is_string();
+  else if (expected_type == "object") ok = v->is_object();
+  else if (expected_type == "array") ok = v->is_array();
+  if (!ok) {
+    error(key, "must be " + std::string(expected_type == "integer" ? "an integer" : "a " +
+                                        std::string(expected_type)) +
+                   ", not " + v->type_name());
+    return nullptr;
+  }
+  return v;
+}
+
+static std::string fmt_num(double v) {
+  std::ostringstream ss;
+  ss << v;
+  return ss.str();
+}
+
+std::optional<double> ObjectReader::optional_number(std::string_view key, double lo, double hi) {
+  const json* v = member(key, "number", false);
+  if (v == nullptr) return std::nullopt;
+  const double d = v->get<double>();
+  if (!std::isfinite(d)) {
+    error(key, "must be a finite number");
+    return std::nullopt;
+  }
+  if (d < lo || d > hi) {
+    error(key, "must be within [" + fmt_num(lo) + ", " + fmt_num(hi) + "], got " + fmt_num(d));
+    return std::nullopt;
+  }
+  return d;
+}
+
+double ObjectReader::number(std::string_view key, double fallback, double lo, double hi) {
+  return optional_number(key, lo, hi).value_or(fallback);
+}
+
+double ObjectReader::required_number(std::string_view key, double lo, double hi) {
+  if (!has(key)) {
+    seen_.emplace_back(key);
+    error(key, "is required");
+    return lo;
+  }
+  return optional_number(key, lo, hi).value_or(lo);
+}
+
+std::int64_t ObjectReader::integer(std::string_view key, std::int64_t fallback, std::int64_t lo,
+                                   std::int64_t hi) {
+  const json* v = member(key, "integer", false);
+  if (v == nullptr) return fallback;
+  const auto d = v->is_number_integer() ? v->get<std::int64_t>()
+                                        : static_cast<std::int64_t>(v->get<double>());
+  if (d < lo || d > hi) {
+    error(key, "must be within [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                   std::to_string(d));
+    return fallback;
+  }
+  return d;
+}
+
+bool ObjectReader::boolean(std::string_view key, bool fallback) {
+  const json* v = member(key, "boolean", false);
+  return v == nullptr ? fallback : v->get<bool>();
+}
+
+std::string ObjectReader::string(std::string_view key, std::string fallback, bool allow_empty) {
+  const json* v = member(key, "string", false);
+  if (v == nullptr) return fallback;
+  auto s = v->get<std::string>();
+  if (!allow_empty && s.empty()) {
+    error(key, "must not be empty");
+    return fallback;
+  }
+  return s;
+}
+
+std::string ObjectReader::required_string(std::string_view key) {
+  const json* v = member(key, "string", true);
+  if (v == nullptr) return {};
+  auto s = v->get<std::string>();
+  if (s.empty()) error(key, "must not be empty");
+  return s;
+}
+
+std::string ObjectReader::choice(std::string_view key, std::string fallback,
+                                 std::initializer_list<std::string_view> choices) {
+  const json* v = member(key, "string", false);
+  if (v == nullptr) return fallback;
+  auto s = v->get<std::string>();
+  for (auto c : choices)
+    if (c == s) return s;
+  std::string list;
+  for (auto c : choices) list += (list.empty() ? "" : ", ") + std::string(c);
+  error(key, "must be one of " + list + ", got \"" + s + "\"");
+  return fallback;
+}
+
+ObjectReader ObjectReader::object(std::string_view key) {
+  return ObjectReader(member(key, "object", false), child_path(key), issues_);
+}
+
+const json* ObjectReader::array(std::string_view key, bool required) {
+  return member(key, "array", required);
+}
+
+void ObjectReader::finish() {
+  if (value_ == nullptr) return;
+  for (const auto& [k, v] : value_->items()) {
+    if (std::find(seen_.begin(), seen_.end(), k) == seen_.end())
+      issues_.error(child_path(k), "unknown key");
+  }
+}
+
+}  // namespace hydro::config

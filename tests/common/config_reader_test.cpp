@@ -1,0 +1,44 @@
+#include "hydro/common/config_reader.hpp"
+
+#include <gtest/gtest.h>
+
+using hydro::config::Issues;
+using hydro::config::ObjectReader;
+using nlohmann::json;
+
+TEST(ConfigReader, CommentsAreAllowedAndErrorsHaveLineAndColumn) {
+  auto j = hydro::config::parse_json_text("{ // a comment\n \"a\": 1 /* b */ }", "x.json");
+  EXPECT_EQ(j["a"], 1);
+  try {
+    hydro::config::parse_json_text("{\n  \"a\": 1,\n  \"b\" 2\n}", "x.json");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("x.json:3:"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ConfigReader, ErrorsNameThePath) {
+  json j = json::parse(R"({"mix_s": -1, "name": 3, "typo": true, "sub": {"n": "x"}})");
+  Issues issues;
+  ObjectReader r(&j, "control", issues);
+  EXPECT_EQ(r.number("mix_s", 60, 0, 3600), 60);
+  EXPECT_EQ(r.string("name", "d"), "d");
+  auto sub = r.object("sub");
+  sub.number("n", 1, 0, 2);
+  sub.finish();
+  r.finish();
+  ASSERT_EQ(issues.errors().size(), 4u) << issues.str();
+  EXPECT_EQ(issues.errors()[0].str(), "control.mix_s: must be within [0, 3600], got -1");
+  EXPECT_EQ(issues.errors()[1].str(), "control.name: must be a string, not number");
+  EXPECT_EQ(issues.errors()[2].str(), "control.sub.n: must be a number, not string");
+  EXPECT_EQ(issues.errors()[3].str(), "control.typo: unknown key");
+}
+
+TEST(ConfigReader, AbsentSectionGivesDefaults) {
+  Issues issues;
+  ObjectReader r(nullptr, "mqtt", issues);
+  EXPECT_FALSE(r.boolean("enabled", false));
+  EXPECT_EQ(r.integer("port", 1883, 1, 65535), 1883);
+  r.finish();
+  EXPECT_TRUE(issues.ok());
+}
