@@ -1,0 +1,24 @@
+# hydrod: the daemon's edge. hydro_app wires the pure parts (core, FIS) to the
+# world (serial link, history, control socket, telemetry, systemd); hydrod is
+# a thin main over it.
+find_package(Boost 1.74 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+
+add_library(hydro_app
+  src/config.cpp
+  src/control_server.cpp)
+add_library(hydro::app ALIAS hydro_app)
+target_include_directories(hydro_app PUBLIC include)
+target_link_libraries(hydro_app
+  PUBLIC hydro::common Boost::headers spdlog::spdlog
+  PRIVATE PkgConfig::SYSTEMD)
+hydro_warnings(hydro_app)
+# GCC 12 reports -Wnull-dereference inside Boost.Asio's scheduler after
+# inlining (boost/asio/detail/impl/scheduler.ipp:325); the system-header
+# exemption does not cover middle-end warnings. Every Asio user needs this.
+function(hydro_asio_warnings target)
+  target_compile_options(${target} PRIVATE -Wno-null-dereference)
+endfunction()
+hydro_asio_warnings(hydro_app)

@@ -1,0 +1,53 @@
+#pragma once
+// The control socket: JSON lines on a Unix stream socket (docs/socket.md).
+// This class owns only the transport: framing, the 4096-byte line limit,
+// JSON syntax, many clients, and protection against slow or stuck clients.
+// What a request means is the Handler's business (the command dispatcher).
+#include <utility>  // Boost 1.74 Asio in C++20 needs it first
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/local/stream_protocol.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cstddef>
+#include <functional>
+#include <memory>
+#include <set>
+
+#include "hydro/app/config.hpp"
+
+namespace hydro::app {
+
+class ControlServer {
+ public:
+  using Handler = std::function<nlohmann::json(const nlohmann::json& request)>;
+  static constexpr std::size_t kMaxLineBytes = 4096;
+
+  ControlServer(boost::asio::io_context& io, SocketConfig config, Handler handler);
+  ~ControlServer();
+  ControlServer(const ControlServer&) = delete;
+  ControlServer& operator=(const ControlServer&) = delete;
+
+  // Removes a stale socket file, binds, applies mode and group, listens.
+  // Throws std::runtime_error naming the path if another daemon is listening
+  // there, the path is not a socket, or the group does not exist.
+  void start();
+  // Closes the listener and every connection, removes the socket file.
+  void stop();
+  [[nodiscard]] std::size_t client_count() const { return sessions_.size(); }
+
+ private:
+  class Session;
+  void accept();
+  void forget(const std::shared_ptr<Session>& session);
+
+  SocketConfig config_;
+  Handler handler_;
+  boost::asio::local::stream_protocol::acceptor acceptor_;
+  boost::asio::steady_timer accept_retry_;
+  std::set<std::shared_ptr<Session>> sessions_;
+  bool running_ = false;
+};
+
+}  // namespace hydro::app

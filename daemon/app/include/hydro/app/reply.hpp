@@ -1,0 +1,23 @@
+#pragma once
+// Reply envelopes of the control socket schema (docs/socket.md), shared by the
+// socket transport and the command dispatcher so both speak the same shape.
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <string_view>
+
+namespace hydro::app {
+
+inline nlohmann::json ok_reply(const nlohmann::json& id, nlohmann::json result) {
+  return {{"id", id}, {"ok", true}, {"result", std::move(result)}};
+}
+
+// code: bad_request | unknown_command | refused | internal
+inline nlohmann::json error_reply(const nlohmann::json& id, std::string_view code,
+                                  std::string message) {
+  return {{"id", id},
+          {"ok", false},
+          {"error", {{"code", code}, {"message", std::move(message)}}}};
+}
+
+}  // namespace hydro::app

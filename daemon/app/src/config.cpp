@@ -1,0 +1,95 @@
+#include "hydro/app/config.hpp"
+
+#include <stdexcept>
+
+namespace hydro::app {
+
+namespace {
+
+// "0660" -> 0660. Octal text, as in chmod, because that is how admins think
+// of modes; a JSON number 660 would silently mean something else.
+std::optional<mode_t> parse_mode(const std::string& text) {
+  if (text.empty() || text.size() > 4) return std::nullopt;
+  mode_t mode = 0;
+  for (char c : text) {
+    if (c < '0' || c > '7') return std::nullopt;
+    mode = static_cast<mode_t>(mode * 8u + static_cast<mode_t>(c - '0'));
+  }
+  return mode;
+}
+
+std::string absolute_path(config::ObjectReader& reader, std::string_view key,
+                          std::string fallback) {
+  auto value = reader.string(key, fallback, /*allow_empty=*/false);
+  if (value.front() != '/') {
+    // Relative paths would depend on the daemon's working directory, which
+    // is "/" under systemd and the shell's anywhere else.
+    reader.error(key, "must be an absolute path, got \"" + value + "\"");
+    return fallback;
+  }
+  return value;
+}
+
+SocketConfig parse_socket(config::ObjectReader reader) {
+  SocketConfig cfg;
+  cfg.path = absolute_path(reader, "path", cfg.path);
+  if (cfg.path.size() >= 108) reader.error("path", "must be shorter than 108 bytes (sun_path)");
+  const auto mode_text = reader.string("mode", "0660");
+  if (auto mode = parse_mode(mode_text); !mode) {
+    reader.error("mode", "must be an octal mode such as \"0660\", got \"" + mode_text + "\"");
+  } else if ((*mode & 0007) != 0) {
+    reader.error("mode", "must not grant access to others (anyone could dose); use a group");
+  } else if ((*mode & 0600) != 0600) {
+    reader.error("mode", "must let the owner read and write (0600 at least)");
+  } else {
+    cfg.mode = *mode;
+  }
+  cfg.group = reader.string("group", "");
+  cfg.max_clients = static_cast<int>(reader.integer("max_clients", cfg.max_clients, 1, 256));
+  cfg.idle_timeout_s =
+      static_cast<int>(reader.integer("idle_timeout_s", cfg.idle_timeout_s, 1, 86400));
+  reader.finish();
+  return cfg;
+}
+
+LogConfig parse_log(config::ObjectReader reader) {
+  LogConfig cfg;
+  cfg.level = reader.choice("level", cfg.level, {"trace", "debug", "info", "warn", "error"});
+  cfg.target = reader.choice("target", "console", {"console", "journal"}) == "journal"
+                   ? LogTarget::journal
+                   : LogTarget::console;
+  reader.finish();
+  return cfg;
+}
+
+}  // namespace
+
+AppConfig parse_app_config(config::ObjectReader& root, config::Issues&) {
+  AppConfig cfg;
+  cfg.state_dir = absolute_path(root, "state_dir", cfg.state_dir);
+  cfg.socket = parse_socket(root.object("socket"));
+  cfg.log = parse_log(root.object("log"));
+  return cfg;
+}
+
+std::optional<HydrodConfig> parse_config(const nlohmann::json& json, config::Issues& issues) {
+  config::ObjectReader root(&json, "", issues);
+  HydrodConfig cfg;
+  cfg.app = parse_app_config(root, issues);
+  root.finish();
+  if (!issues.ok()) return std::nullopt;
+  return cfg;
+}
+
+std::optional<HydrodConfig> parse_config_file(const std::string& file, config::Issues& issues) {
+  nlohmann::json json;
+  try {
+    json = config::load_json_file(file);
+  } catch (const std::runtime_error& e) {
+    issues.error("(file)", e.what());
+    return std::nullopt;
+  }
+  return parse_config(json, issues);
+}
+
+}  // namespace hydro::app

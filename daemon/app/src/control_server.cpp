@@ -1,0 +1,285 @@
+#include "hydro/app/control_server.hpp"
+
+#include <grp.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <boost/asio/read.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/asio/write.hpp>
+#include <spdlog/spdlog.h>
+
+#include <array>
+#include <cerrno>
+#include <cstring>
+#include <deque>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "hydro/app/reply.hpp"
+
+namespace hydro::app {
+
+namespace asio = boost::asio;
+using local = asio::local::stream_protocol;
+using nlohmann::json;
+
+namespace {
+
+std::runtime_error sys_error(const std::string& what, int err) {
+  return std::runtime_error(what + ": " + std::strerror(err));
+}
+
+// A socket file left behind by a crashed daemon blocks bind(); one that a
+// live daemon still listens on must not be stolen.
+void remove_stale_socket(const std::string& path) {
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) != 0) {
+    if (errno == ENOENT) return;
+    throw sys_error("control socket " + path, errno);
+  }
+  if (!S_ISSOCK(st.st_mode))
+    throw std::runtime_error("control socket " + path +
+                             ": exists and is not a socket; refusing to remove it");
+  asio::io_context probe_io;
+  local::socket probe(probe_io);
+  boost::system::error_code ec;
+  probe.connect(local::endpoint(path), ec);
+  if (!ec)
+    throw std::runtime_error("control socket " + path +
+                             ": another daemon is listening on it");
+  spdlog::info("removing stale control socket {}", path);
+  if (::unlink(path.c_str()) != 0 && errno != ENOENT)
+    throw sys_error("control socket " + path + ": cannot remove stale file", errno);
+}
+
+gid_t lookup_group(const std::string& name) {
+  std::vector<char> buf(4096);
+  struct group grp {};
+  struct group* found = nullptr;
+  const int rc = ::getgrnam_r(name.c_str(), &grp, buf.data(), buf.size(), &found);
+  if (rc != 0) throw sys_error("socket.group \"" + name + "\"", rc);
+  if (found == nullptr) throw std::runtime_error("socket.group \"" + name + "\": no such group");
+  return found->gr_gid;
+}
+
+}  // namespace
+
+class ControlServer::Session : public std::enable_shared_from_this<Session> {
+ public:
+  Session(ControlServer& server, local::socket socket)
+      : server_(server), socket_(std::move(socket)), idle_(socket_.get_executor()) {}
+
+  void start() {
+    arm_idle_timer();
+    read();
+  }
+
+  // Sends one error line, then closes once it is written; nothing more is read.
+  void reject(std::string_view code, std::string message) {
+    if (close_after_flush_) return;
+    close_after_flush_ = true;
+    send(error_reply(nullptr, code, std::move(message)));
+  }
+
+  void close() {
+    if (closed_) return;
+    closed_ = true;
+    boost::system::error_code ignored;
+    idle_.cancel();
+    socket_.shutdown(local::socket::shutdown_both, ignored);
+    socket_.close(ignored);
+    server_.forget(shared_from_this());
+  }
+
+ private:
+  void arm_idle_timer() {
+    idle_.expires_after(std::chrono::seconds(server_.config_.idle_timeout_s));
+    idle_.async_wait([self = shared_from_this()](const boost::system::error_code& ec) {
+      if (ec || self->closed_) return;
+      spdlog::debug("control socket: closing a client idle for {} s",
+                    self->server_.config_.idle_timeout_s);
+      self->close();
+    });
+  }
+
+  void read() {
+    socket_.async_read_some(
+        asio::buffer(chunk_),
+        [self = shared_from_this()](const boost::system::error_code& ec, std::size_t n) {
+          if (self->closed_) return;
+          if (ec) {
+            self->close();
+            return;
+          }
+          self->arm_idle_timer();
+          self->consume(std::string_view(self->chunk_.data(), n));
+          if (!self->closed_ && !self->close_after_flush_) self->read();
+        });
+  }
+
+  void consume(std::string_view bytes) {
+    for (char c : bytes) {
+      if (closed_ || close_after_flush_) return;
+      if (c == '\n') {
+        handle_line();
+        line_.clear();
+        continue;
+      }
+      line_.push_back(c);
+      if (line_.size() >= kMaxLineBytes) {
+        // Nobody can know where the next request starts inside an
+        // over-long line, so the client gets the reason and is disconnected
+        // (docs/socket.md).
+        reject("bad_request", "request line longer than " + std::to_string(kMaxLineBytes) +
+                                  " bytes (including the newline); closing the connection");
+        return;
+      }
+    }
+  }
+
+  void handle_line() {
+    if (!line_.empty() && line_.back() == '\r') line_.pop_back();
+    if (line_.find_first_not_of(" \t") == std::string::npos) return;
+    json request;
+    try {
+      request = json::parse(line_);
+    } catch (const json::parse_error& e) {
+      std::string what = e.what();
+      if (auto pos = what.find(": "); pos != std::string::npos) what = what.substr(pos + 2);
+      send(error_reply(nullptr, "bad_request", "invalid JSON: " + what));
+      return;
+    }
+    json reply;
+    try {
+      reply = server_.handler_(request);
+    } catch (const std::exception& e) {
+      // A bug in a command must not take the daemon down with it.
+      spdlog::error("control socket: command failed: {}", e.what());
+      const json id = request.is_object() && request.contains("id") ? request["id"] : json();
+      reply = error_reply(id, "internal", e.what());
+    }
+    send(reply);
+  }
+
+  void send(const json& message) {
+    std::string line = message.dump(-1, ' ', false, json::error_handler_t::replace);
+    line.push_back('\n');
+    queued_bytes_ += line.size();
+    if (queued_bytes_ > server_.config_.max_queued_bytes) {
+      // A client that sends requests but does not read the replies would
+      // otherwise grow this queue without bound.
+      spdlog::warn("control socket: client not reading its replies ({} bytes queued); closing",
+                   queued_bytes_);
+      close();
+      return;
+    }
+    queue_.push_back(std::move(line));
+    if (queue_.size() == 1) write();
+  }
+
+  void write() {
+    asio::async_write(
+        socket_, asio::buffer(queue_.front()),
+        [self = shared_from_this()](const boost::system::error_code& ec, std::size_t) {
+          if (self->closed_) return;
+          if (ec) {
+            self->close();
+            return;
+          }
+          self->queued_bytes_ -= self->queue_.front().size();
+          self->queue_.pop_front();
+          if (!self->queue_.empty()) {
+            self->write();
+          } else if (self->close_after_flush_) {
+            self->close();
+          }
+        });
+  }
+
+  ControlServer& server_;
+  local::socket socket_;
+  asio::steady_timer idle_;
+  std::array<char, 4096> chunk_{};
+  std::string line_;
+  std::deque<std::string> queue_;
+  std::size_t queued_bytes_ = 0;
+  bool close_after_flush_ = false;
+  bool closed_ = false;
+};
+
+ControlServer::ControlServer(asio::io_context& io, SocketConfig config, Handler handler)
+    : config_(std::move(config)), handler_(std::move(handler)), acceptor_(io), accept_retry_(io) {}
+
+ControlServer::~ControlServer() { stop(); }
+
+void ControlServer::start() {
+  const std::string& path = config_.path;
+  const gid_t gid = config_.group.empty() ? static_cast<gid_t>(-1) : lookup_group(config_.group);
+  remove_stale_socket(path);
+  acceptor_.open(local());
+  boost::system::error_code ec;
+  acceptor_.bind(local::endpoint(path), ec);
+  if (ec) {
+    acceptor_.close();
+    throw std::runtime_error("control socket " + path + ": cannot bind: " + ec.message());
+  }
+  // Permissions are set between bind and listen: until listen() nobody can
+  // connect, so there is no window with the umask's looser mode.
+  if (::chmod(path.c_str(), config_.mode) != 0 ||
+      (gid != static_cast<gid_t>(-1) && ::chown(path.c_str(), static_cast<uid_t>(-1), gid) != 0)) {
+    const int err = errno;
+    acceptor_.close();
+    ::unlink(path.c_str());
+    throw sys_error("control socket " + path + ": cannot set mode/group", err);
+  }
+  acceptor_.listen(asio::socket_base::max_listen_connections);
+  running_ = true;
+  accept();
+}
+
+void ControlServer::stop() {
+  if (!running_) return;
+  running_ = false;
+  boost::system::error_code ignored;
+  acceptor_.close(ignored);
+  accept_retry_.cancel();
+  for (auto sessions = sessions_; auto& s : sessions) s->close();
+  sessions_.clear();
+  ::unlink(config_.path.c_str());
+}
+
+void ControlServer::accept() {
+  acceptor_.async_accept([this](const boost::system::error_code& ec, local::socket socket) {
+    if (!running_) return;
+    if (!ec) {
+      auto session = std::make_shared<Session>(*this, std::move(socket));
+      sessions_.insert(session);
+      if (sessions_.size() > static_cast<std::size_t>(config_.max_clients)) {
+        spdlog::warn("control socket: refusing a client, {} already connected",
+                     config_.max_clients);
+        session->reject("refused", "too many clients (" + std::to_string(config_.max_clients) +
+                        "); try again later");
+      } else {
+        session->start();
+      }
+    } else if (ec != asio::error::operation_aborted) {
+      // EMFILE and friends: keep listening rather than going deaf, but do
+      // not spin on an error that repeats immediately.
+      spdlog::warn("control socket: accept failed: {}", ec.message());
+      accept_retry_.expires_after(std::chrono::milliseconds(200));
+      accept_retry_.async_wait([this](const boost::system::error_code& wait_ec) {
+        if (!wait_ec && running_) accept();
+      });
+      return;
+    }
+    accept();
+  });
+}
+
+void ControlServer::forget(const std::shared_ptr<Session>& session) { sessions_.erase(session); }
+
+}  // namespace hydro::app

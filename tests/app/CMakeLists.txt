@@ -1,0 +1,5 @@
+add_executable(test_app_unit config_test.cpp control_server_test.cpp)
+target_link_libraries(test_app_unit PRIVATE hydro::app GTest::gtest_main)
+hydro_warnings(test_app_unit)
+hydro_asio_warnings(test_app_unit)
+gtest_discover_tests(test_app_unit)

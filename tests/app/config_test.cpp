@@ -1,0 +1,121 @@
+// hydrod config composition: defaults, the APP sections, and that every
+// error is reported with its path and nothing is half-applied.
+#include "hydro/app/config.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+namespace {
+
+using hydro::app::parse_config;
+using hydro::config::Issues;
+
+nlohmann::json parse(const std::string& text) {
+  return hydro::config::parse_json_text(text, "test");
+}
+
+TEST(AppConfig, EmptyFileGivesDocumentedDefaults) {
+  Issues issues;
+  auto cfg = parse_config(parse("{}"), issues);
+  ASSERT_TRUE(cfg) << issues.str();
+  EXPECT_EQ(cfg->app.state_dir, "/var/lib/hydroctl");
+  EXPECT_EQ(cfg->app.socket.path, "/run/hydroctl/hydrod.sock");
+  EXPECT_EQ(cfg->app.socket.mode, 0660u);
+  EXPECT_EQ(cfg->app.socket.group, "");
+  EXPECT_EQ(cfg->app.socket.max_clients, 16);
+  EXPECT_EQ(cfg->app.socket.idle_timeout_s, 30);
+  EXPECT_EQ(cfg->app.log.level, "info");
+  EXPECT_EQ(cfg->app.log.target, hydro::app::LogTarget::console);
+}
+
+TEST(AppConfig, ReadsAppSections) {
+  Issues issues;
+  auto cfg = parse_config(parse(R"({
+    // comments are allowed
+    "state_dir": "/tmp/x",
+    "socket": {"path": "/tmp/x/s.sock", "mode": "0600", "group": "dialout",
+               "max_clients": 4, "idle_timeout_s": 5},
+    "log": {"level": "debug", "target": "journal"}
+  })"),
+                          issues);
+  ASSERT_TRUE(cfg) << issues.str();
+  EXPECT_EQ(cfg->app.state_dir, "/tmp/x");
+  EXPECT_EQ(cfg->app.socket.path, "/tmp/x/s.sock");
+  EXPECT_EQ(cfg->app.socket.mode, 0600u);
+  EXPECT_EQ(cfg->app.socket.group, "dialout");
+  EXPECT_EQ(cfg->app.socket.max_clients, 4);
+  EXPECT_EQ(cfg->app.socket.idle_timeout_s, 5);
+  EXPECT_EQ(cfg->app.log.level, "debug");
+  EXPECT_EQ(cfg->app.log.target, hydro::app::LogTarget::journal);
+}
+
+struct BadCase {
+  const char* json;
+  const char* error;  // expected "path: message" (prefix of the message)
+};
+
+class AppConfigErrors : public ::testing::TestWithParam<BadCase> {};
+
+TEST_P(AppConfigErrors, NamesThePath) {
+  Issues issues;
+  auto cfg = parse_config(parse(GetParam().json), issues);
+  EXPECT_FALSE(cfg);
+  ASSERT_FALSE(issues.ok());
+  bool found = false;
+  for (const auto& e : issues.errors()) found |= e.str().rfind(GetParam().error, 0) == 0;
+  EXPECT_TRUE(found) << "expected an error starting with \"" << GetParam().error
+                     << "\", got:\n" << issues.str();
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Table, AppConfigErrors,
+    ::testing::Values(
+        BadCase{R"({"colour": 1})", "colour: unknown key"},
+        BadCase{R"([])", "(root): must be an object"},
+        BadCase{R"({"state_dir": "var/lib"})", "state_dir: must be an absolute path"},
+        BadCase{R"({"state_dir": ""})", "state_dir: must not be empty"},
+        BadCase{R"({"state_dir": 3})", "state_dir: must be a string"},
+        BadCase{R"({"socket": 1})", "socket: must be a"},
+        BadCase{R"({"socket": {"path": "rel.sock"}})", "socket.path: must be an absolute path"},
+        BadCase{R"({"socket": {"mode": "0666"}})", "socket.mode: must not grant access to others"},
+        BadCase{R"({"socket": {"mode": "0460"}})", "socket.mode: must let the owner read and write"},
+        BadCase{R"({"socket": {"mode": "rw"}})", "socket.mode: must be an octal mode"},
+        BadCase{R"({"socket": {"mode": 660}})", "socket.mode: must be a string"},
+        BadCase{R"({"socket": {"max_clients": 0}})", "socket.max_clients: must be within [1, 256]"},
+        BadCase{R"({"socket": {"idle_timeout_s": 1.5}})", "socket.idle_timeout_s: must be an integer"},
+        BadCase{R"({"socket": {"pth": "/x"}})", "socket.pth: unknown key"},
+        BadCase{R"({"log": {"level": "loud"}})", "log.level: must be one of trace, debug"},
+        BadCase{R"({"log": {"target": "file"}})", "log.target: must be one of console, journal"}));
+
+TEST(AppConfig, ReportsEveryErrorTogether) {
+  Issues issues;
+  auto cfg = parse_config(
+      parse(R"({"state_dir": "x", "socket": {"mode": "0777"}, "log": {"level": 1}, "extra": {}})"),
+      issues);
+  EXPECT_FALSE(cfg);
+  EXPECT_EQ(issues.errors().size(), 4u) << issues.str();
+}
+
+TEST(AppConfig, FileErrorsNameTheFileAndLine) {
+  const std::string file = ::testing::TempDir() + "/hydrod-bad.json";
+  {
+    std::ofstream out(file);
+    out << "{\n  \"state_dir\": \"/tmp\",\n  oops\n}\n";
+  }
+  Issues issues;
+  EXPECT_FALSE(hydro::app::parse_config_file(file, issues));
+  ASSERT_EQ(issues.errors().size(), 1u);
+  EXPECT_EQ(issues.errors()[0].path, "(file)");
+  EXPECT_NE(issues.errors()[0].message.find(file + ":3:"), std::string::npos)
+      << issues.errors()[0].message;
+  std::remove(file.c_str());
+
+  Issues missing;
+  EXPECT_FALSE(hydro::app::parse_config_file("/nonexistent/hydrod.json", missing));
+  EXPECT_NE(missing.str().find("cannot open"), std::string::npos) << missing.str();
+}
+
+}  // namespace

@@ -1,0 +1,362 @@
+// The control socket transport against real Unix sockets: framing, limits,
+// bad input, many clients, slow and stuck clients, file mode and stale files.
+#include "hydro/app/control_server.hpp"
+
+#include <grp.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <future>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+// A blocking client, the way hydroctl or socat talks to the daemon.
+class Client {
+ public:
+  explicit Client(const std::string& path) {
+    fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_un addr{};
+    addr.sun_family = AF_UNIX;
+    std::strncpy(addr.sun_path, path.c_str(), sizeof(addr.sun_path) - 1);
+    connected_ = ::connect(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) == 0;
+  }
+  ~Client() { ::close(fd_); }
+  Client(const Client&) = delete;
+  Client& operator=(const Client&) = delete;
+  [[nodiscard]] bool connected() const { return connected_; }
+
+  bool send(const std::string& bytes) {
+    std::size_t off = 0;
+    while (off < bytes.size()) {
+      const auto n = ::send(fd_, bytes.data() + off, bytes.size() - off, MSG_NOSIGNAL);
+      if (n <= 0) return false;
+      off += static_cast<std::size_t>(n);
+    }
+    return true;
+  }
+  // One reply line, or nullopt on EOF / timeout.
+  std::optional<std::string> line(int timeout_ms = 10000) {
+    for (;;) {
+      if (auto nl = buf_.find('\n'); nl != std::string::npos) {
+        auto out = buf_.substr(0, nl);
+        buf_.erase(0, nl + 1);
+        return out;
+      }
+      if (!fill(timeout_ms)) return std::nullopt;
+    }
+  }
+  std::optional<json> reply(int timeout_ms = 10000) {
+    auto l = line(timeout_ms);
+    if (!l) return std::nullopt;
+    return json::parse(*l);
+  }
+  // True when the server closed the connection (EOF) within the timeout.
+  bool closed_by_server(int timeout_ms = 10000) {
+    while (fill(timeout_ms)) buf_.clear();
+    return eof_;
+  }
+
+ private:
+  bool fill(int timeout_ms) {
+    pollfd p{fd_, POLLIN, 0};
+    if (::poll(&p, 1, timeout_ms) <= 0) return false;
+    char chunk[65536];
+    const auto n = ::recv(fd_, chunk, sizeof(chunk), 0);
+    if (n <= 0) {
+      eof_ = true;
+      return false;
+    }
+    buf_.append(chunk, static_cast<std::size_t>(n));
+    return true;
+  }
+  int fd_ = -1;
+  bool connected_ = false;
+  bool eof_ = false;
+  std::string buf_;
+};
+
+// Echoes the request back as the result; "boom" throws; "big" returns `big_bytes`.
+json test_handler(const json& request, std::size_t big_bytes) {
+  const json id = request.is_object() && request.contains("id") ? request["id"] : json();
+  if (request.is_object() && request.value("cmd", "") == "boom")
+    throw std::runtime_error("kaboom");
+  if (request.is_object() && request.value("cmd", "") == "big")
+    return {{"id", id}, {"ok", true}, {"result", std::string(big_bytes, 'x')}};
+  return {{"id", id}, {"ok", true}, {"result", request}};
+}
+
+class ControlServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("hydro-app-sock-" + std::to_string(::getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    config_.path = (dir_ / "hydrod.sock").string();
+  }
+  void TearDown() override {
+    stop();
+    fs::remove_all(dir_);
+  }
+
+  void start() {
+    server_ = std::make_unique<hydro::app::ControlServer>(
+        io_, config_, [this](const json& r) { return test_handler(r, big_bytes_); });
+    server_->start();
+    work_.emplace(io_.get_executor());
+    thread_ = std::thread([this] { io_.run(); });
+  }
+  void stop() {
+    if (!thread_.joinable()) return;
+    boost::asio::post(io_, [this] { server_->stop(); });
+    work_.reset();
+    thread_.join();
+  }
+
+  fs::path dir_;
+  hydro::app::SocketConfig config_;
+  std::size_t big_bytes_ = 100;
+  boost::asio::io_context io_;
+  std::optional<boost::asio::executor_work_guard<boost::asio::io_context::executor_type>> work_;
+  std::unique_ptr<hydro::app::ControlServer> server_;
+  std::thread thread_;
+};
+
+TEST_F(ControlServerTest, AnswersPipelinedRequestsInOrder) {
+  start();
+  Client c(config_.path);
+  ASSERT_TRUE(c.connected());
+  ASSERT_TRUE(c.send("{\"id\":1,\"cmd\":\"a\"}\n{\"id\":2,\"cmd\":\"b\"}\r\n\n  \n{\"id\":3,"));
+  ASSERT_TRUE(c.send("\"cmd\":\"c\"}\n"));
+  for (int id = 1; id <= 3; ++id) {
+    auto r = c.reply();
+    ASSERT_TRUE(r);
+    EXPECT_EQ((*r)["id"], id);
+    EXPECT_EQ((*r)["ok"], true);
+  }
+}
+
+struct BadLine {
+  std::string bytes;
+  std::string message_part;
+};
+
+TEST_F(ControlServerTest, BadJsonGetsAnErrorAndTheConnectionKeepsServing) {
+  start();
+  Client c(config_.path);
+  const std::vector<BadLine> table = {
+      {"{\"id\":1,\n", "invalid JSON"},
+      {"not json\n", "invalid JSON"},
+      {"{\"cmd\":\"x\"} trailing\n", "invalid JSON"},
+      {std::string("\"\xff\xfe\"\n"), "invalid JSON"},
+  };
+  for (const auto& bad : table) {
+    ASSERT_TRUE(c.send(bad.bytes));
+    auto r = c.reply();
+    ASSERT_TRUE(r) << bad.bytes;
+    EXPECT_EQ((*r)["ok"], false);
+    EXPECT_TRUE((*r)["id"].is_null());
+    EXPECT_EQ((*r)["error"]["code"], "bad_request");
+    EXPECT_NE((*r)["error"]["message"].get<std::string>().find(bad.message_part),
+              std::string::npos)
+        << *r;
+  }
+  ASSERT_TRUE(c.send("{\"id\":9}\n"));
+  auto r = c.reply();
+  ASSERT_TRUE(r);
+  EXPECT_EQ((*r)["id"], 9);
+}
+
+TEST_F(ControlServerTest, HandlerExceptionIsAnInternalError) {
+  start();
+  Client c(config_.path);
+  ASSERT_TRUE(c.send("{\"id\":\"x\",\"cmd\":\"boom\"}\n"));
+  auto r = c.reply();
+  ASSERT_TRUE(r);
+  EXPECT_EQ((*r)["id"], "x");
+  EXPECT_EQ((*r)["error"]["code"], "internal");
+  EXPECT_EQ((*r)["error"]["message"], "kaboom");
+  ASSERT_TRUE(c.send("{\"id\":2}\n"));
+  EXPECT_TRUE(c.reply());
+}
+
+TEST_F(ControlServerTest, LineOfExactlyTheLimitIsServedOneMoreIsRejectedAndClosed) {
+  start();
+  const auto limit = hydro::app::ControlServer::kMaxLineBytes;
+  // {"id":1,"pad":"xxx..."}\n is exactly `limit` bytes with the newline.
+  const std::string head = "{\"id\":1,\"pad\":\"", tail = "\"}";
+  const std::string fits = head + std::string(limit - 1 - head.size() - tail.size(), 'x') + tail;
+  ASSERT_EQ(fits.size() + 1, limit);
+  Client ok(config_.path);
+  ASSERT_TRUE(ok.send(fits + "\n"));
+  auto r = ok.reply();
+  ASSERT_TRUE(r);
+  EXPECT_EQ((*r)["ok"], true);
+
+  Client big(config_.path);
+  big.send(fits + "x\n{\"id\":2}\n");
+  r = big.reply();
+  ASSERT_TRUE(r);
+  EXPECT_EQ((*r)["error"]["code"], "bad_request");
+  EXPECT_NE((*r)["error"]["message"].get<std::string>().find("4096"), std::string::npos);
+  EXPECT_TRUE(big.closed_by_server());
+
+  // A huge line with no newline at all is cut off too.
+  Client flood(config_.path);
+  flood.send(std::string(1 << 20, 'a'));
+  r = flood.reply();
+  ASSERT_TRUE(r);
+  EXPECT_EQ((*r)["error"]["code"], "bad_request");
+
+  Client after(config_.path);
+  ASSERT_TRUE(after.send("{\"id\":3}\n"));
+  EXPECT_TRUE(after.reply());
+}
+
+TEST_F(ControlServerTest, ServesManyClientsAtOnce) {
+  start();
+  constexpr int kClients = 12, kRequests = 50;
+  std::vector<std::future<int>> results;
+  for (int c = 0; c < kClients; ++c) {
+    results.push_back(std::async(std::launch::async, [this, c] {
+      Client client(config_.path);
+      int good = 0;
+      for (int i = 0; i < kRequests; ++i) {
+        client.send(json{{"id", c * 1000 + i}}.dump() + "\n");
+        auto r = client.reply();
+        if (r && (*r)["id"] == c * 1000 + i) ++good;
+      }
+      return good;
+    }));
+  }
+  for (auto& f : results) EXPECT_EQ(f.get(), kRequests);
+}
+
+TEST_F(ControlServerTest, StuckClientsDoNotStallOthers) {
+  big_bytes_ = 256 * 1024;
+  config_.max_queued_bytes = 1 << 20;
+  start();
+  // One client connects and never sends; one sends half a line; one floods
+  // requests for big replies and never reads them.
+  Client silent(config_.path);
+  Client half(config_.path);
+  half.send("{\"id\":");
+  Client reader_less(config_.path);
+  bool flood_accepted = true;
+  for (int i = 0; i < 200 && flood_accepted; ++i)
+    flood_accepted = reader_less.send("{\"cmd\":\"big\"}\n");
+  Client normal(config_.path);
+  ASSERT_TRUE(normal.send("{\"id\":5}\n"));
+  auto r = normal.reply();
+  ASSERT_TRUE(r);
+  EXPECT_EQ((*r)["id"], 5);
+  // The flooder was cut off once its queue passed the bound.
+  EXPECT_TRUE(reader_less.closed_by_server());
+}
+
+TEST_F(ControlServerTest, IdleClientIsDisconnected) {
+  config_.idle_timeout_s = 1;
+  start();
+  Client idle(config_.path);
+  ASSERT_TRUE(idle.send("{\"id\":1}\n"));
+  EXPECT_TRUE(idle.reply());
+  EXPECT_TRUE(idle.closed_by_server(15000));
+}
+
+TEST_F(ControlServerTest, ClientsBeyondTheLimitAreRefused) {
+  config_.max_clients = 2;
+  start();
+  Client a(config_.path), b(config_.path);
+  ASSERT_TRUE(a.send("{\"id\":1}\n"));
+  ASSERT_TRUE(b.send("{\"id\":2}\n"));
+  ASSERT_TRUE(a.reply());
+  ASSERT_TRUE(b.reply());
+  Client c(config_.path);
+  auto r = c.reply();
+  ASSERT_TRUE(r);
+  EXPECT_EQ((*r)["error"]["code"], "refused");
+  EXPECT_NE((*r)["error"]["message"].get<std::string>().find("too many clients"),
+            std::string::npos);
+  EXPECT_TRUE(c.closed_by_server());
+}
+
+TEST_F(ControlServerTest, SocketFileHasConfiguredModeAndGroupAndIsRemovedOnStop) {
+  const group* dialout = ::getgrnam("dialout");
+  ASSERT_NE(dialout, nullptr);
+  const gid_t gid = dialout->gr_gid;
+  config_.mode = 0660;
+  config_.group = "dialout";
+  start();
+  struct stat st {};
+  ASSERT_EQ(::stat(config_.path.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISSOCK(st.st_mode));
+  EXPECT_EQ(st.st_mode & 0777, 0660u);
+  EXPECT_EQ(st.st_gid, gid);
+  stop();
+  EXPECT_FALSE(fs::exists(config_.path));
+}
+
+TEST_F(ControlServerTest, UnknownGroupIsAClearError) {
+  config_.group = "no-such-group-hydro";
+  hydro::app::ControlServer server(io_, config_, [](const json& r) { return r; });
+  try {
+    server.start();
+    FAIL() << "start() accepted an unknown group";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("no-such-group-hydro"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(ControlServerTest, StaleSocketFileIsReplaced) {
+  {
+    // A socket file left behind by a daemon that died without unlinking it.
+    const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+    sockaddr_un addr{};
+    addr.sun_family = AF_UNIX;
+    std::strncpy(addr.sun_path, config_.path.c_str(), sizeof(addr.sun_path) - 1);
+    ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+    ::close(fd);
+  }
+  ASSERT_TRUE(fs::exists(config_.path));
+  start();
+  Client c(config_.path);
+  ASSERT_TRUE(c.send("{\"id\":1}\n"));
+  EXPECT_TRUE(c.reply());
+}
+
+TEST_F(ControlServerTest, RefusesToStealALiveSocketOrRemoveAFile) {
+  start();
+  boost::asio::io_context other_io;
+  hydro::app::ControlServer second(other_io, config_, [](const json& r) { return r; });
+  EXPECT_THROW(second.start(), std::runtime_error);
+  // The first server still serves.
+  Client c(config_.path);
+  ASSERT_TRUE(c.send("{\"id\":1}\n"));
+  EXPECT_TRUE(c.reply());
+
+  auto file_config = config_;
+  file_config.path = (dir_ / "not-a-socket").string();
+  std::ofstream(file_config.path) << "precious";
+  hydro::app::ControlServer third(other_io, file_config, [](const json& r) { return r; });
+  EXPECT_THROW(third.start(), std::runtime_error);
+  EXPECT_TRUE(fs::exists(file_config.path));
+}
+
+}  // namespace
