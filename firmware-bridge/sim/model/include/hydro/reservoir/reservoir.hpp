@@ -1,0 +1,110 @@
+#pragma once
+// The paper's nutrient reservoir as a pure model: no I/O, no clock. The owner
+// switches pumps and advances time with step(dt_s). Equations and calibration:
+// docs/reservoir-model.md.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <string_view>
+#include <vector>
+
+#include "hydro/reservoir/chemistry.hpp"
+
+namespace hydro::reservoir {
+
+enum class Pump : std::uint8_t { ph_up, ph_down, ab_mix, water };
+inline constexpr std::array<Pump, 4> kPumps = {Pump::ph_up, Pump::ph_down, Pump::ab_mix, Pump::water};
+[[nodiscard]] std::string_view pump_name(Pump pump);
+
+// What one dosing bottle holds.
+struct Concentrate {
+  double strong_base_mol_per_l;  // > 0 base (pH Up), < 0 acid (pH Down)
+  double solids_mg_per_l;
+};
+
+struct FreshWater {
+  double ph = 7.2;
+  double tds_ppm = 120.0;
+};
+
+// Defaults are the Table II calibration (docs/reservoir-model.md).
+struct ReservoirParams {
+  double capacity_l = 25.0;             // the paper's bucket
+  double dosing_pump_l_per_h = 200.0;   // Table I: pH and nutrient pumps
+  double water_pump_l_per_h = 360.0;    // Table I: water pump
+  FreshWater fresh_water{};
+  // Weak acid groups per litre of water (reservoir and supply alike), pKa
+  // fixed at organic acids, carbonic acid, phosphate and ammonium, totals
+  // fitted to Table II (docs/reservoir-model.md).
+  std::vector<BufferSpecies> buffers = {{4.76, 3.38e-3}, {6.35, 2.76e-3}, {7.20, 1.26e-3}, {9.25, 6.12e-3}};
+  // About 1 M base / acid. The paper's TDS figures show no TDS from pH
+  // dosing, so the pH bottles carry no solids; AB gives ~0.24 ppm/ms in 20 L.
+  Concentrate ph_up{1.053, 0.0};
+  Concentrate ph_down{-0.995, 0.0};
+  Concentrate ab_mix{0.0016, 86'800.0};
+  double evaporation_l_per_h = 0.01;  // removes pure water
+  double uptake_l_per_h = 0.03;       // removes solution at bulk composition
+  double mix_tau_s = 10.0;            // bulk -> probe first-order lag
+  double min_volume_l = 1.0;          // losses stop here (the tank is never pumped dry)
+};
+
+struct Faults {
+  bool supply_empty = false;
+  std::array<bool, 3> bottle_empty{};  // ph_up, ph_down, ab_mix
+};
+
+class Reservoir {
+ public:
+  // Starts fully mixed at the given state. Throws std::invalid_argument on
+  // a value outside what the model can represent.
+  Reservoir(ReservoirParams params, double ph, double tds_ppm, double volume_l);
+
+  void set_pump(Pump pump, bool on);
+  [[nodiscard]] bool pump_on(Pump pump) const { return pumps_on_[index(pump)]; }
+  void set_faults(const Faults& faults) { faults_ = faults; }
+  [[nodiscard]] const Faults& faults() const { return faults_; }
+
+  void step(double dt_s);
+
+  // Operator overrides: the reservoir is now like this, fully mixed.
+  void set_ph(double ph);
+  void set_tds_ppm(double tds_ppm);
+  void set_volume_l(double volume_l);
+
+  [[nodiscard]] double ph() const;  // well-mixed bulk
+  [[nodiscard]] double tds_ppm() const { return solids_mg_ / volume_l_; }
+  [[nodiscard]] double volume_l() const { return volume_l_; }
+  [[nodiscard]] double probe_ph() const;  // what the probe sees (lagged)
+  [[nodiscard]] double probe_tds_ppm() const { return probe_.solids_mg_per_l; }
+  // Liquid a pump actually moved (zero while its source is empty), and what
+  // spilled over the rim.
+  [[nodiscard]] double delivered_l(Pump pump) const { return delivered_l_[index(pump)]; }
+  [[nodiscard]] double overflow_l() const { return overflow_l_; }
+  [[nodiscard]] const ReservoirParams& params() const { return params_; }
+
+ private:
+  struct Concentrations {
+    double strong_base_mol_per_l = 0.0;
+    std::vector<BufferSpecies> buffers;
+    double solids_mg_per_l = 0.0;
+  };
+  static std::size_t index(Pump pump) { return static_cast<std::size_t>(pump); }
+  [[nodiscard]] Concentrations bulk() const;
+  void add_liquid(double volume_l, double strong_base_mol_per_l, double solids_mg_per_l,
+                  double buffer_fraction);
+  void scale_amounts(double factor);
+
+  ReservoirParams params_;
+  double volume_l_;
+  double strong_base_mol_ = 0.0;
+  std::vector<double> buffer_mol_;
+  double solids_mg_ = 0.0;
+  double fresh_strong_base_mol_per_l_ = 0.0;
+  Concentrations probe_;
+  std::array<bool, 4> pumps_on_{};
+  std::array<double, 4> delivered_l_{};
+  double overflow_l_ = 0.0;
+  Faults faults_{};
+};
+
+}  // namespace hydro::reservoir

@@ -1,0 +1,170 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "hydro/reservoir/chemistry.hpp"
+#include "hydro/reservoir/reservoir.hpp"
+#include "hydro/reservoir/table2.hpp"
+
+namespace hydro::reservoir {
+namespace {
+
+// Calibration: every Table II step, dosed as in the paper and mixed 60 s.
+// Tolerances: 0.15 pH (the fit's worst step is 0.14; the paper's own step
+// to step scatter is larger) and 6 % TDS (experiment 5 has the lowest AB
+// gain of the six, 0.218 ppm/ms against the fitted 0.24).
+class Table2Calibration : public ::testing::TestWithParam<Table2Step> {};
+
+TEST_P(Table2Calibration, ModelMatchesPaperAfterOneStep) {
+  const auto& s = GetParam();
+  const auto r = replay(ReservoirParams{}, s);
+  EXPECT_NEAR(r.ph, s.ph_after, 0.15) << "experiment " << s.experiment << " step " << s.step;
+  EXPECT_NEAR(r.tds_ppm, s.tds_after_ppm, 0.06 * s.tds_after_ppm)
+      << "experiment " << s.experiment << " step " << s.step;
+}
+
+INSTANTIATE_TEST_SUITE_P(PaperTable2, Table2Calibration, ::testing::ValuesIn(kTable2),
+                         [](const ::testing::TestParamInfo<Table2Step>& p) {
+                           return "exp" + std::to_string(p.param.experiment) + "_step" +
+                                  std::to_string(p.param.step);
+                         });
+
+TEST(Reservoir, AbMixBarelyMovesPhInBand) {
+  for (const auto& s : kTable2) {
+    if (s.ph_up_ms > 0 || s.ph_down_ms > 0) continue;
+    EXPECT_NEAR(replay(ReservoirParams{}, s).ph, s.ph_before, 0.05) << "experiment " << s.experiment;
+  }
+}
+
+TEST(Reservoir, TitrationIsMonotonicAndBends) {
+  // Equal pH Up doses from pH 4 raise the pH every time, by unequal steps:
+  // the curve is a titration curve, not a line.
+  Reservoir r(ReservoirParams{}, 4.0, 1000.0, 20.0);
+  double prev = r.ph();
+  double smallest = 1e9;
+  double largest = 0.0;
+  for (int i = 0; i < 12; ++i) {
+    r.set_pump(Pump::ph_up, true);
+    r.step(0.3);
+    r.set_pump(Pump::ph_up, false);
+    const double now = r.ph();
+    ASSERT_GT(now, prev);
+    smallest = std::fmin(smallest, now - prev);
+    largest = std::fmax(largest, now - prev);
+    prev = now;
+  }
+  EXPECT_GT(largest, 1.5 * smallest);
+}
+
+TEST(Reservoir, ProbeLagsAndSixtySecondsOfMixingIsEnough) {
+  Reservoir r(ReservoirParams{}, 7.5, 1000.0, 20.0);
+  r.set_pump(Pump::ph_down, true);
+  r.step(1.0);
+  r.set_pump(Pump::ph_down, false);
+  const double bulk = r.ph();
+  ASSERT_LT(bulk, 6.9);
+  r.step(5.0);
+  EXPECT_GT(r.probe_ph() - bulk, 0.2 * (7.5 - bulk)) << "5 s after the dose the probe still lags";
+  r.step(55.0);
+  EXPECT_NEAR(r.probe_ph(), r.ph(), 0.01);
+}
+
+TEST(Reservoir, WaterPumpFillsAt360LitresPerHour) {
+  ReservoirParams p;
+  p.evaporation_l_per_h = 0.0;
+  p.uptake_l_per_h = 0.0;
+  Reservoir r(p, 6.0, 1000.0, 19.0);
+  r.set_pump(Pump::water, true);
+  r.step(10.0);
+  EXPECT_NEAR(r.volume_l(), 20.0, 1e-9);
+  EXPECT_NEAR(r.delivered_l(Pump::water), 1.0, 1e-9);
+  // Mass balance: 19 L at 1000 ppm + 1 L of supply water.
+  EXPECT_NEAR(r.tds_ppm(), (19.0 * 1000.0 + p.fresh_water.tds_ppm) / 20.0, 1e-6);
+}
+
+TEST(Reservoir, SupplyEmptyAndBottleEmptyRunWithoutEffect) {
+  ReservoirParams p;
+  p.evaporation_l_per_h = 0.0;
+  p.uptake_l_per_h = 0.0;
+  Reservoir r(p, 6.0, 1000.0, 19.0);
+  Faults f;
+  f.supply_empty = true;
+  f.bottle_empty[static_cast<std::size_t>(Pump::ph_up)] = true;
+  r.set_faults(f);
+  r.set_pump(Pump::water, true);
+  r.set_pump(Pump::ph_up, true);
+  r.step(10.0);
+  EXPECT_DOUBLE_EQ(r.volume_l(), 19.0);
+  EXPECT_NEAR(r.ph(), 6.0, 1e-9);
+  EXPECT_DOUBLE_EQ(r.delivered_l(Pump::ph_up), 0.0);
+}
+
+TEST(Reservoir, OverflowSpillsAtTheRim) {
+  Reservoir r(ReservoirParams{}, 6.0, 1000.0, 24.5);
+  r.set_pump(Pump::water, true);
+  r.step(60.0);
+  EXPECT_DOUBLE_EQ(r.volume_l(), 25.0);
+  EXPECT_GT(r.overflow_l(), 5.0);
+}
+
+TEST(Reservoir, EvaporationConcentratesUptakeDoesNot) {
+  ReservoirParams evap;
+  evap.uptake_l_per_h = 0.0;
+  evap.evaporation_l_per_h = 1.0;
+  Reservoir e(evap, 6.0, 1000.0, 20.0);
+  e.step(3600.0);
+  EXPECT_NEAR(e.volume_l(), 19.0, 1e-9);
+  EXPECT_NEAR(e.tds_ppm(), 1000.0 * 20.0 / 19.0, 1e-6);
+
+  ReservoirParams uptake;
+  uptake.uptake_l_per_h = 1.0;
+  uptake.evaporation_l_per_h = 0.0;
+  Reservoir u(uptake, 6.0, 1000.0, 20.0);
+  u.step(3600.0);
+  EXPECT_NEAR(u.volume_l(), 19.0, 1e-9);
+  EXPECT_NEAR(u.tds_ppm(), 1000.0, 1e-6);
+  EXPECT_NEAR(u.ph(), 6.0, 1e-9);
+}
+
+TEST(Reservoir, SetOverridesAreFullyMixed) {
+  Reservoir r(ReservoirParams{}, 6.0, 1000.0, 20.0);
+  r.set_ph(8.2);
+  r.set_tds_ppm(450.0);
+  r.set_volume_l(18.0);
+  EXPECT_NEAR(r.ph(), 8.2, 1e-9);
+  EXPECT_NEAR(r.probe_ph(), 8.2, 1e-9);
+  EXPECT_NEAR(r.probe_tds_ppm(), 450.0, 1e-9);
+  EXPECT_DOUBLE_EQ(r.volume_l(), 18.0);
+}
+
+struct BadState {
+  const char* what;
+  double ph;
+  double tds_ppm;
+  double volume_l;
+};
+
+class ReservoirRejects : public ::testing::TestWithParam<BadState> {};
+
+TEST_P(ReservoirRejects, OutOfRangeState) {
+  const auto& b = GetParam();
+  EXPECT_THROW(Reservoir(ReservoirParams{}, b.ph, b.tds_ppm, b.volume_l), std::invalid_argument) << b.what;
+}
+
+INSTANTIATE_TEST_SUITE_P(Bad, ReservoirRejects,
+                         ::testing::Values(BadState{"ph<0", -0.1, 500, 20}, BadState{"ph>14", 14.5, 500, 20},
+                                           BadState{"ph nan", std::nan(""), 500, 20},
+                                           BadState{"tds<0", 6, -1, 20}, BadState{"volume>cap", 6, 500, 26},
+                                           BadState{"volume tiny", 6, 500, 0.1}));
+
+TEST(Chemistry, InverseIsExact) {
+  const ReservoirParams p;
+  for (double ph = 1.0; ph <= 13.0; ph += 0.25) {
+    EXPECT_NEAR(equilibrium_ph(strong_base_for_ph(ph, p.buffers), p.buffers), ph, 1e-9);
+    EXPECT_GT(buffer_capacity(ph, p.buffers), 0.0);
+  }
+}
+
+}  // namespace
+}  // namespace hydro::reservoir
