@@ -1,0 +1,21 @@
+# cmake -DSIZE=avr-size -DELF=file.elf -DFLASH_BUDGET=n -DRAM_BUDGET=n -P avr-size.cmake
+# Prints the firmware's flash and static RAM use; over budget, removes the ELF
+# (so the next build retries) and fails.
+execute_process(COMMAND ${SIZE} -A ${ELF} OUTPUT_VARIABLE table RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "${SIZE} -A ${ELF} failed")
+endif()
+foreach(section text data bss noinit)
+  set(${section} 0)
+  if(table MATCHES "\n\\.${section}[ \t]+([0-9]+)")
+    set(${section} ${CMAKE_MATCH_1})
+  endif()
+endforeach()
+math(EXPR flash "${text} + ${data}")
+math(EXPR ram "${data} + ${bss} + ${noinit}")
+get_filename_component(name ${ELF} NAME)
+message("${name}: flash ${flash} B (budget ${FLASH_BUDGET}), static RAM ${ram} B (budget ${RAM_BUDGET}; data ${data} + bss ${bss} + noinit ${noinit})")
+if(flash GREATER FLASH_BUDGET OR ram GREATER RAM_BUDGET)
+  file(REMOVE ${ELF})
+  message(FATAL_ERROR "${name} exceeds its budget")
+endif()

@@ -1,0 +1,378 @@
+#include "hydro/firmware/bridge.h"
+
+namespace hydro {
+namespace firmware {
+
+using protocol::Channel;
+using protocol::Command;
+using protocol::Frame;
+using protocol::FrameWriter;
+using protocol::Nak;
+namespace limits = protocol::limits;
+
+namespace {
+
+constexpr uint8_t kMaxSamples = static_cast<uint8_t>(limits::read_samples_max);
+constexpr uint8_t kPings = static_cast<uint8_t>(limits::sonar_pings);
+// HC-SR04: start pings at least this far apart so a late echo of the previous
+// one is not taken for the next.
+constexpr uint32_t kPingPeriodMs = 30;
+// A ping blocks for up to the sonar timeout; no pulse may end meanwhile.
+constexpr uint32_t kPingBlockMs = limits::sonar_timeout_us / 1000U + 1U;
+
+static_assert(limits::read_samples_default >= limits::read_samples_min &&
+                  limits::read_samples_default <= limits::read_samples_max,
+              "READ default sample count out of its own range");
+
+Channel channel_at(uint8_t index) { return static_cast<Channel>(index); }
+
+const char* end_name(uint8_t why) {
+  static const char* const kNames[] = {"timer", "stop", "failsafe"};
+  return kNames[why];
+}
+
+// Insertion sort: n <= 15, no library on the MCU.
+template <typename T>
+void sort_small(T* values, uint8_t count) {
+  for (uint8_t i = 1; i < count; ++i) {
+    const T value = values[i];
+    uint8_t j = i;
+    while (j > 0 && values[j - 1] > value) {
+      values[j] = values[j - 1];
+      --j;
+    }
+    values[j] = value;
+  }
+}
+
+bool at_rail(uint16_t count) {
+  return count <= limits::adc_rail_margin || count >= limits::adc_max - limits::adc_rail_margin;
+}
+
+}  // namespace
+
+Bridge::Bridge(Hal& hal, bool active_low) : hal_(hal), active_low_(active_low) {}
+
+void Bridge::begin() {
+  for (uint8_t i = 0; i < protocol::kChannelCount; ++i) {
+    hal_.relay_write(channel_at(i), false);
+    pulses_[i] = Pulse{};
+  }
+  reset_cause_ = hal_.reset_cause();
+  FrameWriter event(aux_, sizeof aux_);
+  event.begin_event()
+      .word("BOOT")
+      .text("fw", kFirmware)
+      .number("proto", limits::protocol_version)
+      .text("reset", protocol::name(reset_cause_));
+  send_aux(event.finish());
+  hal_.watchdog_feed();
+}
+
+bool Bridge::relay_on(Channel channel) const {
+  return pulses_[static_cast<uint8_t>(channel)].on;
+}
+
+uint32_t Bridge::remaining_ms(Channel channel) const {
+  const Pulse& pulse = pulses_[static_cast<uint8_t>(channel)];
+  if (!pulse.on) return 0;
+  const uint32_t elapsed = hal_.millis() - pulse.start_ms;
+  // Still on but due: 1, so that 0 keeps meaning "off".
+  return elapsed < pulse.duration_ms ? pulse.duration_ms - elapsed : 1U;
+}
+
+void Bridge::receive(char byte) {
+  switch (assembler_.feed(byte)) {
+    case protocol::LineAssembler::Result::pending:
+      return;
+    case protocol::LineAssembler::Result::too_long:
+      ++counters_.overlong;
+      send_nak(Frame{}, Nak::too_long, nullptr, 0);
+      return;
+    case protocol::LineAssembler::Result::line:
+      handle_line(assembler_.data(), assembler_.size());
+      return;
+  }
+}
+
+void Bridge::poll() {
+  service_pulses();
+  if (host_seen_ && !failsafe_ && hal_.millis() - last_frame_ms_ >= limits::host_timeout_ms) {
+    failsafe_ = true;
+    stop_all(End::failsafe);
+    FrameWriter event(aux_, sizeof aux_);
+    event.begin_event().word("FAILSAFE").text("reason", "host_timeout");
+    send_aux(event.finish());
+  }
+  hal_.watchdog_feed();
+}
+
+void Bridge::handle_line(const char* line, size_t size) {
+  Frame frame;
+  switch (protocol::parse_frame(line, size, frame)) {
+    case protocol::ParseStatus::bad_crc:
+      ++counters_.crc_errors;
+      send_nak(frame, Nak::crc, line, size);
+      return;
+    case protocol::ParseStatus::bad_syntax:
+      send_nak(frame, Nak::syntax, nullptr, 0);
+      return;
+    case protocol::ParseStatus::ok:
+      break;
+  }
+  if (frame.kind != protocol::FrameKind::numbered) {
+    send_nak(frame, Nak::syntax, nullptr, 0);
+    return;
+  }
+  Command command;
+  if (!protocol::find_command(frame.word, command)) {
+    send_nak(frame, Nak::unknown, nullptr, 0);
+    return;
+  }
+  host_seen_ = true;
+  last_frame_ms_ = hal_.millis();
+
+  uint32_t number = 0;
+  const bool args_ok =
+      frame.argc >= protocol::min_args(command) && frame.argc <= protocol::max_args(command) &&
+      (command != Command::read || frame.argc == 0 || protocol::parse_u32(frame.args[0], number)) &&
+      (command != Command::pulse || protocol::parse_u32(frame.args[1], number));
+  if (!args_ok) {
+    send_nak(frame, Nak::args, nullptr, 0);
+    return;
+  }
+  if (command != Command::hello && frame.seq == last_seq_ && last_reply_size_ > 0) {
+    ++counters_.duplicates;
+    hal_.serial_write(reply_, last_reply_size_);
+    return;
+  }
+  execute(frame, command);
+}
+
+void Bridge::execute(const Frame& frame, Command command) {
+  service_pulses();  // so STATUS and the interlock see pulses that are due
+  FrameWriter reply(reply_, sizeof reply_);
+  reply.begin(frame.seq);
+  switch (command) {
+    case Command::hello:
+      do_hello(reply);
+      break;
+    case Command::read: {
+      uint32_t samples = limits::read_samples_default;
+      if (frame.argc == 1) protocol::parse_u32(frame.args[0], samples);
+      if (samples < limits::read_samples_min || samples > limits::read_samples_max) {
+        reply.word("ERR").word("READ").word(protocol::name(protocol::Err::range))
+            .number("min", limits::read_samples_min)
+            .number("max", limits::read_samples_max);
+      } else {
+        do_read(reply, static_cast<uint8_t>(samples));
+      }
+      break;
+    }
+    case Command::pulse: {
+      Channel channel;
+      uint32_t ms = 0;
+      protocol::parse_u32(frame.args[1], ms);
+      if (!protocol::find_channel(frame.args[0], channel)) {
+        reply.word("ERR").word("PULSE").word(protocol::name(protocol::Err::channel));
+      } else {
+        do_pulse(reply, channel, ms);
+      }
+      break;
+    }
+    case Command::stop:
+      stop_all(End::stop);
+      reply.word("OK").word("STOP");
+      break;
+    case Command::status:
+      do_status(reply);
+      break;
+    case Command::clear:
+      failsafe_ = false;
+      reply.word("OK").word("CLEAR");
+      break;
+    case Command::ping:
+      reply.word("OK").word("PING").number("up_ms", hal_.millis());
+      break;
+    case Command::reset:
+      stop_all(End::stop);
+      reply.word("OK").word("RESET");
+      break;
+  }
+  const size_t size = reply.finish();
+  last_seq_ = frame.seq;
+  last_reply_size_ = size;
+  hal_.serial_write(reply_, size);
+  if (command == Command::reset) hal_.force_reset();
+}
+
+void Bridge::do_hello(FrameWriter& reply) {
+  reply.word("OK").word("HELLO").text("fw", kFirmware).number("proto", limits::protocol_version)
+      .text("board", kBoard);
+#define HYDRO_CHANNEL(index, name, max_ms, dosing) reply.number("max_" #name, max_ms);
+#include "hydro/protocol/commands.def"
+  reply.number("timeout", limits::host_timeout_ms)
+      .text("reset", protocol::name(reset_cause_))
+      .text("relays", active_low_ ? "low" : "high");
+}
+
+void Bridge::do_read(FrameWriter& reply, uint8_t samples) {
+  static const char* const kKeys[] = {"ph", "tds", "temp"};
+  reply.word("OK").word("READ");
+  for (uint8_t input = 0; input < 3; ++input) {
+    const uint16_t median = read_median(static_cast<AnalogInput>(input), samples);
+    if (at_rail(median)) {
+      reply.na(kKeys[input]);
+    } else {
+      reply.number(kKeys[input], median);
+    }
+  }
+
+  uint32_t echoes[kPings];
+  uint8_t valid = 0;
+  for (uint8_t ping = 0; ping < kPings; ++ping) {
+    hold_off_pulse_ends(kPingBlockMs);
+    const uint32_t start_ms = hal_.millis();
+    const uint32_t echo_us = hal_.sonar_echo_us(limits::sonar_timeout_us);
+    if (echo_us > 0 && echo_us <= limits::sonar_timeout_us) echoes[valid++] = echo_us;
+    if (ping + 1 < kPings) wait_ms(kPingPeriodMs - (hal_.millis() - start_ms));
+  }
+  // A majority must have echoed; one stray echo is not a level.
+  if (valid * 2 > kPings) {
+    sort_small(echoes, valid);
+    reply.number("echo_us", echoes[(valid - 1) / 2]);
+  } else {
+    reply.na("echo_us");
+  }
+  reply.number("n", samples);
+}
+
+void Bridge::do_pulse(FrameWriter& reply, Channel channel, uint32_t ms) {
+  using protocol::Err;
+  const uint32_t cap = protocol::max_pulse_ms(channel);
+  bool refused = true;
+  Err err = Err::range;
+  if (ms < 1) {
+    err = Err::range;
+  } else if (ms > cap) {
+    err = Err::cap;
+  } else if (failsafe_) {
+    err = Err::failsafe;
+  } else if (protocol::is_dosing(channel) && any_dosing_on_except(channel)) {
+    err = Err::busy;
+  } else {
+    refused = false;
+  }
+  if (refused) {
+    reply.word("ERR").word("PULSE").word(protocol::name(err)).text("ch", protocol::name(channel));
+    if (err == Err::cap) reply.number("max", cap);
+    return;
+  }
+  Pulse& pulse = pulses_[static_cast<uint8_t>(channel)];
+  const uint32_t now = hal_.millis();
+  if (!pulse.on) pulse.on_since_ms = now;
+  pulse.on = true;
+  pulse.start_ms = now;
+  pulse.duration_ms = ms;
+  hal_.relay_write(channel, true);
+  reply.word("OK").word("PULSE").text("ch", protocol::name(channel)).number("ms", ms);
+}
+
+void Bridge::do_status(FrameWriter& reply) {
+  reply.word("OK").word("STATUS");
+  for (uint8_t i = 0; i < protocol::kChannelCount; ++i) {
+    reply.number(protocol::name(channel_at(i)), remaining_ms(channel_at(i)));
+  }
+  reply.number("failsafe", failsafe_ ? 1U : 0U)
+      .number("crc_err", counters_.crc_errors)
+      .number("nak", counters_.naks)
+      .number("dup", counters_.duplicates)
+      .number("rx_ovf", counters_.overlong)
+      .number("up_ms", hal_.millis());
+}
+
+bool Bridge::any_dosing_on_except(Channel channel) const {
+  for (uint8_t i = 0; i < protocol::kChannelCount; ++i) {
+    if (channel_at(i) != channel && protocol::is_dosing(channel_at(i)) && pulses_[i].on) {
+      return true;
+    }
+  }
+  return false;
+}
+
+uint16_t Bridge::read_median(AnalogInput input, uint8_t samples) {
+  uint16_t values[kMaxSamples];
+  for (uint8_t i = 0; i < samples; ++i) {
+    values[i] = hal_.analog_read(input);
+    service_pulses();
+  }
+  sort_small(values, samples);
+  return values[samples / 2];
+}
+
+void Bridge::wait_ms(uint32_t ms) {
+  const uint32_t start = hal_.millis();
+  while (hal_.millis() - start < ms) {
+    service_pulses();
+    hal_.watchdog_feed();
+  }
+}
+
+void Bridge::hold_off_pulse_ends(uint32_t within_ms) {
+  for (;;) {
+    service_pulses();
+    hal_.watchdog_feed();
+    bool soon = false;
+    for (uint8_t i = 0; i < protocol::kChannelCount; ++i) {
+      if (pulses_[i].on && remaining_ms(channel_at(i)) <= within_ms) soon = true;
+    }
+    if (!soon) return;
+  }
+}
+
+void Bridge::service_pulses() {
+  const uint32_t now = hal_.millis();
+  for (uint8_t i = 0; i < protocol::kChannelCount; ++i) {
+    const Pulse& pulse = pulses_[i];
+    if (pulse.on && now - pulse.start_ms >= pulse.duration_ms) end_pulse(channel_at(i), End::timer);
+  }
+}
+
+void Bridge::stop_all(End why) {
+  for (uint8_t i = 0; i < protocol::kChannelCount; ++i) {
+    if (pulses_[i].on) end_pulse(channel_at(i), why);
+    hal_.relay_write(channel_at(i), false);  // also those the state says are off
+  }
+}
+
+void Bridge::end_pulse(Channel channel, End why) {
+  Pulse& pulse = pulses_[static_cast<uint8_t>(channel)];
+  hal_.relay_write(channel, false);
+  pulse.on = false;
+  FrameWriter event(aux_, sizeof aux_);
+  event.begin_event()
+      .word("DONE")
+      .text("ch", protocol::name(channel))
+      .number("ms", hal_.millis() - pulse.on_since_ms)
+      .text("end", end_name(static_cast<uint8_t>(why)));
+  send_aux(event.finish());
+}
+
+void Bridge::send_nak(const Frame& frame, Nak nak, const char* line, size_t size) {
+  ++counters_.naks;
+  FrameWriter writer(aux_, sizeof aux_);
+  if (frame.kind == protocol::FrameKind::numbered) {
+    writer.begin(frame.seq);
+  } else {
+    writer.begin_unnumbered();
+  }
+  writer.word("NAK").word(protocol::name(nak));
+  // Lets a person at a terminal fix a hand-typed frame; hydrod ignores it.
+  if (line != nullptr) writer.hex("want", protocol::crc16(line, size - protocol::kCrcTail));
+  send_aux(writer.finish());
+}
+
+void Bridge::send_aux(size_t size) { hal_.serial_write(aux_, size); }
+
+}  // namespace firmware
+}  // namespace hydro
