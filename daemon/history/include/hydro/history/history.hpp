@@ -1,0 +1,148 @@
+#pragma once
+// hydrod's history: a SQLite file (WAL) in the state directory holding every
+// reading, dose, cycle transition, alarm, fill and event, and the core's
+// persistent state. Plain synchronous calls; the app calls flush() from a
+// timer every HistoryConfig::flush_interval_s and apply_retention() daily.
+//
+// Every method throws HistoryError on a database failure, with the file name
+// and SQLite's message. Times are unix epoch milliseconds (wall clock).
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "hydro/history/config.hpp"
+
+namespace hydro::history {
+
+class HistoryError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct Reading {
+  std::int64_t wall_ms = 0;
+  // nullopt = unknown or faulty.
+  std::optional<double> ph, tds_ppm, temperature_c, volume_l;
+  std::optional<int> ph_adc, tds_adc, temp_adc, echo_us;
+  std::vector<std::string> faults;  // e.g. "ph_probe_stuck"; names must not contain ','
+};
+
+enum class DoseState { pending, sent, done, rejected, interrupted };
+const char* to_string(DoseState s);
+
+struct DoseRecord {
+  std::int64_t id = 0;  // the core's dose_id
+  std::string pump;     // "ph_up", "ph_down", "ab_mix", "water"
+  int pulse_ms = 0;
+  double volume_ml = 0.0;
+  std::string reason;
+  DoseState state = DoseState::pending;
+  std::int64_t created_ms = 0;
+  std::optional<std::int64_t> sent_ms, finished_ms;
+  std::string error;  // why rejected / interrupted
+};
+
+// What a `history` request asks for (docs/socket.md).
+struct HistoryQuery {
+  static constexpr std::int64_t kDefaultSpanMs = 86'400'000;
+  static constexpr std::size_t kDefaultLimit = 10'000;
+  static constexpr std::size_t kMaxLimit = 100'000;
+  std::int64_t since_ms = 0;
+  std::int64_t until_ms = 0;
+  std::set<std::string> kinds;  // subset of kKinds; never empty after parsing
+  std::size_t limit = kDefaultLimit;
+  std::int64_t bucket_ms = 0;   // 0 = raw readings
+};
+inline constexpr const char* kKinds[] = {"readings", "doses", "cycles",
+                                         "alarms",   "fills", "events"};
+
+// Parses the arguments of a socket `history` request (the whole request
+// object; `id` and `cmd` are ignored). Throws std::invalid_argument naming the
+// bad field; the app replies bad_request with its what().
+HistoryQuery parse_history_query(const nlohmann::json& request, std::int64_t now_ms);
+
+struct RetentionStats {
+  std::int64_t readings_thinned = 0;
+  std::int64_t readings_deleted = 0;
+  std::int64_t records_deleted = 0;  // doses, cycles, alarms, fills, events
+};
+
+struct Impl;
+
+class History {
+ public:
+  static constexpr int kSchemaVersion = 1;
+
+  // Opens (creating if absent) and migrates the database. The directory must
+  // exist. Throws HistoryError when the file cannot be opened or written, is
+  // not a database, or has a schema newer than this build.
+  History(HistoryConfig config, const std::string& state_dir);
+  ~History();  // flushes buffered readings; errors are swallowed (nothrow)
+  History(const History&) = delete;
+  History& operator=(const History&) = delete;
+
+  [[nodiscard]] const std::string& path() const;
+  [[nodiscard]] const HistoryConfig& config() const;
+
+  // ---- readings: buffered ----
+  // Appends to the in-memory buffer; writes the batch when it reaches
+  // batch_rows. Not visible to queries on other connections before flush().
+  void add_reading(const Reading& reading);
+  void flush();  // one transaction for all buffered readings
+  [[nodiscard]] std::size_t buffered_readings() const;
+
+  // ---- doses: durable at once ----
+  void dose_pending(const DoseRecord& dose);  // before the PULSE is sent; state must be pending
+  void dose_sent(std::int64_t dose_id, std::int64_t wall_ms);
+  void dose_done(std::int64_t dose_id, std::int64_t wall_ms);
+  void dose_rejected(std::int64_t dose_id, std::int64_t wall_ms, const std::string& error);
+  void dose_interrupted(std::int64_t dose_id, std::int64_t wall_ms, const std::string& error);
+  // At startup: every dose left pending or sent by a previous run is marked
+  // interrupted (it may have run in full) and returned so the core counts
+  // it against the caps. Running fills are marked interrupted too.
+  std::vector<DoseRecord> recover_interrupted(std::int64_t wall_ms);
+  std::optional<DoseRecord> dose(std::int64_t dose_id);
+  std::int64_t max_dose_id();  // 0 if none
+
+  // ---- alarms, cycles, fills: durable at once ----
+  void alarm_raised(std::int64_t alarm_id, std::string_view code, std::string_view message,
+                    std::int64_t wall_ms);
+  void alarm_cleared(std::int64_t alarm_id, std::int64_t wall_ms, std::string_view reason);
+  void alarm_acked(std::int64_t alarm_id, std::int64_t wall_ms, std::string_view by);
+  void cycle_event(std::int64_t wall_ms, std::string_view from_state, std::string_view to_state,
+                   std::string_view detail);
+  std::int64_t fill_started(std::int64_t wall_ms, std::optional<double> start_volume_l,
+                            std::string_view reason);  // returns the fill id
+  // outcome: "target_reached", "timeout", "stopped" or "interrupted".
+  void fill_finished(std::int64_t fill_id, std::int64_t wall_ms,
+                     std::optional<double> end_volume_l, std::string_view outcome);
+
+  // ---- events (docs/socket.md, MQTT) ----
+  // Stores the event with the next seq (monotonic across restarts, never
+  // reused) and time; returns it with "seq" and "time" set. `event` must be
+  // an object with a non-empty string "type".
+  nlohmann::json append_event(std::int64_t wall_ms, nlohmann::json event);
+  // Events with seq > after_seq, oldest first (telemetry replay after an outage).
+  std::vector<nlohmann::json> events_after(std::int64_t after_seq, std::size_t limit);
+
+  // ---- the core's PersistentState (and any other small JSON blob) ----
+  void save_state(std::string_view key, const nlohmann::json& value);
+  std::optional<nlohmann::json> load_state(std::string_view key);
+
+  // ---- reading back ----
+  // Flushes first. Result shape: docs/socket.md `history`.
+  nlohmann::json query(const HistoryQuery& q);
+  RetentionStats apply_retention(std::int64_t now_ms);
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace hydro::history

@@ -1,0 +1,247 @@
+// The `history` request: argument parsing and the rows it returns
+// (docs/socket.md).
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <stdexcept>
+
+#include "hydro/history/time.hpp"
+#include "impl.hpp"
+
+namespace hydro::history {
+
+using nlohmann::json;
+
+namespace {
+
+[[noreturn]] void bad(const std::string& msg) { throw std::invalid_argument("history: " + msg); }
+
+std::int64_t seconds_arg(const json& v, const char* name) {
+  if (!v.is_number() || !std::isfinite(v.get<double>())) {
+    bad(std::string(name) + " must be a number (unix seconds), not " + v.dump());
+  }
+  const double s = v.get<double>();
+  if (s < 0 || s > 1e11) bad(std::string(name) + " is out of range: " + v.dump());
+  return std::llround(s * 1000.0);
+}
+
+json opt(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+json opt(const std::optional<std::int64_t>& v) { return v ? json(*v) : json(nullptr); }
+json opt_time(const std::optional<std::int64_t>& v) {
+  return v ? json(iso8601_utc(*v)) : json(nullptr);
+}
+json opt_text(const sql::Stmt& q, int col) {
+  return q.is_null(col) ? json(nullptr) : json(q.text(col));
+}
+
+json split_faults(const std::string& joined) {
+  std::set<std::string> names;
+  std::size_t start = 0;
+  while (start < joined.size()) {
+    const auto end = std::min(joined.find(',', start), joined.size());
+    if (end > start) names.insert(joined.substr(start, end - start));
+    start = end + 1;
+  }
+  return json(names);
+}
+
+// The statement selects newest first with LIMIT limit + 1; returns the newest
+// `limit` rows oldest first and whether more existed.
+template <class Row>
+json newest_rows(sql::Stmt& q, std::size_t limit, Row&& row, bool& truncated) {
+  q.bind(3, static_cast<std::int64_t>(limit) + 1);
+  json rows = json::array();
+  while (q.step()) rows.push_back(row(q));
+  truncated = rows.size() > limit;
+  if (truncated) rows.erase(rows.end() - 1);
+  std::reverse(rows.begin(), rows.end());
+  return rows;
+}
+
+}  // namespace
+
+HistoryQuery parse_history_query(const json& req, std::int64_t now_ms) {
+  if (!req.is_object()) bad("request must be a JSON object");
+  HistoryQuery q;
+  for (const auto& [key, v] : req.items()) {
+    if (key != "id" && key != "cmd" && key != "since_s" && key != "until_s" && key != "kinds" &&
+        key != "limit" && key != "bucket_s") {
+      bad("unknown argument '" + key + "'");
+    }
+  }
+  q.until_ms = req.contains("until_s") ? seconds_arg(req["until_s"], "until_s") : now_ms;
+  q.since_ms = req.contains("since_s") ? seconds_arg(req["since_s"], "since_s")
+                                       : q.until_ms - HistoryQuery::kDefaultSpanMs;
+  if (q.since_ms > q.until_ms) bad("since_s must not be after until_s");
+  if (req.contains("kinds")) {
+    const auto& kinds = req["kinds"];
+    if (!kinds.is_array() || kinds.empty()) bad("kinds must be a non-empty array of strings");
+    for (const auto& k : kinds) {
+      if (!k.is_string() || std::find(std::begin(kKinds), std::end(kKinds),
+                                      k.get<std::string>()) == std::end(kKinds)) {
+        bad("unknown kind " + k.dump() +
+            " (expected readings, doses, cycles, alarms, fills or events)");
+      }
+      q.kinds.insert(k.get<std::string>());
+    }
+  } else {
+    q.kinds.insert(std::begin(kKinds), std::end(kKinds));
+  }
+  if (req.contains("limit")) {
+    const auto& l = req["limit"];
+    if (!l.is_number_integer() || l.get<std::int64_t>() < 1 ||
+        l.get<std::int64_t>() > static_cast<std::int64_t>(HistoryQuery::kMaxLimit)) {
+      bad("limit must be an integer in 1.." + std::to_string(HistoryQuery::kMaxLimit) +
+          ", not " + l.dump());
+    }
+    q.limit = l.get<std::size_t>();
+  }
+  if (req.contains("bucket_s")) {
+    const auto& b = req["bucket_s"];
+    if (!b.is_number() || !std::isfinite(b.get<double>()) || b.get<double>() < 0 ||
+        b.get<double>() > 86'400.0 * 31) {
+      bad("bucket_s must be a number of seconds in 0..2678400, not " + b.dump());
+    }
+    q.bucket_ms = std::llround(b.get<double>() * 1000.0);
+    if (q.bucket_ms != 0 && q.bucket_ms < 1000) bad("bucket_s must be 0 or at least 1");
+  }
+  return q;
+}
+
+DoseRecord read_dose(const sql::Stmt& q) {
+  DoseRecord d;
+  d.id = q.int64(0);
+  d.pump = q.text(1);
+  d.pulse_ms = static_cast<int>(q.int64(2));
+  d.volume_ml = q.real(3);
+  d.reason = q.text(4);
+  d.state = dose_state_from_string(q.text(5)).value_or(DoseState::interrupted);
+  d.created_ms = q.int64(6);
+  d.sent_ms = q.opt_int64(7);
+  d.finished_ms = q.opt_int64(8);
+  d.error = q.text(9);
+  return d;
+}
+
+json event_row(const sql::Stmt& q) {
+  json e = json::parse(q.text(2), nullptr, /*allow_exceptions=*/false);
+  if (!e.is_object()) e = json::object({{"type", "corrupt"}});
+  e["seq"] = q.int64(0);
+  e["time"] = iso8601_utc(q.int64(1));
+  return e;
+}
+
+json Impl::query(const HistoryQuery& hq) {
+  json out = json::object();
+  out["since"] = iso8601_utc(hq.since_ms);
+  out["until"] = iso8601_utc(hq.until_ms);
+  json truncated = json::array();
+  const auto want = [&](const char* kind) { return hq.kinds.count(kind) != 0; };
+  // Binds since/until as ?1/?2 (limit is ?3), runs, stores rows under `kind`.
+  const auto collect = [&](const char* kind, const std::string& sql_text, auto row) {
+    if (!want(kind)) return;
+    sql::Stmt q(db, sql_text);
+    q.bind(1, hq.since_ms).bind(2, hq.until_ms);
+    bool more = false;
+    out[kind] = newest_rows(q, hq.limit, row, more);
+    if (more) truncated.push_back(kind);
+  };
+
+  if (hq.bucket_ms == 0) {
+    collect("readings",
+            "SELECT t_ms, ph, tds_ppm, temperature_c, volume_l, ph_adc, tds_adc, temp_adc, "
+            "echo_us, faults FROM readings WHERE t_ms BETWEEN ?1 AND ?2 "
+            "ORDER BY t_ms DESC, id DESC LIMIT ?3",
+            [](const sql::Stmt& q) {
+              return json{{"time", iso8601_utc(q.int64(0))},
+                          {"ph", opt(q.opt_real(1))},
+                          {"tds_ppm", opt(q.opt_real(2))},
+                          {"temperature_c", opt(q.opt_real(3))},
+                          {"volume_l", opt(q.opt_real(4))},
+                          {"raw",
+                           {{"ph_adc", opt(q.opt_int64(5))},
+                            {"tds_adc", opt(q.opt_int64(6))},
+                            {"temp_adc", opt(q.opt_int64(7))},
+                            {"echo_us", opt(q.opt_int64(8))}}},
+                          {"faults", split_faults(q.text(9))}};
+            });
+  } else {
+    collect("readings",
+            "SELECT (t_ms / " + std::to_string(hq.bucket_ms) + ") * " +
+                std::to_string(hq.bucket_ms) +
+                " AS bt, AVG(ph), AVG(tds_ppm), AVG(temperature_c), AVG(volume_l), COUNT(*), "
+                "GROUP_CONCAT(NULLIF(faults, '')) FROM readings WHERE t_ms BETWEEN ?1 AND ?2 "
+                "GROUP BY bt ORDER BY bt DESC LIMIT ?3",
+            [](const sql::Stmt& q) {
+              return json{{"time", iso8601_utc(q.int64(0))},
+                          {"ph", opt(q.opt_real(1))},
+                          {"tds_ppm", opt(q.opt_real(2))},
+                          {"temperature_c", opt(q.opt_real(3))},
+                          {"volume_l", opt(q.opt_real(4))},
+                          {"n", q.int64(5)},
+                          {"faults", split_faults(q.text(6))}};
+            });
+  }
+  collect("doses",
+          std::string(kDoseSelect) +
+              " WHERE created_ms BETWEEN ?1 AND ?2 ORDER BY created_ms DESC, id DESC LIMIT ?3",
+          [](const sql::Stmt& q) {
+            const DoseRecord d = read_dose(q);
+            return json{{"id", d.id},
+                        {"pump", d.pump},
+                        {"pulse_ms", d.pulse_ms},
+                        {"volume_ml", d.volume_ml},
+                        {"reason", d.reason},
+                        {"state", to_string(d.state)},
+                        {"created_at", iso8601_utc(d.created_ms)},
+                        {"sent_at", opt_time(d.sent_ms)},
+                        {"finished_at", opt_time(d.finished_ms)},
+                        {"error", d.error.empty() ? json(nullptr) : json(d.error)}};
+          });
+  collect("cycles",
+          "SELECT t_ms, from_state, to_state, detail FROM cycles WHERE t_ms BETWEEN ?1 AND ?2 "
+          "ORDER BY t_ms DESC, id DESC LIMIT ?3",
+          [](const sql::Stmt& q) {
+            return json{{"time", iso8601_utc(q.int64(0))},
+                        {"from", q.text(1)},
+                        {"to", q.text(2)},
+                        {"detail", q.text(3)}};
+          });
+  // Alarms and fills that overlap the range, not only those that began in it:
+  // an alarm raised yesterday and still open belongs in today's history.
+  collect("alarms",
+          "SELECT id, code, message, raised_ms, cleared_ms, cleared_reason, acked_ms, acked_by "
+          "FROM alarms WHERE raised_ms <= ?2 AND (cleared_ms IS NULL OR cleared_ms >= ?1) "
+          "ORDER BY raised_ms DESC, id DESC LIMIT ?3",
+          [](const sql::Stmt& q) {
+            return json{{"id", q.int64(0)},
+                        {"code", q.text(1)},
+                        {"message", q.text(2)},
+                        {"raised_at", iso8601_utc(q.int64(3))},
+                        {"cleared_at", opt_time(q.opt_int64(4))},
+                        {"cleared_reason", opt_text(q, 5)},
+                        {"acked_at", opt_time(q.opt_int64(6))},
+                        {"acked_by", opt_text(q, 7)}};
+          });
+  collect("fills",
+          "SELECT id, started_ms, finished_ms, start_volume_l, end_volume_l, outcome, reason "
+          "FROM fills WHERE started_ms <= ?2 AND (finished_ms IS NULL OR finished_ms >= ?1) "
+          "ORDER BY started_ms DESC, id DESC LIMIT ?3",
+          [](const sql::Stmt& q) {
+            return json{{"id", q.int64(0)},
+                        {"started_at", iso8601_utc(q.int64(1))},
+                        {"finished_at", opt_time(q.opt_int64(2))},
+                        {"start_volume_l", opt(q.opt_real(3))},
+                        {"end_volume_l", opt(q.opt_real(4))},
+                        {"outcome", q.text(5)},
+                        {"reason", q.text(6)}};
+          });
+  collect("events",
+          "SELECT seq, t_ms, body FROM events WHERE t_ms BETWEEN ?1 AND ?2 "
+          "ORDER BY seq DESC LIMIT ?3",
+          [](const sql::Stmt& q) { return event_row(q); });
+  out["truncated"] = truncated;
+  return out;
+}
+
+}  // namespace hydro::history
