@@ -1,34 +1,31 @@
 #pragma once
-// CONTRACT DRAFT (owner: daemon/core). The pure controller of hydrod: no I/O,
-// no clock of its own. The edge (daemon/app) feeds it events with the current
-// time and carries out the actions it returns. The same object runs in the
-// daemon, in unit tests with a virtual clock, and in benchmarks.
-//
-// The owner may refine the details, but keeps these names and this shape
-// (events in, std::vector<Action> out) so daemon/app and daemon/telemetry can
-// build against it.
+// The pure controller of hydrod: no I/O, no clock of its own. The edge
+// (daemon/app) feeds it events with the current time and carries out the
+// actions it returns. The same object runs in the daemon, in unit tests with a
+// virtual clock, and in benchmarks. docs/control.md describes the state
+// machine and every policy rule.
+#include <array>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <variant>
 #include <vector>
 
 #include <nlohmann/json_fwd.hpp>
 
-namespace hydro::core {
+#include "hydro/core/config.hpp"
+#include "hydro/core/sensors.hpp"
 
-using MonoMs = std::int64_t;  // monotonic milliseconds (steady clock or virtual)
+namespace hydro::core {
 
 struct Now {
   MonoMs mono_ms = 0;
-  std::int64_t wall_ms = 0;      // unix epoch ms, for day boundaries and records
-  std::int32_t utc_offset_s = 0; // local day = floor((wall_ms/1000 + utc_offset_s) / 86400)
+  std::int64_t wall_ms = 0;       // unix epoch ms, for day boundaries and records
+  std::int32_t utc_offset_s = 0;  // local day = floor((wall_ms/1000 + utc_offset_s) / 86400)
 };
-
-enum class Pump : std::uint8_t { ph_up = 0, ph_down = 1, ab_mix = 2, water = 3 };
-inline constexpr int kPumpCount = 4;
-const char* to_string(Pump p);                 // "ph_up", ...
-std::optional<Pump> pump_from_string(std::string_view s);
+std::int64_t local_day(const Now& now);
 
 // One READ reply from the firmware. nullopt = the firmware flagged it NA.
 struct RawSample {
@@ -36,7 +33,17 @@ struct RawSample {
   std::optional<int> echo_us;                    // HC-SR04 echo time
 };
 
+// The FIS, bound by the app (CORE does not link it). An output whose rules did
+// not fire, or that is not finite, counts as 0 ms.
+struct FisOutput {
+  double ph_up_ms = 0, ph_down_ms = 0, ab_mix_ms = 0;
+  bool ph_up_fired = false, ph_down_fired = false, ab_mix_fired = false;
+};
+using FisFunction = std::function<FisOutput(double ph, double tds_ppm)>;
+
 // ---- actions (decisions out) ----
+// Persist persistent() (see persistent_revision()) BEFORE carrying out a
+// SendPulse: the dose is already counted in today's totals.
 struct SendPulse {          // app: record dose (pending) in history, then send PULSE
   std::int64_t dose_id;     // unique, monotonically increasing across restarts
   Pump pump;
@@ -44,26 +51,108 @@ struct SendPulse {          // app: record dose (pending) in history, then send 
   double volume_ml;
   std::string reason;       // e.g. "fis: ph=4.54 tds=272 ppm", "manual", "fill: 18.7 L < 19 L"
 };
-struct SendStop { std::string reason; };
+struct SendStop { std::string reason; };  // app: send STOP (all relays off)
 struct AlarmRaised { std::int64_t alarm_id; std::string code; std::string message; };
 struct AlarmCleared { std::int64_t alarm_id; std::string code; };
 struct CycleEvent { std::string from_state, to_state, detail; };  // for history and telemetry
 using Action = std::variant<SendPulse, SendStop, AlarmRaised, AlarmCleared, CycleEvent>;
 using Actions = std::vector<Action>;
 
-// State that must survive a restart (daily totals, lockouts, open alarms,
-// the next ids). The app stores it in SQLite and passes it back at start.
-struct PersistentState;   // defined by the owner; serialisable to/from JSON
-struct ControllerConfig;  // defined by the owner; parsed from the daemon config
-struct Status;            // defined by the owner; everything `hydroctl status` shows
+// ---- state that survives a restart ----
+struct DayTotal {
+  std::int64_t ms = 0;
+  double ml = 0;
+};
+struct Alarm {
+  std::int64_t id = 0;
+  std::string code;     // e.g. "sensor_ph", "no_effect_ph_up", "fill_timeout"
+  std::string message;  // why, in words
+  std::int64_t raised_at_ms = 0;  // wall clock
+  bool acked = false;
+  // Latched alarms stay until acknowledged; the others clear themselves when
+  // their condition goes away (acknowledging only silences them).
+  bool latched = false;
+  std::optional<Pump> lockout;  // latched alarm that blocks this pump until acked
+};
+enum class PhDirection : std::uint8_t { none, up, down };
+struct FillRecord {
+  std::int64_t wall_ms = 0;  // when the water pulse was sent
+  std::int64_t ms = 0;
+};
+struct PersistentState {
+  std::optional<std::int64_t> day;  // local day the totals belong to
+  std::array<DayTotal, kPumpCount> today{};
+  std::int64_t last_dose_id = 0;   // every dose id <= this is counted in `today`
+  std::int64_t last_alarm_id = 0;
+  std::vector<Alarm> alarms;       // open alarms, oldest first
+  std::array<int, kPumpCount> no_effect{};  // consecutive doses without effect
+  PhDirection last_ph_direction = PhDirection::none;
+  std::vector<FillRecord> fills;   // water pulses of the last hour
+  bool paused = false;
+  std::optional<Band> band;        // operator's set_band, overrides the config
+};
+nlohmann::json to_json(const PersistentState& s);
+// Throws std::runtime_error naming the bad field.
+PersistentState persistent_state_from_json(const nlohmann::json& j);
+
+// A dose the app recorded as pending (PULSE maybe sent) before a crash; passed
+// to on_start so it is counted if the persisted totals do not include it yet.
+struct PendingDose {
+  std::int64_t dose_id = 0;
+  Pump pump = Pump::ph_up;
+  int pulse_ms = 0;
+  double volume_ml = 0;
+  std::int64_t wall_ms = 0;  // when it was recorded
+};
+
+// ---- status ----
+enum class CycleState : std::uint8_t {
+  starting, idle, measuring, dosing, mixing, filling, paused, link_down, sensor_fault, lockout
+};
+const char* to_string(CycleState s);
+
+struct PumpStatus {
+  bool on = false;
+  int remaining_ms = 0;
+  bool locked_out = false;
+  DayTotal today;
+  std::int64_t max_day_ms = 0;
+};
+struct SensorStatus {
+  std::optional<double> value;  // filtered, nullopt when unknown or faulty
+  std::string fault;            // "none", "na", "range", "spike", "stuck", "stale"
+  std::string detail;
+};
+struct Status {
+  std::optional<double> ph, tds_ppm, temperature_c, volume_l;
+  std::optional<double> readings_age_s;
+  std::optional<double> ph_v, tds_v;  // last probe volts, for calibration
+  std::array<PumpStatus, kPumpCount> pumps{};
+  CycleState cycle_state = CycleState::starting;
+  std::string cycle_detail;
+  std::optional<double> next_step_in_s;
+  bool paused = false;
+  Band band;
+  std::string band_source;  // "config" or "operator"
+  std::array<SensorStatus, 4> sensors{};  // ph, tds, temperature, volume
+  std::vector<Alarm> alarms;
+  bool alarm_active = false;  // an open alarm nobody has acknowledged yet
+};
+// The State JSON fields owned by CORE (APP adds "link").
+nlohmann::json to_json(const Status& s);
+std::string iso8601_utc(std::int64_t wall_ms);  // "2024-05-01T12:00:00.250Z"
 
 class Controller {
  public:
+  Controller(ControllerConfig config, FisFunction fis, PersistentState state = {});
+
   // Events in. Each returns what to do now.
-  Actions on_start(const Now&);
+  Actions on_start(const Now&, const std::vector<PendingDose>& pending = {});
   Actions on_sample(const Now&, const RawSample&);
   Actions on_link(const Now&, bool up);
   Actions on_pulse_accepted(const Now&, std::int64_t dose_id);
+  // Only for a definitive refusal (ERR/NAK reply: nothing ran); the dose is
+  // refunded. A timeout is not a rejection: report the link instead.
   Actions on_pulse_rejected(const Now&, std::int64_t dose_id, const std::string& reason);
   Actions on_pulse_done(const Now&, Pump, int pulse_ms);
   Actions on_tick(const Now&);  // app calls this at least every 100 ms
@@ -76,6 +165,85 @@ class Controller {
   CommandResult pause(const Now&);
   CommandResult resume(const Now&);
   CommandResult ack_alarm(const Now&, std::int64_t alarm_id);
+  struct BandChange {
+    std::optional<double> ph_min, ph_max, tds_min_ppm, tds_max_ppm;
+  };
+  CommandResult set_band(const Now&, const BandChange&);
+
+  // Config reload: totals, alarms and lockouts are kept; a cycle in progress
+  // is finished under the new limits; sensor filters restart.
+  Actions reconfigure(const Now&, ControllerConfig config);
+
+  [[nodiscard]] Status status(const Now&) const;
+  [[nodiscard]] const PersistentState& persistent() const { return ps_; }
+  // Increments whenever persistent() changes; store it when it moved.
+  [[nodiscard]] std::uint64_t persistent_revision() const { return revision_; }
+  [[nodiscard]] CycleState state() const { return state_; }
+
+ private:
+  struct Planned { Pump pump; int pulse_ms; std::string reason; };
+  struct Inflight {
+    std::int64_t dose_id;
+    Pump pump;
+    int pulse_ms;
+    MonoMs sent_ms;
+    std::optional<MonoMs> accepted_ms;
+    bool manual;
+    double volume_ml;
+  };
+  struct Effect { double ph_before = 0, tds_before = 0; std::array<bool, kPumpCount> dosed{}; };
+  struct Fill { double start_l = 0; std::int64_t pumped_ms = 0; MonoMs measure_since = 0; };
+
+  void advance(const Now&, Actions&);
+  bool step(const Now&, Actions&);
+  bool step_measuring(const Now&, Actions&);
+  bool step_dosing(const Now&, Actions&);
+  bool step_filling(const Now&, Actions&);
+  bool step_waiting(const Now&, Actions&);
+  void enter(const Now&, Actions&, CycleState to, std::string detail,
+             std::optional<MonoMs> deadline = std::nullopt);
+  void abort_cycle();
+  void evaluate_effect(const Now&, Actions&, std::optional<double> ph, std::optional<double> tds);
+  void plan(Pump, double fis_ms, const std::string& why, std::vector<std::string>& notes,
+            bool& blocked);
+  bool fill_needed() const;
+  void finish_fill(const Now&, Actions&, std::string detail);
+  void send_pulse(const Now&, Actions&, Pump, int pulse_ms, std::string reason, bool manual);
+  void roll_day(const Now&);
+  void update_condition_alarms(const Now&, Actions&);
+  void raise(const Now&, Actions&, const std::string& code, std::string message,
+             bool latched = false, std::optional<Pump> lockout = std::nullopt);
+  void clear(Actions&, const std::string& code);
+  bool locked(Pump) const;
+  bool decision_sensor_ok(Pump) const;
+  std::int64_t day_remaining_ms(Pump) const;
+  std::int64_t fill_ms_last_hour(const Now&) const;
+  std::optional<std::string> manual_check(Pump, int pulse_ms) const;
+  double temperature_for_compensation() const;
+  const Band& band() const { return ps_.band ? *ps_.band : cfg_.control.band; }
+  void touch() { ++revision_; }
+
+  ControllerConfig cfg_;
+  FisFunction fis_;
+  PersistentState ps_;
+  std::uint64_t revision_ = 0;
+
+  SensorChannel ph_, tds_, temp_, vol_;
+  std::optional<MonoMs> last_sample_ms_;
+  std::optional<double> ph_v_, tds_v_;
+  MonoMs samples_expected_since_ = 0;  // start or link up: staleness counts from here
+
+  bool started_ = false;
+  bool link_up_ = false;
+  MonoMs link_down_since_ = 0;
+  CycleState state_ = CycleState::starting;
+  std::string detail_;
+  MonoMs state_since_ = 0;
+  std::optional<MonoMs> deadline_;
+  std::vector<Planned> queue_;
+  std::optional<Inflight> inflight_;
+  std::optional<Effect> effect_;
+  std::optional<Fill> fill_;
 };
 
 }  // namespace hydro::core

@@ -1,0 +1,103 @@
+#pragma once
+// The controller's configuration: root keys `sensors`, `control`, `dosing` and
+// `level` of hydrod's config file. Every key has a documented default
+// (docs/control.md); parse_controller_config validates ranges and cross-field
+// consistency and reports every problem with its JSON path.
+#include <array>
+#include <cstdint>
+
+#include "hydro/common/config_reader.hpp"
+#include "hydro/core/sensors.hpp"
+
+namespace hydro::core {
+
+enum class Pump : std::uint8_t { ph_up = 0, ph_down = 1, ab_mix = 2, water = 3 };
+inline constexpr int kPumpCount = 4;
+inline constexpr std::array<Pump, kPumpCount> kPumps{Pump::ph_up, Pump::ph_down, Pump::ab_mix,
+                                                     Pump::water};
+const char* to_string(Pump p);  // "ph_up", ...
+std::optional<Pump> pump_from_string(std::string_view s);
+inline constexpr std::size_t index(Pump p) { return static_cast<std::size_t>(p); }
+
+// The firmware's compiled per-pulse maxima (PROTOCOL.md, HELLO max_*): a PULSE
+// above them is rejected, so no configured cap may exceed them.
+inline constexpr std::array<int, kPumpCount> kFirmwareMaxMs{3000, 3000, 8000, 120000};
+
+struct SensorsConfig {
+  double vref_v = 5.0;
+  double stale_s = 10;
+  FilterConfig filter;
+  PhConversion ph;
+  Plausibility ph_limits{1.0, 13.0, 1.0, 0.001, 1800};
+  double tds_k = 1.0;
+  Plausibility tds_limits{0.0, 3000.0, 300.0, 0.5, 1800};
+  TemperatureSensor temperature_sensor = TemperatureSensor::lm35;
+  double fixed_temperature_c = 25.0;  // used when the sensor is `fixed`, NA or faulty
+  Plausibility temperature_limits{0.0, 50.0, 5.0, 0.0, 0};
+  SoundSpeed sound_speed = SoundSpeed::fixed;
+  double us_per_cm = 58.0;
+  Plausibility volume_limits{0.0, 27.5, 3.0, 0.0, 0};  // max defaults to 1.1 x capacity
+};
+
+struct Band {
+  double ph_min = 5.5, ph_max = 6.5;              // paper: kale, pH 5.5-6.5
+  double tds_min_ppm = 1050, tds_max_ppm = 1400;  // paper: TDS 1050-1400 ppm
+};
+
+struct ControlConfig {
+  Band band;
+  double mix_s = 60;       // wait after a dose before measuring again (paper: 60 s)
+  double recheck_s = 60;   // wait between measurements when nothing was dosed
+  int settle_samples = 5;  // fresh samples that must agree before a decision
+  double settle_ph = 0.1;
+  double settle_tds_ppm = 30;
+  double settle_volume_l = 0.3;
+  double measure_timeout_s = 300;  // unsettled this long -> alarm
+  double link_alarm_s = 10;        // link down this long -> alarm
+};
+
+struct PumpConfig {
+  double ml_per_s = 55;    // paper: 12 V diaphragm pumps, 3.3 L/min
+  int min_pulse_ms = 50;   // shorter doses are skipped (the pump barely starts)
+  int max_dose_ms = 2000;  // per-dose cap (ms; a max_dose_ml key lowers it)
+  std::int64_t max_day_ms = 20000;  // per local day (a max_day_ml key lowers it)
+};
+
+struct DosingConfig {
+  std::array<PumpConfig, kPumpCount> pumps{
+      PumpConfig{55, 50, 2000, 20000}, PumpConfig{55, 50, 2000, 20000},
+      PumpConfig{55, 50, 5000, 60000}, PumpConfig{100, 500, 30000, 1800000}};
+  double reversal_margin_ph = 0.3;
+  int no_effect_doses = 3;
+  double no_effect_ph = 0.05;
+  double no_effect_tds_ppm = 20;
+  int done_grace_ms = 3000;  // DONE this late -> assume the firmware finished the pulse
+};
+
+struct LevelConfig {
+  bool enabled = true;
+  Reservoir reservoir;
+  double low_l = 19, target_l = 20, high_l = 24;  // paper: 20 L with 1 L tolerance
+  double max_fill_s = 300;           // pumping per fill attempt
+  double max_fill_per_hour_s = 600;  // pumping in any sliding hour
+  double no_rise_s = 60;             // after this much pumping the volume must have...
+  double min_rise_l = 0.3;           // ...risen by at least this
+  double mix_after_fill_s = 60;
+};
+
+struct ControllerConfig {
+  SensorsConfig sensors;
+  ControlConfig control;
+  DosingConfig dosing;
+  LevelConfig level;
+};
+
+// Reads root keys sensors, control, dosing and level (each optional). Does not
+// call root.finish(): the other root keys belong to other components.
+ControllerConfig parse_controller_config(hydro::config::ObjectReader& root,
+                                         hydro::config::Issues& issues);
+
+// Validates an operator's band change the same way as the config.
+std::optional<std::string> validate_band(const Band& b);
+
+}  // namespace hydro::core

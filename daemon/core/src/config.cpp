@@ -1,0 +1,242 @@
+#include "hydro/core/config.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace hydro::core {
+
+using hydro::config::Issues;
+using hydro::config::ObjectReader;
+
+namespace {
+
+std::string fmt(double v) {
+  std::ostringstream ss;
+  ss << v;
+  return ss.str();
+}
+
+// min<unit>, max<unit>, spike<unit>, stuck_band<unit>, stuck_s of one channel.
+Plausibility read_limits(ObjectReader& r, const std::string& unit, const Plausibility& d,
+                         double lo, double hi) {
+  Plausibility p;
+  p.min = r.number("min" + unit, d.min, lo, hi);
+  p.max = r.number("max" + unit, d.max, lo, hi);
+  p.spike = r.number("spike" + unit, d.spike, 0, hi - lo);
+  p.stuck_s = r.number("stuck_s", d.stuck_s, 0, 7 * 86400);
+  p.stuck_band = r.number("stuck_band" + unit, d.stuck_band, 0, hi - lo);
+  if (p.min >= p.max) r.error("max" + unit, "must be greater than min" + unit + " (" + fmt(p.min) + ")");
+  if (p.spike <= 0) r.error("spike" + unit, "must be greater than 0");
+  return p;
+}
+
+void read_ph(ObjectReader r, Issues& issues, SensorsConfig& s) {
+  s.ph.slope_ph_per_v = r.number("slope_ph_per_v", s.ph.slope_ph_per_v, -20, 20);
+  s.ph.offset_ph = r.number("offset_ph", s.ph.offset_ph, -14, 14);
+  if (const auto* arr = r.array("calibration")) {
+    const auto path = r.child_path("calibration");
+    for (std::size_t i = 0; i < arr->size(); ++i) {
+      ObjectReader p(&(*arr)[i], hydro::config::index(path, i), issues);
+      PhCalPoint pt;
+      pt.volts = p.required_number("volts", 0, 5.5);
+      pt.ph = p.required_number("ph", 0, 14);
+      p.finish();
+      if (!s.ph.points.empty() && pt.volts <= s.ph.points.back().volts)
+        issues.error(hydro::config::index(path, i), "volts must increase from point to point");
+      s.ph.points.push_back(pt);
+    }
+    if (s.ph.points.size() != 2 && s.ph.points.size() != 3)
+      issues.error(path, "must have 2 or 3 points, got " + std::to_string(s.ph.points.size()));
+    if (s.ph.points.size() >= 2 && s.ph.points.front().ph == s.ph.points.back().ph)
+      issues.error(path, "points must have different ph");
+  }
+  s.ph_limits = read_limits(r, "_ph", s.ph_limits, 0, 14);
+  r.finish();
+}
+
+SensorsConfig read_sensors(ObjectReader r, Issues& issues) {
+  SensorsConfig s;
+  s.vref_v = r.number("vref_v", s.vref_v, 1.0, 5.5);
+  s.stale_s = r.number("stale_s", s.stale_s, 1, 3600);
+  s.filter.window = static_cast<int>(r.integer("window", s.filter.window, 1, 15));
+  s.filter.fault_after = static_cast<int>(r.integer("fault_after", s.filter.fault_after, 1, 100));
+  s.filter.clear_after = static_cast<int>(r.integer("clear_after", s.filter.clear_after, 1, 100));
+  read_ph(r.object("ph"), issues, s);
+  {
+    auto t = r.object("tds");
+    s.tds_k = t.number("k", s.tds_k, 0.1, 10);
+    s.tds_limits = read_limits(t, "_ppm", s.tds_limits, 0, 5000);
+    t.finish();
+  }
+  {
+    auto t = r.object("temperature");
+    const auto src = t.choice("sensor", "lm35", {"lm35", "tmp36", "fixed"});
+    s.temperature_sensor = src == "tmp36"   ? TemperatureSensor::tmp36
+                           : src == "fixed" ? TemperatureSensor::fixed
+                                            : TemperatureSensor::lm35;
+    s.fixed_temperature_c = t.number("fixed_c", s.fixed_temperature_c, 0, 50);
+    s.temperature_limits = read_limits(t, "_c", s.temperature_limits, -10, 60);
+    t.finish();
+  }
+  {
+    auto t = r.object("sonar");
+    s.sound_speed = t.choice("sound_speed", "fixed", {"fixed", "temperature"}) == "temperature"
+                        ? SoundSpeed::temperature
+                        : SoundSpeed::fixed;
+    s.us_per_cm = t.number("us_per_cm", s.us_per_cm, 50, 65);
+    s.volume_limits.spike = t.number("spike_l", s.volume_limits.spike, 0.01, 1000);
+    s.volume_limits.stuck_s = t.number("stuck_s", s.volume_limits.stuck_s, 0, 7 * 86400);
+    s.volume_limits.stuck_band = t.number("stuck_band_l", s.volume_limits.stuck_band, 0, 1000);
+    t.finish();
+  }
+  r.finish();
+  return s;
+}
+
+ControlConfig read_control(ObjectReader r) {
+  ControlConfig c;
+  c.band.ph_min = r.number("ph_min", c.band.ph_min, 0, 14);
+  c.band.ph_max = r.number("ph_max", c.band.ph_max, 0, 14);
+  c.band.tds_min_ppm = r.number("tds_min_ppm", c.band.tds_min_ppm, 0, 5000);
+  c.band.tds_max_ppm = r.number("tds_max_ppm", c.band.tds_max_ppm, 0, 5000);
+  if (auto err = validate_band(c.band)) r.error("ph_min", *err);
+  c.mix_s = r.number("mix_s", c.mix_s, 1, 3600);
+  c.recheck_s = r.number("recheck_s", c.recheck_s, 1, 86400);
+  c.settle_samples = static_cast<int>(r.integer("settle_samples", c.settle_samples, 1, 15));
+  c.settle_ph = r.number("settle_ph", c.settle_ph, 0.001, 5);
+  c.settle_tds_ppm = r.number("settle_tds_ppm", c.settle_tds_ppm, 0.1, 1000);
+  c.settle_volume_l = r.number("settle_volume_l", c.settle_volume_l, 0.01, 100);
+  c.measure_timeout_s = r.number("measure_timeout_s", c.measure_timeout_s, 10, 86400);
+  c.link_alarm_s = r.number("link_alarm_s", c.link_alarm_s, 0, 3600);
+  r.finish();
+  return c;
+}
+
+void read_pump(ObjectReader r, Pump pump, PumpConfig& p) {
+  const int fw_max = kFirmwareMaxMs[index(pump)];
+  p.ml_per_s = r.number("ml_per_s", p.ml_per_s, 0.01, 10000);
+  p.min_pulse_ms = static_cast<int>(r.integer("min_pulse_ms", p.min_pulse_ms, 1, fw_max));
+  p.max_dose_ms = static_cast<int>(r.integer("max_dose_ms", p.max_dose_ms, 1, 1000000));
+  p.max_day_ms = r.integer("max_day_ms", p.max_day_ms, 0, 86400000);
+  if (p.max_dose_ms > fw_max)
+    r.error("max_dose_ms", "must not exceed the firmware's maximum pulse for " +
+                               std::string(to_string(pump)) + " (" + std::to_string(fw_max) +
+                               " ms), got " + std::to_string(p.max_dose_ms));
+  // A cap in mL lowers the cap in ms: whichever is stricter wins.
+  if (auto ml = r.optional_number("max_dose_ml", 0.01, 1e6))
+    p.max_dose_ms = std::min(p.max_dose_ms, static_cast<int>(*ml / p.ml_per_s * 1000.0));
+  if (auto ml = r.optional_number("max_day_ml", 0, 1e9))
+    p.max_day_ms = std::min(p.max_day_ms, static_cast<std::int64_t>(*ml / p.ml_per_s * 1000.0));
+  if (p.min_pulse_ms > p.max_dose_ms)
+    r.error("min_pulse_ms", "must not exceed the per-dose cap (" + std::to_string(p.max_dose_ms) +
+                                " ms)");
+  r.finish();
+}
+
+DosingConfig read_dosing(ObjectReader r) {
+  DosingConfig d;
+  {
+    auto pumps = r.object("pumps");
+    for (Pump p : kPumps) read_pump(pumps.object(to_string(p)), p, d.pumps[index(p)]);
+    pumps.finish();
+  }
+  d.reversal_margin_ph = r.number("reversal_margin_ph", d.reversal_margin_ph, 0, 7);
+  d.no_effect_doses = static_cast<int>(r.integer("no_effect_doses", d.no_effect_doses, 1, 100));
+  d.no_effect_ph = r.number("no_effect_ph", d.no_effect_ph, 0, 7);
+  d.no_effect_tds_ppm = r.number("no_effect_tds_ppm", d.no_effect_tds_ppm, 0, 5000);
+  d.done_grace_ms = static_cast<int>(r.integer("done_grace_ms", d.done_grace_ms, 100, 600000));
+  r.finish();
+  return d;
+}
+
+Reservoir read_reservoir(ObjectReader r, Issues& issues) {
+  Reservoir v;
+  const auto shape = r.choice("shape", "rectangular", {"rectangular", "cylindrical", "table"});
+  v.shape = shape == "cylindrical" ? ReservoirShape::cylindrical
+            : shape == "table"     ? ReservoirShape::table
+                                   : ReservoirShape::rectangular;
+  v.capacity_l = r.number("capacity_l", v.capacity_l, 0.1, 100000);
+  const bool table = v.shape == ReservoirShape::table;
+  const bool cyl = v.shape == ReservoirShape::cylindrical;
+  // Keys of another shape are a mistake (a grower editing the wrong one).
+  for (const char* key : {"length_cm", "width_cm"})
+    if ((table || cyl) && r.has(key)) r.error(key, "is only used by shape rectangular");
+  if (!cyl && r.has("diameter_cm")) r.error("diameter_cm", "is only used by shape cylindrical");
+  if (table && r.has("sensor_height_cm")) r.error("sensor_height_cm", "is not used by shape table");
+  if (!table && r.has("table")) r.error("table", "is only used by shape table");
+  v.length_cm = r.number("length_cm", v.length_cm, 1, 10000);
+  v.width_cm = r.number("width_cm", v.width_cm, 1, 10000);
+  v.diameter_cm = r.number("diameter_cm", v.diameter_cm, 1, 10000);
+  v.sensor_height_cm = r.number("sensor_height_cm", v.sensor_height_cm, 1, 1000);
+  if (const auto* arr = r.array("table", table)) {
+    const auto path = r.child_path("table");
+    for (std::size_t i = 0; i < arr->size(); ++i) {
+      ObjectReader p(&(*arr)[i], hydro::config::index(path, i), issues);
+      VolumePoint pt;
+      pt.distance_cm = p.required_number("distance_cm", 0, 1000);
+      pt.volume_l = p.required_number("volume_l", 0, 100000);
+      p.finish();
+      if (!v.table.empty() && (pt.distance_cm <= v.table.back().distance_cm ||
+                               pt.volume_l >= v.table.back().volume_l))
+        issues.error(hydro::config::index(path, i),
+                     "distance_cm must increase and volume_l decrease from point to point");
+      v.table.push_back(pt);
+    }
+    if (table && v.table.size() < 2) issues.error(path, "needs at least 2 points");
+  }
+  if (!table) {
+    const double full = volume_l_from_distance(v, 0.0);
+    if (full < v.capacity_l)
+      r.error("capacity_l", "is more than the geometry holds below the sensor (" + fmt(full) + " L)");
+  }
+  r.finish();
+  return v;
+}
+
+LevelConfig read_level(ObjectReader r, Issues& issues) {
+  LevelConfig l;
+  l.enabled = r.boolean("enabled", l.enabled);
+  l.reservoir = read_reservoir(r.object("reservoir"), issues);
+  l.low_l = r.number("low_l", l.low_l, 0, 100000);
+  l.target_l = r.number("target_l", l.target_l, 0, 100000);
+  l.high_l = r.number("high_l", l.high_l, 0, 100000);
+  if (!(l.low_l < l.target_l)) r.error("low_l", "must be below target_l (" + fmt(l.target_l) + " L)");
+  if (!(l.target_l < l.high_l)) r.error("high_l", "must be above target_l (" + fmt(l.target_l) + " L)");
+  if (!(l.high_l <= l.reservoir.capacity_l))
+    r.error("high_l", "must not exceed reservoir.capacity_l (" + fmt(l.reservoir.capacity_l) + " L)");
+  l.max_fill_s = r.number("max_fill_s", l.max_fill_s, 1, 86400);
+  l.max_fill_per_hour_s = r.number("max_fill_per_hour_s", l.max_fill_per_hour_s, 1, 3600);
+  l.no_rise_s = r.number("no_rise_s", l.no_rise_s, 1, 86400);
+  l.min_rise_l = r.number("min_rise_l", l.min_rise_l, 0, 100000);
+  l.mix_after_fill_s = r.number("mix_after_fill_s", l.mix_after_fill_s, 0, 3600);
+  if (l.max_fill_s > l.max_fill_per_hour_s)
+    r.error("max_fill_s", "must not exceed max_fill_per_hour_s (" + fmt(l.max_fill_per_hour_s) + " s)");
+  r.finish();
+  return l;
+}
+
+}  // namespace
+
+std::optional<std::string> validate_band(const Band& b) {
+  if (!(b.ph_min >= 0 && b.ph_max <= 14 && b.ph_max - b.ph_min >= 0.2))
+    return "pH band must lie within 0..14 with ph_max at least 0.2 above ph_min, got " +
+           fmt(b.ph_min) + ".." + fmt(b.ph_max);
+  if (!(b.tds_min_ppm >= 0 && b.tds_max_ppm <= 5000 && b.tds_max_ppm - b.tds_min_ppm >= 10))
+    return "TDS band must lie within 0..5000 ppm with tds_max_ppm at least 10 above tds_min_ppm, got " +
+           fmt(b.tds_min_ppm) + ".." + fmt(b.tds_max_ppm);
+  return std::nullopt;
+}
+
+ControllerConfig parse_controller_config(ObjectReader& root, Issues& issues) {
+  ControllerConfig c;
+  c.sensors = read_sensors(root.object("sensors"), issues);
+  c.control = read_control(root.object("control"));
+  c.dosing = read_dosing(root.object("dosing"));
+  c.level = read_level(root.object("level"), issues);
+  // Volume plausibility follows the reservoir: more than it holds is a bad echo.
+  c.sensors.volume_limits.min = 0.0;
+  c.sensors.volume_limits.max = c.level.reservoir.capacity_l * 1.1;
+  return c;
+}
+
+}  // namespace hydro::core

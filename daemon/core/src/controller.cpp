@@ -1,0 +1,818 @@
+#include "hydro/core/controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace hydro::core {
+
+namespace {
+
+std::string fixed(double v, int decimals) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
+  return buf;
+}
+std::string num(double v) { return fixed(v, v == std::floor(v) ? 0 : 2); }
+
+std::int64_t floor_div(std::int64_t a, std::int64_t b) {
+  return a / b - ((a % b != 0) && ((a < 0) != (b < 0)) ? 1 : 0);
+}
+
+constexpr std::int64_t kHourMs = 3600 * 1000;
+
+std::int64_t seconds_ms(double s) { return static_cast<std::int64_t>(std::llround(s * 1000.0)); }
+
+// The firmware flags an input within 2 counts of a rail as NA; the same rule
+// here keeps a firmware without that check from feeding rail values.
+std::optional<double> volts_of(std::optional<int> adc, double vref_v) {
+  if (!adc || *adc <= 2 || *adc >= 1021) return std::nullopt;
+  return adc_to_volts(*adc, vref_v);
+}
+
+}  // namespace
+
+const char* to_string(Pump p) {
+  switch (p) {
+    case Pump::ph_up: return "ph_up";
+    case Pump::ph_down: return "ph_down";
+    case Pump::ab_mix: return "ab_mix";
+    case Pump::water: return "water";
+  }
+  return "?";
+}
+
+std::optional<Pump> pump_from_string(std::string_view s) {
+  for (Pump p : kPumps)
+    if (s == to_string(p)) return p;
+  return std::nullopt;
+}
+
+const char* to_string(CycleState s) {
+  switch (s) {
+    case CycleState::starting: return "starting";
+    case CycleState::idle: return "idle";
+    case CycleState::measuring: return "measuring";
+    case CycleState::dosing: return "dosing";
+    case CycleState::mixing: return "mixing";
+    case CycleState::filling: return "filling";
+    case CycleState::paused: return "paused";
+    case CycleState::link_down: return "link_down";
+    case CycleState::sensor_fault: return "sensor_fault";
+    case CycleState::lockout: return "lockout";
+  }
+  return "?";
+}
+
+std::int64_t local_day(const Now& now) {
+  return floor_div(floor_div(now.wall_ms, 1000) + now.utc_offset_s, 86400);
+}
+
+Controller::Controller(ControllerConfig config, FisFunction fis, PersistentState state)
+    : cfg_(std::move(config)),
+      fis_(std::move(fis)),
+      ps_(std::move(state)),
+      ph_(cfg_.sensors.ph_limits, cfg_.sensors.filter, "pH"),
+      tds_(cfg_.sensors.tds_limits, cfg_.sensors.filter, "ppm"),
+      temp_(cfg_.sensors.temperature_limits, cfg_.sensors.filter, "°C"),
+      vol_(cfg_.sensors.volume_limits, cfg_.sensors.filter, "L") {}
+
+// ---------------------------------------------------------------- events
+
+Actions Controller::on_start(const Now& now, const std::vector<PendingDose>& pending) {
+  Actions out;
+  started_ = true;
+  roll_day(now);
+  for (const auto& d : pending) {
+    // Ids at or below last_dose_id were counted before they were sent.
+    if (d.dose_id <= ps_.last_dose_id) continue;
+    ps_.last_dose_id = d.dose_id;
+    if (local_day(Now{0, d.wall_ms, now.utc_offset_s}) == ps_.day) {
+      ps_.today[index(d.pump)].ms += d.pulse_ms;
+      ps_.today[index(d.pump)].ml += d.volume_ml;
+    }
+    if (d.pump == Pump::water) ps_.fills.push_back({d.wall_ms, d.pulse_ms});
+    touch();
+  }
+  samples_expected_since_ = now.mono_ms;
+  link_down_since_ = now.mono_ms;
+  advance(now, out);
+  return out;
+}
+
+Actions Controller::on_sample(const Now& now, const RawSample& raw) {
+  Actions out;
+  const auto& s = cfg_.sensors;
+  last_sample_ms_ = now.mono_ms;
+  // Temperature first: TDS compensation and the speed of sound use it.
+  if (s.temperature_sensor != TemperatureSensor::fixed) {
+    const auto v = volts_of(raw.temp_adc, s.vref_v);
+    temp_.add(now.mono_ms, v ? std::optional(temperature_c_from_volts(s.temperature_sensor, *v))
+                             : std::nullopt);
+  }
+  const double t = temperature_for_compensation();
+  ph_v_ = volts_of(raw.ph_adc, s.vref_v);
+  ph_.add(now.mono_ms, ph_v_ ? std::optional(ph_from_volts(s.ph, *ph_v_)) : std::nullopt);
+  tds_v_ = volts_of(raw.tds_adc, s.vref_v);
+  tds_.add(now.mono_ms,
+           tds_v_ ? std::optional(tds_ppm_from_volts(*tds_v_, t, s.tds_k)) : std::nullopt);
+  if (cfg_.level.enabled) {
+    std::optional<double> volume;
+    if (raw.echo_us && *raw.echo_us > 0)
+      volume = volume_l_from_distance(
+          cfg_.level.reservoir, distance_cm_from_echo(*raw.echo_us, s.sound_speed, s.us_per_cm, t));
+    vol_.add(now.mono_ms, volume);
+    // Stop a fill chunk early rather than overflow: the chunk length is only an estimate.
+    const auto v = vol_.value();
+    if (state_ == CycleState::filling && inflight_ && inflight_->pump == Pump::water && v &&
+        *v >= cfg_.level.target_l) {
+      out.push_back(SendStop{"fill: target " + num(cfg_.level.target_l) + " L reached"});
+      inflight_.reset();
+      fill_->measure_since = now.mono_ms;
+    }
+  }
+  advance(now, out);
+  return out;
+}
+
+Actions Controller::on_link(const Now& now, bool up) {
+  Actions out;
+  if (up != link_up_) {
+    link_up_ = up;
+    if (up)
+      samples_expected_since_ = now.mono_ms;
+    else
+      link_down_since_ = now.mono_ms;
+  }
+  advance(now, out);
+  return out;
+}
+
+Actions Controller::on_pulse_accepted(const Now& now, std::int64_t dose_id) {
+  Actions out;
+  if (inflight_ && inflight_->dose_id == dose_id) inflight_->accepted_ms = now.mono_ms;
+  advance(now, out);
+  return out;
+}
+
+Actions Controller::on_pulse_rejected(const Now& now, std::int64_t dose_id,
+                                      const std::string& reason) {
+  Actions out;
+  if (inflight_ && inflight_->dose_id == dose_id) {
+    const Inflight f = *inflight_;
+    inflight_.reset();
+    auto& total = ps_.today[index(f.pump)];
+    total.ms = std::max<std::int64_t>(0, total.ms - f.pulse_ms);
+    total.ml = std::max(0.0, total.ml - f.volume_ml);
+    if (f.pump == Pump::water) {
+      if (!ps_.fills.empty()) ps_.fills.pop_back();
+      if (fill_) fill_->pumped_ms -= f.pulse_ms;
+    }
+    if (effect_) effect_->dosed[index(f.pump)] = false;
+    touch();
+    // A refusal means the plan and the firmware disagree (caps, interlock):
+    // stop this cycle's remaining doses and tell the grower.
+    queue_.clear();
+    raise(now, out, "pulse_rejected",
+          std::string("firmware refused PULSE ") + to_string(f.pump) + " " +
+              std::to_string(f.pulse_ms) + " ms: " + reason,
+          true);
+    if (state_ == CycleState::filling) finish_fill(now, out, "water pulse refused: " + reason);
+  }
+  advance(now, out);
+  return out;
+}
+
+Actions Controller::on_pulse_done(const Now& now, Pump pump, int /*pulse_ms*/) {
+  Actions out;
+  if (inflight_ && inflight_->pump == pump) {
+    inflight_.reset();
+    if (fill_ && pump == Pump::water) fill_->measure_since = now.mono_ms;
+  }
+  advance(now, out);
+  return out;
+}
+
+Actions Controller::on_tick(const Now& now) {
+  Actions out;
+  if (started_ && link_up_) {
+    const MonoMs stale = seconds_ms(cfg_.sensors.stale_s);
+    ph_.check_stale(now.mono_ms, samples_expected_since_, stale);
+    tds_.check_stale(now.mono_ms, samples_expected_since_, stale);
+    if (cfg_.sensors.temperature_sensor != TemperatureSensor::fixed)
+      temp_.check_stale(now.mono_ms, samples_expected_since_, stale);
+    if (cfg_.level.enabled) vol_.check_stale(now.mono_ms, samples_expected_since_, stale);
+  }
+  advance(now, out);
+  return out;
+}
+
+// ---------------------------------------------------------------- commands
+
+std::optional<std::string> Controller::manual_check(Pump pump, int pulse_ms) const {
+  const char* name = to_string(pump);
+  const auto& pc = cfg_.dosing.pumps[index(pump)];
+  if (!started_) return "controller not started";
+  if (!link_up_) return "serial link is down";
+  if (inflight_)
+    return std::string("busy: a ") + to_string(inflight_->pump) + " pulse is in progress";
+  if (state_ == CycleState::filling) return "busy: the reservoir is being filled";
+  for (const auto& a : ps_.alarms)
+    if (a.lockout == pump)
+      return std::string(name) + " is locked out by alarm " + std::to_string(a.id) + " (" +
+             a.code + "); acknowledge it first";
+  if (pulse_ms < pc.min_pulse_ms)
+    return std::to_string(pulse_ms) + " ms is below the minimum pulse of " +
+           std::to_string(pc.min_pulse_ms) + " ms for " + name;
+  if (pulse_ms > pc.max_dose_ms)
+    return std::to_string(pulse_ms) + " ms exceeds the per-dose cap of " +
+           std::to_string(pc.max_dose_ms) + " ms for " + name;
+  if (pulse_ms > day_remaining_ms(pump))
+    return std::to_string(pulse_ms) + " ms exceeds what is left of today's cap for " + name +
+           " (" + std::to_string(day_remaining_ms(pump)) + " ms)";
+  return std::nullopt;
+}
+
+Controller::CommandResult Controller::manual_dose(const Now& now, Pump pump, int pulse_ms) {
+  roll_day(now);
+  if (auto err = manual_check(pump, pulse_ms)) return {false, *err, {}};
+  Actions out;
+  send_pulse(now, out, pump, pulse_ms, "manual", true);
+  // A manual dose spoils the effect check of the automatic dose before it.
+  effect_.reset();
+  advance(now, out);
+  return {true, {}, std::move(out)};
+}
+
+Controller::CommandResult Controller::manual_dose_ml(const Now& now, Pump pump, double volume_ml) {
+  if (!std::isfinite(volume_ml) || volume_ml <= 0)
+    return {false, "volume must be a positive number of mL", {}};
+  const double ms = volume_ml / cfg_.dosing.pumps[index(pump)].ml_per_s * 1000.0;
+  if (ms > 1e9) return {false, "volume is far beyond any cap", {}};
+  return manual_dose(now, pump, static_cast<int>(std::lround(ms)));
+}
+
+Controller::CommandResult Controller::pause(const Now& now) {
+  Actions out;
+  if (!ps_.paused) {
+    ps_.paused = true;
+    touch();
+    if (inflight_) out.push_back(SendStop{"paused by operator"});
+  }
+  advance(now, out);
+  return {true, {}, std::move(out)};
+}
+
+Controller::CommandResult Controller::resume(const Now& now) {
+  Actions out;
+  if (ps_.paused) {
+    ps_.paused = false;
+    touch();
+  }
+  advance(now, out);
+  return {true, {}, std::move(out)};
+}
+
+Controller::CommandResult Controller::ack_alarm(const Now& now, std::int64_t alarm_id) {
+  auto it = std::find_if(ps_.alarms.begin(), ps_.alarms.end(),
+                         [&](const Alarm& a) { return a.id == alarm_id; });
+  if (it == ps_.alarms.end())
+    return {false, "no open alarm with id " + std::to_string(alarm_id), {}};
+  Actions out;
+  if (it->latched) {
+    if (it->lockout) ps_.no_effect[index(*it->lockout)] = 0;
+    out.push_back(AlarmCleared{it->id, it->code});
+    ps_.alarms.erase(it);
+  } else {
+    it->acked = true;
+  }
+  touch();
+  advance(now, out);
+  return {true, {}, std::move(out)};
+}
+
+Controller::CommandResult Controller::set_band(const Now& now, const BandChange& c) {
+  Band b = band();
+  if (c.ph_min) b.ph_min = *c.ph_min;
+  if (c.ph_max) b.ph_max = *c.ph_max;
+  if (c.tds_min_ppm) b.tds_min_ppm = *c.tds_min_ppm;
+  if (c.tds_max_ppm) b.tds_max_ppm = *c.tds_max_ppm;
+  if (auto err = validate_band(b)) return {false, *err, {}};
+  ps_.band = b;
+  touch();
+  Actions out;
+  out.push_back(CycleEvent{to_string(state_), to_string(state_),
+                           "band set to pH " + num(b.ph_min) + "-" + num(b.ph_max) + ", TDS " +
+                               num(b.tds_min_ppm) + "-" + num(b.tds_max_ppm) + " ppm"});
+  advance(now, out);
+  return {true, {}, std::move(out)};
+}
+
+Actions Controller::reconfigure(const Now& now, ControllerConfig config) {
+  cfg_ = std::move(config);
+  ph_ = SensorChannel(cfg_.sensors.ph_limits, cfg_.sensors.filter, "pH");
+  tds_ = SensorChannel(cfg_.sensors.tds_limits, cfg_.sensors.filter, "ppm");
+  temp_ = SensorChannel(cfg_.sensors.temperature_limits, cfg_.sensors.filter, "°C");
+  vol_ = SensorChannel(cfg_.sensors.volume_limits, cfg_.sensors.filter, "L");
+  samples_expected_since_ = now.mono_ms;
+  Actions out;
+  if (started_) {
+    // A pulse in flight runs to its end (the firmware times it); everything
+    // planned is decided again under the new config.
+    queue_.clear();
+    effect_.reset();
+    fill_.reset();
+    if (state_ != CycleState::link_down && state_ != CycleState::paused)
+      enter(now, out, CycleState::measuring, "config reloaded");
+  }
+  advance(now, out);
+  return out;
+}
+
+// ---------------------------------------------------------------- the cycle
+
+void Controller::advance(const Now& now, Actions& out) {
+  roll_day(now);
+  // Each step makes at most one transition; a handful settle any event.
+  for (int i = 0; i < 8 && step(now, out); ++i) {
+  }
+  update_condition_alarms(now, out);
+}
+
+void Controller::enter(const Now& now, Actions& out, CycleState to, std::string detail,
+                       std::optional<MonoMs> deadline) {
+  out.push_back(CycleEvent{to_string(state_), to_string(to), detail});
+  state_ = to;
+  detail_ = std::move(detail);
+  state_since_ = now.mono_ms;
+  deadline_ = deadline;
+}
+
+void Controller::abort_cycle() {
+  // A pulse in flight is already counted; the firmware times it, and its
+  // failsafe stops every relay when the host goes silent.
+  inflight_.reset();
+  queue_.clear();
+  effect_.reset();
+  fill_.reset();
+}
+
+bool Controller::step(const Now& now, Actions& out) {
+  if (!started_) return false;
+  if (!link_up_) {
+    if (state_ == CycleState::link_down) return false;
+    abort_cycle();
+    enter(now, out, CycleState::link_down, "serial link down: no dosing");
+    return true;
+  }
+  if (ps_.paused) {
+    if (state_ == CycleState::paused) return false;
+    abort_cycle();
+    enter(now, out, CycleState::paused, "paused by operator");
+    return true;
+  }
+  if (inflight_) {
+    const MonoMs due = inflight_->sent_ms + inflight_->pulse_ms + cfg_.dosing.done_grace_ms;
+    if (now.mono_ms < due) return false;
+    out.push_back(CycleEvent{to_string(state_), to_string(state_),
+                             std::string("no DONE for ") + to_string(inflight_->pump) + " " +
+                                 std::to_string(inflight_->pulse_ms) +
+                                 " ms; assuming the firmware finished it"});
+    if (fill_ && inflight_->pump == Pump::water) fill_->measure_since = now.mono_ms;
+    inflight_.reset();
+  }
+  switch (state_) {
+    case CycleState::starting:
+    case CycleState::link_down:
+    case CycleState::paused:
+      enter(now, out, CycleState::measuring,
+            state_ == CycleState::paused ? "resumed" : "link up: waiting for fresh readings");
+      return true;
+    case CycleState::measuring: return step_measuring(now, out);
+    case CycleState::dosing: return step_dosing(now, out);
+    case CycleState::mixing:
+      if (deadline_ && now.mono_ms < *deadline_) return false;
+      enter(now, out, CycleState::measuring, "mixing done");
+      return true;
+    case CycleState::filling: return step_filling(now, out);
+    case CycleState::idle:
+    case CycleState::lockout:
+    case CycleState::sensor_fault: return step_waiting(now, out);
+  }
+  return false;
+}
+
+bool Controller::fill_needed() const {
+  const auto v = vol_.value();
+  const auto& water = cfg_.dosing.pumps[index(Pump::water)];
+  return cfg_.level.enabled && v && *v < cfg_.level.low_l && !locked(Pump::water) &&
+         day_remaining_ms(Pump::water) >= water.min_pulse_ms;
+}
+
+bool Controller::step_waiting(const Now& now, Actions& out) {
+  if (state_ == CycleState::sensor_fault) {
+    if (!ph_.healthy() && !tds_.healthy() && !fill_needed()) return false;
+    enter(now, out, CycleState::measuring, "a sensor is usable again");
+    return true;
+  }
+  // The level is watched between measurements too.
+  if (fill_needed()) {
+    enter(now, out, CycleState::measuring, "volume below the low mark");
+    return true;
+  }
+  if (deadline_ && now.mono_ms < *deadline_) return false;
+  enter(now, out, CycleState::measuring, "recheck");
+  return true;
+}
+
+bool Controller::step_measuring(const Now& now, Actions& out) {
+  const auto& c = cfg_.control;
+  const MonoMs since = state_since_;
+  std::optional<double> ph, tds, vol;
+  bool waiting = false;
+  if (ph_.healthy()) waiting |= !(ph = ph_.settled(since, c.settle_samples, c.settle_ph));
+  if (tds_.healthy()) waiting |= !(tds = tds_.settled(since, c.settle_samples, c.settle_tds_ppm));
+  if (cfg_.level.enabled && vol_.healthy())
+    waiting |= !(vol = vol_.settled(since, c.settle_samples, c.settle_volume_l));
+  if (waiting) return false;
+
+  evaluate_effect(now, out, ph, tds);
+
+  std::vector<std::string> notes;
+  if (vol && *vol < cfg_.level.low_l) {
+    if (fill_needed()) {
+      fill_ = Fill{*vol, 0, now.mono_ms};
+      enter(now, out, CycleState::filling,
+            "volume " + fixed(*vol, 1) + " L below the low mark " + num(cfg_.level.low_l) + " L");
+      return true;
+    }
+    notes.push_back("volume " + fixed(*vol, 1) + " L is low but the water pump is " +
+                    (locked(Pump::water) ? "locked out" : "at its daily cap"));
+  }
+  if (!ph && !tds) {
+    enter(now, out, CycleState::sensor_fault, "pH and TDS sensors faulty: nothing can be decided");
+    return true;
+  }
+
+  // Decide. A faulty input is replaced by its band midpoint so the FIS still
+  // answers for the other one; outputs of the faulty sensor are ignored.
+  const Band& b = band();
+  const double ph_in = ph.value_or((b.ph_min + b.ph_max) / 2);
+  const double tds_in = tds.value_or((b.tds_min_ppm + b.tds_max_ppm) / 2);
+  const FisOutput f = fis_(ph_in, tds_in);
+  auto ms_of = [](double v, bool fired) { return fired && std::isfinite(v) && v > 0 ? v : 0.0; };
+  const std::string why = "fis: ph=" + fixed(ph_in, 2) + " tds=" + fixed(tds_in, 0) + " ppm";
+  bool blocked = false;
+  queue_.clear();
+  if (ph) {
+    if (*ph >= b.ph_min && *ph <= b.ph_max && ps_.last_ph_direction != PhDirection::none) {
+      ps_.last_ph_direction = PhDirection::none;
+      touch();
+    }
+    // The band gates the FIS: pH Up only below it, pH Down only above it, so
+    // both can never be planned in one cycle.
+    double up = *ph < b.ph_min ? ms_of(f.ph_up_ms, f.ph_up_fired) : 0.0;
+    double down = *ph > b.ph_max ? ms_of(f.ph_down_ms, f.ph_down_fired) : 0.0;
+    const double margin = cfg_.dosing.reversal_margin_ph;
+    if (up > 0 && ps_.last_ph_direction == PhDirection::down && *ph > b.ph_min - margin) {
+      notes.push_back("pH Up held back: the last pH dose was pH Down and pH " + fixed(*ph, 2) +
+                      " is within " + num(margin) + " of the band");
+      up = 0;
+    }
+    if (down > 0 && ps_.last_ph_direction == PhDirection::up && *ph < b.ph_max + margin) {
+      notes.push_back("pH Down held back: the last pH dose was pH Up and pH " + fixed(*ph, 2) +
+                      " is within " + num(margin) + " of the band");
+      down = 0;
+    }
+    if (up > 0) plan(Pump::ph_up, up, why, notes, blocked);
+    if (down > 0) plan(Pump::ph_down, down, why, notes, blocked);
+  } else {
+    notes.push_back("pH sensor faulty: no pH dose");
+  }
+  if (tds) {
+    if (*tds < b.tds_min_ppm) {
+      const double ab = ms_of(f.ab_mix_ms, f.ab_mix_fired);
+      if (ab > 0) plan(Pump::ab_mix, ab, why, notes, blocked);
+    }
+  } else {
+    notes.push_back("TDS sensor faulty: no AB mix dose");
+  }
+  std::string detail;
+  for (const auto& n : notes) detail += (detail.empty() ? "" : "; ") + n;
+  if (!queue_.empty()) {
+    effect_ = Effect{ph.value_or(0), tds.value_or(0), {}};
+    enter(now, out, CycleState::dosing, detail.empty() ? why : why + "; " + detail);
+    return true;
+  }
+  const MonoMs next = now.mono_ms + seconds_ms(c.recheck_s);
+  if (blocked)
+    enter(now, out, CycleState::lockout, detail, next);
+  else
+    enter(now, out, CycleState::idle, detail.empty() ? why + ": nothing to dose" : why + "; " + detail,
+          next);
+  return true;
+}
+
+void Controller::plan(Pump pump, double fis_ms, const std::string& why,
+                      std::vector<std::string>& notes, bool& blocked) {
+  const auto& pc = cfg_.dosing.pumps[index(pump)];
+  const std::string name = to_string(pump);
+  if (locked(pump)) {
+    notes.push_back(name + " locked out: acknowledge its alarm to release it");
+    blocked = true;
+    return;
+  }
+  auto ms = static_cast<std::int64_t>(std::llround(std::min(fis_ms, 1e9)));
+  std::string reason = why + " -> " + name + " " + std::to_string(ms) + " ms";
+  // The FIS may ask for more than a pump may give at once; the firmware would
+  // reject a pulse over its compiled maximum, so clamp (never exceed the cap).
+  if (ms > pc.max_dose_ms) {
+    ms = pc.max_dose_ms;
+    reason += ", clamped to the per-dose cap " + std::to_string(ms) + " ms";
+  }
+  const std::int64_t left = day_remaining_ms(pump);
+  if (ms > left) {
+    ms = left;
+    reason += ", limited by the daily cap (" + std::to_string(left) + " ms left)";
+  }
+  if (ms < pc.min_pulse_ms) {
+    notes.push_back(left < pc.min_pulse_ms
+                        ? name + " at its daily cap"
+                        : name + " " + std::to_string(ms) + " ms skipped: below the minimum pulse " +
+                              std::to_string(pc.min_pulse_ms) + " ms");
+    return;
+  }
+  queue_.push_back({pump, static_cast<int>(ms), reason});
+}
+
+bool Controller::step_dosing(const Now& now, Actions& out) {
+  while (!queue_.empty()) {
+    const Planned p = queue_.front();
+    queue_.erase(queue_.begin());
+    const auto& pc = cfg_.dosing.pumps[index(p.pump)];
+    // Re-checked per pulse: a sensor may fail, a lockout fire or a manual
+    // dose use up the day between two pulses of one cycle.
+    const int ms = static_cast<int>(std::min<std::int64_t>(
+        {p.pulse_ms, pc.max_dose_ms, day_remaining_ms(p.pump)}));
+    const char* skip = locked(p.pump)                ? "locked out"
+                       : !decision_sensor_ok(p.pump) ? "its sensor is faulty"
+                       : ms < pc.min_pulse_ms        ? "daily cap reached"
+                                                     : nullptr;
+    if (skip != nullptr) {
+      out.push_back(CycleEvent{to_string(state_), to_string(state_),
+                               std::string(to_string(p.pump)) + " skipped: " + skip});
+      continue;
+    }
+    send_pulse(now, out, p.pump, ms, p.reason, false);
+    if (effect_) effect_->dosed[index(p.pump)] = true;
+    return false;  // one pulse at a time: the next waits for DONE
+  }
+  const bool dosed = effect_ && std::any_of(effect_->dosed.begin(), effect_->dosed.end(),
+                                            [](bool d) { return d; });
+  if (dosed)
+    enter(now, out, CycleState::mixing, "mixing after the dose",
+          now.mono_ms + seconds_ms(cfg_.control.mix_s));
+  else
+    enter(now, out, CycleState::idle, "no dose given",
+          now.mono_ms + seconds_ms(cfg_.control.recheck_s));
+  return true;
+}
+
+void Controller::evaluate_effect(const Now& now, Actions& out, std::optional<double> ph,
+                                 std::optional<double> tds) {
+  if (!effect_) return;
+  const Effect e = *effect_;
+  effect_.reset();
+  const auto& d = cfg_.dosing;
+  auto judge = [&](Pump p, bool worked, const std::string& expected) {
+    int& n = ps_.no_effect[index(p)];
+    touch();
+    if (worked) {
+      n = 0;
+      return;
+    }
+    ++n;
+    const std::string name = to_string(p);
+    out.push_back(CycleEvent{to_string(state_), to_string(state_),
+                             name + " dose without effect (" + std::to_string(n) + " of " +
+                                 std::to_string(d.no_effect_doses) + ")"});
+    if (n >= d.no_effect_doses)
+      raise(now, out, "no_effect_" + name,
+            std::to_string(n) + " doses of " + name + " in a row without " + expected +
+                " (empty bottle or clogged pump?); " + name + " locked out until acknowledged",
+            true, p);
+  };
+  if (e.dosed[index(Pump::ph_up)] && ph)
+    judge(Pump::ph_up, *ph - e.ph_before >= d.no_effect_ph,
+          "pH rising by at least " + num(d.no_effect_ph));
+  if (e.dosed[index(Pump::ph_down)] && ph)
+    judge(Pump::ph_down, e.ph_before - *ph >= d.no_effect_ph,
+          "pH falling by at least " + num(d.no_effect_ph));
+  if (e.dosed[index(Pump::ab_mix)] && tds)
+    judge(Pump::ab_mix, *tds - e.tds_before >= d.no_effect_tds_ppm,
+          "TDS rising by at least " + num(d.no_effect_tds_ppm) + " ppm");
+}
+
+bool Controller::step_filling(const Now& now, Actions& out) {
+  const auto& l = cfg_.level;
+  const auto& wp = cfg_.dosing.pumps[index(Pump::water)];
+  if (!l.enabled || !vol_.healthy()) {
+    finish_fill(now, out, "fill stopped: level sensor faulty");
+    return true;
+  }
+  Fill& f = *fill_;
+  const auto v = vol_.settled(f.measure_since, cfg_.control.settle_samples,
+                              cfg_.control.settle_volume_l);
+  if (!v) return false;
+  const std::string at = fixed(*v, 1) + " L after " +
+                         fixed(static_cast<double>(f.pumped_ms) / 1000.0, 0) + " s of pumping";
+  if (*v >= l.target_l) {
+    finish_fill(now, out, "fill finished at " + at);
+    return true;
+  }
+  const double risen = *v - f.start_l;
+  std::optional<std::pair<const char*, std::string>> lockout;
+  const std::int64_t attempt_left = seconds_ms(l.max_fill_s) - f.pumped_ms;
+  const std::int64_t hour_left = seconds_ms(l.max_fill_per_hour_s) - fill_ms_last_hour(now);
+  if (f.pumped_ms >= seconds_ms(l.no_rise_s) && risen < l.min_rise_l)
+    lockout = {"fill_no_rise", "volume rose only " + fixed(risen, 2) + " L to " + at +
+                                   ": empty supply, leak or stuck level sensor?"};
+  else if (attempt_left < wp.min_pulse_ms)
+    lockout = {"fill_timeout", "target " + num(l.target_l) + " L not reached: " + at +
+                                   " (limit " + num(l.max_fill_s) + " s): empty supply or leak?"};
+  else if (hour_left < wp.min_pulse_ms)
+    lockout = {"fill_hourly_limit", "water pump ran " + num(l.max_fill_per_hour_s) +
+                                        " s within an hour; at " + at + ": leak?"};
+  if (lockout) {
+    raise(now, out, lockout->first, lockout->second + "; water pump locked out until acknowledged",
+          true, Pump::water);
+    finish_fill(now, out, std::string("fill stopped: ") + lockout->first);
+    return true;
+  }
+  const auto estimate = static_cast<std::int64_t>(
+      std::ceil((l.target_l - *v) * 1000.0 / wp.ml_per_s * 1000.0));
+  const std::int64_t ms = std::min({estimate, static_cast<std::int64_t>(wp.max_dose_ms),
+                                    attempt_left, hour_left, day_remaining_ms(Pump::water)});
+  if (ms < wp.min_pulse_ms) {
+    finish_fill(now, out,
+                estimate < wp.min_pulse_ms ? "fill finished at " + at + " (within one minimum pulse)"
+                                           : "fill stopped at " + at + ": water daily cap reached");
+    return true;
+  }
+  send_pulse(now, out, Pump::water, static_cast<int>(ms),
+             "fill: " + fixed(*v, 1) + " L -> " + num(l.target_l) + " L", false);
+  f.pumped_ms += ms;
+  return false;
+}
+
+void Controller::finish_fill(const Now& now, Actions& out, std::string detail) {
+  const bool pumped = fill_ && fill_->pumped_ms > 0;
+  fill_.reset();
+  // Fresh water changes pH and TDS: let it mix before the next decision.
+  if (pumped)
+    enter(now, out, CycleState::mixing, std::move(detail),
+          now.mono_ms + seconds_ms(cfg_.level.mix_after_fill_s));
+  else
+    enter(now, out, CycleState::measuring, std::move(detail));
+}
+
+void Controller::send_pulse(const Now& now, Actions& out, Pump pump, int pulse_ms,
+                            std::string reason, bool manual) {
+  const double ml = pulse_ms * cfg_.dosing.pumps[index(pump)].ml_per_s / 1000.0;
+  const std::int64_t id = ++ps_.last_dose_id;
+  // Counted when sent, not when done: a crash mid-pulse can never free budget.
+  ps_.today[index(pump)].ms += pulse_ms;
+  ps_.today[index(pump)].ml += ml;
+  if (pump == Pump::water) ps_.fills.push_back({now.wall_ms, pulse_ms});
+  if (pump == Pump::ph_up) ps_.last_ph_direction = PhDirection::up;
+  if (pump == Pump::ph_down) ps_.last_ph_direction = PhDirection::down;
+  touch();
+  inflight_ = Inflight{id, pump, pulse_ms, now.mono_ms, std::nullopt, manual, ml};
+  out.push_back(SendPulse{id, pump, pulse_ms, ml, std::move(reason)});
+}
+
+// ---------------------------------------------------------------- bookkeeping
+
+void Controller::roll_day(const Now& now) {
+  const std::int64_t day = local_day(now);
+  // Only forward: a clock stepped back must not reopen a day's budget.
+  if (!ps_.day || day > *ps_.day) {
+    ps_.day = day;
+    ps_.today = {};
+    touch();
+  }
+  const auto old = std::remove_if(ps_.fills.begin(), ps_.fills.end(), [&](const FillRecord& r) {
+    return r.wall_ms <= now.wall_ms - kHourMs;
+  });
+  if (old != ps_.fills.end()) {
+    ps_.fills.erase(old, ps_.fills.end());
+    touch();
+  }
+}
+
+std::int64_t Controller::day_remaining_ms(Pump p) const {
+  return std::max<std::int64_t>(0, cfg_.dosing.pumps[index(p)].max_day_ms - ps_.today[index(p)].ms);
+}
+
+std::int64_t Controller::fill_ms_last_hour(const Now& now) const {
+  std::int64_t sum = 0;
+  for (const auto& r : ps_.fills)
+    if (r.wall_ms > now.wall_ms - kHourMs) sum += r.ms;
+  return sum;
+}
+
+bool Controller::locked(Pump p) const {
+  return std::any_of(ps_.alarms.begin(), ps_.alarms.end(),
+                     [&](const Alarm& a) { return a.lockout == p; });
+}
+
+bool Controller::decision_sensor_ok(Pump p) const {
+  switch (p) {
+    case Pump::ph_up:
+    case Pump::ph_down: return ph_.healthy();
+    case Pump::ab_mix: return tds_.healthy();
+    case Pump::water: return vol_.healthy();
+  }
+  return false;
+}
+
+double Controller::temperature_for_compensation() const {
+  if (cfg_.sensors.temperature_sensor == TemperatureSensor::fixed)
+    return cfg_.sensors.fixed_temperature_c;
+  return temp_.value().value_or(cfg_.sensors.fixed_temperature_c);
+}
+
+void Controller::raise(const Now& now, Actions& out, const std::string& code, std::string message,
+                       bool latched, std::optional<Pump> lockout) {
+  for (const auto& a : ps_.alarms)
+    if (a.code == code) return;
+  Alarm a;
+  a.id = ++ps_.last_alarm_id;
+  a.code = code;
+  a.message = std::move(message);
+  a.raised_at_ms = now.wall_ms;
+  a.latched = latched;
+  a.lockout = lockout;
+  out.push_back(AlarmRaised{a.id, a.code, a.message});
+  ps_.alarms.push_back(std::move(a));
+  touch();
+}
+
+void Controller::clear(Actions& out, const std::string& code) {
+  auto it = std::find_if(ps_.alarms.begin(), ps_.alarms.end(),
+                         [&](const Alarm& a) { return a.code == code && !a.latched; });
+  if (it == ps_.alarms.end()) return;
+  out.push_back(AlarmCleared{it->id, it->code});
+  ps_.alarms.erase(it);
+  touch();
+}
+
+void Controller::update_condition_alarms(const Now& now, Actions& out) {
+  if (!started_) return;
+  struct Watched {
+    const SensorChannel& ch;
+    const char* code;
+    const char* label;
+    bool used;
+  };
+  const bool temp_used = cfg_.sensors.temperature_sensor != TemperatureSensor::fixed;
+  const Watched watched[] = {
+      {ph_, "sensor_ph", "pH sensor", true},
+      {tds_, "sensor_tds", "TDS sensor", true},
+      {temp_, "sensor_temperature", "temperature sensor", temp_used},
+      {vol_, "sensor_volume", "level sensor", cfg_.level.enabled},
+  };
+  for (const auto& w : watched) {
+    if (!w.used) continue;
+    if (!w.ch.healthy()) {
+      std::string msg = std::string(w.label) + ": " + w.ch.fault_detail();
+      if (&w.ch == &temp_)
+        msg += "; TDS uses the fixed " + num(cfg_.sensors.fixed_temperature_c) + " °C";
+      else
+        msg += "; no dosing from it";
+      raise(now, out, w.code, std::move(msg));
+    } else if (w.ch.value()) {
+      clear(out, w.code);
+    }
+  }
+  if (!link_up_ && now.mono_ms - link_down_since_ >= seconds_ms(cfg_.control.link_alarm_s))
+    raise(now, out, "link_down", "serial link to the Mega is down: no dosing");
+  else if (link_up_)
+    clear(out, "link_down");
+  if (state_ == CycleState::measuring &&
+      now.mono_ms - state_since_ >= seconds_ms(cfg_.control.measure_timeout_s))
+    raise(now, out, "readings_unsettled",
+          "readings did not settle within " + num(cfg_.control.measure_timeout_s) +
+              " s (noisy probe?): no decision");
+  else if (state_ != CycleState::measuring)
+    clear(out, "readings_unsettled");
+  if (cfg_.level.enabled) {
+    if (const auto v = vol_.value(); v && *v > cfg_.level.high_l)
+      raise(now, out, "level_high",
+            "volume " + fixed(*v, 1) + " L above the high mark " + num(cfg_.level.high_l) + " L");
+    else if (v)
+      clear(out, "level_high");
+  }
+}
+
+}  // namespace hydro::core

@@ -1,0 +1,275 @@
+// JSON of PersistentState and Status, and the status snapshot itself.
+#include <algorithm>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include "hydro/core/controller.hpp"
+
+namespace hydro::core {
+
+using nlohmann::json;
+
+namespace {
+
+const char* to_string(PhDirection d) {
+  switch (d) {
+    case PhDirection::none: return "none";
+    case PhDirection::up: return "up";
+    case PhDirection::down: return "down";
+  }
+  return "none";
+}
+
+[[noreturn]] void bad(const std::string& path, const std::string& what) {
+  throw std::runtime_error("persistent state: " + path + ": " + what);
+}
+
+const json& field(const json& o, const std::string& path, const char* key) {
+  if (!o.is_object()) bad(path, "must be an object");
+  const auto it = o.find(key);
+  if (it == o.end()) bad(path + "." + key, "is missing");
+  return *it;
+}
+
+std::int64_t get_int(const json& o, const std::string& path, const char* key) {
+  const json& v = field(o, path, key);
+  if (!v.is_number_integer()) bad(path + "." + key, "must be an integer");
+  return v.get<std::int64_t>();
+}
+double get_double(const json& o, const std::string& path, const char* key) {
+  const json& v = field(o, path, key);
+  if (!v.is_number()) bad(path + "." + key, "must be a number");
+  return v.get<double>();
+}
+bool get_bool(const json& o, const std::string& path, const char* key) {
+  const json& v = field(o, path, key);
+  if (!v.is_boolean()) bad(path + "." + key, "must be a boolean");
+  return v.get<bool>();
+}
+std::string get_string(const json& o, const std::string& path, const char* key) {
+  const json& v = field(o, path, key);
+  if (!v.is_string()) bad(path + "." + key, "must be a string");
+  return v.get<std::string>();
+}
+Pump get_pump(const json& o, const std::string& path, const char* key) {
+  const auto name = get_string(o, path, key);
+  const auto p = pump_from_string(name);
+  if (!p) bad(path + "." + key, "unknown pump \"" + name + "\"");
+  return *p;
+}
+const json& get_array(const json& o, const std::string& path, const char* key) {
+  const json& v = field(o, path, key);
+  if (!v.is_array()) bad(path + "." + key, "must be an array");
+  return v;
+}
+
+json band_json(const Band& b) {
+  return {{"ph_min", b.ph_min},
+          {"ph_max", b.ph_max},
+          {"tds_min_ppm", b.tds_min_ppm},
+          {"tds_max_ppm", b.tds_max_ppm}};
+}
+
+json opt(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+
+}  // namespace
+
+json to_json(const PersistentState& s) {
+  json today = json::object(), no_effect = json::object();
+  for (Pump p : kPumps) {
+    today[to_string(p)] = {{"ms", s.today[index(p)].ms}, {"ml", s.today[index(p)].ml}};
+    no_effect[to_string(p)] = s.no_effect[index(p)];
+  }
+  json alarms = json::array();
+  for (const auto& a : s.alarms)
+    alarms.push_back({{"id", a.id},
+                      {"code", a.code},
+                      {"message", a.message},
+                      {"raised_at_ms", a.raised_at_ms},
+                      {"acked", a.acked},
+                      {"latched", a.latched},
+                      {"lockout", a.lockout ? json(to_string(*a.lockout)) : json(nullptr)}});
+  json fills = json::array();
+  for (const auto& f : s.fills) fills.push_back({{"wall_ms", f.wall_ms}, {"ms", f.ms}});
+  return {{"version", 1},
+          {"day", s.day ? json(*s.day) : json(nullptr)},
+          {"today", today},
+          {"last_dose_id", s.last_dose_id},
+          {"last_alarm_id", s.last_alarm_id},
+          {"alarms", alarms},
+          {"no_effect", no_effect},
+          {"last_ph_direction", to_string(s.last_ph_direction)},
+          {"fills", fills},
+          {"paused", s.paused},
+          {"band", s.band ? band_json(*s.band) : json(nullptr)}};
+}
+
+PersistentState persistent_state_from_json(const json& j) {
+  const std::string root = "(root)";
+  if (get_int(j, root, "version") != 1) bad("version", "unsupported (expected 1)");
+  PersistentState s;
+  if (const json& d = field(j, root, "day"); !d.is_null()) s.day = get_int(j, root, "day");
+  const json& today = field(j, root, "today");
+  const json& no_effect = field(j, root, "no_effect");
+  for (Pump p : kPumps) {
+    const std::string path = std::string("today.") + to_string(p);
+    const json& t = field(today, "today", to_string(p));
+    s.today[index(p)].ms = get_int(t, path, "ms");
+    s.today[index(p)].ml = get_double(t, path, "ml");
+    s.no_effect[index(p)] = static_cast<int>(get_int(no_effect, "no_effect", to_string(p)));
+  }
+  s.last_dose_id = get_int(j, root, "last_dose_id");
+  s.last_alarm_id = get_int(j, root, "last_alarm_id");
+  const json& alarms = get_array(j, root, "alarms");
+  for (std::size_t i = 0; i < alarms.size(); ++i) {
+    const std::string path = "alarms[" + std::to_string(i) + "]";
+    const json& a = alarms[i];
+    Alarm al;
+    al.id = get_int(a, path, "id");
+    al.code = get_string(a, path, "code");
+    al.message = get_string(a, path, "message");
+    al.raised_at_ms = get_int(a, path, "raised_at_ms");
+    al.acked = get_bool(a, path, "acked");
+    al.latched = get_bool(a, path, "latched");
+    if (!field(a, path, "lockout").is_null()) al.lockout = get_pump(a, path, "lockout");
+    if (al.id > s.last_alarm_id) bad(path + ".id", "is above last_alarm_id");
+    s.alarms.push_back(std::move(al));
+  }
+  const auto dir = get_string(j, root, "last_ph_direction");
+  if (dir == "up")
+    s.last_ph_direction = PhDirection::up;
+  else if (dir == "down")
+    s.last_ph_direction = PhDirection::down;
+  else if (dir != "none")
+    bad("last_ph_direction", "must be none, up or down");
+  const json& fills = get_array(j, root, "fills");
+  for (std::size_t i = 0; i < fills.size(); ++i) {
+    const std::string path = "fills[" + std::to_string(i) + "]";
+    s.fills.push_back({get_int(fills[i], path, "wall_ms"), get_int(fills[i], path, "ms")});
+  }
+  s.paused = get_bool(j, root, "paused");
+  if (const json& b = field(j, root, "band"); !b.is_null()) {
+    Band band{get_double(b, "band", "ph_min"), get_double(b, "band", "ph_max"),
+              get_double(b, "band", "tds_min_ppm"), get_double(b, "band", "tds_max_ppm")};
+    if (auto err = validate_band(band)) bad("band", *err);
+    s.band = band;
+  }
+  return s;
+}
+
+std::string iso8601_utc(std::int64_t wall_ms) {
+  // Howard Hinnant's civil_from_days: exact for every proleptic Gregorian date.
+  const std::int64_t ms = ((wall_ms % 1000) + 1000) % 1000;
+  const std::int64_t secs = (wall_ms - ms) / 1000;
+  const std::int64_t sod = ((secs % 86400) + 86400) % 86400;
+  const std::int64_t z = (secs - sod) / 86400 + 719468;
+  const std::int64_t era = (z >= 0 ? z : z - 146096) / 146097;
+  const std::int64_t doe = z - era * 146097;
+  const std::int64_t yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
+  const std::int64_t doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+  const std::int64_t mp = (5 * doy + 2) / 153;
+  const std::int64_t d = doy - (153 * mp + 2) / 5 + 1;
+  const std::int64_t m = mp < 10 ? mp + 3 : mp - 9;
+  const std::int64_t y = yoe + era * 400 + (m <= 2 ? 1 : 0);
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "%04lld-%02lld-%02lldT%02lld:%02lld:%02lld.%03lldZ",
+                static_cast<long long>(y), static_cast<long long>(m), static_cast<long long>(d),
+                static_cast<long long>(sod / 3600), static_cast<long long>(sod % 3600 / 60),
+                static_cast<long long>(sod % 60), static_cast<long long>(ms));
+  return buf;
+}
+
+Status Controller::status(const Now& now) const {
+  Status s;
+  const bool temp_sensor = cfg_.sensors.temperature_sensor != TemperatureSensor::fixed;
+  s.ph = ph_.value();
+  s.tds_ppm = tds_.value();
+  s.temperature_c = temp_sensor ? temp_.value() : std::optional(cfg_.sensors.fixed_temperature_c);
+  if (cfg_.level.enabled) s.volume_l = vol_.value();
+  if (last_sample_ms_)
+    s.readings_age_s = static_cast<double>(now.mono_ms - *last_sample_ms_) / 1000.0;
+  s.ph_v = ph_v_;
+  s.tds_v = tds_v_;
+  for (Pump p : kPumps) {
+    auto& ps = s.pumps[index(p)];
+    ps.today = ps_.today[index(p)];
+    ps.max_day_ms = cfg_.dosing.pumps[index(p)].max_day_ms;
+    ps.locked_out = locked(p);
+    if (inflight_ && inflight_->pump == p && inflight_->accepted_ms) {
+      const auto left = inflight_->pulse_ms - (now.mono_ms - *inflight_->accepted_ms);
+      ps.remaining_ms = static_cast<int>(std::max<std::int64_t>(0, left));
+      ps.on = ps.remaining_ms > 0;
+    }
+  }
+  s.cycle_state = state_;
+  s.cycle_detail = detail_;
+  if (deadline_)
+    s.next_step_in_s = static_cast<double>(std::max<MonoMs>(0, *deadline_ - now.mono_ms)) / 1000.0;
+  else if (inflight_)
+    s.next_step_in_s = static_cast<double>(std::max<MonoMs>(
+                           0, inflight_->sent_ms + inflight_->pulse_ms - now.mono_ms)) /
+                       1000.0;
+  s.paused = ps_.paused;
+  s.band = band();
+  s.band_source = ps_.band ? "operator" : "config";
+  const SensorChannel* channels[] = {&ph_, &tds_, &temp_, &vol_};
+  const bool used[] = {true, true, temp_sensor, cfg_.level.enabled};
+  for (std::size_t i = 0; i < 4; ++i) {
+    s.sensors[i].value = used[i] ? channels[i]->value() : std::nullopt;
+    s.sensors[i].fault = used[i] ? to_string(channels[i]->fault()) : "unused";
+    s.sensors[i].detail = used[i] ? channels[i]->fault_detail() : std::string();
+  }
+  s.alarms = ps_.alarms;
+  s.alarm_active = std::any_of(s.alarms.begin(), s.alarms.end(),
+                               [](const Alarm& a) { return !a.acked; });
+  return s;
+}
+
+json to_json(const Status& s) {
+  json pumps = json::object(), today = json::object(), locked = json::array();
+  for (Pump p : kPumps) {
+    const auto& ps = s.pumps[index(p)];
+    pumps[to_string(p)] = {{"on", ps.on}, {"remaining_ms", ps.remaining_ms}};
+    today[to_string(p)] = {{"ms", ps.today.ms}, {"ml", ps.today.ml}, {"max_ms", ps.max_day_ms}};
+    if (ps.locked_out) locked.push_back(to_string(p));
+  }
+  json alarms = json::array();
+  for (const auto& a : s.alarms)
+    alarms.push_back({{"id", a.id},
+                      {"code", a.code},
+                      {"message", a.message},
+                      {"raised_at", iso8601_utc(a.raised_at_ms)},
+                      {"acked", a.acked},
+                      {"latched", a.latched},
+                      {"lockout", a.lockout ? json(to_string(*a.lockout)) : json(nullptr)}});
+  static constexpr const char* kSensorNames[] = {"ph", "tds", "temperature", "volume"};
+  json sensors = json::object();
+  for (std::size_t i = 0; i < 4; ++i)
+    sensors[kSensorNames[i]] = {{"value", opt(s.sensors[i].value)},
+                                {"fault", s.sensors[i].fault},
+                                {"detail", s.sensors[i].detail}};
+  sensors["ph"]["volts"] = opt(s.ph_v);
+  sensors["tds"]["volts"] = opt(s.tds_v);
+  json band = band_json(s.band);
+  band["source"] = s.band_source;
+  return {{"ph", opt(s.ph)},
+          {"tds_ppm", opt(s.tds_ppm)},
+          {"temperature_c", opt(s.temperature_c)},
+          {"volume_l", opt(s.volume_l)},
+          {"readings_age_s", opt(s.readings_age_s)},
+          {"pumps", pumps},
+          {"locked_out", locked},
+          {"cycle",
+           {{"state", to_string(s.cycle_state)},
+            {"next_step_in_s", opt(s.next_step_in_s)},
+            {"detail", s.cycle_detail}}},
+          {"paused", s.paused},
+          {"band", band},
+          {"today", today},
+          {"sensors", sensors},
+          {"alarms", alarms},
+          {"alarm_active", s.alarm_active}};
+}
+
+}  // namespace hydro::core
