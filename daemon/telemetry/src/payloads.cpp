@@ -1,0 +1,230 @@
+#include "hydro/telemetry/payloads.hpp"
+
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <regex>
+
+namespace hydro::telemetry {
+
+using nlohmann::json;
+
+Topics::Topics(const MqttConfig& c)
+    : base(c.base_topic()),
+      state(base + "/state"),
+      event(base + "/event"),
+      availability(base + "/availability"),
+      cmd(base + "/cmd"),
+      cmd_result(base + "/cmd/result"),
+      ha_dose_prefix(base + "/cmd/ha_dose/"),
+      ha_dose_amount_cmd(base + "/cmd/ha_dose_amount"),
+      ha_dose_amount_state(base + "/ha_dose_amount"),
+      ha_status(c.homeassistant.discovery_prefix + "/status") {}
+
+namespace {
+
+struct PumpName {
+  const char* id;
+  const char* label;
+};
+constexpr std::array<PumpName, 3> kDosingPumps{
+    {{"ph_up", "pH Up"}, {"ph_down", "pH Down"}, {"ab_mix", "AB mix"}}};
+
+struct Sensor {
+  std::string object, name, value_template;
+  json extra;  // device_class, unit_of_measurement, state_class, icon, ...
+};
+
+std::vector<Sensor> sensors() {
+  std::vector<Sensor> s = {
+      {"ph", "pH", "{{ value_json.ph }}",
+       {{"device_class", "ph"}, {"state_class", "measurement"},
+        {"suggested_display_precision", 2}}},
+      // HA has no device class for dissolved solids: a plain ppm measurement.
+      {"tds", "TDS", "{{ value_json.tds_ppm }}",
+       {{"unit_of_measurement", "ppm"}, {"state_class", "measurement"},
+        {"icon", "mdi:water-opacity"}}},
+      {"temperature", "Water temperature", "{{ value_json.temperature_c }}",
+       {{"device_class", "temperature"}, {"unit_of_measurement", "°C"},
+        {"state_class", "measurement"}}},
+      {"volume", "Reservoir volume", "{{ value_json.volume_l }}",
+       {{"device_class", "volume_storage"}, {"unit_of_measurement", "L"},
+        {"state_class", "measurement"}}},
+      {"cycle_state", "Cycle state", "{{ value_json.cycle.state }}",
+       {{"icon", "mdi:state-machine"}}},
+  };
+  for (const auto& p : kDosingPumps) {
+    const std::string id = p.id;
+    s.push_back({"today_" + id + "_ms", std::string(p.label) + " dosed today (time)",
+                 "{{ value_json.today." + id + ".ms }}",
+                 {{"device_class", "duration"}, {"unit_of_measurement", "ms"},
+                  {"state_class", "total_increasing"}}});
+    s.push_back({"today_" + id + "_ml", std::string(p.label) + " dosed today",
+                 "{{ value_json.today." + id + ".ml }}",
+                 {{"device_class", "volume"}, {"unit_of_measurement", "mL"},
+                  {"state_class", "total_increasing"}}});
+  }
+  return s;
+}
+
+}  // namespace
+
+std::vector<Publication> ha_discovery(const MqttConfig& c, std::string_view sw_version) {
+  const Topics t(c);
+  const std::string node = "hydroctl_" + c.device_id;
+  const json device = {{"identifiers", json::array({node})},
+                       {"name", c.homeassistant.device_name},
+                       {"model", "hydroctl NFT controller"},
+                       {"manufacturer", "hydroctl"},
+                       {"sw_version", sw_version}};
+  std::vector<Publication> out;
+  auto add = [&](const std::string& component, const std::string& object, const std::string& name,
+                 json fields, bool wanted = true) {
+    const std::string topic =
+        c.homeassistant.discovery_prefix + "/" + component + "/" + node + "/" + object + "/config";
+    if (!wanted) {
+      out.push_back({topic, ""});
+      return;
+    }
+    fields["name"] = name;
+    fields["unique_id"] = node + "_" + object;
+    fields["object_id"] = node + "_" + object;
+    fields["availability_topic"] = t.availability;
+    fields["payload_available"] = "online";
+    fields["payload_not_available"] = "offline";
+    fields["device"] = device;
+    fields["qos"] = 1;
+    out.push_back({topic, fields.dump()});
+  };
+
+  for (auto& s : sensors()) {
+    json f = s.extra;
+    f["state_topic"] = t.state;
+    f["value_template"] = s.value_template;
+    add("sensor", s.object, s.name, std::move(f));
+  }
+  add("binary_sensor", "alarm_active", "Alarm",
+      {{"state_topic", t.state}, {"device_class", "problem"},
+       {"value_template", "{{ 'ON' if value_json.alarm_active else 'OFF' }}"}});
+  add("binary_sensor", "link_up", "Mega link",
+      {{"state_topic", t.state}, {"device_class", "connectivity"}, {"entity_category", "diagnostic"},
+       {"value_template", "{{ 'ON' if value_json.link.up else 'OFF' }}"}});
+
+  const bool cmds = c.commands_enabled;
+  for (const char* verb : {"pause", "resume"}) {
+    add("button", verb, verb == std::string("pause") ? "Pause dosing" : "Resume dosing",
+        {{"command_topic", t.cmd},
+         {"payload_press", json{{"id", std::string("ha-") + verb}, {"cmd", verb}}.dump()},
+         {"icon", verb == std::string("pause") ? "mdi:pause" : "mdi:play"}},
+        cmds);
+  }
+  // A button cannot carry the number entity's value, so its press goes to a
+  // per-pump topic and Telemetry builds the full dose command from the amount
+  // last set on the number entity (then validates it like any command).
+  for (const auto& p : kDosingPumps) {
+    add("button", std::string("dose_") + p.id, std::string("Dose ") + p.label,
+        {{"command_topic", t.ha_dose_prefix + p.id}, {"payload_press", "PRESS"},
+         {"icon", "mdi:water-plus"}},
+        cmds);
+  }
+  const bool ms = c.homeassistant.dose_unit == "ms";
+  add("number", "dose_amount", ms ? "Manual dose time" : "Manual dose volume",
+      {{"command_topic", t.ha_dose_amount_cmd},
+       {"state_topic", t.ha_dose_amount_state},
+       {"min", ms ? 1.0 : 0.01},
+       {"max", ms ? static_cast<double>(c.max_dose_ms) : c.max_dose_ml},
+       {"step", ms ? 1.0 : 0.01},
+       {"mode", "box"},
+       {"unit_of_measurement", ms ? "ms" : "mL"},
+       {"entity_category", "config"}},
+      cmds);
+  return out;
+}
+
+namespace {
+
+bool moved(const json& a, const json& b, const char* key, double threshold) {
+  const json* x = a.contains(key) ? &a[key] : nullptr;
+  const json* y = b.contains(key) ? &b[key] : nullptr;
+  if (x == nullptr || y == nullptr) return x != y;
+  if (x->is_number() && y->is_number())
+    return std::fabs(x->get<double>() - y->get<double>()) > threshold;
+  return *x != *y;  // null <-> value is a change
+}
+
+json discrete(const json& s) {
+  json d = json::object();
+  for (const char* k : {"cycle", "paused", "alarms", "alarm_active"})
+    if (s.contains(k)) d[k] = s[k];
+  if (auto it = s.find("pumps"); it != s.end() && it->is_object())
+    for (const auto& [name, p] : it->items())
+      if (p.is_object() && p.contains("on")) d["pumps"][name] = p["on"];
+  if (auto it = s.find("link"); it != s.end() && it->is_object() && it->contains("up"))
+    d["link_up"] = (*it)["up"];
+  if (d.contains("cycle") && d["cycle"].is_object()) d["cycle"].erase("next_step_in_s");
+  return d;
+}
+
+}  // namespace
+
+bool significant_change(const json& prev, const json& next) {
+  if (!prev.is_object() || !next.is_object()) return prev != next;
+  return moved(prev, next, "ph", 0.05) || moved(prev, next, "tds_ppm", 10) ||
+         moved(prev, next, "temperature_c", 0.5) || moved(prev, next, "volume_l", 0.5) ||
+         discrete(prev) != discrete(next);
+}
+
+json blynk_batch(const json& state, const std::map<std::string, std::string>& datastreams) {
+  json batch = json::object();
+  for (const auto& [name, pointer] : datastreams) {
+    const json::json_pointer ptr(pointer);
+    if (!state.contains(ptr)) continue;
+    const json& v = state[ptr];
+    if (v.is_boolean()) batch[name] = v.get<bool>() ? 1 : 0;
+    else if (v.is_number() || v.is_string()) batch[name] = v;
+  }
+  return batch;
+}
+
+DownlinkCommand blynk_downlink_command(const BlynkControl& control, std::string_view datastream,
+                                       std::string_view payload) {
+  double value = 0;
+  const auto* end = payload.data() + payload.size();
+  auto [ptr, ec] = std::from_chars(payload.data(), end, value);
+  if (payload.empty() || ec != std::errc() || ptr != end || !std::isfinite(value))
+    return {std::nullopt, "datastream " + std::string(datastream) + ": value \"" +
+                              std::string(payload.substr(0, 32)) + "\" is not a number"};
+  // Integers stay integers so the validator can tell 500 from 500.5.
+  const json number = std::floor(value) == value && std::fabs(value) < 9e15
+                          ? json(static_cast<std::int64_t>(value))
+                          : json(value);
+  const std::string id = "blynk-" + std::string(datastream);
+  switch (control.kind) {
+    case BlynkControl::Kind::pause:
+      if (value != 0 && value != 1)
+        return {std::nullopt, "datastream " + std::string(datastream) +
+                                  ": a pause switch must be 0 or 1"};
+      return {json{{"id", id}, {"cmd", value == 1 ? "pause" : "resume"}}, {}};
+    case BlynkControl::Kind::dose_ms:
+      return {json{{"id", id}, {"cmd", "dose"}, {"pump", control.pump}, {"ms", number}}, {}};
+    case BlynkControl::Kind::dose_ml:
+      return {json{{"id", id}, {"cmd", "dose"}, {"pump", control.pump}, {"ml", number}}, {}};
+    case BlynkControl::Kind::ack:
+      return {json{{"id", id}, {"cmd", "ack"}, {"alarm_id", number}}, {}};
+  }
+  return {std::nullopt, "unreachable"};
+}
+
+std::optional<std::string> parse_redirect(std::string_view payload, bool current_tls,
+                                          int default_port) {
+  static const std::regex re(R"(^(?:(tcp|mqtt|ssl|mqtts)://)?([A-Za-z0-9.\-]+)(?::([0-9]{1,5}))?/?$)");
+  std::cmatch m;
+  if (!std::regex_match(payload.begin(), payload.end(), m, re)) return std::nullopt;
+  bool tls = current_tls;
+  if (m[1].matched) tls = m[1] == "ssl" || m[1] == "mqtts";
+  const int port = m[3].matched ? std::stoi(m[3].str()) : default_port;
+  if (port <= 0 || port > 65535) return std::nullopt;
+  return std::string(tls ? "ssl" : "tcp") + "://" + m[2].str() + ":" + std::to_string(port);
+}
+
+}  // namespace hydro::telemetry

@@ -1,0 +1,395 @@
+#include "hydro/telemetry/telemetry.hpp"
+
+#include "hydro/telemetry/command.hpp"
+#include "hydro/telemetry/payloads.hpp"
+#include "link.hpp"
+
+#include <boost/asio/steady_timer.hpp>
+#include <spdlog/spdlog.h>
+
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <deque>
+
+#ifndef HYDRO_VERSION
+#error "HYDRO_VERSION must be defined by the build"
+#endif
+
+namespace hydro::telemetry {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+using detail::Link;
+
+class Telemetry::Impl : public std::enable_shared_from_this<Impl> {
+ public:
+  Impl(boost::asio::io_context& io, TelemetryConfig cfg, std::filesystem::path state_dir,
+       CommandHandler handler)
+      : io_(io),
+        cfg_(std::move(cfg)),
+        state_dir_(std::move(state_dir)),
+        topics_(cfg_.mqtt),
+        handler_(std::move(handler)),
+        limits_{cfg_.mqtt.max_dose_ms, cfg_.mqtt.max_dose_ml},
+        dose_amount_(cfg_.mqtt.homeassistant.dose_default),
+        state_timer_(io),
+        deferred_timer_(io),
+        blynk_timer_(io),
+        blynk_send_timer_(io) {}
+
+  void start();
+  void stop();
+  void publish_state(const json& state);
+  void publish_event(const json& event);
+  json health() const;
+
+ private:
+  template <class F>
+  auto guarded(F f) {
+    return [w = weak_from_this(), f = std::move(f)](auto&&... args) {
+      if (auto self = w.lock()) f(*self, std::forward<decltype(args)>(args)...);
+    };
+  }
+  // MQTT side
+  void mqtt_connected();
+  void mqtt_message(const std::string& topic, const std::string& payload);
+  void send_state();
+  void arm_state_timer();
+  void reply(const json& r);
+  void ha_dose(const std::string& pump);
+  void ha_dose_amount(const std::string& payload);
+  // Blynk side
+  void blynk_connected();
+  void blynk_message(const std::string& topic, const std::string& payload);
+  void blynk_enqueue(std::string topic, std::string payload);
+  void blynk_drain();
+  void arm_blynk_timer();
+  // Both
+  json execute(const CommandVerdict& v, const char* source);
+
+  boost::asio::io_context& io_;
+  TelemetryConfig cfg_;
+  std::filesystem::path state_dir_;
+  Topics topics_;
+  CommandHandler handler_;
+  CommandLimits limits_;
+  double dose_amount_;
+
+  std::shared_ptr<Link> mqtt_;
+  json latest_state_;
+  json published_state_;
+  Clock::time_point published_at_{};
+  bool deferred_ = false;
+  boost::asio::steady_timer state_timer_;
+  boost::asio::steady_timer deferred_timer_;
+  std::int64_t commands_accepted_ = 0;
+  std::int64_t commands_rejected_ = 0;
+  std::string last_command_error_;
+
+  std::shared_ptr<Link> blynk_;
+  boost::asio::steady_timer blynk_timer_;
+  boost::asio::steady_timer blynk_send_timer_;
+  std::deque<Publication> blynk_queue_;
+  Clock::time_point blynk_next_send_{};
+  bool blynk_draining_ = false;
+  json blynk_last_command_;
+};
+
+void Telemetry::Impl::start() {
+  if (cfg_.mqtt.enabled && !mqtt_) {
+    Link::Options o;
+    o.name = "mqtt";
+    o.conn = cfg_.mqtt.connection;
+    o.persist_dir = state_dir_ / "mqtt";
+    // Headroom above the event cap for the few non-event messages (replies,
+    // discovery) that may race a disconnect.
+    o.max_buffered = cfg_.mqtt.max_buffered_events;
+    o.will = mqtt::message(topics_.availability, "offline", 1, true);
+    mqtt_ = Link::create(io_, std::move(o),
+                         {guarded([](Impl& s) { s.mqtt_connected(); }),
+                          guarded([](Impl& s, const std::string& t, const std::string& p) {
+                            s.mqtt_message(t, p);
+                          })});
+    mqtt_->start();
+    arm_state_timer();
+  }
+  if (cfg_.blynk.enabled && !blynk_) {
+    Link::Options o;
+    o.name = "blynk";
+    o.conn = cfg_.blynk.connection;
+    blynk_ = Link::create(io_, std::move(o),
+                          {guarded([](Impl& s) { s.blynk_connected(); }),
+                           guarded([](Impl& s, const std::string& t, const std::string& p) {
+                             s.blynk_message(t, p);
+                           })});
+    blynk_->start();
+    arm_blynk_timer();
+  }
+}
+
+void Telemetry::Impl::stop() {
+  state_timer_.cancel();
+  deferred_timer_.cancel();
+  blynk_timer_.cancel();
+  blynk_send_timer_.cancel();
+  if (mqtt_) mqtt_->stop(mqtt::message(topics_.availability, "offline", 1, true));
+  if (blynk_) blynk_->stop();
+}
+
+// ---- MQTT ----
+
+void Telemetry::Impl::mqtt_connected() {
+  mqtt_->publish(topics_.availability, "online", 1, true);
+  mqtt_->subscribe(topics_.cmd, 1);
+  mqtt_->subscribe(topics_.ha_dose_prefix + "+", 1);
+  mqtt_->subscribe(topics_.ha_dose_amount_cmd, 1);
+  if (cfg_.mqtt.homeassistant.enabled) {
+    mqtt_->subscribe(topics_.ha_status, 1);
+    for (const auto& p : ha_discovery(cfg_.mqtt, HYDRO_VERSION))
+      mqtt_->publish(p.topic, p.payload, 1, true);
+    mqtt_->publish(topics_.ha_dose_amount_state, json(dose_amount_).dump(), 1, true);
+  }
+  if (!latest_state_.is_null()) send_state();
+}
+
+void Telemetry::Impl::mqtt_message(const std::string& topic, const std::string& payload) {
+  if (topic == topics_.ha_status) {
+    if (payload == "online") {
+      spdlog::info("mqtt: Home Assistant is online, re-sending discovery");
+      for (const auto& p : ha_discovery(cfg_.mqtt, HYDRO_VERSION))
+        mqtt_->publish(p.topic, p.payload, 1, true);
+      mqtt_->publish(topics_.ha_dose_amount_state, json(dose_amount_).dump(), 1, true);
+      if (!latest_state_.is_null()) send_state();
+    }
+    return;
+  }
+  if (topic == topics_.cmd) {
+    const CommandVerdict v = validate_command_text(payload, limits_);
+    if (!cfg_.mqtt.commands_enabled) {
+      ++commands_rejected_;
+      last_command_error_ = "commands are disabled";
+      reply(error_reply(v.id, "refused",
+                        "MQTT commands are disabled (set mqtt.commands_enabled to true)"));
+      return;
+    }
+    reply(execute(v, "mqtt"));
+    return;
+  }
+  if (topic.rfind(topics_.ha_dose_prefix, 0) == 0) {
+    ha_dose(topic.substr(topics_.ha_dose_prefix.size()));
+    return;
+  }
+  if (topic == topics_.ha_dose_amount_cmd) ha_dose_amount(payload);
+}
+
+void Telemetry::Impl::ha_dose(const std::string& pump) {
+  const bool ms = cfg_.mqtt.homeassistant.dose_unit == "ms";
+  json request = {{"id", "ha-dose-" + pump.substr(0, 16)}, {"cmd", "dose"}, {"pump", pump}};
+  if (ms) request["ms"] = static_cast<std::int64_t>(std::llround(dose_amount_));
+  else request["ml"] = dose_amount_;
+  const CommandVerdict v = validate_command(request, limits_);
+  if (!cfg_.mqtt.commands_enabled) {
+    ++commands_rejected_;
+    reply(error_reply(v.id, "refused", "MQTT commands are disabled (set mqtt.commands_enabled to true)"));
+    return;
+  }
+  reply(execute(v, "home assistant"));
+}
+
+void Telemetry::Impl::ha_dose_amount(const std::string& payload) {
+  const bool ms = cfg_.mqtt.homeassistant.dose_unit == "ms";
+  const double lo = ms ? 1 : 0.01;
+  const double hi = ms ? cfg_.mqtt.max_dose_ms : cfg_.mqtt.max_dose_ml;
+  double v = 0;
+  const char* end = payload.data() + payload.size();
+  auto [ptr, ec] = std::from_chars(payload.data(), end, v);
+  const json id = "ha-dose-amount";
+  if (payload.empty() || ec != std::errc() || ptr != end || !std::isfinite(v) || v < lo || v > hi) {
+    reply(error_reply(id, "bad_request", "dose amount must be a number within [" +
+                                             json(lo).dump() + ", " + json(hi).dump() + "]"));
+    return;
+  }
+  dose_amount_ = v;
+  mqtt_->publish(topics_.ha_dose_amount_state, json(v).dump(), 1, true);
+  reply({{"id", id}, {"ok", true}, {"result", {{"amount", v}, {"unit", ms ? "ms" : "ml"}}}});
+}
+
+void Telemetry::Impl::reply(const json& r) {
+  if (mqtt_) mqtt_->publish(topics_.cmd_result, r.dump(), 1, false);
+}
+
+json Telemetry::Impl::execute(const CommandVerdict& v, const char* source) {
+  if (!v.ok()) {
+    ++commands_rejected_;
+    last_command_error_ = v.error_message;
+    spdlog::warn("{}: rejected command: {}", source, v.error_message);
+    return error_reply(v.id, v.error_code, v.error_message);
+  }
+  json r;
+  try {
+    r = handler_ ? handler_(*v.request)
+                 : error_reply(v.id, "internal", "no command handler installed");
+  } catch (const std::exception& e) {
+    r = error_reply(v.id, "internal", std::string("command failed: ") + e.what());
+  }
+  if (!r.is_object()) r = error_reply(v.id, "internal", "command handler returned no object");
+  r["id"] = v.id;
+  const bool ok = r.value("ok", false);
+  (ok ? commands_accepted_ : commands_rejected_)++;
+  if (!ok) last_command_error_ = r.contains("error") ? r["error"].dump() : "failed";
+  spdlog::info("{}: command {} -> {}", source, (*v.request)["cmd"].get<std::string>(),
+               ok ? "ok" : r.dump());
+  return r;
+}
+
+void Telemetry::Impl::publish_state(const json& state) {
+  latest_state_ = state;
+  if (!mqtt_ || !mqtt_->connected() || !significant_change(published_state_, state)) return;
+  const auto min = std::chrono::seconds(cfg_.mqtt.state_min_interval_s);
+  const auto now = Clock::now();
+  if (now - published_at_ >= min) {
+    send_state();
+  } else if (!deferred_) {
+    deferred_ = true;
+    deferred_timer_.expires_at(published_at_ + min);
+    deferred_timer_.async_wait(guarded([](Impl& s, const boost::system::error_code& ec) {
+      if (!ec && s.deferred_) s.send_state();
+    }));
+  }
+}
+
+void Telemetry::Impl::send_state() {
+  deferred_ = false;
+  // State is retained and latest-wins, so it is never buffered offline: the
+  // offline buffer is left entirely to events (see docs/mqtt.md).
+  if (!mqtt_->connected()) return;
+  mqtt_->publish(topics_.state, latest_state_.dump(), 1, true);
+  published_state_ = latest_state_;
+  published_at_ = Clock::now();
+}
+
+void Telemetry::Impl::arm_state_timer() {
+  state_timer_.expires_after(std::chrono::seconds(cfg_.mqtt.state_interval_s));
+  state_timer_.async_wait(guarded([](Impl& s, const boost::system::error_code& ec) {
+    if (ec) return;
+    if (!s.latest_state_.is_null()) s.send_state();
+    s.arm_state_timer();
+  }));
+}
+
+void Telemetry::Impl::publish_event(const json& event) {
+  if (mqtt_) mqtt_->publish(topics_.event, event.dump(), 1, false);
+}
+
+// ---- Blynk ----
+
+void Telemetry::Impl::blynk_connected() {
+  blynk_->subscribe("downlink/#", 1);
+  const json info = {{"type", cfg_.blynk.template_id},
+                     {"tmpl", cfg_.blynk.template_id},
+                     {"ver", HYDRO_VERSION},
+                     {"build", __DATE__ " " __TIME__},
+                     {"rxbuff", kMaxCommandBytes}};
+  blynk_enqueue("info/mcu", info.dump());
+  if (!latest_state_.is_null())
+    blynk_enqueue("batch_ds", blynk_batch(latest_state_, cfg_.blynk.datastreams).dump());
+}
+
+void Telemetry::Impl::blynk_message(const std::string& topic, const std::string& payload) {
+  if (topic == "downlink/redirect") {
+    const bool tls = cfg_.blynk.connection.url.rfind("ssl://", 0) == 0;
+    if (auto url = parse_redirect(payload, tls, 8883)) blynk_->redirect(*url);
+    else blynk_->set_error("ignored downlink/redirect with unusable server \"" + payload.substr(0, 64) + "\"");
+    return;
+  }
+  static const std::string ds_prefix = "downlink/ds/";
+  if (topic.rfind(ds_prefix, 0) != 0) return;  // ping, reboot, ...: nothing to do for a daemon
+  const std::string name = topic.substr(ds_prefix.size());
+  auto it = cfg_.blynk.controls.find(name);
+  if (it == cfg_.blynk.controls.end()) {
+    spdlog::debug("blynk: write to unmapped datastream {} ignored", name);
+    return;
+  }
+  const DownlinkCommand dc = blynk_downlink_command(it->second, name, payload);
+  json r;
+  if (!dc.request) {
+    ++commands_rejected_;
+    last_command_error_ = dc.error;
+    spdlog::warn("blynk: rejected command: {}", dc.error);
+    r = error_reply("blynk-" + name, "bad_request", dc.error);
+  } else {
+    r = execute(validate_command(*dc.request, limits_), "blynk");
+  }
+  blynk_last_command_ = {{"datastream", name}, {"reply", r}};
+}
+
+void Telemetry::Impl::blynk_enqueue(std::string topic, std::string payload) {
+  for (auto& p : blynk_queue_)
+    if (p.topic == topic) {
+      p.payload = std::move(payload);  // latest value wins
+      return;
+    }
+  blynk_queue_.push_back({std::move(topic), std::move(payload)});
+  blynk_drain();
+}
+
+// Sends queued messages no faster than max_messages_per_s.
+void Telemetry::Impl::blynk_drain() {
+  if (blynk_draining_) return;
+  while (!blynk_queue_.empty() && blynk_->connected()) {
+    const auto now = Clock::now();
+    if (now < blynk_next_send_) {
+      blynk_draining_ = true;
+      blynk_send_timer_.expires_at(blynk_next_send_);
+      blynk_send_timer_.async_wait(guarded([](Impl& s, const boost::system::error_code& ec) {
+        s.blynk_draining_ = false;
+        if (!ec) s.blynk_drain();
+      }));
+      return;
+    }
+    const Publication p = std::move(blynk_queue_.front());
+    blynk_queue_.pop_front();
+    if (!blynk_->publish(p.topic, p.payload, 1, false)) break;
+    blynk_next_send_ = now + std::chrono::duration_cast<Clock::duration>(
+                                 std::chrono::duration<double>(1.0 / cfg_.blynk.max_messages_per_s));
+  }
+}
+
+void Telemetry::Impl::arm_blynk_timer() {
+  blynk_timer_.expires_after(std::chrono::seconds(cfg_.blynk.interval_s));
+  blynk_timer_.async_wait(guarded([](Impl& s, const boost::system::error_code& ec) {
+    if (ec) return;
+    if (!s.latest_state_.is_null())
+      s.blynk_enqueue("batch_ds", blynk_batch(s.latest_state_, s.cfg_.blynk.datastreams).dump());
+    s.arm_blynk_timer();
+  }));
+}
+
+json Telemetry::Impl::health() const {
+  json m = mqtt_ ? mqtt_->health() : json::object();
+  m["enabled"] = cfg_.mqtt.enabled;
+  m["commands_enabled"] = cfg_.mqtt.commands_enabled;
+  m["commands"] = {{"accepted", commands_accepted_},
+                   {"rejected", commands_rejected_},
+                   {"last_error", last_command_error_.empty() ? json() : json(last_command_error_)}};
+  json b = blynk_ ? blynk_->health() : json::object();
+  b["enabled"] = cfg_.blynk.enabled;
+  b["last_command"] = blynk_last_command_;
+  return {{"mqtt", m}, {"blynk", b}};
+}
+
+// ---- facade ----
+
+Telemetry::Telemetry(boost::asio::io_context& io, TelemetryConfig config,
+                     std::filesystem::path state_dir, CommandHandler handler)
+    : impl_(std::make_shared<Impl>(io, std::move(config), std::move(state_dir),
+                                   std::move(handler))) {}
+Telemetry::~Telemetry() { impl_->stop(); }
+void Telemetry::start() { impl_->start(); }
+void Telemetry::stop() { impl_->stop(); }
+void Telemetry::publish_state(const json& state) { impl_->publish_state(state); }
+void Telemetry::publish_event(const json& event) { impl_->publish_event(event); }
+json Telemetry::health() const { return impl_->health(); }
+
+}  // namespace hydro::telemetry
