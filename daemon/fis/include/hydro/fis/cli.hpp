@@ -1,0 +1,14 @@
+#pragma once
+// `hydroctl fis ...`: evaluate, check and plot a FIS config without a daemon.
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+namespace hydro::fis {
+
+// args exclude "fis" (e.g. {"eval", "--config", "x.json", "--ph", "4.5", "--tds", "300"}).
+// Returns the process exit code: 0 ok, 1 failure (bad config or input), 2 usage error.
+int cli_main(const std::vector<std::string>& args, std::istream& in, std::ostream& out,
+             std::ostream& err);
+
+}  // namespace hydro::fis

@@ -1,0 +1,359 @@
+#include "hydro/fis/cli.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <set>
+#include <stdexcept>
+
+#include "hydro/common/config_reader.hpp"
+#include "hydro/fis/fis.hpp"
+#include "plots.hpp"
+
+namespace hydro::fis {
+namespace {
+
+using nlohmann::json;
+
+constexpr const char* kUsage =
+    "usage: hydroctl fis <command> [--config FILE] [options]\n"
+    "\n"
+    "  eval --ph X --tds PPM [--explain] [--json]\n"
+    "        the three pump active times for one reading\n"
+    "  eval --batch\n"
+    "        CSV 'ph,tds' lines on stdin (header and '#' comment lines optional),\n"
+    "        CSV 'ph,tds,ph_up_ms,ph_down_ms,ab_mix_ms' on stdout\n"
+    "  surface [--output ph|ph_up|ph_down|ab_mix] [--svg FILE] [--csv FILE] [--steps N]\n"
+    "        the control surface over the pH x TDS universe (default: ph, 101 steps)\n"
+    "  terms --svg FILE\n"
+    "        the membership functions of every variable\n"
+    "  check\n"
+    "        validate the config and summarise it\n"
+    "\n"
+    "--config FILE reads the file's \"fis\" section; without it the built-in\n"
+    "default (config/hydroctl.json) is used.\n";
+
+struct Usage : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Options of the form --name VALUE or --flag, each at most once.
+class Options {
+ public:
+  Options(const std::vector<std::string>& args, std::size_t first,
+          const std::set<std::string>& valued, const std::set<std::string>& flags) {
+    for (std::size_t i = first; i < args.size(); ++i) {
+      const std::string& a = args[i];
+      if (values_.count(a) || flags_.count(a)) throw Usage(a + " given twice");
+      if (valued.count(a)) {
+        if (i + 1 >= args.size()) throw Usage(a + " needs a value");
+        values_[a] = args[++i];
+      } else if (flags.count(a)) {
+        flags_.insert(a);
+      } else {
+        throw Usage("unknown option '" + a + "'");
+      }
+    }
+  }
+  [[nodiscard]] std::optional<std::string> get(const std::string& k) const {
+    auto it = values_.find(k);
+    return it == values_.end() ? std::nullopt : std::optional(it->second);
+  }
+  [[nodiscard]] bool flag(const std::string& k) const { return flags_.count(k) != 0; }
+
+ private:
+  std::map<std::string, std::string> values_;
+  std::set<std::string> flags_;
+};
+
+std::string trim(std::string_view s) {
+  const auto b = s.find_first_not_of(" \t\r");
+  if (b == std::string_view::npos) return {};
+  const auto e = s.find_last_not_of(" \t\r");
+  return std::string(s.substr(b, e - b + 1));
+}
+
+std::optional<double> parse_number(const std::string& s) {
+  double v = 0;
+  const char* end = s.data() + s.size();
+  auto [p, ec] = std::from_chars(s.data(), end, v);
+  if (ec != std::errc() || p != end || !std::isfinite(v)) return std::nullopt;
+  return v;
+}
+
+std::string fixed(double v, int decimals, int width = 0) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%*.*f", width, decimals, v);
+  return buf;
+}
+std::string shortest(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+struct Loaded {
+  DosingFis fis;
+  std::string source;
+};
+
+std::optional<Loaded> load(const Options& o, std::ostream& err) {
+  const auto file = o.get("--config");
+  config::Issues issues;
+  std::optional<DosingFis> fis;
+  const std::string source = file ? *file : "built-in default (config/hydroctl.json)";
+  try {
+    if (file) {
+      const json root = config::load_json_file(*file);
+      if (!root.is_object() || !root.contains("fis")) {
+        err << *file << ": has no \"fis\" section\n";
+        return std::nullopt;
+      }
+      fis = parse_dosing_fis(&root.at("fis"), "fis", issues);
+    } else {
+      fis = parse_dosing_fis(nullptr, "fis", issues);
+    }
+  } catch (const std::exception& e) {
+    err << e.what() << '\n';
+    return std::nullopt;
+  }
+  for (const auto& w : issues.warnings()) err << source << ": warning: " << w.str() << '\n';
+  for (const auto& e : issues.errors()) err << source << ": " << e.str() << '\n';
+  if (!fis) return std::nullopt;
+  return Loaded{std::move(*fis), source};
+}
+
+double input_value(const Options& o, const std::string& opt, const Variable& v) {
+  const auto text = o.get(opt);
+  if (!text) throw Usage("eval needs " + opt + " (or --batch)");
+  const auto x = parse_number(*text);
+  if (!x) throw Usage(opt + ": '" + *text + "' is not a number");
+  if (*x < v.min || *x > v.max)
+    throw Usage(opt + ": " + *text + " is outside " + v.name + "'s universe [" + shortest(v.min) +
+                ", " + shortest(v.max) + "]");
+  return *x;
+}
+
+json explain_json(const Fis& fis, const Explanation& e) {
+  json j;
+  for (std::size_t i = 0; i < fis.inputs().size(); ++i)
+    for (std::size_t t = 0; t < fis.inputs()[i].terms.size(); ++t)
+      j["degrees"][fis.inputs()[i].name][fis.inputs()[i].terms[t].name] = e.degrees[i][t];
+  j["rules"] = json::array();
+  for (std::size_t r = 0; r < fis.rules().size(); ++r)
+    j["rules"].push_back({{"rule", fis.rule_text(r)}, {"strength", e.rule_strengths[r]}});
+  for (std::size_t o = 0; o < fis.outputs().size(); ++o) {
+    const auto& d = e.outputs[o];
+    json out{{"area", d.area}, {"centroid", d.centroid}, {"fired", d.fired}};
+    for (std::size_t t = 0; t < d.clip.size(); ++t)
+      out["clip"][fis.outputs()[o].terms[t].name] = d.clip[t];
+    out["aggregate"] = json::array();
+    for (const auto& p : d.aggregate) out["aggregate"].push_back({p.x, p.mu});
+    j["outputs"][fis.outputs()[o].name] = out;
+  }
+  return j;
+}
+
+void explain_text(const Fis& fis, const Explanation& e, std::ostream& out) {
+  out << "\nmembership degrees\n";
+  for (std::size_t i = 0; i < fis.inputs().size(); ++i) {
+    out << "  " << fis.inputs()[i].name << ':';
+    for (std::size_t t = 0; t < fis.inputs()[i].terms.size(); ++t)
+      out << ' ' << fis.inputs()[i].terms[t].name << '=' << fixed(e.degrees[i][t], 4);
+    out << '\n';
+  }
+  out << "\nrule strengths\n";
+  for (std::size_t r = 0; r < fis.rules().size(); ++r)
+    out << "  " << (r < 9 ? " " : "") << r + 1 << "  " << fixed(e.rule_strengths[r], 4) << "  "
+        << fis.rule_text(r) << '\n';
+  for (std::size_t o = 0; o < fis.outputs().size(); ++o) {
+    const auto& d = e.outputs[o];
+    const auto& v = fis.outputs()[o];
+    out << "\noutput " << v.name << ": clip";
+    for (std::size_t t = 0; t < d.clip.size(); ++t)
+      out << ' ' << v.terms[t].name << '=' << fixed(d.clip[t], 4);
+    if (!d.fired) {
+      out << "; no rule fired -> 0 " << v.unit << '\n';
+      continue;
+    }
+    out << "; area " << fixed(d.area, 6) << "; centroid " << fixed(d.centroid, 6) << ' '
+        << v.unit << "\n  aggregate breakpoints (x, mu):";
+    for (const auto& p : d.aggregate) out << " (" << shortest(p.x) << ", " << fixed(p.mu, 4) << ')';
+    out << '\n';
+  }
+}
+
+int cmd_eval_one(const Loaded& l, const Options& o, std::ostream& out) {
+  const Fis& fis = l.fis.fis();
+  const double ph = input_value(o, "--ph", fis.inputs()[l.fis.ph_input()]);
+  const double tds = input_value(o, "--tds", fis.inputs()[l.fis.tds_input()]);
+  const Dose d = l.fis(ph, tds);
+  const auto ex = o.flag("--explain") ? std::optional(fis.explain(l.fis.inputs(ph, tds))) : std::nullopt;
+  if (o.flag("--json")) {
+    json j{{"ph", ph},
+           {"tds_ppm", tds},
+           {"ph_up_ms", d.ph_up_ms},
+           {"ph_down_ms", d.ph_down_ms},
+           {"ab_mix_ms", d.ab_mix_ms},
+           {"fired", {{"ph_up", d.ph_up_fired}, {"ph_down", d.ph_down_fired}, {"ab_mix", d.ab_mix_fired}}}};
+    if (ex) j["explain"] = explain_json(fis, *ex);
+    out << j.dump(2) << '\n';
+    return 0;
+  }
+  out << "pH " << shortest(ph) << ", TDS " << shortest(tds) << " ppm\n";
+  const std::pair<const char*, std::pair<double, bool>> rows[] = {
+      {"ph_up  ", {d.ph_up_ms, d.ph_up_fired}},
+      {"ph_down", {d.ph_down_ms, d.ph_down_fired}},
+      {"ab_mix ", {d.ab_mix_ms, d.ab_mix_fired}}};
+  for (const auto& [name, v] : rows)
+    out << "  " << name << ' ' << fixed(v.first, 3, 10) << " ms" << (v.second ? "" : "   (no rule fired)")
+        << '\n';
+  if (ex) explain_text(fis, *ex, out);
+  return 0;
+}
+
+int cmd_eval_batch(const Loaded& l, std::istream& in, std::ostream& out, std::ostream& err) {
+  const Fis& fis = l.fis.fis();
+  const Variable& phv = fis.inputs()[l.fis.ph_input()];
+  const Variable& tdsv = fis.inputs()[l.fis.tds_input()];
+  out << "ph,tds,ph_up_ms,ph_down_ms,ab_mix_ms\n";
+  std::string raw;
+  std::size_t line_no = 0, bad = 0;
+  bool seen_data = false;
+  while (std::getline(in, raw)) {
+    ++line_no;
+    const std::string line = trim(raw);
+    if (line.empty() || line[0] == '#') continue;
+    const auto comma = line.find(',');
+    const std::string a = trim(line.substr(0, comma == std::string::npos ? line.size() : comma));
+    const std::string b = comma == std::string::npos ? "" : trim(line.substr(comma + 1));
+    auto fail = [&](const std::string& why) {
+      err << "line " << line_no << ": " << why << ": " << line << '\n';
+      ++bad;
+    };
+    if (!seen_data && (a == "ph" || a == "pH") && (b == "tds" || b == "tds_ppm")) {
+      seen_data = true;  // the header
+      continue;
+    }
+    seen_data = true;
+    if (comma == std::string::npos || b.find(',') != std::string::npos) {
+      fail("expected two fields 'ph,tds'");
+      continue;
+    }
+    const auto ph = parse_number(a);
+    const auto tds = parse_number(b);
+    if (!ph) { fail("ph '" + a + "' is not a number"); continue; }
+    if (!tds) { fail("tds '" + b + "' is not a number"); continue; }
+    if (*ph < phv.min || *ph > phv.max) { fail("ph " + a + " is outside [" + shortest(phv.min) + ", " + shortest(phv.max) + "]"); continue; }
+    if (*tds < tdsv.min || *tds > tdsv.max) { fail("tds " + b + " is outside [" + shortest(tdsv.min) + ", " + shortest(tdsv.max) + "]"); continue; }
+    const Dose d = l.fis(*ph, *tds);
+    out << a << ',' << b << ',' << fixed(d.ph_up_ms, 6) << ',' << fixed(d.ph_down_ms, 6) << ','
+        << fixed(d.ab_mix_ms, 6) << '\n';
+  }
+  if (bad) err << bad << " bad line" << (bad == 1 ? "" : "s") << " (not evaluated)\n";
+  return bad ? 1 : 0;
+}
+
+bool write_file(const std::string& path, const std::string& text, std::ostream& err) {
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  f << text;
+  f.close();
+  if (!f) {
+    err << path << ": cannot write file\n";
+    return false;
+  }
+  return true;
+}
+
+int cmd_surface(const Loaded& l, const Options& o, std::ostream& out, std::ostream& err) {
+  static const std::map<std::string, SurfaceOutput> outputs{{"ph", SurfaceOutput::ph},
+                                                            {"ph_up", SurfaceOutput::ph_up},
+                                                            {"ph_down", SurfaceOutput::ph_down},
+                                                            {"ab_mix", SurfaceOutput::ab_mix}};
+  const std::string name = o.get("--output").value_or("ph");
+  const auto it = outputs.find(name);
+  if (it == outputs.end()) throw Usage("--output must be ph, ph_up, ph_down or ab_mix, got '" + name + "'");
+  std::size_t steps = 101;
+  if (auto s = o.get("--steps")) {
+    const auto v = parse_number(*s);
+    if (!v || *v != std::floor(*v) || *v < 2 || *v > 1001) throw Usage("--steps must be an integer 2..1001");
+    steps = static_cast<std::size_t>(*v);
+  }
+  const auto svg = o.get("--svg"), csv = o.get("--csv");
+  if (!svg && !csv) throw Usage("surface needs --svg FILE and/or --csv FILE");
+  const SurfaceGrid grid = sample_surface(l.fis, steps);
+  if (svg && !write_file(*svg, surface_svg(l.fis, grid, it->second, l.source), err)) return 1;
+  if (csv && !write_file(*csv, surface_csv(grid, it->second), err)) return 1;
+  out << "wrote " << (svg ? *svg : "") << (svg && csv ? " and " : "") << (csv ? *csv : "") << " ("
+      << steps << " x " << steps << " points)\n";
+  return 0;
+}
+
+int cmd_terms(const Loaded& l, const Options& o, std::ostream& out, std::ostream& err) {
+  const auto svg = o.get("--svg");
+  if (!svg) throw Usage("terms needs --svg FILE");
+  if (!write_file(*svg, terms_svg(l.fis.fis(), l.source), err)) return 1;
+  out << "wrote " << *svg << '\n';
+  return 0;
+}
+
+int cmd_check(const Loaded& l, std::ostream& out) {
+  const Fis& fis = l.fis.fis();
+  out << l.source << ": ok, " << fis.inputs().size() << " inputs, " << fis.outputs().size()
+      << " outputs, " << fis.rules().size() << " rules\n";
+  for (const auto* side : {&fis.inputs(), &fis.outputs()})
+    for (const auto& v : *side) {
+      out << "  " << v.name << " [" << shortest(v.min) << ", " << shortest(v.max) << "] " << v.unit << ":";
+      for (const auto& t : v.terms) out << ' ' << t.name;
+      out << '\n';
+    }
+  return 0;
+}
+
+}  // namespace
+
+int cli_main(const std::vector<std::string>& args, std::istream& in, std::ostream& out,
+             std::ostream& err) {
+  if (args.empty()) {
+    err << kUsage;
+    return 2;
+  }
+  const std::string& cmd = args[0];
+  if (cmd == "--help" || cmd == "-h" || cmd == "help") {
+    out << kUsage;
+    return 0;
+  }
+  try {
+    static const std::map<std::string, std::pair<std::set<std::string>, std::set<std::string>>> spec{
+        {"eval", {{"--config", "--ph", "--tds"}, {"--explain", "--json", "--batch", "--help"}}},
+        {"surface", {{"--config", "--output", "--svg", "--csv", "--steps"}, {"--help"}}},
+        {"terms", {{"--config", "--svg"}, {"--help"}}},
+        {"check", {{"--config"}, {"--help"}}}};
+    const auto s = spec.find(cmd);
+    if (s == spec.end()) throw Usage("unknown command '" + cmd + "'");
+    const Options o(args, 1, s->second.first, s->second.second);
+    if (o.flag("--help")) {
+      out << kUsage;
+      return 0;
+    }
+    if (cmd == "eval" && o.flag("--batch") &&
+        (o.get("--ph") || o.get("--tds") || o.flag("--explain") || o.flag("--json")))
+      throw Usage("--batch reads stdin; it takes no --ph, --tds, --explain or --json");
+    const auto loaded = load(o, err);
+    if (!loaded) return 1;
+    if (cmd == "eval") return o.flag("--batch") ? cmd_eval_batch(*loaded, in, out, err) : cmd_eval_one(*loaded, o, out);
+    if (cmd == "surface") return cmd_surface(*loaded, o, out, err);
+    if (cmd == "terms") return cmd_terms(*loaded, o, out, err);
+    return cmd_check(*loaded, out);
+  } catch (const Usage& u) {
+    err << "hydroctl fis: " << u.what() << "\n\n" << kUsage;
+    return 2;
+  }
+}
+
+}  // namespace hydro::fis
