@@ -15,7 +15,7 @@ add_library(hydro_link
 add_library(hydro::link ALIAS hydro_link)
 target_include_directories(hydro_link PUBLIC include)
 target_link_libraries(hydro_link
-  PUBLIC hydro::common Boost::headers Threads::Threads
+  PUBLIC hydro::common hydro::protocol Boost::headers Threads::Threads
   PRIVATE PkgConfig::SERIALPORT)
 hydro_warnings(hydro_link)
 # GCC 12 reports -Wnull-dereference inside Boost 1.74's inlined Asio scheduler

@@ -6,8 +6,6 @@
 namespace hydro::link {
 namespace {
 
-constexpr std::array<std::string_view, 4> kChannelNames{"ph_up", "ph_down", "ab_mix", "water"};
-
 // Collects the first problem while fields are read, so decoders stay linear.
 class Fields {
  public:
@@ -74,13 +72,13 @@ Result<T> finish(const Fields& f, T value) {
 
 }  // namespace
 
-std::string_view channel_name(Channel c) { return kChannelNames[static_cast<std::size_t>(c)]; }
-
 std::optional<Channel> parse_channel(std::string_view name) {
-  for (Channel c : kChannels) {
-    if (channel_name(c) == name) return c;
+  if (name.size() > 255) return std::nullopt;
+  Channel c{};
+  if (!protocol::find_channel(protocol::Token{name.data(), static_cast<std::uint8_t>(name.size())}, c)) {
+    return std::nullopt;
   }
-  return std::nullopt;
+  return c;
 }
 
 std::string_view kind_name(Error::Kind k) {

@@ -1,6 +1,8 @@
 #pragma once
 // Plain data exchanged between the serial link and its owner (hydrod's app):
 // typed firmware replies, unsolicited events and request errors.
+#include "hydro/protocol/codec.h"
+
 #include <array>
 #include <cstdint>
 #include <optional>
@@ -11,11 +13,16 @@
 
 namespace hydro::link {
 
-// Relay channels in the firmware's order (PROTOCOL.md "Channels").
-enum class Channel : std::uint8_t { ph_up, ph_down, ab_mix, water };
-inline constexpr std::array<Channel, 4> kChannels{Channel::ph_up, Channel::ph_down,
-                                                  Channel::ab_mix, Channel::water};
-std::string_view channel_name(Channel);
+// Relay channels, from the shared protocol table.
+using Channel = protocol::Channel;
+inline constexpr std::size_t kChannelCount = protocol::kChannelCount;
+// The table numbers channels 0..kChannelCount-1.
+inline constexpr auto kChannels = [] {
+  std::array<Channel, kChannelCount> all{};
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<Channel>(i);
+  return all;
+}();
+inline std::string_view channel_name(Channel c) { return protocol::name(c); }
 std::optional<Channel> parse_channel(std::string_view);
 
 enum class RelayPolarity : std::uint8_t { active_high, active_low };
@@ -24,7 +31,7 @@ struct HelloInfo {
   std::string fw;                       // e.g. "hydro-bridge/1.0.0"
   int proto = 0;                        // protocol version spoken by the firmware
   std::string board;                    // e.g. "mega2560"
-  std::array<int, 4> max_pulse_ms{};    // compiled cap per channel, indexed by Channel
+  std::array<int, kChannelCount> max_pulse_ms{};    // compiled cap per channel, indexed by Channel
   int host_timeout_ms = 0;              // firmware failsafe after this much host silence
   std::string reset_cause;              // POWER EXT BOD WDT JTAG UNKNOWN
   RelayPolarity relays = RelayPolarity::active_high;
@@ -47,7 +54,7 @@ struct PulseReply {
 };
 
 struct StatusInfo {
-  std::array<int, 4> remaining_ms{};  // per Channel, 0 = off
+  std::array<int, kChannelCount> remaining_ms{};  // per Channel, 0 = off
   bool failsafe = false;              // latched until CLEAR
   std::int64_t crc_errors = 0;        // firmware-side counters
   std::int64_t naks = 0;

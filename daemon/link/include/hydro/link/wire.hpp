@@ -1,6 +1,9 @@
 #pragma once
-// The host's view of the line protocol (firmware-bridge/PROTOCOL.md): framing
-// of requests and decoding of reply and event lines into owned tokens.
+// The host's side of the line protocol (firmware-bridge/PROTOCOL.md) over the
+// shared codec (hydro::protocol): requests framed, reply and event lines
+// decoded into owned tokens that outlive the receive buffer.
+#include "hydro/protocol/codec.h"
+
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -12,11 +15,10 @@
 
 namespace hydro::link::wire {
 
-inline constexpr int kProtocolVersion = 1;
-inline constexpr std::size_t kMaxLine = 96;  // bytes, including "*CRC", excluding '\n'
+inline constexpr int kProtocolVersion = static_cast<int>(protocol::limits::protocol_version);
 
-enum class Command : std::uint8_t { hello, read, pulse, stop, status, clear, ping, reset };
-std::string_view command_name(Command);
+using Command = protocol::Command;
+inline std::string_view command_name(Command c) { return protocol::name(c); }
 
 // "<seq> <WORD> [args...]*<crc>\n"
 std::string encode_request(std::uint16_t seq, Command cmd, const std::vector<std::string>& args);
@@ -33,8 +35,8 @@ struct Line {
 enum class LineError : std::uint8_t { crc, syntax };
 std::variant<Line, LineError> decode_line(std::string_view line);
 
-// Cuts a byte stream into lines. A line longer than kMaxLine is dropped up to
-// its '\n' and reported, as the firmware does with NAK long.
+// Cuts a byte stream into lines. A line longer than the protocol's maximum is
+// dropped up to its '\n' and reported, as the firmware does with NAK long.
 class LineSplitter {
  public:
   struct Piece {
@@ -42,11 +44,10 @@ class LineSplitter {
     bool too_long = false;
   };
   std::vector<Piece> feed(std::string_view bytes);
-  void reset();
+  void reset() { assembler_.reset(); }
 
  private:
-  std::string buf_;
-  bool overflow_ = false;
+  protocol::LineAssembler assembler_;
 };
 
 }  // namespace hydro::link::wire
