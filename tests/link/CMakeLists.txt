@@ -1,0 +1,4 @@
+add_executable(test_link_core session_test.cpp messages_test.cpp config_test.cpp)
+target_link_libraries(test_link_core PRIVATE hydro::link GTest::gtest_main)
+hydro_warnings(test_link_core)
+gtest_discover_tests(test_link_core)
