@@ -1,0 +1,114 @@
+#include "hydro/core/config.hpp"
+
+#include <gtest/gtest.h>
+
+namespace hydro::core {
+namespace {
+
+using hydro::config::Issues;
+using hydro::config::ObjectReader;
+
+struct Parsed {
+  ControllerConfig config;
+  Issues issues;
+};
+
+Parsed parse(const std::string& text) {
+  Parsed p;
+  const auto j = hydro::config::parse_json_text(text, "test.json");
+  ObjectReader root(&j, "", p.issues);
+  p.config = parse_controller_config(root, p.issues);
+  return p;
+}
+
+TEST(Config, EmptyFileGivesThePapersDefaults) {
+  auto p = parse("{}");
+  ASSERT_TRUE(p.issues.ok()) << p.issues.str();
+  const auto& c = p.config;
+  EXPECT_DOUBLE_EQ(c.control.band.ph_min, 5.5);
+  EXPECT_DOUBLE_EQ(c.control.band.ph_max, 6.5);
+  EXPECT_DOUBLE_EQ(c.control.band.tds_min_ppm, 1050);
+  EXPECT_DOUBLE_EQ(c.control.band.tds_max_ppm, 1400);
+  EXPECT_DOUBLE_EQ(c.control.mix_s, 60);
+  EXPECT_DOUBLE_EQ(c.level.target_l, 20);
+  EXPECT_DOUBLE_EQ(c.level.low_l, 19);
+  EXPECT_DOUBLE_EQ(c.sensors.ph.slope_ph_per_v, 3.5);
+  EXPECT_DOUBLE_EQ(c.sensors.volume_limits.max, 27.5);
+  for (Pump pump : kPumps)
+    EXPECT_LE(c.dosing.pumps[index(pump)].max_dose_ms, kFirmwareMaxMs[index(pump)]);
+}
+
+TEST(Config, FullSectionIsRead) {
+  auto p = parse(R"({
+    "sensors": {"vref_v": 5.0, "window": 7,
+                "ph": {"calibration": [{"volts": 1.5, "ph": 4.0}, {"volts": 2.0, "ph": 7.0},
+                                       {"volts": 2.6, "ph": 10.0}], "spike_ph": 0.8},
+                "tds": {"k": 1.1}, "temperature": {"sensor": "fixed", "fixed_c": 22},
+                "sonar": {"sound_speed": "temperature"}},
+    "control": {"ph_min": 5.8, "ph_max": 6.2, "mix_s": 20},
+    "dosing": {"pumps": {"ph_up": {"ml_per_s": 2.0, "max_dose_ml": 3.0, "max_day_ml": 20}},
+               "reversal_margin_ph": 0.5},
+    "level": {"reservoir": {"shape": "cylindrical", "diameter_cm": 40, "sensor_height_cm": 40,
+                            "capacity_l": 40}, "low_l": 28, "target_l": 30, "high_l": 35}
+  })");
+  ASSERT_TRUE(p.issues.ok()) << p.issues.str();
+  const auto& c = p.config;
+  EXPECT_EQ(c.sensors.filter.window, 7);
+  EXPECT_EQ(c.sensors.ph.points.size(), 3u);
+  EXPECT_EQ(c.sensors.temperature_sensor, TemperatureSensor::fixed);
+  EXPECT_EQ(c.sensors.sound_speed, SoundSpeed::temperature);
+  EXPECT_DOUBLE_EQ(c.control.mix_s, 20);
+  // mL caps convert through the pump's calibration and win when stricter.
+  EXPECT_EQ(c.dosing.pumps[index(Pump::ph_up)].max_dose_ms, 1500);
+  EXPECT_EQ(c.dosing.pumps[index(Pump::ph_up)].max_day_ms, 10000);
+  EXPECT_EQ(c.level.reservoir.shape, ReservoirShape::cylindrical);
+  EXPECT_DOUBLE_EQ(c.sensors.volume_limits.max, 44.0);
+}
+
+TEST(Config, ErrorsNameThePath) {
+  struct Case { const char* text; const char* path; const char* words; };
+  const Case cases[] = {
+      {R"({"dosing": {"pumps": {"ph_up": {"max_dose_ms": 4000}}}})", "dosing.pumps.ph_up.max_dose_ms",
+       "firmware's maximum"},
+      {R"({"dosing": {"pumps": {"water": {"max_dose_ms": 130000}}}})",
+       "dosing.pumps.water.max_dose_ms", "120000"},
+      {R"({"dosing": {"pumps": {"ph_pump": {}}}})", "dosing.pumps.ph_pump", "unknown key"},
+      {R"({"level": {"low_l": 21}})", "level.low_l", "below target_l"},
+      {R"({"level": {"high_l": 26}})", "level.high_l", "capacity_l"},
+      {R"({"level": {"reservoir": {"capacity_l": 50}}})", "level.reservoir.capacity_l", "holds"},
+      {R"({"level": {"reservoir": {"shape": "table", "table": [{"distance_cm": 5, "volume_l": 20},
+                                                                {"distance_cm": 4, "volume_l": 10}]}}})",
+       "level.reservoir.table[1]", "increase"},
+      {R"({"level": {"reservoir": {"shape": "table"}}})", "level.reservoir.table", "required"},
+      {R"({"level": {"reservoir": {"diameter_cm": 30}}})", "level.reservoir.diameter_cm", "cylindrical"},
+      {R"({"control": {"ph_min": 6.5, "ph_max": 6.0}})", "control.ph_min", "pH band"},
+      {R"({"control": {"mix_s": 0}})", "control.mix_s", "within"},
+      {R"({"sensors": {"ph": {"calibration": [{"volts": 2.0, "ph": 7.0}]}}})",
+       "sensors.ph.calibration", "2 or 3 points"},
+      {R"({"sensors": {"ph": {"calibration": [{"volts": 2.0, "ph": 7.0}, {"volts": 1.5, "ph": 4.0}]}}})",
+       "sensors.ph.calibration[1]", "volts must increase"},
+      {R"({"sensors": {"ph": {"min_ph": 8, "max_ph": 7}}})", "sensors.ph.max_ph", "greater"},
+      {R"({"sensors": {"temperature": {"sensor": "ds18b20"}}})", "sensors.temperature.sensor", "one of"},
+      {R"({"sensors": {"tds": {"kk": 1}}})", "sensors.tds.kk", "unknown key"},
+      {R"({"level": {"max_fill_s": 900}})", "level.max_fill_s", "max_fill_per_hour_s"},
+      {R"({"dosing": {"pumps": {"ab_mix": {"min_pulse_ms": 6000}}}})", "dosing.pumps.ab_mix.min_pulse_ms",
+       "per-dose cap"},
+  };
+  for (const auto& c : cases) {
+    auto p = parse(c.text);
+    bool found = false;
+    for (const auto& e : p.issues.errors())
+      found |= e.path == c.path && e.message.find(c.words) != std::string::npos;
+    EXPECT_TRUE(found) << c.text << "\n got: " << p.issues.str();
+  }
+}
+
+TEST(Config, BandValidation) {
+  EXPECT_FALSE(validate_band(Band{}));
+  EXPECT_TRUE(validate_band(Band{6.0, 6.1, 1050, 1400}));
+  EXPECT_TRUE(validate_band(Band{5.5, 6.5, 1400, 1050}));
+  EXPECT_TRUE(validate_band(Band{-1, 6.5, 1050, 1400}));
+}
+
+}  // namespace
+}  // namespace hydro::core

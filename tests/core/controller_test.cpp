@@ -1,0 +1,653 @@
+// Scenario tests of the full control cycle on a virtual clock, against a tiny
+// plant that responds to pulses. Invariants every scenario checks on every
+// action: one pulse at a time, never a pulse while the link is down, never a
+// pulse above its cap or the firmware's maximum.
+#include "hydro/core/controller.hpp"
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+
+namespace hydro::core {
+namespace {
+
+constexpr std::int64_t kStartWall = 1714543200000;  // 2024-05-01T06:00:00Z
+constexpr std::int64_t kDayMs = 86400000;
+
+// Shaped like the paper's FIS surface (Figs. 7-8): deterministic and smooth.
+FisOutput paper_like_fis(double ph, double tds) {
+  FisOutput o;
+  if (ph < 5.5) o = {std::min(2000.0, (5.5 - ph) * 700), 0, 0, true, false, false};
+  if (ph > 6.5) o = {0, std::min(2000.0, (ph - 6.5) * 450), 0, false, true, false};
+  if (tds < 1050) {
+    o.ab_mix_ms = std::min(4500.0, (1050 - tds) * 5.5);
+    o.ab_mix_fired = true;
+  }
+  return o;
+}
+
+// A well-mixed reservoir: every pump changes it while it runs.
+struct Plant {
+  double ph = 6.0, tds_ppm = 1200, volume_l = 20, temperature_c = 25;
+  double ph_per_up_ms = 0.0015, ph_per_down_ms = 0.0015;
+  double ppm_per_ab_ms = 0.22, ph_per_ab_ms = 0.00004;
+  double water_l_per_ms = 0.0001;  // 100 mL/s
+  bool ph_probe_na = false;
+  std::array<bool, kPumpCount> empty{};  // bottle or water supply empty
+  int tick = 0;
+
+  void run(Pump p, int ms) {
+    if (empty[index(p)]) return;
+    const double t = ms;
+    switch (p) {
+      case Pump::ph_up: ph += t * ph_per_up_ms; break;
+      case Pump::ph_down: ph -= t * ph_per_down_ms; break;
+      case Pump::ab_mix:
+        tds_ppm += t * ppm_per_ab_ms;
+        ph -= t * ph_per_ab_ms;
+        break;
+      case Pump::water: {
+        const double added = t * water_l_per_ms;
+        tds_ppm *= volume_l / (volume_l + added);
+        volume_l += added;
+        break;
+      }
+    }
+  }
+  static int adc(double volts) { return static_cast<int>(std::lround(volts * 1024.0 / 5.0)); }
+  RawSample sample() {
+    // One ADC count of alternating noise, like a real probe.
+    const int n = (++tick % 2 == 0) ? 1 : -1;
+    double lo = 0, hi = 3;  // invert the SEN0244 curve at 25 °C
+    for (int i = 0; i < 60; ++i) {
+      const double mid = (lo + hi) / 2;
+      (tds_ppm_from_volts(mid, 25, 1.0) < tds_ppm ? lo : hi) = mid;
+    }
+    const double distance_cm = 30.0 - volume_l * 1000.0 / (40.0 * 30.0);
+    RawSample s;
+    if (!ph_probe_na) s.ph_adc = adc(ph / 3.5) + n;
+    s.tds_adc = adc(lo) + n;
+    s.temp_adc = adc(temperature_c / 100.0);
+    s.echo_us = static_cast<int>(std::lround(distance_cm * 58.0)) + n;
+    return s;
+  }
+};
+
+ControllerConfig test_config() { return ControllerConfig{}; }
+
+class Rig {
+ public:
+  explicit Rig(ControllerConfig cfg = test_config(), PersistentState ps = {},
+               FisFunction fis = paper_like_fis)
+      : cfg_(cfg), c(std::move(cfg), std::move(fis), std::move(ps)) {}
+
+  void start(const std::vector<PendingDose>& pending = {}) {
+    handle(c.on_start(now, pending));
+    handle(c.on_link(now, true));
+  }
+  void set_link(bool up) {
+    link = up;
+    if (!up) running.reset();  // the firmware's failsafe stops the relays
+    handle(c.on_link(now, up));
+  }
+  void handle(const Actions& actions) {
+    for (const auto& a : actions) {
+      if (const auto* p = std::get_if<SendPulse>(&a)) on_pulse(*p);
+      if (std::holds_alternative<SendStop>(a)) {
+        ++stops;
+        running.reset();
+      }
+      if (const auto* r = std::get_if<AlarmRaised>(&a)) raised.push_back(*r);
+      if (const auto* r = std::get_if<AlarmCleared>(&a)) cleared.push_back(*r);
+      if (const auto* e = std::get_if<CycleEvent>(&a)) events.push_back(*e);
+    }
+  }
+  void step() {
+    now.mono_ms += 100;
+    now.wall_ms += 100;
+    if (running) {
+      const int ms = std::min(100, running->left_ms);
+      plant.run(running->pump, ms);
+      running->left_ms -= ms;
+      if (running->left_ms == 0) {
+        const auto r = *running;
+        running.reset();
+        handle(c.on_pulse_done(now, r.pump, r.pulse_ms));
+      }
+    }
+    if (link && sampling && now.mono_ms % 1000 == 0) handle(c.on_sample(now, plant.sample()));
+    handle(c.on_tick(now));
+  }
+  void run_s(double s) {
+    for (int i = 0; i < static_cast<int>(s * 10); ++i) step();
+  }
+  bool run_until(const std::function<bool()>& done, double max_s) {
+    for (int i = 0; i < static_cast<int>(max_s * 10); ++i) {
+      if (done()) return true;
+      step();
+    }
+    return done();
+  }
+  std::vector<SendPulse> pulses_of(Pump p) const {
+    std::vector<SendPulse> out;
+    for (const auto& s : pulses)
+      if (s.pump == p) out.push_back(s);
+    return out;
+  }
+  std::int64_t total_ms(Pump p) const {
+    std::int64_t t = 0;
+    for (const auto& s : pulses_of(p)) t += s.pulse_ms;
+    return t;
+  }
+  bool alarm_raised(const std::string& code) const {
+    return std::any_of(raised.begin(), raised.end(), [&](const auto& a) { return a.code == code; });
+  }
+  std::optional<std::int64_t> open_alarm(const std::string& code) const {
+    for (const auto& a : c.persistent().alarms)
+      if (a.code == code) return a.id;
+    return std::nullopt;
+  }
+  // Pulses grouped by the dosing phase that sent them.
+  std::vector<std::vector<Pump>> cycles() const { return cycles_; }
+
+  ControllerConfig cfg_;
+  Controller c;
+  Plant plant;
+  Now now{0, kStartWall, 0};
+  bool link = true;
+  bool sampling = true;
+  int stops = 0;
+  std::vector<SendPulse> pulses;
+  std::vector<AlarmRaised> raised;
+  std::vector<AlarmCleared> cleared;
+  std::vector<CycleEvent> events;
+  struct Running { Pump pump; int pulse_ms; int left_ms; };
+  std::optional<Running> running;
+
+ private:
+  void on_pulse(const SendPulse& p) {
+    EXPECT_TRUE(link) << "pulse while the link is down: " << p.reason;
+    EXPECT_FALSE(running) << "pulse " << to_string(p.pump) << " while another runs";
+    EXPECT_GT(p.pulse_ms, 0);
+    EXPECT_LE(p.pulse_ms, cfg_.dosing.pumps[index(p.pump)].max_dose_ms);
+    EXPECT_LE(p.pulse_ms, kFirmwareMaxMs[index(p.pump)]);
+    if (!pulses.empty()) {
+      EXPECT_GT(p.dose_id, pulses.back().dose_id);
+    }
+    pulses.push_back(p);
+    if (c.state() == CycleState::dosing) {
+      if (events.empty() || last_dosing_event_ != events.size()) cycles_.emplace_back();
+      cycles_.back().push_back(p.pump);
+      last_dosing_event_ = events.size();
+    }
+    running = Running{p.pump, p.pulse_ms, p.pulse_ms};
+    handle(c.on_pulse_accepted(now, p.dose_id));
+  }
+  std::vector<std::vector<Pump>> cycles_;
+  std::size_t last_dosing_event_ = static_cast<std::size_t>(-1);
+};
+
+bool in_band(const Plant& p) {
+  return p.ph >= 5.5 && p.ph <= 6.5 && p.tds_ppm >= 1050 && p.tds_ppm <= 1400;
+}
+
+void expect_no_up_and_down_in_one_cycle(const Rig& r) {
+  for (const auto& cycle : r.cycles()) {
+    const bool up = std::count(cycle.begin(), cycle.end(), Pump::ph_up) > 0;
+    const bool down = std::count(cycle.begin(), cycle.end(), Pump::ph_down) > 0;
+    EXPECT_FALSE(up && down);
+  }
+}
+
+TEST(Cycle, AcidLowTdsStartReachesTheBand) {
+  Rig r;
+  r.plant.ph = 4.5;
+  r.plant.tds_ppm = 300;
+  r.start();
+  ASSERT_TRUE(r.run_until([&] { return in_band(r.plant) && r.c.state() == CycleState::idle; }, 1800))
+      << "pH " << r.plant.ph << " TDS " << r.plant.tds_ppm;
+  EXPECT_FALSE(r.pulses_of(Pump::ph_up).empty());
+  EXPECT_FALSE(r.pulses_of(Pump::ab_mix).empty());
+  EXPECT_TRUE(r.pulses_of(Pump::ph_down).empty());
+  EXPECT_GE(r.cycles().size(), 2u) << "pH needs more than one step, as in the paper";
+  expect_no_up_and_down_in_one_cycle(r);
+  // pH dose first, then AB mix, each after the previous one's DONE.
+  EXPECT_EQ(r.pulses.front().pump, Pump::ph_up);
+  EXPECT_NE(r.pulses.front().reason.find("fis: ph=4.5"), std::string::npos) << r.pulses.front().reason;
+  // Stays quiet in band.
+  const auto n = r.pulses.size();
+  r.run_s(600);
+  EXPECT_EQ(r.pulses.size(), n);
+  EXPECT_TRUE(r.raised.empty()) << r.raised.front().code << ": " << r.raised.front().message;
+}
+
+TEST(Cycle, MixesBeforeMeasuringAgain) {
+  Rig r;
+  r.plant.ph = 4.8;
+  r.start();
+  ASSERT_TRUE(r.run_until([&] { return r.pulses.size() == 1; }, 60));
+  ASSERT_TRUE(r.run_until([&] { return r.c.state() == CycleState::mixing; }, 10));
+  const auto t0 = r.now.mono_ms;
+  const auto s = r.c.status(r.now);
+  ASSERT_TRUE(s.next_step_in_s);
+  EXPECT_NEAR(*s.next_step_in_s, 60.0, 0.2);
+  ASSERT_TRUE(r.run_until([&] { return r.c.state() == CycleState::measuring; }, 120));
+  EXPECT_NEAR(static_cast<double>(r.now.mono_ms - t0) / 1000.0, 60.0, 0.2);
+}
+
+TEST(Cycle, NoReversalInsideTheMargin) {
+  Rig r;
+  r.plant.ph = 8.0;
+  r.plant.ph_per_down_ms = 0.004;  // 675 ms overshoots to pH 5.3: 0.2 under the band
+  r.start();
+  ASSERT_TRUE(r.run_until([&] { return !r.pulses_of(Pump::ph_down).empty(); }, 60));
+  r.run_s(400);
+  EXPECT_LT(r.plant.ph, 5.5);
+  EXPECT_TRUE(r.pulses_of(Pump::ph_up).empty()) << "reversed within the margin";
+  EXPECT_NE(r.c.status(r.now).cycle_detail.find("held back"), std::string::npos)
+      << r.c.status(r.now).cycle_detail;
+  r.plant.ph = 5.0;  // 0.5 under the band: beyond the 0.3 margin
+  ASSERT_TRUE(r.run_until([&] { return !r.pulses_of(Pump::ph_up).empty(); }, 200));
+  expect_no_up_and_down_in_one_cycle(r);
+}
+
+TEST(Cycle, NeverUpAndDownInOneCycleEvenIfTheFisAsks) {
+  Rig r(test_config(), {}, [](double, double) {
+    return FisOutput{800, 800, 0, true, true, false};
+  });
+  r.plant.ph = 7.2;
+  r.start();
+  r.run_s(600);
+  EXPECT_TRUE(r.pulses_of(Pump::ph_up).empty());
+  EXPECT_FALSE(r.pulses_of(Pump::ph_down).empty());
+  expect_no_up_and_down_in_one_cycle(r);
+}
+
+TEST(Cycle, FisOutputAboveTheCapIsClamped) {
+  Rig r(test_config(), {}, [](double, double) { return FisOutput{9000, 0, 0, true, false, false}; });
+  r.plant.ph = 4.0;
+  r.start();
+  ASSERT_TRUE(r.run_until([&] { return !r.pulses.empty(); }, 60));
+  EXPECT_EQ(r.pulses.front().pulse_ms, 2000);
+  EXPECT_NE(r.pulses.front().reason.find("clamped to the per-dose cap"), std::string::npos);
+  EXPECT_DOUBLE_EQ(r.pulses.front().volume_ml, 110.0);  // 2 s at 55 mL/s
+}
+
+TEST(Cycle, UnfiredOrTinyOutputsAreSkipped) {
+  struct Case { FisOutput out; const char* detail; };
+  const Case cases[] = {
+      {{30, 0, 0, true, false, false}, "below the minimum pulse 50 ms"},
+      {{900, 0, 0, false, false, false}, "nothing to dose"},
+      {{std::nan(""), 0, 0, true, false, false}, "nothing to dose"},
+  };
+  for (const auto& c : cases) {
+    Rig r(test_config(), {}, [&](double, double) { return c.out; });
+    r.plant.ph = 5.3;
+    r.start();
+    r.run_s(120);
+    EXPECT_TRUE(r.pulses.empty());
+    EXPECT_EQ(r.c.state(), CycleState::idle);
+    EXPECT_NE(r.c.status(r.now).cycle_detail.find(c.detail), std::string::npos)
+        << r.c.status(r.now).cycle_detail;
+  }
+}
+
+ControllerConfig small_day_cap() {
+  auto cfg = test_config();
+  cfg.dosing.pumps[index(Pump::ph_up)].max_day_ms = 3000;
+  cfg.dosing.no_effect_doses = 100;
+  return cfg;
+}
+
+TEST(Caps, DailyCapHoldsAcrossARestart) {
+  PersistentState saved;
+  {
+    Rig r(small_day_cap());
+    r.plant.ph = 4.0;
+    r.plant.empty[index(Pump::ph_up)] = true;  // pH never rises: the FIS keeps asking
+    r.start();
+    r.run_s(900);
+    EXPECT_EQ(r.total_ms(Pump::ph_up), 3000);
+    EXPECT_EQ(r.c.status(r.now).pumps[index(Pump::ph_up)].today.ms, 3000);
+    saved = persistent_state_from_json(nlohmann::json::parse(to_json(r.c.persistent()).dump()));
+  }
+  Rig r(small_day_cap(), saved);
+  r.now = {5000, kStartWall + 1000 * 1000, 0};  // same day, new process
+  r.plant.ph = 4.0;
+  r.start();
+  r.run_s(900);
+  EXPECT_TRUE(r.pulses_of(Pump::ph_up).empty()) << "restart doubled the day's dose";
+  EXPECT_NE(r.c.status(r.now).cycle_detail.find("daily cap"), std::string::npos);
+  auto m = r.c.manual_dose(r.now, Pump::ph_up, 100);
+  EXPECT_FALSE(m.ok);
+  EXPECT_NE(m.error.find("today's cap"), std::string::npos) << m.error;
+  // The next local day opens a fresh budget.
+  r.now.wall_ms += kDayMs;
+  ASSERT_TRUE(r.run_until([&] { return !r.pulses_of(Pump::ph_up).empty(); }, 300));
+}
+
+TEST(Caps, DayFollowsTheLocalOffset) {
+  EXPECT_EQ(local_day({0, kStartWall, 0}), 19844);
+  EXPECT_EQ(local_day({0, kStartWall, -7 * 3600}), 19843);  // 23:00 the evening before
+  EXPECT_EQ(local_day({0, -1, 0}), -1);
+}
+
+TEST(Caps, PendingDoseFromACrashIsCountedOnce) {
+  PersistentState ps;
+  ps.day = local_day({0, kStartWall, 0});
+  ps.last_dose_id = 4;
+  ps.today[index(Pump::ph_up)] = {1000, 55};
+  Rig r(small_day_cap(), ps);
+  r.plant.ph = 6.0;
+  r.start({{4, Pump::ph_up, 1000, 55, kStartWall - 5000},   // already in the totals
+           {5, Pump::ph_up, 1500, 82.5, kStartWall - 2000},  // sent, never persisted
+           {3, Pump::ph_up, 500, 27.5, kStartWall - kDayMs}});
+  EXPECT_EQ(r.c.persistent().today[index(Pump::ph_up)].ms, 2500);
+  EXPECT_EQ(r.c.persistent().last_dose_id, 5);
+  auto m = r.c.manual_dose(r.now, Pump::ph_up, 500);
+  ASSERT_TRUE(m.ok) << m.error;
+  r.handle(m.actions);
+  EXPECT_EQ(r.pulses.back().dose_id, 6);
+  EXPECT_EQ(r.c.persistent().today[index(Pump::ph_up)].ms, 3000);
+}
+
+TEST(Lockout, NoEffectLocksThePumpUntilAcknowledged) {
+  Rig r;
+  r.plant.ph = 4.5;
+  r.plant.empty[index(Pump::ph_up)] = true;
+  r.start();
+  ASSERT_TRUE(r.run_until([&] { return r.alarm_raised("no_effect_ph_up"); }, 1800));
+  EXPECT_EQ(r.pulses_of(Pump::ph_up).size(), 3u);
+  r.run_s(600);
+  EXPECT_EQ(r.pulses_of(Pump::ph_up).size(), 3u) << "dosed a locked-out pump";
+  EXPECT_EQ(r.c.state(), CycleState::lockout);
+  const auto s = r.c.status(r.now);
+  EXPECT_TRUE(s.pumps[index(Pump::ph_up)].locked_out);
+  EXPECT_TRUE(s.alarm_active);
+  EXPECT_FALSE(r.c.manual_dose(r.now, Pump::ph_up, 200).ok);
+  // The grower refills the bottle and acknowledges.
+  r.plant.empty[index(Pump::ph_up)] = false;
+  auto ack = r.c.ack_alarm(r.now, *r.open_alarm("no_effect_ph_up"));
+  ASSERT_TRUE(ack.ok);
+  r.handle(ack.actions);
+  EXPECT_FALSE(r.open_alarm("no_effect_ph_up"));
+  ASSERT_TRUE(r.run_until([&] { return r.pulses_of(Pump::ph_up).size() > 3; }, 300));
+  EXPECT_FALSE(r.c.ack_alarm(r.now, 999).ok);
+}
+
+TEST(Lockout, EmptyAbBottle) {
+  Rig r;
+  r.plant.tds_ppm = 400;
+  r.plant.empty[index(Pump::ab_mix)] = true;
+  r.start();
+  ASSERT_TRUE(r.run_until([&] { return r.alarm_raised("no_effect_ab_mix"); }, 1800));
+  EXPECT_EQ(r.pulses_of(Pump::ab_mix).size(), 3u);
+}
+
+TEST(Level, FillsToTargetThenMixesBeforeDosing) {
+  Rig r;
+  r.plant.volume_l = 17.5;
+  r.plant.ph = 5.0;
+  r.start();
+  ASSERT_TRUE(r.run_until([&] { return !r.pulses.empty(); }, 60));
+  EXPECT_EQ(r.pulses.front().pump, Pump::water);
+  EXPECT_EQ(r.c.state(), CycleState::filling);
+  ASSERT_TRUE(r.run_until([&] { return r.c.state() == CycleState::mixing; }, 300));
+  const auto fill_end = r.now.mono_ms;
+  EXPECT_GE(r.plant.volume_l, 20.0);
+  EXPECT_LE(r.plant.volume_l, 21.0);
+  for (const auto& p : r.pulses) EXPECT_EQ(p.pump, Pump::water) << "dosed while filling";
+  ASSERT_TRUE(r.run_until([&] { return !r.pulses_of(Pump::ph_up).empty(); }, 300));
+  EXPECT_GE(r.now.mono_ms - fill_end, 60000) << "dosed before the mixing wait after the fill";
+  EXPECT_TRUE(std::any_of(r.events.begin(), r.events.end(), [](const CycleEvent& e) {
+    return e.from_state == "filling" && e.detail.find("fill finished") != std::string::npos;
+  }));
+}
+
+TEST(Level, ChunkStopsEarlyAtTheTarget) {
+  Rig r;
+  r.plant.volume_l = 17.0;
+  r.plant.water_l_per_ms = 0.001;  // the supply runs 10x faster than calibrated
+  r.start();
+  ASSERT_TRUE(r.run_until([&] { return r.stops > 0; }, 60));
+  EXPECT_LT(r.plant.volume_l, 21.5);
+}
+
+TEST(Level, EmptySupplyLocksOutTheWaterPump) {
+  Rig r;
+  r.plant.volume_l = 17.0;
+  r.plant.empty[index(Pump::water)] = true;
+  r.start();
+  ASSERT_TRUE(r.run_until([&] { return r.alarm_raised("fill_no_rise"); }, 600));
+  EXPECT_LE(r.total_ms(Pump::water), 60000);
+  const auto n = r.pulses_of(Pump::water).size();
+  r.run_s(600);
+  EXPECT_EQ(r.pulses_of(Pump::water).size(), n);
+  EXPECT_TRUE(r.c.status(r.now).pumps[index(Pump::water)].locked_out);
+}
+
+TEST(Level, SlowSupplyHitsTheFillTimeout) {
+  Rig r;
+  r.plant.volume_l = 10.0;
+  r.plant.water_l_per_ms = 0.00002;  // 20 mL/s: 300 s give only 6 L
+  r.start();
+  ASSERT_TRUE(r.run_until([&] { return r.alarm_raised("fill_timeout"); }, 900));
+  EXPECT_LE(r.total_ms(Pump::water), 300000);
+  EXPECT_FALSE(r.alarm_raised("fill_no_rise"));
+  // Dosing goes on after the water lockout (after the mixing wait).
+  r.plant.ph = 4.8;
+  ASSERT_TRUE(r.run_until([&] { return !r.pulses_of(Pump::ph_up).empty(); }, 300));
+}
+
+TEST(Level, HourlyLimit) {
+  auto cfg = test_config();
+  cfg.level.max_fill_s = 100;
+  cfg.level.max_fill_per_hour_s = 150;
+  Rig r(cfg);
+  r.plant.volume_l = 10.0;
+  r.plant.water_l_per_ms = 0.00004;  // 40 mL/s: 100 s give 4 L
+  r.start();
+  ASSERT_TRUE(r.run_until([&] { return r.alarm_raised("fill_timeout"); }, 900));
+  auto ack = r.c.ack_alarm(r.now, *r.open_alarm("fill_timeout"));
+  r.handle(ack.actions);
+  ASSERT_TRUE(r.run_until([&] { return r.alarm_raised("fill_hourly_limit"); }, 900));
+  EXPECT_LE(r.total_ms(Pump::water), 150000);
+}
+
+TEST(Link, DownMidCycleSendsNothingAndResumes) {
+  Rig r;
+  r.plant.ph = 4.5;
+  r.plant.tds_ppm = 300;
+  r.start();
+  // ph_up runs; AB mix is queued behind it.
+  ASSERT_TRUE(r.run_until([&] { return r.running.has_value(); }, 60));
+  ASSERT_EQ(r.pulses.size(), 1u);
+  r.set_link(false);
+  EXPECT_EQ(r.c.state(), CycleState::link_down);
+  r.run_s(300);  // the rig fails on any pulse while the link is down
+  EXPECT_EQ(r.pulses.size(), 1u);
+  EXPECT_TRUE(r.alarm_raised("link_down"));
+  EXPECT_FALSE(r.c.manual_dose(r.now, Pump::ph_up, 100).ok);
+  r.set_link(true);
+  EXPECT_EQ(r.c.state(), CycleState::measuring);
+  ASSERT_TRUE(r.run_until([&] { return r.pulses.size() > 1; }, 120));
+  EXPECT_TRUE(std::any_of(r.cleared.begin(), r.cleared.end(),
+                          [](const auto& a) { return a.code == "link_down"; }));
+}
+
+TEST(Link, ShortDropRaisesNoAlarm) {
+  Rig r;
+  r.start();
+  r.run_s(30);
+  r.set_link(false);
+  r.run_s(5);
+  r.set_link(true);
+  r.run_s(30);
+  EXPECT_FALSE(r.alarm_raised("link_down"));
+}
+
+TEST(Sensors, FaultyPhProbeStopsPhDosingOnly) {
+  Rig r;
+  r.plant.ph = 4.5;
+  r.plant.tds_ppm = 300;
+  r.plant.ph_probe_na = true;
+  r.start();
+  ASSERT_TRUE(r.run_until([&] { return !r.pulses.empty(); }, 120));
+  EXPECT_TRUE(r.alarm_raised("sensor_ph"));
+  r.run_s(300);
+  EXPECT_TRUE(r.pulses_of(Pump::ph_up).empty());
+  EXPECT_FALSE(r.pulses_of(Pump::ab_mix).empty()) << "TDS is healthy: AB mix goes on";
+  const auto s = nlohmann::json(to_json(r.c.status(r.now)));
+  EXPECT_TRUE(s["ph"].is_null());
+  EXPECT_EQ(s["sensors"]["ph"]["fault"], "na");
+  r.plant.ph_probe_na = false;
+  ASSERT_TRUE(r.run_until([&] { return !r.pulses_of(Pump::ph_up).empty(); }, 300));
+  EXPECT_TRUE(std::any_of(r.cleared.begin(), r.cleared.end(),
+                          [](const auto& a) { return a.code == "sensor_ph"; }));
+}
+
+TEST(Sensors, BothProbesFaultyMeansNoDecision) {
+  Rig r;
+  r.plant.ph = 4.5;
+  r.start();
+  r.run_s(20);
+  r.plant.ph_probe_na = true;
+  r.plant.tds_ppm = 0;  // a TDS at the rail reads NA too
+  r.run_s(300);
+  EXPECT_EQ(r.c.state(), CycleState::sensor_fault);
+  EXPECT_TRUE(r.alarm_raised("sensor_ph"));
+  EXPECT_TRUE(r.alarm_raised("sensor_tds"));
+}
+
+TEST(Sensors, NoSamplesAtAllGoStale) {
+  Rig r;
+  r.sampling = false;
+  r.start();
+  r.run_s(15);
+  EXPECT_TRUE(r.alarm_raised("sensor_ph"));
+  EXPECT_TRUE(r.alarm_raised("sensor_volume"));
+  EXPECT_EQ(r.c.status(r.now).sensors[0].fault, "stale");
+  EXPECT_TRUE(r.pulses.empty());
+}
+
+TEST(Sensors, ADoseDuringASpikeUsesTheMedian) {
+  Rig r;
+  r.plant.ph = 6.0;
+  r.start();
+  r.run_s(30);
+  r.plant.ph = 3.0;  // one glitch
+  r.step();
+  for (int i = 0; i < 9; ++i) r.step();
+  r.plant.ph = 6.0;
+  r.run_s(200);
+  EXPECT_TRUE(r.pulses.empty());
+}
+
+TEST(Commands, PauseStopsAndResumeContinues) {
+  Rig r;
+  r.plant.ph = 4.5;
+  r.plant.tds_ppm = 300;
+  r.start();
+  ASSERT_TRUE(r.run_until([&] { return r.running.has_value(); }, 60));
+  auto p = r.c.pause(r.now);
+  ASSERT_TRUE(p.ok);
+  r.handle(p.actions);
+  EXPECT_EQ(r.stops, 1);
+  EXPECT_EQ(r.c.state(), CycleState::paused);
+  const auto n = r.pulses.size();
+  r.run_s(600);
+  EXPECT_EQ(r.pulses.size(), n);
+  EXPECT_TRUE(r.c.status(r.now).paused);
+  // A manual dose is still possible (and capped) while paused.
+  auto m = r.c.manual_dose_ml(r.now, Pump::ab_mix, 55.0);
+  ASSERT_TRUE(m.ok) << m.error;
+  r.handle(m.actions);
+  EXPECT_EQ(r.pulses.back().pulse_ms, 1000);
+  EXPECT_EQ(r.pulses.back().reason, "manual");
+  r.run_s(5);
+  auto res = r.c.resume(r.now);
+  r.handle(res.actions);
+  ASSERT_TRUE(r.run_until([&] { return r.pulses.size() > n + 1; }, 120));
+}
+
+TEST(Commands, PauseSurvivesARestart) {
+  Rig a;
+  a.start();
+  a.handle(a.c.pause(a.now).actions);
+  Rig b(test_config(), a.c.persistent());
+  b.plant.ph = 4.5;
+  b.start();
+  b.run_s(200);
+  EXPECT_EQ(b.c.state(), CycleState::paused);
+  EXPECT_TRUE(b.pulses.empty());
+}
+
+TEST(Commands, ManualDoseIsValidated) {
+  Rig r;
+  r.start();
+  r.run_s(10);
+  struct Case { Pump pump; int ms; const char* error; };
+  const Case cases[] = {
+      {Pump::ph_up, 2500, "per-dose cap of 2000 ms"},
+      {Pump::ph_down, 20, "below the minimum pulse"},
+      {Pump::water, 31000, "per-dose cap of 30000 ms"},
+  };
+  for (const auto& c : cases) {
+    const auto res = r.c.manual_dose(r.now, c.pump, c.ms);
+    EXPECT_FALSE(res.ok);
+    EXPECT_NE(res.error.find(c.error), std::string::npos) << res.error;
+    EXPECT_TRUE(res.actions.empty());
+  }
+  EXPECT_FALSE(r.c.manual_dose_ml(r.now, Pump::ph_up, -1).ok);
+  auto ok = r.c.manual_dose(r.now, Pump::ph_down, 300);
+  ASSERT_TRUE(ok.ok) << ok.error;
+  r.handle(ok.actions);
+  auto busy = r.c.manual_dose(r.now, Pump::ab_mix, 300);
+  EXPECT_FALSE(busy.ok);
+  EXPECT_NE(busy.error.find("busy"), std::string::npos);
+  EXPECT_EQ(r.c.status(r.now).pumps[index(Pump::ph_down)].today.ms, 300);
+  EXPECT_TRUE(r.c.status(r.now).pumps[index(Pump::ph_down)].on);
+}
+
+TEST(Commands, RejectedPulseIsRefundedAndAlarmed) {
+  Rig r;
+  r.start();
+  r.run_s(10);
+  auto ok = r.c.manual_dose(r.now, Pump::ph_down, 300);
+  ASSERT_TRUE(ok.ok);
+  const auto id = std::get<SendPulse>(ok.actions.front()).dose_id;
+  r.handle(r.c.on_pulse_rejected(r.now, id, "busy"));
+  EXPECT_EQ(r.c.persistent().today[index(Pump::ph_down)].ms, 0);
+  EXPECT_TRUE(r.alarm_raised("pulse_rejected"));
+}
+
+TEST(Commands, SetBandIsValidatedAndPersisted) {
+  Rig r;
+  r.start();
+  EXPECT_FALSE(r.c.set_band(r.now, {6.4, 6.3, {}, {}}).ok);
+  auto res = r.c.set_band(r.now, {5.8, 6.2, {}, {}});
+  ASSERT_TRUE(res.ok) << res.error;
+  const auto s = r.c.status(r.now);
+  EXPECT_DOUBLE_EQ(s.band.ph_min, 5.8);
+  EXPECT_DOUBLE_EQ(s.band.tds_min_ppm, 1050);
+  EXPECT_EQ(s.band_source, "operator");
+  ASSERT_TRUE(r.c.persistent().band);
+  EXPECT_DOUBLE_EQ(r.c.persistent().band->ph_max, 6.2);
+}
+
+TEST(Commands, PersistentRevisionMovesWithEveryDose) {
+  Rig r;
+  r.start();
+  r.run_s(10);
+  const auto rev = r.c.persistent_revision();
+  auto ok = r.c.manual_dose(r.now, Pump::ph_up, 100);
+  ASSERT_TRUE(ok.ok);
+  EXPECT_GT(r.c.persistent_revision(), rev);
+}
+
+}  // namespace
+}  // namespace hydro::core
