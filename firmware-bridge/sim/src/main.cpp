@@ -11,6 +11,7 @@
 #include <cerrno>
 #include <chrono>
 #include <csignal>
+#include <ctime>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
@@ -247,6 +248,7 @@ class Simulator {
       if (cmd == "state" && r.value("ok", false)) {
         r["speed"] = options_.speed;
         r["wall_time_s"] = std::chrono::duration<double>(Clock::now() - started_).count();
+        r["cpu_time_s"] = static_cast<double>(std::clock()) / CLOCKS_PER_SEC;
         r["pty_client"] = client_present_;
       }
       reply(c, r, request);
