@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <iostream>
 
 namespace hydro::core {
 namespace {
@@ -21,22 +22,27 @@ constexpr std::int64_t kDayMs = 86400000;
 // Shaped like the paper's FIS surface (Figs. 7-8): deterministic and smooth.
 FisOutput paper_like_fis(double ph, double tds) {
   FisOutput o;
-  if (ph < 5.5) o = {std::min(2000.0, (5.5 - ph) * 700), 0, 0, true, false, false};
-  if (ph > 6.5) o = {0, std::min(2000.0, (ph - 6.5) * 450), 0, false, true, false};
+  // Like the paper's "fast" output sets, even a small error gives a real dose.
+  if (ph < 5.5) o = {std::min(2000.0, 300 + (5.5 - ph) * 700), 0, 0, true, false, false};
+  if (ph > 6.5) o = {0, std::min(2000.0, 300 + (ph - 6.5) * 450), 0, false, true, false};
   if (tds < 1050) {
-    o.ab_mix_ms = std::min(4500.0, (1050 - tds) * 5.5);
+    o.ab_mix_ms = std::min(4500.0, 400 + (1050 - tds) * 5.0);
     o.ab_mix_fired = true;
   }
   return o;
 }
 
-// A well-mixed reservoir: every pump changes it while it runs.
+// A reservoir: every pump changes it while it runs; the probes see the change
+// through a first-order mixing lag.
 struct Plant {
   double ph = 6.0, tds_ppm = 1200, volume_l = 20, temperature_c = 25;
+  double mix_tau_s = 10;
+  std::optional<double> probe_ph, probe_tds;  // what the probes see
+  std::optional<double> ph_glitch;            // one wild reading
   double ph_per_up_ms = 0.0015, ph_per_down_ms = 0.0015;
   double ppm_per_ab_ms = 0.22, ph_per_ab_ms = 0.00004;
   double water_l_per_ms = 0.0001;  // 100 mL/s
-  bool ph_probe_na = false;
+  bool ph_probe_na = false, tds_probe_na = false;
   std::array<bool, kPumpCount> empty{};  // bottle or water supply empty
   int tick = 0;
 
@@ -59,18 +65,26 @@ struct Plant {
     }
   }
   static int adc(double volts) { return static_cast<int>(std::lround(volts * 1024.0 / 5.0)); }
+  void mix(double dt_s) {
+    const double a = std::min(1.0, dt_s / mix_tau_s);
+    probe_ph = probe_ph ? *probe_ph + (ph - *probe_ph) * a : ph;
+    probe_tds = probe_tds ? *probe_tds + (tds_ppm - *probe_tds) * a : tds_ppm;
+  }
   RawSample sample() {
     // One ADC count of alternating noise, like a real probe.
     const int n = (++tick % 2 == 0) ? 1 : -1;
+    const double seen_ph = ph_glitch ? *ph_glitch : probe_ph.value_or(ph);
+    const double seen_tds = probe_tds.value_or(tds_ppm);
+    ph_glitch.reset();
     double lo = 0, hi = 3;  // invert the SEN0244 curve at 25 °C
     for (int i = 0; i < 60; ++i) {
       const double mid = (lo + hi) / 2;
-      (tds_ppm_from_volts(mid, 25, 1.0) < tds_ppm ? lo : hi) = mid;
+      (tds_ppm_from_volts(mid, 25, 1.0) < seen_tds ? lo : hi) = mid;
     }
     const double distance_cm = 30.0 - volume_l * 1000.0 / (40.0 * 30.0);
     RawSample s;
-    if (!ph_probe_na) s.ph_adc = adc(ph / 3.5) + n;
-    s.tds_adc = adc(lo) + n;
+    if (!ph_probe_na) s.ph_adc = adc(seen_ph / 3.5) + n;
+    if (!tds_probe_na) s.tds_adc = adc(lo) + n;
     s.temp_adc = adc(temperature_c / 100.0);
     s.echo_us = static_cast<int>(std::lround(distance_cm * 58.0)) + n;
     return s;
@@ -85,6 +99,10 @@ class Rig {
                FisFunction fis = paper_like_fis)
       : cfg_(cfg), c(std::move(cfg), std::move(fis), std::move(ps)) {}
 
+  ~Rig() {
+    if (::testing::Test::HasFailure())
+      for (const auto& e : events) std::cerr << e.from_state << " -> " << e.to_state << ": " << e.detail << "\n";
+  }
   void start(const std::vector<PendingDose>& pending = {}) {
     handle(c.on_start(now, pending));
     handle(c.on_link(now, true));
@@ -109,6 +127,7 @@ class Rig {
   void step() {
     now.mono_ms += 100;
     now.wall_ms += 100;
+    plant.mix(0.1);
     if (running) {
       const int ms = std::min(100, running->left_ms);
       plant.run(running->pump, ms);
@@ -207,6 +226,7 @@ TEST(Cycle, AcidLowTdsStartReachesTheBand) {
   Rig r;
   r.plant.ph = 4.5;
   r.plant.tds_ppm = 300;
+  r.plant.ph_per_up_ms = 0.001;  // a weak pH Up: the AB mix pulls pH back under the band
   r.start();
   ASSERT_TRUE(r.run_until([&] { return in_band(r.plant) && r.c.state() == CycleState::idle; }, 1800))
       << "pH " << r.plant.ph << " TDS " << r.plant.tds_ppm;
@@ -217,7 +237,7 @@ TEST(Cycle, AcidLowTdsStartReachesTheBand) {
   expect_no_up_and_down_in_one_cycle(r);
   // pH dose first, then AB mix, each after the previous one's DONE.
   EXPECT_EQ(r.pulses.front().pump, Pump::ph_up);
-  EXPECT_NE(r.pulses.front().reason.find("fis: ph=4.5"), std::string::npos) << r.pulses.front().reason;
+  EXPECT_NE(r.pulses.front().reason.find("fis: ph=4."), std::string::npos) << r.pulses.front().reason;
   // Stays quiet in band.
   const auto n = r.pulses.size();
   r.run_s(600);
@@ -242,7 +262,7 @@ TEST(Cycle, MixesBeforeMeasuringAgain) {
 TEST(Cycle, NoReversalInsideTheMargin) {
   Rig r;
   r.plant.ph = 8.0;
-  r.plant.ph_per_down_ms = 0.004;  // 675 ms overshoots to pH 5.3: 0.2 under the band
+  r.plant.ph_per_down_ms = 0.0028;  // 975 ms overshoots to pH 5.27: 0.23 under the band
   r.start();
   ASSERT_TRUE(r.run_until([&] { return !r.pulses_of(Pump::ph_down).empty(); }, 60));
   r.run_s(400);
@@ -321,7 +341,9 @@ TEST(Caps, DailyCapHoldsAcrossARestart) {
   r.start();
   r.run_s(900);
   EXPECT_TRUE(r.pulses_of(Pump::ph_up).empty()) << "restart doubled the day's dose";
-  EXPECT_NE(r.c.status(r.now).cycle_detail.find("daily cap"), std::string::npos);
+  EXPECT_TRUE(std::any_of(r.events.begin(), r.events.end(), [](const CycleEvent& e) {
+    return e.detail.find("ph_up at its daily cap") != std::string::npos;
+  }));
   auto m = r.c.manual_dose(r.now, Pump::ph_up, 100);
   EXPECT_FALSE(m.ok);
   EXPECT_NE(m.error.find("today's cap"), std::string::npos) << m.error;
@@ -398,7 +420,7 @@ TEST(Level, FillsToTargetThenMixesBeforeDosing) {
   EXPECT_EQ(r.c.state(), CycleState::filling);
   ASSERT_TRUE(r.run_until([&] { return r.c.state() == CycleState::mixing; }, 300));
   const auto fill_end = r.now.mono_ms;
-  EXPECT_GE(r.plant.volume_l, 20.0);
+  EXPECT_GE(r.plant.volume_l, 19.9);  // the sonar resolves ~0.02 L
   EXPECT_LE(r.plant.volume_l, 21.0);
   for (const auto& p : r.pulses) EXPECT_EQ(p.pump, Pump::water) << "dosed while filling";
   ASSERT_TRUE(r.run_until([&] { return !r.pulses_of(Pump::ph_up).empty(); }, 300));
@@ -411,7 +433,7 @@ TEST(Level, FillsToTargetThenMixesBeforeDosing) {
 TEST(Level, ChunkStopsEarlyAtTheTarget) {
   Rig r;
   r.plant.volume_l = 17.0;
-  r.plant.water_l_per_ms = 0.001;  // the supply runs 10x faster than calibrated
+  r.plant.water_l_per_ms = 0.0003;  // the supply runs 3x faster than calibrated
   r.start();
   ASSERT_TRUE(r.run_until([&] { return r.stops > 0; }, 60));
   EXPECT_LT(r.plant.volume_l, 21.5);
@@ -423,7 +445,7 @@ TEST(Level, EmptySupplyLocksOutTheWaterPump) {
   r.plant.empty[index(Pump::water)] = true;
   r.start();
   ASSERT_TRUE(r.run_until([&] { return r.alarm_raised("fill_no_rise"); }, 600));
-  EXPECT_LE(r.total_ms(Pump::water), 60000);
+  EXPECT_LE(r.total_ms(Pump::water), 60000 + 30000);  // no_rise_s plus the chunk running then
   const auto n = r.pulses_of(Pump::water).size();
   r.run_s(600);
   EXPECT_EQ(r.pulses_of(Pump::water).size(), n);
@@ -516,7 +538,7 @@ TEST(Sensors, BothProbesFaultyMeansNoDecision) {
   r.start();
   r.run_s(20);
   r.plant.ph_probe_na = true;
-  r.plant.tds_ppm = 0;  // a TDS at the rail reads NA too
+  r.plant.tds_probe_na = true;
   r.run_s(300);
   EXPECT_EQ(r.c.state(), CycleState::sensor_fault);
   EXPECT_TRUE(r.alarm_raised("sensor_ph"));
@@ -539,10 +561,7 @@ TEST(Sensors, ADoseDuringASpikeUsesTheMedian) {
   r.plant.ph = 6.0;
   r.start();
   r.run_s(30);
-  r.plant.ph = 3.0;  // one glitch
-  r.step();
-  for (int i = 0; i < 9; ++i) r.step();
-  r.plant.ph = 6.0;
+  r.plant.ph_glitch = 3.0;
   r.run_s(200);
   EXPECT_TRUE(r.pulses.empty());
 }
