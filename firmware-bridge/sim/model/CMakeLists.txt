@@ -8,3 +8,8 @@ hydro_warnings(hydro_reservoir)
 add_executable(reservoir-table2 tools/reservoir_table2.cpp)
 target_link_libraries(reservoir-table2 PRIVATE hydro::reservoir)
 hydro_warnings(reservoir-table2)
+
+# Re-derives the calibration (prints the fitted parameters; takes ~1 s).
+add_executable(reservoir-fit tools/reservoir_fit.cpp)
+target_link_libraries(reservoir-fit PRIVATE hydro::reservoir)
+hydro_warnings(reservoir-fit)

@@ -240,19 +240,22 @@ class Simulator {
       quit_ = true;
     } else if (cmd == "reset") {
       board_.reset(ResetCause::external);
-      reply(c, plant_.state(board_.time_s()), request);
+      reply(c, with_run_info(plant_.state(board_.time_s())), request);
     } else if (cmd == "wait") {
       start_wait(c, body, request, now);
     } else {
-      json r = plant_.control(body, now);
-      if (cmd == "state" && r.value("ok", false)) {
-        r["speed"] = options_.speed;
-        r["wall_time_s"] = std::chrono::duration<double>(Clock::now() - started_).count();
-        r["cpu_time_s"] = static_cast<double>(std::clock()) / CLOCKS_PER_SEC;
-        r["pty_client"] = client_present_;
-      }
-      reply(c, r, request);
+      reply(c, with_run_info(plant_.control(body, now)), request);
     }
+  }
+
+  // Every reply that carries the plant state also says how the run goes.
+  json with_run_info(json r) const {
+    if (!r.value("ok", false) || !r.contains("sim_time_s")) return r;
+    r["speed"] = options_.speed;
+    r["wall_time_s"] = std::chrono::duration<double>(Clock::now() - started_).count();
+    r["cpu_time_s"] = static_cast<double>(std::clock()) / CLOCKS_PER_SEC;
+    r["pty_client"] = client_present_;
+    return r;
   }
 
   void start_wait(Client& c, const json& body, const json& request, double now) {
@@ -274,7 +277,7 @@ class Simulator {
     for (auto& c : clients_) {
       if (!c.waiting_until_s || *c.waiting_until_s > now || c.closed) continue;
       c.waiting_until_s.reset();
-      reply(c, plant_.state(now), c.wait_request);
+      reply(c, with_run_info(plant_.state(now)), c.wait_request);
       handle_lines(c);
     }
   }
