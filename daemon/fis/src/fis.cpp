@@ -276,6 +276,7 @@ std::optional<Fis> Fis::build(Definition def, const std::string& path, Issues& i
         const double y0 = v.terms[i].mu_right(a), y1 = v.terms[i].mu(t.xs[j + 1]);
         t.y0.push_back(y0);
         t.slope.push_back((y1 - y0) / w);
+        t.inv_slope.push_back(y1 == y0 ? 0.0 : w / (y1 - y0));
         if (y0 > 0 || y1 > 0) mask |= 1u << i;
       }
       t.nonzero.push_back(mask);
@@ -290,6 +291,51 @@ std::optional<Fis> Fis::build(Definition def, const std::string& path, Issues& i
       t.cross.insert(t.cross.end(), cross.begin(), cross.end());
     }
     fis.out_.push_back(std::move(t));
+  }
+  auto is_degree = [](const Rule::Op& op) {
+    return op.kind == Rule::OpKind::degree || op.kind == Rule::OpKind::negated_degree;
+  };
+  auto truth_slot = [&](const Rule::Op& op) {
+    return static_cast<std::uint16_t>(2 * (fis.in_[op.input].offset + op.term) +
+                                      (op.kind == Rule::OpKind::negated_degree ? 1 : 0));
+  };
+  auto conjunction = [](const Rule& r) {
+    return std::none_of(r.antecedent.begin(), r.antecedent.end(), [](const Rule::Op& op) {
+      return op.kind == Rule::OpKind::op_or || op.kind == Rule::OpKind::op_not;
+    });
+  };
+  for (const Rule& r : fis.rules_) {
+    fis.cons_per_rule_ = std::max(fis.cons_per_rule_, r.consequents.size());
+    if (conjunction(r))
+      fis.lits_per_rule_ = std::max<std::size_t>(
+          fis.lits_per_rule_, static_cast<std::size_t>(std::count_if(
+                                  r.antecedent.begin(), r.antecedent.end(), is_degree)));
+  }
+  const auto one_slot = static_cast<std::uint16_t>(2 * fis.degree_count_);
+  for (const Rule& r : fis.rules_) {
+    FlatRule f{static_cast<std::uint32_t>(fis.flat_ops_.size()), 0, conjunction(r)};
+    for (const Rule::Op& op : r.antecedent) {
+      if (is_degree(op)) fis.flat_ops_.push_back({Rule::OpKind::degree, truth_slot(op)});
+      else if (!f.conjunction) fis.flat_ops_.push_back({op.kind, 0});
+    }
+    if (f.conjunction)
+      while (fis.flat_ops_.size() - f.op_begin < fis.lits_per_rule_)
+        fis.flat_ops_.push_back({Rule::OpKind::degree, one_slot});
+    f.op_end = static_cast<std::uint32_t>(fis.flat_ops_.size());
+    for (std::size_t c = 0; c < fis.cons_per_rule_; ++c)
+      fis.flat_cons_.push_back(static_cast<std::uint16_t>(
+          c < r.consequents.size()
+              ? fis.out_[r.consequents[c].output].offset + r.consequents[c].term
+              : fis.clip_count_));
+    fis.flat_rules_.push_back(f);
+  }
+  if (std::all_of(fis.flat_rules_.begin(), fis.flat_rules_.end(), [](const FlatRule& f) { return f.conjunction; })) {
+    static constexpr std::array<std::array<FireFn, 3>, 3> fixed{{
+        {&Fis::fire_fixed<1, 1>, &Fis::fire_fixed<1, 2>, &Fis::fire_fixed<1, 3>},
+        {&Fis::fire_fixed<2, 1>, &Fis::fire_fixed<2, 2>, &Fis::fire_fixed<2, 3>},
+        {&Fis::fire_fixed<3, 1>, &Fis::fire_fixed<3, 2>, &Fis::fire_fixed<3, 3>}}};
+    if (fis.lits_per_rule_ >= 1 && fis.lits_per_rule_ <= 3 && fis.cons_per_rule_ <= 3)
+      fis.fire_fast_ = fixed[fis.lits_per_rule_ - 1][fis.cons_per_rule_ - 1];
   }
   fis.def_ = std::move(def);
   return fis;
@@ -314,27 +360,39 @@ std::optional<std::size_t> Fis::output_index(const std::string& name) const {
 
 // ---- inference ----
 
-void Fis::fuzzify(std::span<const double> inputs, double* degrees) const {
+void Fis::fuzzify(std::span<const double> inputs, double* truth) const {
   for (std::size_t v = 0; v < in_.size(); ++v) {
     const InputTable& t = in_[v];
     const double x = inputs[v];
+    // Branch-free interval search: random readings would defeat the predictor.
     std::size_t k = 0;
-    while (k < t.bounds.size() && t.bounds[k] < x) ++k;
+    for (const double bound : t.bounds) k += bound < x ? 1 : 0;
     const double* c = t.coef.data() + k * t.terms * 2;
-    for (std::size_t i = 0; i < t.terms; ++i) degrees[t.offset + i] = c[2 * i] + c[2 * i + 1] * x;
+    double* out = truth + 2 * t.offset;
+    for (std::size_t i = 0; i < t.terms; ++i) {
+      const double d = c[2 * i] + c[2 * i + 1] * x;
+      out[2 * i] = d;
+      out[2 * i + 1] = 1.0 - d;
+    }
   }
+  truth[2 * degree_count_] = 1.0;
 }
 
-double Fis::strength(const Rule& r, const double* degrees) const {
+inline double Fis::strength(const FlatRule& r, const double* truth) const {
+  const FlatOp* op = flat_ops_.data() + r.op_begin;
+  if (r.conjunction) {
+    double w = 1;
+    for (std::size_t i = 0; i < lits_per_rule_; ++i) w = std::min(w, truth[op[i].slot]);
+    return w;
+  }
+  const FlatOp* end = flat_ops_.data() + r.op_end;
   std::array<double, kMaxPropositions> stack;
   std::size_t top = 0;
-  for (const Rule::Op& op : r.antecedent) {
-    switch (op.kind) {
+  for (; op != end; ++op) {
+    switch (op->kind) {
       case Rule::OpKind::degree:
-        stack[top++] = degrees[in_[op.input].offset + op.term];
-        break;
-      case Rule::OpKind::negated_degree:
-        stack[top++] = 1.0 - degrees[in_[op.input].offset + op.term];
+      case Rule::OpKind::negated_degree:  // folded into the slot
+        stack[top++] = truth[op->slot];
         break;
       case Rule::OpKind::op_not:
         stack[top - 1] = 1.0 - stack[top - 1];
@@ -352,6 +410,33 @@ double Fis::strength(const Rule& r, const double* degrees) const {
   return stack[0];
 }
 
+void Fis::fire(const double* truth, double* clip, double* rule_strengths) const {
+  const std::uint16_t* cons = flat_cons_.data();
+  for (std::size_t i = 0; i < flat_rules_.size(); ++i, cons += cons_per_rule_) {
+    const double w = strength(flat_rules_[i], truth);
+    if (rule_strengths != nullptr) rule_strengths[i] = w;
+    // No "w > 0" test: max with 0 is harmless and cheaper than a mispredicted branch.
+    for (std::size_t c = 0; c < cons_per_rule_; ++c) {
+      const double cur = clip[cons[c]];
+      clip[cons[c]] = cur < w ? w : cur;
+    }
+  }
+}
+
+template <std::size_t L, std::size_t M>
+void Fis::fire_fixed(const double* truth, double* clip, double*) const {
+  const FlatOp* op = flat_ops_.data();
+  const std::uint16_t* cons = flat_cons_.data();
+  for (std::size_t i = 0; i < flat_rules_.size(); ++i, op += L, cons += M) {
+    double w = truth[op[0].slot];
+    for (std::size_t l = 1; l < L; ++l) w = std::min(w, truth[op[l].slot]);
+    for (std::size_t c = 0; c < M; ++c) {
+      const double cur = clip[cons[c]];
+      clip[cons[c]] = cur < w ? w : cur;
+    }
+  }
+}
+
 template <class Sink>
 double Fis::centroid(const OutputTable& t, const double* clip, double& area_out, Sink&& sink) {
   std::uint32_t active = 0;
@@ -367,7 +452,7 @@ double Fis::centroid(const OutputTable& t, const double* clip, double& area_out,
   std::array<double, kMaxTerms * kMaxTerms + kMaxTerms * (kMaxTerms - 1) / 2 + 2> pts;
   std::array<std::uint8_t, kMaxTerms> idx;
   for (std::size_t j = 0; j + 1 < t.xs.size(); ++j) {
-    const double a = t.xs[j], b = t.xs[j + 1], w = b - a;
+    const double a = t.xs[j], b = t.xs[j + 1];
     std::uint32_t m = active & t.nonzero[j];
     if (m == 0) {
       sink(a, 0.0);
@@ -375,25 +460,25 @@ double Fis::centroid(const OutputTable& t, const double* clip, double& area_out,
       continue;
     }
     Lines g;
-    const double* y0 = t.y0.data() + j * t.terms;
-    const double* s = t.slope.data() + j * t.terms;
+    const std::size_t row = j * t.terms;
     while (m) {
       const auto i = static_cast<std::size_t>(std::countr_zero(m));
       m &= m - 1;
       idx[g.n] = static_cast<std::uint8_t>(i);
       g.c[g.n] = clip[i];
-      g.y0[g.n] = y0[i];
-      g.s[g.n] = s[i];
+      g.y0[g.n] = t.y0[row + i];
+      g.s[g.n] = t.slope[row + i];
       ++g.n;
     }
     std::size_t np = 0;
-    pts[np++] = 0;
+    pts[np++] = a;
     for (std::size_t i = 0; i < g.n; ++i) {
-      if (g.s[i] == 0) continue;
+      const double inv = t.inv_slope[row + idx[i]];
+      if (inv == 0) continue;
       for (std::size_t k = 0; k < g.n; ++k) {
         if (k != i && g.c[k] > g.c[i]) continue;  // line i is clipped below c_k: no meeting
-        const double d = (g.c[k] - g.y0[i]) / g.s[i];
-        if (d > 0 && d < w) pts[np++] = d;
+        const double x = a + (g.c[k] - g.y0[i]) * inv;
+        if (x > a && x < b) pts[np++] = x;
       }
     }
     if (g.n > 1) {
@@ -401,46 +486,47 @@ double Fis::centroid(const OutputTable& t, const double* clip, double& area_out,
       for (std::size_t i = 0; i < g.n; ++i)
         for (std::size_t k = i + 1; k < g.n; ++k) {
           const double x = cross[pair_index(idx[i], idx[k], t.terms)];
-          if (!std::isnan(x)) pts[np++] = x - a;
+          if (!std::isnan(x)) pts[np++] = x;
         }
     }
-    pts[np++] = w;
-    std::sort(pts.begin() + 1, pts.begin() + static_cast<std::ptrdiff_t>(np) - 1);
-    double dl = 0, gl = g.at(0);
+    // Rank sort of the inner candidates: a handful of values, and comparisons
+    // without branches beat any sort that mispredicts on random readings.
+    std::array<double, pts.size()> sorted;
+    sorted[0] = a;
+    for (std::size_t p = 1; p < np; ++p) {
+      std::size_t rank = 1;
+      for (std::size_t q = 1; q < np; ++q)
+        rank += static_cast<std::size_t>((pts[q] < pts[p]) | ((pts[q] == pts[p]) & (q < p)));
+      sorted[rank] = pts[p];
+    }
+    sorted[np++] = b;
+    double xl = a, gl = g.at(0);
     sink(a, gl);
     for (std::size_t p = 1; p < np; ++p) {
-      const double dr = pts[p];
-      if (dr <= dl) continue;
-      const double gr = g.at(dr);
-      const double h = dr - dl;
-      area += h * (gl + gr) / 2;
-      // x measured from a keeps the moment well conditioned; shifted back below.
-      moment += h / 6 * (gl * (2 * dl + dr) + gr * (dl + 2 * dr)) + a * h * (gl + gr) / 2;
-      sink(a + dr, gr);
-      dl = dr;
+      const double xr = sorted[p];  // equal neighbours add an empty trapezoid
+      const double gr = g.at(xr - a);
+      const double h = xr - xl;
+      area += h * (gl + gr);
+      moment += h * (gl * (2 * xl + xr) + gr * (xl + 2 * xr));
+      sink(xr, gr);
+      xl = xr;
       gl = gr;
     }
   }
-  area_out = area;
-  return area > 0 ? moment / area : 0;
+  // area and moment were summed without their constant factors 1/2 and 1/6.
+  area_out = area * 0.5;
+  return area > 0 ? moment / (3 * area) : 0;
 }
 
 void Fis::infer(std::span<const double> inputs, std::span<double> outputs,
                 std::span<bool> fired) const {
-  std::array<double, kMaxVariables * kMaxTerms> degrees;
-  std::array<double, kMaxVariables * kMaxTerms> clip;
+  std::array<double, 2 * kMaxVariables * kMaxTerms + 1> truth;
+  std::array<double, kMaxVariables * kMaxTerms + 1> clip;
   std::fill_n(clip.begin(), clip_count_, 0.0);
   const bool finite = std::all_of(inputs.begin(), inputs.end(), [](double x) { return std::isfinite(x); });
   if (finite) {
-    fuzzify(inputs, degrees.data());
-    for (const Rule& r : rules_) {
-      const double w = strength(r, degrees.data());
-      if (w <= 0) continue;
-      for (const auto& c : r.consequents) {
-        double& slot = clip[out_[c.output].offset + c.term];
-        slot = std::max(slot, w);
-      }
-    }
+    fuzzify(inputs, truth.data());
+    (this->*fire_fast_)(truth.data(), clip.data(), nullptr);
   }
   for (std::size_t o = 0; o < out_.size(); ++o) {
     double area = 0;
@@ -451,21 +537,16 @@ void Fis::infer(std::span<const double> inputs, std::span<double> outputs,
 
 Explanation Fis::explain(std::span<const double> inputs) const {
   Explanation e;
-  std::vector<double> degrees(degree_count_, 0.0);
+  std::vector<double> truth(2 * degree_count_ + 1, 0.0);
   const bool finite = std::all_of(inputs.begin(), inputs.end(), [](double x) { return std::isfinite(x); });
-  if (finite) fuzzify(inputs, degrees.data());
-  for (const auto& t : in_)
-    e.degrees.emplace_back(degrees.begin() + static_cast<std::ptrdiff_t>(t.offset),
-                           degrees.begin() + static_cast<std::ptrdiff_t>(t.offset + t.terms));
-  std::vector<double> clip(clip_count_, 0.0);
-  for (const Rule& r : rules_) {
-    const double w = finite ? strength(r, degrees.data()) : 0.0;
-    e.rule_strengths.push_back(w);
-    for (const auto& c : r.consequents) {
-      double& slot = clip[out_[c.output].offset + c.term];
-      slot = std::max(slot, w);
-    }
+  if (finite) fuzzify(inputs, truth.data());
+  for (const auto& t : in_) {
+    auto& d = e.degrees.emplace_back();
+    for (std::size_t i = 0; i < t.terms; ++i) d.push_back(truth[2 * (t.offset + i)]);
   }
+  std::vector<double> clip(clip_count_ + 1, 0.0);
+  e.rule_strengths.assign(rules_.size(), 0.0);
+  if (finite) fire(truth.data(), clip.data(), e.rule_strengths.data());
   for (const auto& t : out_) {
     Explanation::OutputDetail d;
     d.clip.assign(clip.begin() + static_cast<std::ptrdiff_t>(t.offset),

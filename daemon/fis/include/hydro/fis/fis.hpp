@@ -131,18 +131,45 @@ class Fis {
     std::vector<double> xs;      // min = xs[0] < ... < xs.back() = max
     std::vector<double> y0;      // [interval][term] value at the interval start
     std::vector<double> slope;   // [interval][term]
+    std::vector<double> inv_slope;  // [interval][term], 0 where the slope is 0
     std::vector<std::uint32_t> nonzero;  // [interval] bit mask of terms not 0 on it
     std::vector<double> cross;   // [interval][pair] line crossing x, NaN if none inside
     std::size_t terms = 0;
     std::size_t offset = 0;      // into the flat clip array
   };
+  // Rules flattened for the hot path. Fuzzification writes "truth values":
+  // slot 2k = degree of flat term k, 2k+1 = 1 - that, last slot = 1. A
+  // conjunction rule is a fixed number of truth slots (padded with the 1),
+  // every rule a fixed number of clip slots (padded with a scratch slot), so
+  // the loops have constant trip counts and the branch predictor stays quiet.
+  struct FlatOp {
+    Rule::OpKind kind;     // degree (slot holds the literal, negation included) or an operator
+    std::uint16_t slot;
+  };
+  struct FlatRule {
+    std::uint32_t op_begin, op_end;
+    bool conjunction;  // ops are exactly lits_per_rule_ truth slots
+  };
   template <class Sink>
   static double centroid(const OutputTable& t, const double* clip, double& area, Sink&& sink);
-  void fuzzify(std::span<const double> inputs, double* degrees) const;
-  double strength(const Rule& r, const double* degrees) const;
+  void fuzzify(std::span<const double> inputs, double* truth) const;
+  double strength(const FlatRule& r, const double* truth) const;
+  // Fills clip from truth values; rule_strengths (if not null) gets every rule's strength.
+  void fire(const double* truth, double* clip, double* rule_strengths) const;
+  // fire() unrolled for the common shape: all rules are conjunctions of L
+  // literals with M consequents (the paper: L = 2, M = 2).
+  template <std::size_t L, std::size_t M>
+  void fire_fixed(const double* truth, double* clip, double*) const;
+  using FireFn = void (Fis::*)(const double*, double*, double*) const;
+  FireFn fire_fast_ = &Fis::fire;
 
   Definition def_;
   std::vector<Rule> rules_;
+  std::vector<FlatRule> flat_rules_;
+  std::vector<FlatOp> flat_ops_;
+  std::vector<std::uint16_t> flat_cons_;  // [rule][cons_per_rule_]
+  std::size_t lits_per_rule_ = 0;
+  std::size_t cons_per_rule_ = 0;
   std::vector<InputTable> in_;
   std::vector<OutputTable> out_;
   std::size_t degree_count_ = 0;
