@@ -1,6 +1,7 @@
 #include "hydro/telemetry/command.hpp"
 
 #include <array>
+#include <cstdint>
 #include <cmath>
 #include <sstream>
 #include <vector>
@@ -147,6 +148,10 @@ CommandVerdict validate_command(const json& request, const CommandLimits& limits
   }
   v.request = request;
   (*v.request)["id"] = v.id;
+  // 500.0 is a valid ms; the dispatcher gets it as the integer it is.
+  for (const auto& f : spec->fields)
+    if (f.type == Type::integer && request.contains(f.name))
+      (*v.request)[std::string(f.name)] = static_cast<std::int64_t>(request[f.name].get<double>());
   return v;
 }
 

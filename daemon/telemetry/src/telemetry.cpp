@@ -370,13 +370,15 @@ json Telemetry::Impl::health() const {
   json m = mqtt_ ? mqtt_->health() : json::object();
   m["enabled"] = cfg_.mqtt.enabled;
   m["commands_enabled"] = cfg_.mqtt.commands_enabled;
-  m["commands"] = {{"accepted", commands_accepted_},
-                   {"rejected", commands_rejected_},
-                   {"last_error", last_command_error_.empty() ? json() : json(last_command_error_)}};
   json b = blynk_ ? blynk_->health() : json::object();
   b["enabled"] = cfg_.blynk.enabled;
   b["last_command"] = blynk_last_command_;
-  return {{"mqtt", m}, {"blynk", b}};
+  // Commands from MQTT, Home Assistant and Blynk share one pipeline and one count.
+  const json commands = {
+      {"accepted", commands_accepted_},
+      {"rejected", commands_rejected_},
+      {"last_error", last_command_error_.empty() ? json() : json(last_command_error_)}};
+  return {{"mqtt", m}, {"blynk", b}, {"commands", commands}};
 }
 
 // ---- facade ----

@@ -40,7 +40,9 @@ class Telemetry {
   void publish_event(const nlohmann::json& event);
   // Publishes availability "offline" and disconnects (bounded, about 1 s).
   void stop();
-  // {"mqtt":{enabled,connected,server,last_error,buffered,dropped,...},"blynk":{...}}
+  // {"mqtt":{enabled,connected,server,last_error,buffered,dropped,connects,commands_enabled},
+  //  "blynk":{enabled,connected,server,last_error,last_command,...},
+  //  "commands":{accepted,rejected,last_error}}
   [[nodiscard]] nlohmann::json health() const;
 
  private:

@@ -1,0 +1,24 @@
+find_package(PahoMqttCpp REQUIRED)
+add_library(telemetry_test_support STATIC support.cpp)
+target_link_libraries(telemetry_test_support PUBLIC hydro::telemetry PahoMqttCpp::paho-mqttpp3)
+target_compile_definitions(telemetry_test_support PRIVATE
+  HYDRO_TELEMETRY_PROBE="$<TARGET_FILE:telemetry_probe>")
+hydro_warnings(telemetry_test_support)
+
+add_executable(telemetry_probe telemetry_probe.cpp)
+target_link_libraries(telemetry_probe PRIVATE hydro::telemetry)
+hydro_warnings(telemetry_probe)
+
+# Pure parts: config, command validation, payloads.
+add_executable(test_telemetry_unit unit_test.cpp)
+target_link_libraries(test_telemetry_unit PRIVATE telemetry_test_support GTest::gtest_main)
+hydro_warnings(test_telemetry_unit)
+gtest_discover_tests(test_telemetry_unit)
+
+# Against a real mosquitto started by the tests.
+add_executable(test_telemetry_mqtt mqtt_test.cpp blynk_test.cpp outage_test.cpp)
+target_link_libraries(test_telemetry_mqtt PRIVATE telemetry_test_support GTest::gtest_main)
+add_dependencies(test_telemetry_mqtt telemetry_probe)
+target_compile_definitions(test_telemetry_mqtt PRIVATE HYDRO_VERSION="${PROJECT_VERSION}")
+hydro_warnings(test_telemetry_mqtt)
+gtest_discover_tests(test_telemetry_mqtt PROPERTIES LABELS "integration" TIMEOUT 300)

@@ -1,0 +1,232 @@
+// Pure parts of telemetry: config parsing, command validation, payloads.
+#include "hydro/telemetry/command.hpp"
+#include "hydro/telemetry/payloads.hpp"
+#include "support.hpp"
+
+#include <gtest/gtest.h>
+
+namespace hydro::telemetry::test {
+namespace {
+
+using nlohmann::json;
+
+// ---- config ----
+
+TEST(TelemetryConfig, DefaultsAreDisabled) {
+  const auto c = parse_config(json::object());
+  EXPECT_FALSE(c.mqtt.enabled);
+  EXPECT_FALSE(c.blynk.enabled);
+  EXPECT_FALSE(c.mqtt.commands_enabled);
+  EXPECT_EQ(c.mqtt.state_interval_s, 300);
+  EXPECT_EQ(c.mqtt.connection.url, "tcp://localhost:1883");
+  EXPECT_EQ(c.mqtt.connection.client_id, "hydroctl-rack1");
+  EXPECT_EQ(c.mqtt.base_topic(), "hydroctl/rack1");
+  EXPECT_EQ(c.blynk.connection.url, "ssl://blynk.cloud:8883");
+  EXPECT_EQ(c.blynk.connection.username, "device");
+  EXPECT_EQ(c.blynk.datastreams.at("ph"), "/ph");
+}
+
+TEST(TelemetryConfig, UrlSchemesMapToPaho) {
+  const auto c = parse_config({{"mqtt", {{"url", "mqtts://broker.lan:8883"}}}});
+  EXPECT_EQ(c.mqtt.connection.url, "ssl://broker.lan:8883");
+  EXPECT_TRUE(c.mqtt.connection.tls.enabled);
+}
+
+struct BadConfig {
+  json root;
+  std::string expected;  // part of the error text
+};
+
+class TelemetryConfigErrors : public ::testing::TestWithParam<BadConfig> {};
+
+TEST_P(TelemetryConfigErrors, NamesThePath) {
+  try {
+    parse_config(GetParam().root);
+    FAIL() << "accepted " << GetParam().root.dump();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(GetParam().expected), std::string::npos) << e.what();
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Table, TelemetryConfigErrors,
+    ::testing::Values(
+        BadConfig{{{"mqtt", {{"url", "http://x:1"}}}}, "mqtt.url: must look like"},
+        BadConfig{{{"mqtt", {{"url", "mqtt://x:70000"}}}}, "mqtt.url"},
+        BadConfig{{{"mqtt", {{"device_id", "a/b"}}}}, "mqtt.device_id"},
+        BadConfig{{{"mqtt", {{"topic_prefix", "a/#"}}}}, "mqtt.topic_prefix"},
+        BadConfig{{{"mqtt", {{"passwrd", "x"}}}}, "mqtt.passwrd: unknown key"},
+        BadConfig{{{"mqtt", {{"password", "x"}}}}, "mqtt.username: is required"},
+        BadConfig{{{"mqtt", {{"state_interval_s", 0}}}}, "mqtt.state_interval_s"},
+        BadConfig{{{"mqtt", {{"reconnect_min_s", 10}, {"reconnect_max_s", 5}}}}, "mqtt.reconnect_max_s"},
+        BadConfig{{{"mqtt", {{"tls", {{"ca_file", "/nonexistent/ca.crt"}}}}}}, "mqtt.tls.ca_file"},
+        BadConfig{{{"mqtt", {{"url", "mqtts://h:1"}, {"tls", {{"cert_file", "/etc/hostname"}}}}}},
+                  "cert_file and key_file must be given together"},
+        BadConfig{{{"mqtt", {{"homeassistant", {{"dose_unit", "s"}}}}}}, "mqtt.homeassistant.dose_unit"},
+        BadConfig{{{"blynk", {{"enabled", true}}}}, "blynk.auth_token: is required"},
+        BadConfig{{{"blynk", {{"datastreams", {{"ph", "ph"}}}}}}, "blynk.datastreams.ph: must be a JSON pointer"},
+        BadConfig{{{"blynk", {{"controls", {{"v1", {{"command", "reboot"}}}}}}}}, "blynk.controls.v1.command"},
+        BadConfig{{{"blynk", {{"controls", {{"v1", {{"command", "dose_ms"}}}}}}}},
+                  "blynk.controls.v1.pump: is required"}));
+
+TEST(TelemetryConfig, PasswordFileMustNotBeWorldReadable) {
+  TempDir d;
+  write_file(d.path / "pw", "s3cret-value\n",
+             fs::perms::owner_read | fs::perms::owner_write | fs::perms::others_read);
+  try {
+    parse_config({{"mqtt", {{"username", "u"}, {"password_file", (d.path / "pw").string()}}}});
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("mqtt.password_file"), std::string::npos) << what;
+    EXPECT_NE(what.find("readable by every user"), std::string::npos) << what;
+    EXPECT_EQ(what.find("s3cret"), std::string::npos) << "the secret leaked: " << what;
+  }
+  fs::permissions(d.path / "pw", fs::perms::owner_read | fs::perms::owner_write,
+                  fs::perm_options::replace);
+  const auto c = parse_config({{"mqtt", {{"username", "u"}, {"password_file", (d.path / "pw").string()}}}});
+  EXPECT_EQ(c.mqtt.connection.password, "s3cret-value");
+}
+
+// ---- commands ----
+
+struct CommandCase {
+  std::string payload;
+  std::string code;     // "" = valid
+  std::string message;  // part of the error
+};
+
+class CommandValidation : public ::testing::TestWithParam<CommandCase> {};
+
+TEST_P(CommandValidation, Table) {
+  const auto& c = GetParam();
+  const auto v = validate_command_text(c.payload, CommandLimits{60000, 100});
+  if (c.code.empty()) {
+    ASSERT_TRUE(v.ok()) << v.error_message;
+    return;
+  }
+  ASSERT_FALSE(v.ok());
+  EXPECT_EQ(v.error_code, c.code);
+  EXPECT_NE(v.error_message.find(c.message), std::string::npos) << v.error_message;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Table, CommandValidation,
+    ::testing::Values(
+        CommandCase{R"({"id":1,"cmd":"dose","pump":"ph_up","ms":500})", "", ""},
+        CommandCase{R"({"id":"a","cmd":"dose","pump":"ab_mix","ml":2.5})", "", ""},
+        CommandCase{R"({"cmd":"pause"})", "", ""},
+        CommandCase{R"({"cmd":"resume","id":7})", "", ""},
+        CommandCase{R"({"cmd":"ack","alarm_id":3})", "", ""},
+        CommandCase{R"({"cmd":"set_band","ph_min":5.5,"ph_max":6.5})", "", ""},
+        CommandCase{R"({"cmd":"dose","pump":"ph_up","ms":500.0})", "", ""},
+        CommandCase{R"({"cmd":"dose",)", "bad_request", "not valid JSON"},
+        CommandCase{R"([1,2])", "bad_request", "must be a JSON object"},
+        CommandCase{R"({"pump":"ph_up"})", "bad_request", "cmd is required"},
+        CommandCase{R"({"cmd":5})", "bad_request", "cmd is required"},
+        CommandCase{R"({"cmd":"reboot"})", "unknown_command", "unknown command \"reboot\""},
+        CommandCase{R"({"cmd":"calibrate"})", "unknown_command", "remote commands are"},
+        CommandCase{R"({"cmd":"dose","pump":"ph_up","ms":"500"})", "bad_request", "ms must be an integer"},
+        CommandCase{R"({"cmd":"dose","pump":"ph_up","ms":500.5})", "bad_request", "ms must be an integer"},
+        CommandCase{R"({"cmd":"dose","pump":"ph_up","ms":0})", "bad_request", "ms must be within [1, 60000]"},
+        CommandCase{R"({"cmd":"dose","pump":"ph_up","ms":60001})", "bad_request", "within [1, 60000]"},
+        CommandCase{R"({"cmd":"dose","pump":"ph_up","ml":-1})", "bad_request", "ml must be within"},
+        CommandCase{R"({"cmd":"dose","pump":"ph_up","ml":1e400})", "bad_request", "not valid JSON"},
+        CommandCase{R"({"cmd":"dose","pump":"water","ms":500})", "bad_request", "pump must be one of"},
+        CommandCase{R"({"cmd":"dose","pump":"ph_up"})", "bad_request", "exactly one of ms or ml"},
+        CommandCase{R"({"cmd":"dose","pump":"ph_up","ms":5,"ml":1})", "bad_request", "exactly one"},
+        CommandCase{R"({"cmd":"dose","ms":5})", "bad_request", "dose needs pump"},
+        CommandCase{R"({"cmd":"pause","force":true})", "bad_request", "unknown field \"force\""},
+        CommandCase{R"({"cmd":"ack","alarm_id":true})", "bad_request", "alarm_id must be an integer"},
+        CommandCase{R"({"cmd":"ack"})", "bad_request", "ack needs alarm_id"},
+        CommandCase{R"({"cmd":"set_band"})", "bad_request", "at least one"},
+        CommandCase{R"({"cmd":"set_band","ph_min":7,"ph_max":6})", "bad_request", "ph_min must be less than ph_max"},
+        CommandCase{R"({"cmd":"set_band","tds_max_ppm":20000})", "bad_request", "tds_max_ppm must be within"},
+        CommandCase{R"({"cmd":"pause","id":{"x":1}})", "bad_request", "id must be"}));
+
+TEST(CommandValidation, OversizedPayloadIsRejectedBeforeParsing) {
+  const std::string big = R"({"cmd":"pause","pad":")" + std::string(2000, 'x') + "\"}";
+  const auto v = validate_command_text(big, {});
+  ASSERT_FALSE(v.ok());
+  EXPECT_EQ(v.error_code, "bad_request");
+  EXPECT_NE(v.error_message.find("the limit is 1024"), std::string::npos);
+}
+
+TEST(CommandValidation, KeepsTheIdForTheReply) {
+  const auto v = validate_command_text(R"({"id":"r-9","cmd":"dose","pump":"x","ms":1})", {});
+  EXPECT_EQ(v.id, "r-9");
+  const auto r = error_reply(v.id, v.error_code, v.error_message);
+  EXPECT_EQ(r["id"], "r-9");
+  EXPECT_EQ(r["ok"], false);
+  EXPECT_EQ(r["error"]["code"], "bad_request");
+}
+
+// ---- payloads ----
+
+TEST(SignificantChange, Table) {
+  const json base = {{"ph", 6.0}, {"tds_ppm", 800}, {"temperature_c", 24.0}, {"volume_l", 20.0},
+                     {"pumps", {{"ph_up", {{"on", false}, {"remaining_ms", 0}}}}},
+                     {"cycle", {{"state", "measure"}, {"next_step_in_s", 30}}},
+                     {"paused", false}, {"alarms", json::array()}, {"alarm_active", false},
+                     {"link", {{"up", true}, {"crc_errors", 0}}}};
+  struct Case {
+    const char* pointer;
+    json value;
+    bool significant;
+  };
+  const std::vector<Case> cases = {
+      {"/ph", 6.03, false},          {"/ph", 6.1, true},
+      {"/ph", nullptr, true},        {"/tds_ppm", 805, false},
+      {"/tds_ppm", 815, true},       {"/temperature_c", 24.4, false},
+      {"/volume_l", 19.4, true},     {"/pumps/ph_up/on", true, true},
+      {"/pumps/ph_up/remaining_ms", 300, false},
+      {"/cycle/state", "dose", true}, {"/cycle/next_step_in_s", 29, false},
+      {"/paused", true, true},       {"/alarm_active", true, true},
+      {"/link/up", false, true},     {"/link/crc_errors", 3, false},
+  };
+  for (const auto& c : cases) {
+    json next = base;
+    next[json::json_pointer(c.pointer)] = c.value;
+    EXPECT_EQ(significant_change(base, next), c.significant) << c.pointer << " = " << c.value;
+  }
+  EXPECT_TRUE(significant_change(nullptr, base));
+}
+
+TEST(BlynkPayloads, BatchMapsPointersAndSkipsUnknown) {
+  const json state = {{"ph", 6.2}, {"tds_ppm", nullptr}, {"paused", true},
+                      {"today", {{"ph_up", {{"ml", 3.5}}}}}};
+  const auto b = blynk_batch(state, {{"v_ph", "/ph"}, {"v_tds", "/tds_ppm"}, {"v_pause", "/paused"},
+                                     {"v_up", "/today/ph_up/ml"}, {"v_none", "/nope"}});
+  EXPECT_EQ(b, (json{{"v_ph", 6.2}, {"v_pause", 1}, {"v_up", 3.5}}));
+}
+
+TEST(BlynkPayloads, DownlinkWritesBecomeCommands) {
+  using K = BlynkControl::Kind;
+  EXPECT_EQ(*blynk_downlink_command({K::pause, ""}, "sw", "1").request,
+            (json{{"id", "blynk-sw"}, {"cmd", "pause"}}));
+  EXPECT_EQ((*blynk_downlink_command({K::pause, ""}, "sw", "0").request)["cmd"], "resume");
+  EXPECT_EQ(*blynk_downlink_command({K::dose_ms, "ph_up"}, "d", "500").request,
+            (json{{"id", "blynk-d"}, {"cmd", "dose"}, {"pump", "ph_up"}, {"ms", 500}}));
+  EXPECT_EQ((*blynk_downlink_command({K::dose_ml, "ab_mix"}, "d", "2.5").request)["ml"], 2.5);
+  EXPECT_FALSE(blynk_downlink_command({K::pause, ""}, "sw", "2").request);
+  EXPECT_FALSE(blynk_downlink_command({K::dose_ms, "ph_up"}, "d", "abc").request);
+  EXPECT_FALSE(blynk_downlink_command({K::dose_ms, "ph_up"}, "d", "").request);
+  EXPECT_FALSE(blynk_downlink_command({K::dose_ms, "ph_up"}, "d", "5 0").request);
+  // A fraction reaches the validator, which rejects it for ms.
+  auto frac = blynk_downlink_command({K::dose_ms, "ph_up"}, "d", "500.5");
+  ASSERT_TRUE(frac.request);
+  EXPECT_FALSE(validate_command(*frac.request, {}).ok());
+}
+
+TEST(BlynkPayloads, Redirect) {
+  EXPECT_EQ(parse_redirect("mqtts://fra1.blynk.cloud:8883", false, 8883), "ssl://fra1.blynk.cloud:8883");
+  EXPECT_EQ(parse_redirect("fra1.blynk.cloud:443", true, 8883), "ssl://fra1.blynk.cloud:443");
+  EXPECT_EQ(parse_redirect("fra1.blynk.cloud", true, 8883), "ssl://fra1.blynk.cloud:8883");
+  EXPECT_EQ(parse_redirect("mqtt://h:1883", true, 8883), "tcp://h:1883");
+  EXPECT_FALSE(parse_redirect("", true, 8883));
+  EXPECT_FALSE(parse_redirect("mqtts://h:99999", true, 8883));
+  EXPECT_FALSE(parse_redirect("http://h:1", true, 8883));
+}
+
+}  // namespace
+}  // namespace hydro::telemetry::test
