@@ -2,3 +2,11 @@ add_executable(test_core sensors_test.cpp config_test.cpp controller_test.cpp st
 target_link_libraries(test_core PRIVATE hydro::core GTest::gtest_main)
 hydro_warnings(test_core)
 gtest_discover_tests(test_core)
+
+# With the real FIS, when that component is part of the build.
+if(TARGET hydro::fis)
+  add_executable(test_core_paper_fis paper_fis_test.cpp)
+  target_link_libraries(test_core_paper_fis PRIVATE hydro::core hydro::fis GTest::gtest_main)
+  hydro_warnings(test_core_paper_fis)
+  gtest_discover_tests(test_core_paper_fis)
+endif()
