@@ -80,7 +80,7 @@ TEST(Cycle, FisOutputAboveTheCapIsClamped) {
   ASSERT_TRUE(r.run_until([&] { return !r.pulses.empty(); }, 60));
   EXPECT_EQ(r.pulses.front().pulse_ms, 2000);
   EXPECT_NE(r.pulses.front().reason.find("clamped to the per-dose cap"), std::string::npos);
-  EXPECT_DOUBLE_EQ(r.pulses.front().volume_ml, 110.0);  // 2 s at 55 mL/s
+  EXPECT_DOUBLE_EQ(r.pulses.front().volume_ml, 111.2);  // 2 s at 55.6 mL/s
 }
 
 TEST(Cycle, UnfiredOrTinyOutputsAreSkipped) {
@@ -368,7 +368,7 @@ TEST(Commands, PauseStopsAndResumeContinues) {
   EXPECT_EQ(r.pulses.size(), n);
   EXPECT_TRUE(r.c.status(r.now).paused);
   // A manual dose is still possible (and capped) while paused.
-  auto m = r.c.manual_dose_ml(r.now, Pump::ab_mix, 55.0);
+  auto m = r.c.manual_dose_ml(r.now, Pump::ab_mix, 55.6);
   ASSERT_TRUE(m.ok) << m.error;
   r.handle(m.actions);
   EXPECT_EQ(r.pulses.back().pulse_ms, 1000);

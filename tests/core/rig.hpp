@@ -9,6 +9,7 @@
 #include <cmath>
 #include <functional>
 #include <iostream>
+#include <numbers>
 
 #include "hydro/core/controller.hpp"
 
@@ -79,7 +80,7 @@ struct Plant {
       const double mid = (lo + hi) / 2;
       (tds_ppm_from_volts(mid, 25, 1.0) < seen_tds ? lo : hi) = mid;
     }
-    const double distance_cm = 30.0 - volume_l * 1000.0 / (40.0 * 30.0);
+    const double distance_cm = 40.0 - volume_l * 1000.0 / (std::numbers::pi * 15.0 * 15.0);
     RawSample s;
     if (!ph_probe_na) s.ph_adc = adc(seen_ph / 3.5) + n;
     if (!tds_probe_na) s.tds_adc = adc(lo) + n;

@@ -69,7 +69,9 @@ TEST(Conversion, SonarDistance) {
 }
 
 TEST(Conversion, VolumeGeometry) {
-  Reservoir rect;  // 40 x 30 cm, sensor 30 cm above the bottom
+  Reservoir rect;
+  rect.shape = ReservoirShape::rectangular;  // 40 x 30 cm
+  rect.sensor_height_cm = 30;
   Reservoir cyl;
   cyl.shape = ReservoirShape::cylindrical;
   cyl.diameter_cm = 20;

@@ -80,7 +80,7 @@ TEST(Status, JsonHasTheStateFields) {
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_NEAR(j["ph"].get<double>(), 143 * 5.0 / 1024 * 3.5, 1e-9);
   EXPECT_NEAR(j["temperature_c"].get<double>(), 24.9, 0.01);
-  EXPECT_NEAR(j["volume_l"].get<double>(), 1.2 * (30 - 773 / 58.0), 1e-9);
+  EXPECT_NEAR(j["volume_l"].get<double>(), 0.70685834705770345 * (40 - 773 / 58.0), 1e-9);
   EXPECT_EQ(j["pumps"]["ph_up"]["on"], false);
   EXPECT_EQ(j["today"]["ph_up"]["ms"], 689);
   EXPECT_EQ(j["cycle"]["state"], "paused");

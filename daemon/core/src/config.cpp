@@ -151,7 +151,7 @@ DosingConfig read_dosing(ObjectReader r) {
 
 Reservoir read_reservoir(ObjectReader r, Issues& issues) {
   Reservoir v;
-  const auto shape = r.choice("shape", "rectangular", {"rectangular", "cylindrical", "table"});
+  const auto shape = r.choice("shape", "cylindrical", {"rectangular", "cylindrical", "table"});
   v.shape = shape == "cylindrical" ? ReservoirShape::cylindrical
             : shape == "table"     ? ReservoirShape::table
                                    : ReservoirShape::rectangular;

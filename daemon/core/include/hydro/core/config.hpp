@@ -57,7 +57,7 @@ struct ControlConfig {
 };
 
 struct PumpConfig {
-  double ml_per_s = 55;    // paper: 12 V diaphragm pumps, 3.3 L/min
+  double ml_per_s = 55.6;  // paper: 12 V pumps, 200 L/h
   int min_pulse_ms = 50;   // shorter doses are skipped (the pump barely starts)
   int max_dose_ms = 2000;  // per-dose cap (ms; a max_dose_ml key lowers it)
   std::int64_t max_day_ms = 20000;  // per local day (a max_day_ml key lowers it)
@@ -65,8 +65,8 @@ struct PumpConfig {
 
 struct DosingConfig {
   std::array<PumpConfig, kPumpCount> pumps{
-      PumpConfig{55, 50, 2000, 20000}, PumpConfig{55, 50, 2000, 20000},
-      PumpConfig{55, 50, 5000, 60000}, PumpConfig{100, 500, 30000, 1800000}};
+      PumpConfig{55.6, 50, 2000, 20000}, PumpConfig{55.6, 50, 2000, 20000},
+      PumpConfig{55.6, 50, 5000, 60000}, PumpConfig{100, 500, 30000, 1800000}};  // water: 360 L/h
   double reversal_margin_ph = 0.3;
   int no_effect_doses = 3;
   double no_effect_ph = 0.05;

@@ -55,11 +55,13 @@ struct VolumePoint {
   double distance_cm = 0;
   double volume_l = 0;
 };
+// Defaults: the paper's 25 L bucket, 30 cm across, sonar 40 cm above the floor
+// (the same tank firmware-bridge/sim models).
 struct Reservoir {
-  ReservoirShape shape = ReservoirShape::rectangular;
+  ReservoirShape shape = ReservoirShape::cylindrical;
   double length_cm = 40, width_cm = 30;  // rectangular
-  double diameter_cm = 36;               // cylindrical
-  double sensor_height_cm = 30;
+  double diameter_cm = 30;               // cylindrical
+  double sensor_height_cm = 40;
   double capacity_l = 25;
   std::vector<VolumePoint> table;  // strictly increasing distance, decreasing volume
 };
