@@ -277,7 +277,7 @@ TEST(Session, EventsInterleavedWithRepliesByteByByte) {
   Harness h;
   h.link_up();
   auto* r = h.submit(wire::Command::read, {"9"});
-  const std::string stream = event("DONE ch=ph_up ms=689") +
+  const std::string stream = event("DONE ch=ph_up ms=689 end=timer") +
                              reply(h.last().seq, "OK READ ph=512 tds=NA temp=300 echo_us=1450 n=9") +
                              event("FAILSAFE reason=host_timeout");
   for (char ch : stream) h.feed(std::string(1, ch));
@@ -291,6 +291,7 @@ TEST(Session, EventsInterleavedWithRepliesByteByByte) {
   const auto& done = std::get<DoneEvent>(h.events[0]);
   EXPECT_EQ(done.channel, Channel::ph_up);
   EXPECT_EQ(done.pulse_ms, 689);
+  EXPECT_EQ(done.end, "timer");
   EXPECT_EQ(std::get<FailsafeEvent>(h.events[1]).reason, "host_timeout");
 }
 

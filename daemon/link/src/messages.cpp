@@ -166,7 +166,7 @@ std::optional<Event> decode_event(const wire::Line& line) {
     BootEvent e{f.text("fw"), f.small("proto"), f.text("reset")};
     if (f.ok()) return e;
   } else if (line.word == "DONE") {
-    DoneEvent e{f.channel("ch"), f.small("ms", 1)};
+    DoneEvent e{f.channel("ch"), f.small("ms"), f.text("end")};
     if (f.ok()) return e;
   } else if (line.word == "FAILSAFE") {
     FailsafeEvent e{f.text("reason")};

@@ -77,7 +77,8 @@ struct BootEvent {
 // `! DONE`: a pulse ran its full time and the relay is off again.
 struct DoneEvent {
   Channel channel = Channel::ph_up;
-  int pulse_ms = 0;
+  int pulse_ms = 0;  // how long the relay was on, measured by the MCU
+  std::string end;   // "timer" (ran out), "stop" (STOP/RESET) or "failsafe"
 };
 // `! FAILSAFE`: the firmware turned every relay off on its own and latched.
 struct FailsafeEvent {
