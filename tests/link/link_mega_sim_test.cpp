@@ -2,6 +2,8 @@
 #include "hydro/link/link.hpp"
 #include "hydro/simtest/mega_sim.hpp"
 
+#include "helpers.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -13,24 +15,12 @@ namespace {
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 
-// The limit only keeps a broken build from hanging; nothing asserts on speed.
-template <class Pred>
-bool run_until(boost::asio::io_context& io, Pred done, std::chrono::seconds limit = 30s) {
-  const auto end = std::chrono::steady_clock::now() + limit;
-  while (!done()) {
-    if (std::chrono::steady_clock::now() > end) return false;
-    io.restart();
-    io.run_for(5ms);
-  }
-  return true;
-}
+using test::run_until;
 
 class LinkOnMegaSim : public ::testing::Test {
  protected:
   void SetUp() override {
-    char tmpl[] = "/tmp/hydro-link-sim-XXXXXX";
-    ASSERT_NE(::mkdtemp(tmpl), nullptr);
-    dir_ = tmpl;
+    dir_ = test::make_temp_dir("hydro-link-sim");
     // Our own stable path to the sim's pty, as /dev/serial/by-id is to a Mega.
     config_.port.path = (dir_ / "ttyMEGA").string();
     start_sim();
@@ -54,10 +44,7 @@ class LinkOnMegaSim : public ::testing::Test {
   }
   void start_sim() {
     sim_ = std::make_unique<simtest::MegaSim>(simtest::MegaSimOptions().with_speed(1));
-    const auto tmp = config_.port.path + ".new";
-    fs::remove(tmp);
-    fs::create_symlink(sim_->pty_path(), tmp);
-    fs::rename(tmp, config_.port.path);
+    test::point_symlink(config_.port.path, sim_->pty_path());
   }
   Result<ReadResult> read() {
     std::optional<Result<ReadResult>> r;

@@ -5,6 +5,8 @@
 
 #include "pty_peer.hpp"
 
+#include "helpers.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cstdlib>
@@ -16,25 +18,12 @@ namespace {
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 
-// Runs the loop until `done` holds. The limit only keeps a broken build from
-// hanging; nothing here asserts on speed.
-template <class Pred>
-bool run_until(boost::asio::io_context& io, Pred done, std::chrono::seconds limit = 20s) {
-  const auto end = std::chrono::steady_clock::now() + limit;
-  while (!done()) {
-    if (std::chrono::steady_clock::now() > end) return false;
-    io.restart();
-    io.run_for(5ms);
-  }
-  return true;
-}
+using test::run_until;
 
 class LinkOverPty : public ::testing::Test {
  protected:
   void SetUp() override {
-    char tmpl[] = "/tmp/hydro-link-XXXXXX";
-    ASSERT_NE(::mkdtemp(tmpl), nullptr);
-    dir_ = tmpl;
+    dir_ = test::make_temp_dir("hydro-link");
     config_.port.path = (dir_ / "ttyMEGA").string();
   }
   void TearDown() override {

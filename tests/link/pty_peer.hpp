@@ -6,6 +6,7 @@
 #include "hydro/protocol/codec.h"
 
 #include "frames.hpp"
+#include "helpers.hpp"
 
 #include <fcntl.h>
 #include <poll.h>
@@ -43,10 +44,7 @@ class PtyPeer {
     ::tcgetattr(slave, &t);
     ::cfmakeraw(&t);  // no echo before the link configures its end
     ::tcsetattr(slave, TCSANOW, &t);
-    const auto tmp = link_.string() + ".new";
-    std::filesystem::remove(tmp);
-    std::filesystem::create_symlink(name, tmp);
-    std::filesystem::rename(tmp, link_);
+    point_symlink(link_, name);
     master_ = master;
     slave_ = slave;
     hello_seen_ = false;

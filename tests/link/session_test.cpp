@@ -55,12 +55,16 @@ struct Harness {
   test::Sent last() const { return sent.empty() ? test::Sent{} : parse_sent(sent.back()); }
   void answer(const std::string& rest) { feed(reply(last().seq, rest)); }
 
-  // start -> open -> HELLO -> STATUS -> up.
-  void link_up(bool failsafe = false) {
+  // start -> the port opens -> HELLO sent.
+  void open() {
     session.start(now);
     run();
     session.opened(now);
     run();
+  }
+  // ... -> HELLO -> STATUS -> up.
+  void link_up(bool failsafe = false) {
+    open();
     ASSERT_EQ(last().word, "HELLO");
     answer(test::hello_fields());
     ASSERT_EQ(last().word, "STATUS");
@@ -116,10 +120,7 @@ TEST(Session, HandshakeWaitsForBootBannerThenRetransmitsHelloAtOnce) {
 
 TEST(Session, HelloRetriedWhileBootingWithoutBanner) {
   Harness h;
-  h.session.start(h.now);
-  h.run();
-  h.session.opened(h.now);
-  h.run();
+  h.open();
   h.advance(1600ms);  // 250 ms timeouts: 6 retries during a 1.6 s bootloader
   EXPECT_EQ(h.sent.size(), 7u);
   for (const auto& s : h.sent) EXPECT_EQ(s, h.sent[0]);
@@ -138,10 +139,7 @@ TEST(Session, FailsafeLatchedIsReportedOnUp) {
 
 TEST(Session, ProtocolVersionMismatchRefusesTheLink) {
   Harness h;
-  h.session.start(h.now);
-  h.run();
-  h.session.opened(h.now);
-  h.run();
+  h.open();
   h.answer(test::hello_fields(2));
   EXPECT_FALSE(h.session.up());
   EXPECT_TRUE(h.ups.empty());

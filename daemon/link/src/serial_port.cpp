@@ -92,58 +92,43 @@ std::string sp_error_text(sp_return r) {
   }
 }
 
-OpenedPort open_termios(const std::string& device, int baud) {
-  OpenedPort out;
-  out.device = device;
-  const int fd = ::open(device.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
-  if (fd < 0) {
-    out.error = "cannot open " + device + ": " + errno_text();
-    return out;
-  }
+OpenedPort failed(const std::string& device, const std::string& why) {
+  return OpenedPort{-1, device, "cannot open " + device + ": " + why};
+}
+
+// Takes ownership of fd: configured and returned, or closed on failure.
+OpenedPort configured(int fd, const std::string& device, int baud) {
   if (auto err = configure_raw(fd, baud); !err.empty()) {
     ::close(fd);
-    out.error = device + ": " + err;
-    return out;
+    return failed(device, err);
   }
-  out.fd = fd;
-  return out;
+  return OpenedPort{fd, device, {}};
+}
+
+OpenedPort open_termios(const std::string& device, int baud) {
+  const int fd = ::open(device.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) return failed(device, errno_text());
+  return configured(fd, device, baud);
 }
 
 // libserialport opens and locks the device; the descriptor is then duplicated
 // so that one close path (the caller's) serves ptys and real ports alike.
 OpenedPort open_libserialport(const std::string& device, int baud) {
-  OpenedPort out;
-  out.device = device;
   sp_port* raw = nullptr;
   sp_return r = sp_get_port_by_name(device.c_str(), &raw);
   if (r == SP_ERR_ARG) return open_termios(device, baud);  // not a port it knows (pty)
-  if (r != SP_OK) {
-    out.error = "cannot open " + device + ": " + sp_error_text(r);
-    return out;
-  }
+  if (r != SP_OK) return failed(device, sp_error_text(r));
   PortPtr port(raw);
   r = sp_open(port.get(), SP_MODE_READ_WRITE);
   if (r == SP_ERR_ARG) return open_termios(device, baud);
-  if (r != SP_OK) {
-    out.error = "cannot open " + device + ": " + sp_error_text(r);
-    return out;
-  }
+  if (r != SP_OK) return failed(device, sp_error_text(r));
   int handle = -1;
   r = sp_get_port_handle(port.get(), &handle);
   const int fd = r == SP_OK ? ::fcntl(handle, F_DUPFD_CLOEXEC, 0) : -1;
   sp_close(port.get());
-  if (fd < 0) {
-    out.error = "cannot open " + device + ": no usable descriptor";
-    return out;
-  }
+  if (fd < 0) return failed(device, "no usable descriptor");
   ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) | O_NONBLOCK);
-  if (auto err = configure_raw(fd, baud); !err.empty()) {
-    ::close(fd);
-    out.error = device + ": " + err;
-    return out;
-  }
-  out.fd = fd;
-  return out;
+  return configured(fd, device, baud);
 }
 
 std::string by_id_link(const std::string& device) {
@@ -229,7 +214,7 @@ OpenedPort open_port(const PortSelector& selector, int baud) {
   // Resolved on every open: a by-id link or a simulator's pty symlink may
   // point somewhere new after the device came back.
   const auto device = resolve(path);
-  if (!device) return OpenedPort{-1, path, "cannot open " + path + ": " + errno_text()};
+  if (!device) return failed(path, errno_text());
   if (device->rfind("/dev/pts/", 0) == 0) return open_termios(*device, baud);
   return open_libserialport(*device, baud);
 }
