@@ -379,6 +379,20 @@ TEST(Commands, PauseStopsAndResumeContinues) {
   ASSERT_TRUE(r.run_until([&] { return r.pulses.size() > n + 1; }, 120));
 }
 
+TEST(Commands, LostDoneDoesNotBlockForever) {
+  Rig r;
+  r.start();
+  r.handle(r.c.pause(r.now).actions);
+  auto m = r.c.manual_dose(r.now, Pump::ph_down, 500);
+  ASSERT_TRUE(m.ok) << m.error;
+  r.handle(m.actions);
+  r.running.reset();  // the DONE event is lost on the wire
+  r.run_s(3.4);
+  EXPECT_FALSE(r.c.manual_dose(r.now, Pump::ph_down, 500).ok) << "still inside pulse + grace";
+  r.run_s(0.2);
+  EXPECT_TRUE(r.c.manual_dose(r.now, Pump::ph_down, 500).ok);
+}
+
 TEST(Commands, PauseSurvivesARestart) {
   Rig a;
   a.start();

@@ -365,15 +365,8 @@ bool Controller::step(const Now& now, Actions& out) {
     enter(now, out, CycleState::link_down, "serial link down: no dosing");
     return true;
   }
-  if (ps_.paused) {
-    if (state_ == CycleState::paused) return false;
-    abort_cycle();
-    enter(now, out, CycleState::paused, "paused by operator");
-    return true;
-  }
-  if (inflight_) {
-    const MonoMs due = inflight_->sent_ms + inflight_->pulse_ms + cfg_.dosing.done_grace_ms;
-    if (now.mono_ms < due) return false;
+  if (inflight_ &&
+      now.mono_ms >= inflight_->sent_ms + inflight_->pulse_ms + cfg_.dosing.done_grace_ms) {
     out.push_back(CycleEvent{to_string(state_), to_string(state_),
                              std::string("no DONE for ") + to_string(inflight_->pump) + " " +
                                  std::to_string(inflight_->pulse_ms) +
@@ -381,6 +374,13 @@ bool Controller::step(const Now& now, Actions& out) {
     if (fill_ && inflight_->pump == Pump::water) fill_->measure_since = now.mono_ms;
     inflight_.reset();
   }
+  if (ps_.paused) {
+    if (state_ == CycleState::paused) return false;
+    abort_cycle();
+    enter(now, out, CycleState::paused, "paused by operator");
+    return true;
+  }
+  if (inflight_) return false;
   switch (state_) {
     case CycleState::starting:
     case CycleState::link_down:

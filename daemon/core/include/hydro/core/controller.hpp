@@ -42,8 +42,18 @@ struct FisOutput {
 using FisFunction = std::function<FisOutput(double ph, double tds_ppm)>;
 
 // ---- actions (decisions out) ----
-// Persist persistent() (see persistent_revision()) BEFORE carrying out a
-// SendPulse: the dose is already counted in today's totals.
+// Carry them out in order. After every call, if persistent_revision() moved,
+// store persistent() BEFORE carrying out a SendPulse: the dose is already
+// counted in today's totals.
+//  SendPulse    record the dose (pending) in history, then send PULSE <pump> <ms>;
+//               report OK with on_pulse_accepted, ERR/NAK with
+//               on_pulse_rejected, the DONE event with on_pulse_done.
+//  SendStop     send STOP (all relays off); no reply needed by the core.
+//  AlarmRaised  history/telemetry event alarm_raised.
+//  AlarmCleared history/telemetry event alarm_cleared (also after an ack of a
+//               latched alarm).
+//  CycleEvent   history/telemetry event "cycle"; to_state "filling" is
+//               fill_started, from_state "filling" is fill_finished.
 struct SendPulse {          // app: record dose (pending) in history, then send PULSE
   std::int64_t dose_id;     // unique, monotonically increasing across restarts
   Pump pump;
