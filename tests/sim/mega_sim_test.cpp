@@ -3,9 +3,12 @@
 // (cycle-exact), never from the wall clock.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <optional>
 #include <string>
+#include <thread>
 
 #include "hydro/simtest/mega_sim.hpp"
 
@@ -308,6 +311,33 @@ TEST(MegaSimControl, BottleEmptyPumpRunsWithoutEffect) {
   EXPECT_NEAR(s["on_time_ms"]["ph_up"].get<double>(), 700.0, 2.0) << "the pump ran";
   EXPECT_EQ(s["delivered_ml"]["ph_up"], 0.0);
   EXPECT_NEAR(s["ph"].get<double>(), 5.0, 1e-6);
+}
+
+}  // namespace
+}  // namespace hydro::simtest
+
+namespace hydro::simtest {
+namespace {
+
+TEST(MegaSimPty, EveryOpenResetsTheMegaLikeDtr) {
+  MegaSim sim;
+  for (int open = 1; open <= 2; ++open) {
+    BridgeClient mega(sim.pty_path());  // waits for "! BOOT"
+    EXPECT_EQ(mega.command("HELLO").field("reset"), "EXT");
+  }
+  const auto s = sim.state();
+  EXPECT_EQ(s["resets"], 3) << "power-on and two opens";
+  EXPECT_EQ(s["last_reset"], "external");
+}
+
+TEST(MegaSimPty, QuitRemovesThePtyLink) {
+  MegaSim sim;
+  const std::string link = sim.pty_path();
+  ASSERT_TRUE(std::filesystem::is_symlink(link));
+  EXPECT_TRUE(sim.control({{"cmd", "quit"}})["ok"]);
+  for (int i = 0; i < 1000 && std::filesystem::is_symlink(link); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_FALSE(std::filesystem::is_symlink(link));
 }
 
 }  // namespace

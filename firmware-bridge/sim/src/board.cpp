@@ -165,13 +165,8 @@ void Board::on_uart_xoff(avr_irq_t*, std::uint32_t, void* param) { static_cast<B
 
 bool Board::rx_enabled() const { return (avr_->data[kUcsr0b] & kRxen0) != 0; }
 
-double Board::baud() const {
-  const unsigned ubrr = static_cast<unsigned>(avr_->data[kUbrr0h] & 0x0F) << 8 | avr_->data[kUbrr0l];
-  const double divisor = (avr_->data[kUcsr0a] & kU2x0) != 0 ? 8.0 : 16.0;
-  return kClockHz / (divisor * (ubrr + 1));
-}
-
 std::uint64_t Board::rx_byte_cycles() const {
+  // The firmware's own baud rate: UBRR0 and the U2X0 double-speed bit.
   const unsigned ubrr = static_cast<unsigned>(avr_->data[kUbrr0h] & 0x0F) << 8 | avr_->data[kUbrr0l];
   const std::uint64_t divisor = (avr_->data[kUcsr0a] & kU2x0) != 0 ? 8 : 16;
   return divisor * (ubrr + 1) * kBitsPerByte;

@@ -59,8 +59,6 @@ class Board {
   void drop_rx() { rx_queue_.clear(); }
   // Next cycle at which a queued byte is due (nullopt if none queued).
   [[nodiscard]] std::optional<std::uint64_t> next_rx_cycle() const;
-  [[nodiscard]] bool rx_enabled() const;
-  [[nodiscard]] double baud() const;
 
  private:
   static void on_uart_out(avr_irq_t* irq, std::uint32_t value, void* param);
@@ -77,6 +75,7 @@ class Board {
   void update_relays(std::uint8_t port, std::uint8_t ddr, double t_s);
   void after_core_reset();
   void feed_rx();
+  [[nodiscard]] bool rx_enabled() const;
   [[nodiscard]] std::uint64_t rx_byte_cycles() const;
 
   avr_t* avr_ = nullptr;

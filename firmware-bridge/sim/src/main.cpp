@@ -140,23 +140,25 @@ class Simulator {
   }
 
   void check_client() {
+    const bool opened = pty_.take_new_session();
     const bool present = pty_.client_present();
-    if (present == client_present_) return;
-    client_present_ = present;
-    board_.drop_rx();
-    if (present) {
+    if (opened) {
       // The Mega's DTR auto-reset: opening the port reboots the board.
       pty_.flush();
+      board_.drop_rx();
       plant_.log_event(board_.time_s(), {{"kind", "pty"}, {"client", "open"}});
       board_.reset(ResetCause::external);
-    } else {
+    } else if (client_present_ && !present) {
+      board_.drop_rx();
       plant_.log_event(board_.time_s(), {{"kind", "pty"}, {"client", "closed"}});
     }
+    client_present_ = present;
   }
 
   void service_io(int timeout_ms) {
     check_client();
     std::vector<pollfd> fds;
+    fds.push_back({pty_.notify_fd(), POLLIN, 0});
     if (client_present_) fds.push_back({pty_.fd(), POLLIN, 0});
     if (listen_fd_ >= 0) fds.push_back({listen_fd_, POLLIN, 0});
     for (auto& c : clients_)
@@ -164,7 +166,9 @@ class Simulator {
     if (::poll(fds.data(), fds.size(), timeout_ms) <= 0) return;
     for (const auto& p : fds) {
       if (p.revents == 0) continue;
-      if (p.fd == pty_.fd()) {
+      if (p.fd == pty_.notify_fd()) {
+        check_client();
+      } else if (p.fd == pty_.fd()) {
         read_pty();
       } else if (p.fd == listen_fd_) {
         accept_client();

@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <poll.h>
+#include <sys/inotify.h>
 #include <termios.h>
 #include <unistd.h>
 
@@ -34,16 +35,20 @@ Pty::Pty(std::string link_path) : link_(std::move(link_path)) {
   cfsetspeed(&tio, B115200);
   if (tcsetattr(slave, TCSANOW, &tio) != 0) fail("tcsetattr");
   ::close(slave);
+  notify_ = inotify_init1(IN_NONBLOCK | IN_CLOEXEC);
+  if (notify_ < 0 || inotify_add_watch(notify_, slave_.c_str(), IN_OPEN | IN_CLOSE) < 0) fail("inotify " + slave_);
 
   std::error_code ec;
   if (std::filesystem::is_symlink(std::filesystem::symlink_status(link_, ec))) {
     std::filesystem::remove(link_, ec);
   } else if (std::filesystem::exists(link_, ec)) {
+    ::close(notify_);
     ::close(master_);
     throw std::runtime_error("--pty " + link_ + " exists and is not a symlink; refusing to replace it");
   }
   if (::symlink(slave_.c_str(), link_.c_str()) != 0) {
     const int saved = errno;
+    ::close(notify_);
     ::close(master_);
     errno = saved;
     fail("symlink " + link_);
@@ -52,7 +57,25 @@ Pty::Pty(std::string link_path) : link_(std::move(link_path)) {
 
 Pty::~Pty() {
   ::unlink(link_.c_str());
+  ::close(notify_);
   ::close(master_);
+}
+
+bool Pty::take_new_session() {
+  bool opened = false;
+  alignas(inotify_event) char buf[4096];
+  ssize_t n = 0;
+  while ((n = ::read(notify_, buf, sizeof(buf))) > 0) {
+    for (ssize_t off = 0; off < n;) {
+      inotify_event event{};
+      std::memcpy(&event, buf + off, sizeof(event));
+      if ((event.mask & IN_OPEN) != 0 && idle_) opened = true;
+      if ((event.mask & IN_OPEN) != 0) idle_ = false;
+      if ((event.mask & IN_CLOSE) != 0) idle_ = true;
+      off += static_cast<ssize_t>(sizeof(inotify_event) + event.len);
+    }
+  }
+  return opened;
 }
 
 bool Pty::client_present() const {

@@ -1,8 +1,9 @@
 #pragma once
 // The Mega's USB serial port: a pseudo-terminal master owned by mega-sim,
-// its slave reachable through a symlink. Linux reports POLLHUP on the master
-// while no process holds the slave open, which is how a client's open (the
-// moment a real Mega resets through DTR) is noticed.
+// its slave reachable through a symlink. A client's open of the slave (the
+// moment a real Mega resets through DTR) is seen through inotify on the slave
+// device, which also catches a close and reopen quicker than any poll; the
+// master's POLLHUP says whether anyone holds the slave now.
 #include <string>
 
 namespace hydro::sim {
@@ -16,9 +17,13 @@ class Pty {
   Pty& operator=(const Pty&) = delete;
 
   [[nodiscard]] int fd() const { return master_; }
+  [[nodiscard]] int notify_fd() const { return notify_; }
   [[nodiscard]] const std::string& slave_path() const { return slave_; }
   // True while some process has the slave open.
   [[nodiscard]] bool client_present() const;
+  // Consumes the open/close notifications; true if the slave was opened
+  // while nobody held it (a new session) since the last call.
+  [[nodiscard]] bool take_new_session();
   // Drops whatever the slave side had not read yet and what it had written.
   void flush() const;
   void write(const std::string& bytes) const;
@@ -27,6 +32,8 @@ class Pty {
   std::string link_;
   std::string slave_;
   int master_ = -1;
+  int notify_ = -1;
+  bool idle_ = true;  // the last notification was a close (or none yet)
 };
 
 }  // namespace hydro::sim
