@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <optional>
+#include <ostream>
 #include <string>
 #include <thread>
 
@@ -146,6 +147,8 @@ struct PulseCase {
   unsigned ms;
 };
 
+void PrintTo(const PulseCase& c, std::ostream* os) { *os << c.channel << " " << c.ms << " ms"; }
+
 class PulseTiming : public ::testing::TestWithParam<PulseCase> {};
 
 TEST_P(PulseTiming, OnTimeIsWithinTwoMillisecondsOfTheRequest) {
@@ -255,6 +258,8 @@ struct Corrupt {
   std::string bytes;
   const char* nak;
 };
+
+void PrintTo(const Corrupt& c, std::ostream* os) { *os << c.name; }
 
 class CorruptFrame : public ::testing::TestWithParam<Corrupt> {};
 

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <ostream>
 #include <stdexcept>
 
 #include "hydro/reservoir/chemistry.hpp"
@@ -8,6 +9,10 @@
 #include "hydro/reservoir/table2.hpp"
 
 namespace hydro::reservoir {
+
+// Readable test names in ctest instead of byte dumps.
+void PrintTo(const Table2Step& s, std::ostream* os) { *os << "experiment " << s.experiment << " step " << s.step; }
+
 namespace {
 
 // Calibration: every Table II step, dosed as in the paper and mixed 60 s.
@@ -152,6 +157,9 @@ struct BadState {
   double tds_ppm;
   double volume_l;
 };
+
+void PrintTo(const BadState& b, std::ostream* os) { *os << b.what; }
+void PrintTo(const LossCase& c, std::ostream* os) { *os << c.name; }
 
 class ReservoirRejects : public ::testing::TestWithParam<BadState> {};
 

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <ostream>
 
 #include "hydro/reservoir/sensors.hpp"
 
@@ -18,6 +19,8 @@ struct TdsCase {
   double tds_ppm;
   double temperature_c;
 };
+
+void PrintTo(const TdsCase& c, std::ostream* os) { *os << c.tds_ppm << " ppm at " << c.temperature_c << " C"; }
 
 class TdsInverse : public ::testing::TestWithParam<TdsCase> {};
 
