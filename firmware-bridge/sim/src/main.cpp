@@ -39,6 +39,7 @@ void on_signal(int) { g_stop = 1; }
 
 constexpr std::uint64_t kSliceCycles = kClockHz / 1000;  // 1 ms of AVR time
 constexpr std::size_t kMaxControlLine = 65'536;
+constexpr std::uint64_t kMaxLagCycles = kClockHz / 50;  // 20 ms
 
 struct Client {
   int in_fd;
@@ -107,8 +108,10 @@ class Simulator {
     if (options_.speed > 0) {
       const double wall_s = std::chrono::duration<double>(Clock::now() - anchor_wall_).count();
       const auto allowed = anchor_cycle_ + static_cast<std::uint64_t>(wall_s * options_.speed * kClockHz);
-      // Too slow to keep up: run flat out rather than bursting to catch up.
-      if (allowed > now + kClockHz / 5) anchor();
+      // Behind by more than a blip (a slow or busy machine): run flat out
+      // from here instead of bursting later, which would squeeze the
+      // firmware's timing against the host's wall-clock timeouts.
+      if (allowed > now + kMaxLagCycles) anchor();
       if (allowed <= now) return std::nullopt;
       target = std::min(target, allowed);
     }
