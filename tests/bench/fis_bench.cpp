@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "../fis/fuzzylite_reference.hpp"
+#include "../fis/support.hpp"
 #include "hydro/fis/fis.hpp"
 
 namespace {

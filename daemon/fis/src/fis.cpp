@@ -238,20 +238,14 @@ std::optional<Fis> Fis::build(Definition def, const std::string& path, Issues& i
     t.bounds.erase(std::unique(t.bounds.begin(), t.bounds.end()), t.bounds.end());
     const std::size_t n = t.bounds.size();
     for (std::size_t k = 0; k <= n; ++k) {
+      // Outside the breakpoints every term is constant (rise 0, width 1).
+      const bool inner = k > 0 && k < n;
+      t.x0.push_back(k == 0 ? t.bounds.front() : t.bounds[k - 1]);
+      t.width.push_back(inner ? t.bounds[k] - t.bounds[k - 1] : 1.0);
       for (const auto& term : v.terms) {
-        double a = 0, b = 0;
-        if (k == 0) {
-          a = term.mu(t.bounds.front());
-        } else if (k == n) {
-          a = term.mu_right(t.bounds.back());
-        } else {
-          const double xl = t.bounds[k - 1], xr = t.bounds[k];
-          const double yl = term.mu_right(xl), yr = term.mu(xr);
-          b = (yr - yl) / (xr - xl);
-          a = yl - b * xl;
-        }
-        t.coef.push_back(a);
-        t.coef.push_back(b);
+        const double start = k == 0 ? term.mu(t.bounds.front()) : term.mu_right(t.bounds[k - 1]);
+        t.coef.push_back(start);
+        t.coef.push_back(inner ? term.mu(t.bounds[k]) - start : 0.0);
       }
     }
     fis.in_.push_back(std::move(t));
@@ -368,9 +362,10 @@ void Fis::fuzzify(std::span<const double> inputs, double* truth) const {
     std::size_t k = 0;
     for (const double bound : t.bounds) k += bound < x ? 1 : 0;
     const double* c = t.coef.data() + k * t.terms * 2;
+    const double u = (x - t.x0[k]) / t.width[k];
     double* out = truth + 2 * t.offset;
     for (std::size_t i = 0; i < t.terms; ++i) {
-      const double d = c[2 * i] + c[2 * i + 1] * x;
+      const double d = c[2 * i] + c[2 * i + 1] * u;
       out[2 * i] = d;
       out[2 * i + 1] = 1.0 - d;
     }

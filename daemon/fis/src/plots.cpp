@@ -145,7 +145,7 @@ std::string terms_svg(const Fis& fis, const std::string& source) {
     const bool input = p < fis.inputs().size();
     const double top = kTop + static_cast<double>(p) * (kPanelH + kGap);
     svg::Plot plot(doc, kLeft, top, kWidth, kPanelH, {v.min, v.max}, {0, 1.05});
-    plot.axes(axis_label(v), "μ", 10, 4, true);
+    plot.axes(axis_label(v), "μ", 10, 5, true);
     plot.title(std::string(input ? "input " : "output ") + v.name + " — " + v.label);
     for (std::size_t t = 0; t < v.terms.size(); ++t) {
       const Term& term = v.terms[t];

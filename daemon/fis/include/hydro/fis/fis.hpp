@@ -118,10 +118,13 @@ class Fis {
 
  private:
   // Per input: the union of all its terms' breakpoints splits the line into
-  // intervals on which every term is a + b*x.
+  // intervals on which every term is linear: mu = start + rise * t with
+  // t = (x - x0) / width. t is exactly 1 at the interval's end, so a term
+  // that reaches 0 there gives exactly 0 and no rule fires on rounding dust.
   struct InputTable {
     std::vector<double> bounds;
-    std::vector<double> coef;  // [(bounds.size()+1) intervals][terms][a, b]
+    std::vector<double> x0, width;  // per interval (bounds.size() + 1 of them)
+    std::vector<double> coef;  // [interval][terms][start, rise]
     std::size_t terms = 0;
     std::size_t offset = 0;    // into the flat degree array
   };
