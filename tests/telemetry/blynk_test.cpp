@@ -108,7 +108,7 @@ TEST(TelemetryBlynk, WrongTokenIsAClearError) {
     h = io.run([&] { return tel->health()["blynk"]; });
     return h["last_error"].is_string();
   }));
-  EXPECT_NE(h["last_error"].get<std::string>().find("bad user name or password"), std::string::npos) << h;
+  EXPECT_NE(h["last_error"].get<std::string>().find("check user name and password"), std::string::npos) << h;
   EXPECT_EQ(h.dump().find("not-the-token"), std::string::npos);
   io.run([&] { tel.reset(); });
 }

@@ -388,7 +388,7 @@ TEST(TelemetryTls, WrongPasswordIsAClearErrorAndTheLoopRuns) {
     return h["last_error"].is_string();
   })) << h;
   EXPECT_FALSE(h["connected"].get<bool>());
-  EXPECT_NE(h["last_error"].get<std::string>().find("bad user name or password"), std::string::npos) << h;
+  EXPECT_NE(h["last_error"].get<std::string>().find("check user name and password"), std::string::npos) << h;
   EXPECT_EQ(h.dump().find("wrong-password"), std::string::npos) << "secret in health()";
   // The loop keeps serving: events are accepted (buffered) and timers run.
   rig.io.run([&] { rig.tel->publish_event(event(1)); });
@@ -406,7 +406,7 @@ TEST(TelemetryTls, UntrustedCertificateIsAClearError) {
   })) << h;
   EXPECT_FALSE(h["connected"].get<bool>());
   const std::string e = h["last_error"].get<std::string>();
-  EXPECT_NE(e.find("certificate verify failed"), std::string::npos) << e;
+  EXPECT_NE(e.find("TLS handshake failed"), std::string::npos) << e;
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -108,6 +109,7 @@ Broker::~Broker() {
 void Broker::start() {
   pid_ = ::fork();
   if (pid_ == 0) {
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // never outlive a crashed test
     const std::string conf = (dir_.path / "mosquitto.conf").string();
     ::execl("/usr/sbin/mosquitto", "mosquitto", "-c", conf.c_str(), static_cast<char*>(nullptr));
     ::_exit(127);
@@ -242,6 +244,7 @@ Probe::Probe(const fs::path& config_file, const fs::path& state_dir) {
   if (::pipe(to_child) != 0 || ::pipe(from_child) != 0) throw std::runtime_error("pipe failed");
   pid_ = ::fork();
   if (pid_ == 0) {
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
     ::dup2(to_child[0], 0);
     ::dup2(from_child[1], 1);
     ::close(to_child[1]);

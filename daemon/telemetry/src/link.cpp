@@ -16,7 +16,7 @@ std::string connect_error(int rc) {
     case 2: return "broker refused the connection: client id rejected";
     case 3: return "broker refused the connection: server unavailable";
     case 4: return "broker refused the connection: bad user name or password";
-    case 5: return "broker refused the connection: not authorized";
+    case 5: return "broker refused the connection: not authorized (check user name and password)";
     default: break;
   }
   std::string s = mqtt::exception::error_str(rc);
@@ -53,9 +53,6 @@ class Link::Callback : public mqtt::callback, public mqtt::iaction_listener {
   }
   void on_failure(const mqtt::token& tok) override {
     post([rc = tok.get_return_code()](Link& l) { l.on_connect_result(false, rc); });
-  }
-  void tls_error(const std::string& e) {
-    post([e](Link& l) { l.tls_error_ = e; });
   }
 
  private:
@@ -109,6 +106,20 @@ void Link::start() {
 
 void Link::connect() {
   if (stopping_ || connecting_ || connected_) return;
+  if (!connect_opts_) connect_opts_ = std::make_unique<mqtt::connect_options>(make_connect_options());
+  connect_opts_->set_servers(std::make_shared<mqtt::string_collection>(server_));
+  connecting_ = true;
+  try {
+    client_->connect(*connect_opts_, nullptr, *callback_);
+  } catch (const mqtt::exception& e) {
+    connecting_ = false;
+    set_error("connect to " + server_ + " failed: " + e.what());
+    schedule_reconnect();
+  }
+}
+
+// Kept for the client's lifetime: paho refers to it while connecting.
+mqtt::connect_options Link::make_connect_options() const {
   const auto& c = opts_.conn;
   mqtt::connect_options co;
   co.set_mqtt_version(MQTTVERSION_3_1_1);
@@ -117,38 +128,32 @@ void Link::connect() {
   co.set_connect_timeout(10);
   co.set_automatic_reconnect(false);  // our own backoff also covers the first connect
   co.set_max_inflight(100);
-  co.set_servers(std::make_shared<mqtt::string_collection>(server_));
   if (!c.username.empty()) co.set_user_name(c.username);
   if (!c.password.empty()) co.set_password(c.password);
-  if (server_.rfind("ssl://", 0) == 0) {
-    mqtt::ssl_options so;
-    if (!c.tls.ca_file.empty()) so.set_trust_store(c.tls.ca_file);
-    if (!c.tls.cert_file.empty()) {
-      so.set_key_store(c.tls.cert_file);
-      so.set_private_key(c.tls.key_file);
-    }
-    so.set_enable_server_cert_auth(!c.tls.insecure);
-    so.set_verify(!c.tls.insecure);
-    so.set_error_handler([cb = callback_.get()](const std::string& e) { cb->tls_error(e); });
-    co.set_ssl(std::move(so));
+  // TLS options are set even for tcp:// so a redirect to ssl:// just works;
+  // paho uses them only for ssl:// servers.
+  mqtt::ssl_options so;
+  if (!c.tls.ca_file.empty()) so.set_trust_store(c.tls.ca_file);
+  if (!c.tls.cert_file.empty()) {
+    so.set_key_store(c.tls.cert_file);
+    so.set_private_key(c.tls.key_file);
   }
+  so.set_enable_server_cert_auth(!c.tls.insecure);
+  so.set_verify(!c.tls.insecure);
+  co.set_ssl(std::move(so));
   if (opts_.will) co.set_will_message(*opts_.will);
-  connecting_ = true;
-  tls_error_.clear();
-  try {
-    client_->connect(co, nullptr, *callback_);
-  } catch (const mqtt::exception& e) {
-    connecting_ = false;
-    set_error("connect to " + server_ + " failed: " + e.what());
-    schedule_reconnect();
-  }
+  return co;
 }
 
 void Link::on_connect_result(bool ok, int rc) {
+  if (!connecting_) return;  // paho may report one connect twice
   connecting_ = false;
   if (!ok) {
     std::string e = "connect to " + server_ + " failed: " + connect_error(rc);
-    if (!tls_error_.empty()) e += " (TLS: " + tls_error_ + ")";
+    // paho's TLS error callback keeps a pointer into options it copies, so
+    // instead of OpenSSL's text we name the likely causes.
+    if (rc == MQTTASYNC_FAILURE && server_.rfind("ssl://", 0) == 0)
+      e += " (TLS handshake failed: is the broker certificate signed by tls.ca_file and issued for this host name?)";
     set_error(std::move(e));
     schedule_reconnect();
     return;

@@ -56,6 +56,7 @@ class Link : public std::enable_shared_from_this<Link> {
  private:
   Link(boost::asio::io_context& io, Options opts, Handlers h);
   void connect();
+  [[nodiscard]] mqtt::connect_options make_connect_options() const;
   void schedule_reconnect();
   void on_connect_result(bool ok, int rc);
   void on_lost(const std::string& cause);
@@ -72,11 +73,11 @@ class Link : public std::enable_shared_from_this<Link> {
   bool connecting_ = false;
   bool connected_ = false;
   std::string last_error_;
-  std::string tls_error_;       // last OpenSSL message, joined into connect errors
   std::int64_t outstanding_ = 0; // QoS>0 messages published and not yet acknowledged
   std::int64_t dropped_ = 0;
   std::int64_t connects_ = 0;
   std::unique_ptr<Callback> callback_;
+  std::unique_ptr<mqtt::connect_options> connect_opts_;
   std::unique_ptr<mqtt::async_client> client_;  // destroyed before callback_
 };
 
