@@ -1,0 +1,44 @@
+#pragma once
+// `hydroctl`: the grower's command line. Everything but main() lives here so
+// tests can run commands against a real socket and read what they print.
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+namespace hydro::cli {
+
+enum Exit : int {
+  kOk = 0,
+  kFailed = 1,       // the daemon refused, or the command failed
+  kUsage = 2,        // bad command line
+  kUnreachable = 3,  // no daemon at the socket
+};
+
+inline constexpr const char* kDefaultSocket = "/run/hydroctl/hydrod.sock";
+
+struct Context {
+  Context(std::istream& i, std::ostream& o, std::ostream& e) : in(i), out(o), err(e) {}
+  std::istream& in;
+  std::ostream& out;
+  std::ostream& err;
+  std::string socket_path = kDefaultSocket;  // main(): $HYDROCTL_SOCKET if set
+  std::chrono::milliseconds timeout{10'000};
+  bool out_is_tty = false;  // --watch redraws in place only on a terminal
+  std::function<std::int64_t()> now_ms;            // wall clock, unix ms
+  std::function<void(std::chrono::milliseconds)> sleep;  // between --watch refreshes
+};
+
+// args exclude the program name. Returns the exit code.
+int run(const std::vector<std::string>& args, Context& ctx);
+
+// Command-line times for --since/--until: "90s", "30m", "2h", "3d", "1w"
+// (that long before now), "now", "@UNIX_SECONDS", or ISO-8601
+// "2024-05-01", "2024-05-01T10:00[:00]" (local time) with an optional "Z" or
+// "+02:00". nullopt when it is none of these.
+std::optional<std::int64_t> parse_time_arg(const std::string& text, std::int64_t now_ms);
+
+}  // namespace hydro::cli

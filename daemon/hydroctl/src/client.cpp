@@ -1,0 +1,106 @@
+#include "hydro/cli/client.hpp"
+
+#include <poll.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
+namespace hydro::cli {
+
+namespace {
+
+class Fd {
+ public:
+  explicit Fd(int fd) : fd_(fd) {}
+  ~Fd() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  Fd(const Fd&) = delete;
+  Fd& operator=(const Fd&) = delete;
+  [[nodiscard]] int get() const { return fd_; }
+
+ private:
+  int fd_;
+};
+
+std::string errno_text() { return std::strerror(errno); }
+
+}  // namespace
+
+Client::Client(std::string socket_path, std::chrono::milliseconds timeout)
+    : path_(std::move(socket_path)), timeout_(timeout) {}
+
+nlohmann::json Client::request(nlohmann::json req) {
+  const int id = next_id_++;
+  req["id"] = id;
+  const std::string line = req.dump() + "\n";
+  if (line.size() > kMaxRequestBytes) {
+    throw ProtocolError("request is " + std::to_string(line.size()) +
+                        " bytes; the socket accepts at most 4096");
+  }
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  if (path_.size() >= sizeof addr.sun_path) throw Unreachable(path_ + ": socket path too long");
+  std::memcpy(addr.sun_path, path_.c_str(), path_.size() + 1);
+
+  Fd fd(::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0));
+  if (fd.get() < 0) throw Unreachable("socket: " + errno_text());
+  if (::connect(fd.get(), reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
+    const int e = errno;
+    std::string hint;
+    if (e == ENOENT || e == ECONNREFUSED) hint = " (is hydrod running? see --socket)";
+    if (e == EACCES) hint = " (is your user in hydrod's socket group?)";
+    throw Unreachable("cannot connect to hydrod at " + path_ + ": " + std::strerror(e) + hint);
+  }
+  for (std::size_t sent = 0; sent < line.size();) {
+    const ssize_t n = ::send(fd.get(), line.data() + sent, line.size() - sent, MSG_NOSIGNAL);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw ProtocolError("sending to hydrod at " + path_ + ": " + errno_text());
+    }
+    sent += static_cast<std::size_t>(n);
+  }
+
+  const auto deadline = std::chrono::steady_clock::now() + timeout_;
+  std::string buf;
+  char chunk[65536];
+  std::size_t nl = std::string::npos;
+  while ((nl = buf.find('\n')) == std::string::npos) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) {
+      throw ProtocolError("hydrod at " + path_ + " did not answer within " +
+                          std::to_string(timeout_.count()) + " ms");
+    }
+    pollfd p{fd.get(), POLLIN, 0};
+    const int pr = ::poll(&p, 1, static_cast<int>(left.count()));
+    if (pr < 0 && errno == EINTR) continue;
+    if (pr < 0) throw ProtocolError("poll: " + errno_text());
+    if (pr == 0) continue;
+    const ssize_t n = ::recv(fd.get(), chunk, sizeof chunk, 0);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw ProtocolError("reading from hydrod at " + path_ + ": " + errno_text());
+    if (n == 0) throw ProtocolError("hydrod at " + path_ + " closed the connection without a reply");
+    buf.append(chunk, static_cast<std::size_t>(n));
+  }
+  nlohmann::json reply = nlohmann::json::parse(buf.substr(0, nl), nullptr, false);
+  if (!reply.is_object() || !reply.contains("ok") || !reply["ok"].is_boolean()) {
+    throw ProtocolError("hydrod sent a reply that is not in the socket schema: " +
+                        buf.substr(0, std::min<std::size_t>(nl, 200)));
+  }
+  if (reply.value("id", nlohmann::json()) != nlohmann::json(id)) {
+    throw ProtocolError("hydrod answered request " + reply.value("id", nlohmann::json()).dump() +
+                        ", expected " + std::to_string(id));
+  }
+  if (reply["ok"].get<bool>() ? !reply.contains("result")
+                              : !(reply.contains("error") && reply["error"].is_object())) {
+    throw ProtocolError("hydrod sent a reply without " +
+                        std::string(reply["ok"].get<bool>() ? "result" : "error"));
+  }
+  return reply;
+}
+
+}  // namespace hydro::cli

@@ -1,0 +1,71 @@
+#pragma once
+// Internals of hydroctl shared by its command files.
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "hydro/cli/cli.hpp"
+
+namespace hydro::cli {
+
+// A bad command line: exit 2 with the message and a pointer to --help.
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// hydrod replied ok:false: exit 1 with its message and details.
+class Refused : public std::runtime_error {
+ public:
+  Refused(const std::string& code, const std::string& message, std::vector<std::string> details)
+      : std::runtime_error(message), code_(code), details_(std::move(details)) {}
+  [[nodiscard]] const std::string& code() const { return code_; }
+  [[nodiscard]] const std::vector<std::string>& details() const { return details_; }
+
+ private:
+  std::string code_;
+  std::vector<std::string> details_;
+};
+
+// The arguments of one command. Options are taken out by name; whatever is
+// left must be the expected positionals, so a misspelt option is an error,
+// never silently ignored.
+class ArgList {
+ public:
+  explicit ArgList(std::vector<std::string> args) : args_(std::move(args)) {}
+  bool flag(std::string_view name);
+  // "--name VALUE" or "--name=VALUE".
+  std::optional<std::string> value(std::string_view name);
+  // "--name [VALUE]": present with an optional numeric value.
+  std::optional<std::optional<double>> optional_number(std::string_view name);
+  // The remaining arguments, which must number in [min, max] and not look
+  // like options.
+  std::vector<std::string> positionals(std::size_t min, std::size_t max);
+  [[nodiscard]] std::size_t size() const { return args_.size(); }
+
+ private:
+  std::vector<std::string> args_;
+};
+
+double parse_number(const std::string& text, const std::string& what);
+
+// One request to hydrod; returns `result` or throws Refused / Unreachable /
+// ProtocolError.
+nlohmann::json call(Context& ctx, nlohmann::json request);
+
+// Human times in the operator's local time zone.
+std::string local_clock(std::int64_t wall_ms);     // "10:02:03"
+std::string local_datetime(std::int64_t wall_ms);  // "2024-05-01 10:02:03"
+// An ISO time from a reply shown as local_datetime(); the text itself when unparsable.
+std::string show_time(const nlohmann::json& iso);
+std::string seconds_text(double s);  // "42 s", "3 min 20 s", "2 h 5 min"
+
+int cmd_history(ArgList& args, Context& ctx);
+extern const char* const kHistoryHelp;
+
+}  // namespace hydro::cli

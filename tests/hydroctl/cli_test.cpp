@@ -1,0 +1,345 @@
+// hydroctl against a real Unix socket served by a thread speaking
+// docs/socket.md: command lines, the requests they send, what they print,
+// and their exit codes.
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "test_server.hpp"
+
+namespace hydro::cli::test {
+namespace {
+
+const json kState = json::parse(R"({
+  "time": "2024-05-01T12:00:00.250Z",
+  "ph": 5.92, "tds_ppm": 812.0, "temperature_c": 24.8, "volume_l": null,
+  "readings_age_s": 1.2,
+  "pumps": {"ph_up": {"on": false, "remaining_ms": 0}, "ph_down": {"on": false, "remaining_ms": 0},
+            "ab_mix": {"on": true, "remaining_ms": 1400}, "water": {"on": false, "remaining_ms": 0}},
+  "cycle": {"state": "mixing", "next_step_in_s": 42.0},
+  "paused": true,
+  "today": {"ph_up": {"ms": 1200, "ml": 2.4}, "ph_down": {"ms": 0, "ml": 0.0},
+            "ab_mix": {"ms": 5300, "ml": 10.6}, "water": {"ms": 0, "ml": 0.0}},
+  "alarms": [{"id": 12, "code": "sonar_fault", "message": "no echo for 60 s",
+              "raised_at": "2024-05-01T11:58:10.000Z", "acked": false}],
+  "alarm_active": true,
+  "link": {"up": true, "port": "/dev/ttyACM0", "crc_errors": 3, "naks": 1, "retransmits": 4,
+           "timeouts": 0, "reconnects": 2}
+})");
+
+// Answers like hydrod would for a well-behaved session.
+std::optional<std::string> daemon_like(const json& req) {
+  const std::string cmd = req.value("cmd", "");
+  if (cmd == "status") return ok_reply(req, kState);
+  if (cmd == "dose") {
+    if (req.value("pump", "") == "ph_down") {
+      return error_reply(req, "refused", "ph_down: daily cap 20.0 ml reached (19.6 ml dosed today)");
+    }
+    const int ms = req.contains("ms") ? req["ms"].get<int>() : 2500;
+    return ok_reply(req, {{"dose_id", 42}, {"pump", req["pump"]}, {"pulse_ms", ms},
+                          {"volume_ml", ms / 500.0}});
+  }
+  if (cmd == "pause") return ok_reply(req, {{"paused", true}});
+  if (cmd == "resume") return ok_reply(req, {{"paused", false}});
+  if (cmd == "alarms") return ok_reply(req, {{"alarms", kState["alarms"]}});
+  if (cmd == "ack") return ok_reply(req, {{"alarm_id", req["alarm_id"]}, {"acked", true}});
+  if (cmd == "calibrate") {
+    return ok_reply(req, {{"sensor", req["sensor"]},
+                          {"raw", {{"adc", 512}, {"volts", 2.5}}},
+                          {"pending", json::array({{{"value", 7.0}, {"adc", 512}, {"volts", 2.5}}})},
+                          {"active", {{"source", "config"}, {"points", json::array()}}}});
+  }
+  if (cmd == "reload") {
+    return error_reply(req, "refused", "config file is invalid; keeping the running one",
+                       json::array({"control.ph_min: must be below ph_max", "dosing.x: unknown key"}));
+  }
+  return error_reply(req, "unknown_command", "unknown command " + cmd);
+}
+
+struct Fixture : ::testing::Test {
+  TempDir dir;
+  TestServer server{dir.file("hydrod.sock"), daemon_like};
+  CliResult cli(const std::vector<std::string>& args) { return run_cli(args, server.path()); }
+  json last_request() { return server.requests().back(); }
+};
+
+TEST_F(Fixture, CommandsSendTheDocumentedRequests) {
+  struct Case {
+    std::vector<std::string> args;
+    const char* request;  // the request without "id"
+    const char* out;      // substring of stdout
+  };
+  const Case cases[] = {
+      {{"dose", "ph_up", "500ms"}, R"({"cmd":"dose","pump":"ph_up","ms":500})",
+       "dose 42: ph_up 500 ms (1.00 ml) queued"},
+      {{"dose", "water", "1.5s"}, R"({"cmd":"dose","pump":"water","ms":1500})", "1500 ms"},
+      {{"dose", "ab_mix", "5ml"}, R"({"cmd":"dose","pump":"ab_mix","ml":5.0})", "queued"},
+      {{"pause"}, R"({"cmd":"pause"})", "paused: automatic dosing and filling stopped"},
+      {{"resume"}, R"({"cmd":"resume"})", "resumed"},
+      {{"alarms", "ack", "12"}, R"({"cmd":"ack","alarm_id":12})", "alarm 12 acknowledged"},
+      {{"alarms"}, R"({"cmd":"alarms"})", "sonar_fault"},
+      {{"calibrate", "ph", "--point", "7.0"},
+       R"({"cmd":"calibrate","sensor":"ph","action":"point","value":7.0})",
+       "next: a second buffer"},
+      {{"calibrate", "tds", "--save"}, R"({"cmd":"calibrate","sensor":"tds","action":"save"})",
+       "live adc 512"},
+      {{"calibrate", "ph"}, R"({"cmd":"calibrate","sensor":"ph","action":"show"})", "in force (config)"},
+      {{"history", "--since", "2h", "--kinds", "doses,alarms", "--limit", "5", "--json"},
+       R"({"cmd":"history","since_s":1714557600.0,"until_s":1714564800.0,"kinds":["doses","alarms"],"limit":5})",
+       ""},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(testing::PrintToString(c.args));
+    const auto r = cli(c.args);
+    json req = last_request();
+    EXPECT_TRUE(req["id"].is_number_integer());
+    req.erase("id");
+    if (c.args[0] != "history") {
+      EXPECT_EQ(r.code, kOk) << r.err;
+      EXPECT_NE(r.out.find(c.out), std::string::npos) << r.out;
+    }
+    EXPECT_EQ(req, json::parse(c.request));
+  }
+}
+
+TEST_F(Fixture, StatusIsReadable) {
+  const auto r = cli({"status"});
+  ASSERT_EQ(r.code, kOk) << r.err;
+  for (const char* expected : {
+           "hydrod 2024-05-01 12:00:00   PAUSED",
+           "Readings (1.2 s ago)",
+           "pH               5.92",
+           "TDS               812 ppm",
+           "24.8 \u00b0C",
+           "volume               - (unknown or sensor fault)",
+           "Cycle     mixing, next step in 42 s",
+           "ab_mix ON (1.4 s left)",
+           "ph_up 2.4 ml (1200 ms)",
+           "Alarms    ACTIVE",
+           "#12 sonar_fault: no echo for 60 s (raised 2024-05-01 11:58:10, not acknowledged)",
+           "Link      up on /dev/ttyACM0",
+           "crc_errors 3 naks 1 retransmits 4 timeouts 0 reconnects 2",
+       }) {
+    EXPECT_NE(r.out.find(expected), std::string::npos) << "missing: " << expected << "\n" << r.out;
+  }
+  const auto j = cli({"status", "--json"});
+  ASSERT_EQ(j.code, kOk);
+  EXPECT_EQ(json::parse(j.out), kState);
+}
+
+TEST_F(Fixture, WatchRefreshesAndStops) {
+  const auto r = cli({"status", "--watch", "0.5", "--count", "3"});
+  ASSERT_EQ(r.code, kOk) << r.err;
+  EXPECT_EQ(r.sleeps, 2);
+  EXPECT_EQ(server.requests().size(), 3u);
+  std::size_t frames = 0;
+  for (auto p = r.out.find("Cycle "); p != std::string::npos; p = r.out.find("Cycle ", p + 1)) ++frames;
+  EXPECT_EQ(frames, 3u);
+  EXPECT_EQ(r.out.find("\x1b[2J"), std::string::npos) << "no screen control when not a terminal";
+
+  const auto dflt = cli({"status", "--watch", "--count", "1"});
+  EXPECT_EQ(dflt.code, kOk) << dflt.err;
+}
+
+TEST_F(Fixture, RefusalsAreExitOneWithTheDaemonsReason) {
+  auto r = cli({"dose", "ph_down", "2s"});
+  EXPECT_EQ(r.code, kFailed);
+  EXPECT_NE(r.err.find("hydrod refused: ph_down: daily cap 20.0 ml reached"), std::string::npos)
+      << r.err;
+  r = cli({"reload"});
+  EXPECT_EQ(r.code, kFailed);
+  EXPECT_NE(r.err.find("  control.ph_min: must be below ph_max\n  dosing.x: unknown key"),
+            std::string::npos)
+      << r.err;
+}
+
+TEST(CliTest, UsageErrorsAreExitTwoAndNameTheProblem) {
+  struct Case {
+    std::vector<std::string> args;
+    int code;
+    const char* text;  // substring of stderr (or stdout for exit 0)
+  };
+  const Case cases[] = {
+      {{}, kUsage, "usage: hydroctl"},
+      {{"--help"}, kOk, "exit codes:"},
+      {{"help", "dose"}, kOk, "usage: hydroctl dose PUMP AMOUNT"},
+      {{"frobnicate"}, kUsage, "unknown command 'frobnicate'"},
+      {{"--sockett", "x", "status"}, kUsage, "unknown global option '--sockett'"},
+      {{"--socket"}, kUsage, "--socket needs a value"},
+      {{"--timeout", "0", "status"}, kUsage, "--timeout must be in"},
+      {{"status", "--jsno"}, kUsage, "unknown option '--jsno'"},
+      {{"status", "extra"}, kUsage, "unexpected argument 'extra'"},
+      {{"status", "--count", "2"}, kUsage, "--count needs --watch"},
+      {{"status", "--watch", "0", "--count", "1"}, kUsage, "--watch SECONDS must be in"},
+      {{"dose", "ph_up"}, kUsage, "missing argument"},
+      {{"dose", "ph_sideways", "5ml"}, kUsage, "unknown pump 'ph_sideways'"},
+      {{"dose", "ph_up", "5"}, kUsage, "AMOUNT needs a unit"},
+      {{"dose", "ph_up", "-5ml"}, kUsage, "AMOUNT must be a positive number"},
+      {{"dose", "ph_up", "20min"}, kUsage, "AMOUNT needs a unit"},
+      {{"dose", "ph_up", "700s"}, kUsage, "a dose is 1 ms to 600 s"},
+      {{"alarms", "ack"}, kUsage, "expected 'alarms ack ID'"},
+      {{"alarms", "ack", "x"}, kUsage, "alarm ID must be a number"},
+      {{"calibrate", "ec"}, kUsage, "sensor must be ph or tds"},
+      {{"calibrate", "ph", "--point", "15"}, kUsage, "a pH point is 0..14"},
+      {{"calibrate", "ph", "--point", "7", "--save"}, kUsage, "give one of"},
+      {{"history", "--since", "yesterday"}, kUsage, "--since 'yesterday' is not a time"},
+      {{"history", "--since", "1h", "--until", "2h"}, kUsage, "--since is after --until"},
+      {{"history", "--csv", "--kinds", "readings,doses"}, kUsage, "--csv writes one kind"},
+      {{"history", "--kinds", "dozes"}, kUsage, "unknown kind 'dozes'"},
+      {{"history", "--csv", "--json"}, kUsage, "at most one of"},
+      {{"config", "lint", "x"}, kUsage, "unknown config command 'lint'"},
+      {{"config", "check"}, kUsage, "missing argument"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(testing::PrintToString(c.args));
+    const auto r = run_cli(c.args, "/nonexistent/hydrod.sock");
+    EXPECT_EQ(r.code, c.code) << r.err;
+    const std::string& text = c.code == kOk ? r.out : r.err;
+    EXPECT_NE(text.find(c.text), std::string::npos) << text;
+  }
+}
+
+TEST(CliTest, EveryCommandHasHelp) {
+  for (const char* cmd : {"status", "history", "dose", "pause", "resume", "alarms", "calibrate",
+                          "reload", "config", "ports"}) {
+    SCOPED_TRACE(cmd);
+    const auto r = run_cli({cmd, "--help"}, "/nonexistent/hydrod.sock");
+    EXPECT_EQ(r.code, kOk) << r.err;
+    EXPECT_EQ(r.out.rfind("usage: hydroctl ", 0), 0u) << r.out;
+  }
+}
+
+TEST(CliTest, NoDaemonIsExitThree) {
+  TempDir dir;
+  for (const auto& args : std::vector<std::vector<std::string>>{
+           {"status"}, {"pause"}, {"dose", "ph_up", "1s"}, {"history"}}) {
+    SCOPED_TRACE(testing::PrintToString(args));
+    const auto r = run_cli(args, dir.file("nobody-listens.sock"));
+    EXPECT_EQ(r.code, kUnreachable);
+    EXPECT_NE(r.err.find("cannot connect to hydrod at " + dir.file("nobody-listens.sock")),
+              std::string::npos)
+        << r.err;
+    EXPECT_NE(r.err.find("is hydrod running?"), std::string::npos) << r.err;
+  }
+  // --watch keeps trying instead: the demo may start it before the daemon.
+  const auto w = run_cli({"status", "--watch", "1", "--count", "2"}, dir.file("x.sock"));
+  EXPECT_EQ(w.code, kOk);
+  EXPECT_NE(w.out.find("retrying"), std::string::npos) << w.out;
+}
+
+TEST(CliTest, BrokenDaemonRepliesAreFailures) {
+  struct Case {
+    const char* name;
+    TestServer::Handler handler;
+    const char* text;
+  };
+  const Case cases[] = {
+      {"not json", [](const json&) { return std::optional<std::string>("hello"); },
+       "not in the socket schema"},
+      {"no reply", [](const json&) { return std::optional<std::string>(); },
+       "closed the connection without a reply"},
+      {"wrong id",
+       [](const json& req) {
+         json r = json::parse(ok_reply(req, json::object()));
+         r["id"] = 999;
+         return std::optional<std::string>(r.dump());
+       },
+       "answered request 999"},
+      {"ok without result",
+       [](const json& req) {
+         return std::optional<std::string>(json{{"id", req["id"]}, {"ok", true}}.dump());
+       },
+       "without result"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    TempDir dir;
+    TestServer server(dir.file("s.sock"), c.handler);
+    const auto r = run_cli({"pause"}, server.path());
+    EXPECT_EQ(r.code, kFailed);
+    EXPECT_NE(r.err.find(c.text), std::string::npos) << r.err;
+  }
+}
+
+TEST(CliTest, SocketComesFromTheOption) {
+  TempDir dir;
+  TestServer server(dir.file("other.sock"), daemon_like);
+  const auto r = run_cli({"--socket", server.path(), "pause"}, "/nonexistent/hydrod.sock");
+  EXPECT_EQ(r.code, kOk) << r.err;
+  const auto eq = run_cli({"--socket=" + server.path(), "--timeout", "2", "resume"},
+                          "/nonexistent/hydrod.sock");
+  EXPECT_EQ(eq.code, kOk) << eq.err;
+}
+
+TEST(CliTest, TimeArguments) {
+  struct Case {
+    const char* text;
+    std::optional<std::int64_t> ms;
+  };
+  ::setenv("TZ", "UTC", 1);
+  ::tzset();
+  const Case cases[] = {
+      {"now", kNow},
+      {"90s", kNow - 90'000},
+      {"30m", kNow - 1'800'000},
+      {"2h", kNow - 7'200'000},
+      {"1.5d", kNow - 129'600'000},
+      {"1w", kNow - 604'800'000},
+      {"@1714557600", 1'714'557'600'000},
+      {"2024-05-01", 1'714'521'600'000},
+      {"2024-05-01T10:00", 1'714'557'600'000},
+      {"2024-05-01 10:00:30", 1'714'557'630'000},
+      {"2024-05-01T10:00:00Z", 1'714'557'600'000},
+      {"2024-05-01T12:00:00+02:00", 1'714'557'600'000},
+      {"yesterday", std::nullopt},
+      {"2h ago", std::nullopt},
+      {"2024-13-01", std::nullopt},
+      {"2024-05-01T25:00", std::nullopt},
+      {"2024-05-01T10:00+2", std::nullopt},
+      {"-2h", std::nullopt},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.text);
+    EXPECT_EQ(parse_time_arg(c.text, kNow), c.ms);
+  }
+}
+
+TEST(CliTest, ConfigCheckValidatesTheWholeFileOffline) {
+  TempDir dir;
+  const auto write = [&](const std::string& name, const std::string& text) {
+    std::ofstream(dir.file(name)) << text;
+    return dir.file(name);
+  };
+  const auto good = write("good.json", "// defaults everywhere\n{ \"history\": {\"retention_days\": 30} }\n");
+  auto r = run_cli({"config", "check", good}, "/nonexistent");
+  EXPECT_EQ(r.code, kOk) << r.err;
+  EXPECT_NE(r.out.find(good + ": ok"), std::string::npos) << r.out;
+
+  const auto bad = write("bad.json", R"({"history": {"retension_days": 30}, "serial": {"baud": -1}})");
+  r = run_cli({"config", "check", bad}, "/nonexistent");
+  EXPECT_EQ(r.code, kFailed);
+  EXPECT_NE(r.err.find("history.retension_days"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("serial.baud"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("hydrod would refuse this file"), std::string::npos) << r.err;
+
+  const auto broken = write("broken.json", "{\n  \"history\": {,}\n}\n");
+  r = run_cli({"config", "check", broken}, "/nonexistent");
+  EXPECT_EQ(r.code, kFailed);
+  EXPECT_NE(r.err.find("broken.json:2:"), std::string::npos) << r.err;
+
+  r = run_cli({"config", "check", dir.file("missing.json")}, "/nonexistent");
+  EXPECT_EQ(r.code, kFailed);
+  EXPECT_NE(r.err.find("missing.json"), std::string::npos) << r.err;
+}
+
+TEST(CliTest, PortsListsWithoutADaemon) {
+  const auto r = run_cli({"ports"}, "/nonexistent");
+  EXPECT_EQ(r.code, kOk) << r.err;
+  EXPECT_FALSE(r.out.empty());
+  const auto j = run_cli({"ports", "--json"}, "/nonexistent");
+  ASSERT_EQ(j.code, kOk) << j.err;
+  EXPECT_TRUE(json::parse(j.out).is_array());
+}
+
+}  // namespace
+}  // namespace hydro::cli::test
