@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdio>
 #include <deque>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <string_view>
@@ -42,9 +43,12 @@ class FakeHal final : public hf::Hal {
   uint64_t longest_unfed_us = 0;
   int resets = 0;
   hp::ResetCause cause = hp::ResetCause::power;
+  uint32_t ping_overhead_us = 0;            // a ping's time beyond its echo (trigger, ISRs)
+  uint64_t hang_after_us = UINT64_MAX;      // virtual time at which the bridge counts as hung
 
   uint32_t millis() override {
     now_us += kClockReadUs;
+    if (now_us > hang_after_us) throw std::runtime_error("the bridge never returned");
     return static_cast<uint32_t>(now_us / 1000U);
   }
   uint16_t analog_read(hf::AnalogInput input) override {
@@ -61,7 +65,7 @@ class FakeHal final : public hf::Hal {
       echo = echo_queue.front();
       echo_queue.pop_front();
     }
-    now_us += echo == 0 || echo > timeout_us ? timeout_us : echo;
+    now_us += (echo == 0 || echo > timeout_us ? timeout_us : echo) + ping_overhead_us;
     return echo > timeout_us ? 0 : echo;
   }
   void relay_write(Channel channel, bool on) override {
@@ -626,6 +630,16 @@ TEST(Read, DoesNotDelayPulsesOrStarveTheWatchdog) {
     EXPECT_NEAR(static_cast<double>(rig.hal.edges[1].time_us - on_us) / 1000.0, ms, 1.0) << ms;
     EXPECT_LT(rig.hal.longest_unfed_us, 40000U) << ms;
   }
+}
+
+// A ping that overruns the 30 ms ping period (pulseIn's timeout plus ISRs)
+// must not turn the wait before the next ping into a 49-day one.
+TEST(Read, SlowPingDoesNotHangTheBridge) {
+  Rig rig;
+  rig.hal.echo_us = 0;
+  rig.hal.ping_overhead_us = 6000;  // 25 ms timeout + 6 ms
+  rig.hal.hang_after_us = rig.hal.now_us + 1000000U;
+  EXPECT_EQ(rig.command("READ 1").field("echo_us"), "NA");
 }
 
 TEST(Read, TakesBoundedTime) {

@@ -235,7 +235,10 @@ void Bridge::do_read(FrameWriter& reply, uint8_t samples) {
     const uint32_t start_ms = hal_.millis();
     const uint32_t echo_us = hal_.sonar_echo_us(limits::sonar_timeout_us);
     if (echo_us > 0 && echo_us <= limits::sonar_timeout_us) echoes[valid++] = echo_us;
-    if (ping + 1 < kPings) wait_ms(kPingPeriodMs - (hal_.millis() - start_ms));
+    // A ping may overrun the period (pulseIn's timeout plus interrupts): the
+    // subtraction must not wrap into a 49-day wait.
+    const uint32_t took_ms = hal_.millis() - start_ms;
+    if (ping + 1 < kPings && took_ms < kPingPeriodMs) wait_ms(kPingPeriodMs - took_ms);
   }
   // A majority must have echoed; one stray echo is not a level.
   if (valid * 2 > kPings) {
