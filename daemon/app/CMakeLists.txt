@@ -8,11 +8,16 @@ pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 
 add_library(hydro_app
   src/config.cpp
-  src/control_server.cpp)
+  src/control_server.cpp
+  src/requests.cpp
+  src/calibration.cpp
+  src/daemon.cpp
+  src/service.cpp)
 add_library(hydro::app ALIAS hydro_app)
 target_include_directories(hydro_app PUBLIC include)
 target_link_libraries(hydro_app
-  PUBLIC hydro::common Boost::headers spdlog::spdlog
+  PUBLIC hydro::common hydro::fis hydro::core hydro::link hydro::history hydro::telemetry
+         Boost::headers spdlog::spdlog
   PRIVATE PkgConfig::SYSTEMD)
 hydro_warnings(hydro_app)
 # GCC 12 reports -Wnull-dereference inside Boost.Asio's scheduler after
@@ -22,3 +27,9 @@ function(hydro_asio_warnings target)
   target_compile_options(${target} PRIVATE -Wno-null-dereference)
 endfunction()
 hydro_asio_warnings(hydro_app)
+
+add_executable(hydrod main.cpp)
+target_link_libraries(hydrod PRIVATE hydro::app)
+hydro_warnings(hydrod)
+hydro_asio_warnings(hydrod)
+install(TARGETS hydrod)

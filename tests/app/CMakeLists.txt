@@ -1,5 +1,28 @@
-add_executable(test_app_unit config_test.cpp control_server_test.cpp)
+add_executable(test_app_unit config_test.cpp control_server_test.cpp requests_test.cpp
+                             calibration_test.cpp)
 target_link_libraries(test_app_unit PRIVATE hydro::app GTest::gtest_main)
+target_compile_definitions(test_app_unit PRIVATE HYDRO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 hydro_warnings(test_app_unit)
 hydro_asio_warnings(test_app_unit)
 gtest_discover_tests(test_app_unit)
+
+add_test(NAME app.systemd_unit
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd_unit_test.sh
+                 ${PROJECT_SOURCE_DIR}/systemd/hydrod.service $<TARGET_FILE:hydrod>)
+
+# End to end against the real firmware in mega-sim (needs the AVR build).
+if(TARGET hydro_simtest)
+  add_executable(test_app_e2e e2e_test.cpp)
+  target_link_libraries(test_app_e2e PRIVATE hydro::simtest nlohmann_json::nlohmann_json
+                                             GTest::gtest_main)
+  target_compile_definitions(test_app_e2e PRIVATE HYDRO_HYDROD="$<TARGET_FILE:hydrod>")
+  add_dependencies(test_app_e2e hydrod)
+  hydro_warnings(test_app_e2e)
+  gtest_discover_tests(test_app_e2e DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180)
+endif()
+
+if(TARGET hydro_simtest AND TARGET hydroctl)
+  add_test(NAME app.demo
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/demo_test.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(app.demo PROPERTIES TIMEOUT 120)
+endif()

@@ -13,8 +13,12 @@ namespace {
 using hydro::app::parse_config;
 using hydro::config::Issues;
 
+// `serial` has no default (there is no safe default port); every other
+// section may be omitted.
 nlohmann::json parse(const std::string& text) {
-  return hydro::config::parse_json_text(text, "test");
+  auto j = hydro::config::parse_json_text(text, "test");
+  if (j.is_object() && !j.contains("serial")) j["serial"] = {{"port", "/dev/ttyACM0"}};
+  return j;
 }
 
 TEST(AppConfig, EmptyFileGivesDocumentedDefaults) {
@@ -29,6 +33,42 @@ TEST(AppConfig, EmptyFileGivesDocumentedDefaults) {
   EXPECT_EQ(cfg->app.socket.idle_timeout_s, 30);
   EXPECT_EQ(cfg->app.log.level, "info");
   EXPECT_EQ(cfg->app.log.target, hydro::app::LogTarget::console);
+  EXPECT_EQ(cfg->app.sampling.interval_s, 2.0);
+  EXPECT_EQ(cfg->app.sampling.read_samples, 9);
+  // Every owner's section is composed, with its defaults.
+  ASSERT_NE(cfg->fis, nullptr);
+  EXPECT_NEAR((*cfg->fis)(4.54, 272).ph_up_ms, 689.091, 0.001);
+  EXPECT_EQ(cfg->serial.port.path, "/dev/ttyACM0");
+  EXPECT_EQ(cfg->controller.control.mix_s, 60);
+  EXPECT_EQ(cfg->history.flush_interval_s, 60);
+  EXPECT_FALSE(cfg->telemetry.mqtt.enabled);
+}
+
+TEST(AppConfig, ShippedConfigsAreValid) {
+  for (const char* file : {HYDRO_SOURCE_DIR "/config/hydroctl.json", HYDRO_SOURCE_DIR "/config/demo.json"}) {
+    Issues issues;
+    EXPECT_TRUE(hydro::app::parse_config_file(file, issues)) << file << ":\n" << issues.str();
+  }
+}
+
+TEST(AppConfig, ReportsErrorsOfEverySectionTogether) {
+  Issues issues;
+  auto cfg = parse_config(parse(R"({
+    "fis": {"rules": []},
+    "serial": {"baud": "fast"},
+    "control": {"mix_s": -1},
+    "history": {"retention_days": 0},
+    "mqtt": {"enabled": "yes"},
+    "socket": {"mode": "0777"}
+  })"),
+                          issues);
+  EXPECT_FALSE(cfg);
+  for (const char* path : {"fis", "serial.", "control.mix_s", "history.retention_days", "mqtt.enabled",
+                           "socket.mode"}) {
+    bool found = false;
+    for (const auto& e : issues.errors()) found |= e.path.rfind(path, 0) == 0;
+    EXPECT_TRUE(found) << "no error at " << path << " in:\n" << issues.str();
+  }
 }
 
 TEST(AppConfig, ReadsAppSections) {
@@ -75,6 +115,9 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(
         BadCase{R"({"colour": 1})", "colour: unknown key"},
         BadCase{R"([])", "(root): must be an object"},
+        BadCase{R"({"sampling": {"interval_s": 0.01}})", "sampling.interval_s: must be within"},
+        BadCase{R"({"sampling": {"read_samples": 16}})", "sampling.read_samples: must be within"},
+        BadCase{R"({"fis": 3})", "fis: must be a"},
         BadCase{R"({"state_dir": "var/lib"})", "state_dir: must be an absolute path"},
         BadCase{R"({"state_dir": ""})", "state_dir: must not be empty"},
         BadCase{R"({"state_dir": 3})", "state_dir: must be a string"},

@@ -62,6 +62,14 @@ LogConfig parse_log(config::ObjectReader reader) {
   return cfg;
 }
 
+SamplingConfig parse_sampling(config::ObjectReader reader) {
+  SamplingConfig cfg;
+  cfg.interval_s = reader.number("interval_s", cfg.interval_s, 0.2, 3600);
+  cfg.read_samples = static_cast<int>(reader.integer("read_samples", cfg.read_samples, 1, 15));
+  reader.finish();
+  return cfg;
+}
+
 }  // namespace
 
 AppConfig parse_app_config(config::ObjectReader& root, config::Issues&) {
@@ -69,6 +77,7 @@ AppConfig parse_app_config(config::ObjectReader& root, config::Issues&) {
   cfg.state_dir = absolute_path(root, "state_dir", cfg.state_dir);
   cfg.socket = parse_socket(root.object("socket"));
   cfg.log = parse_log(root.object("log"));
+  cfg.sampling = parse_sampling(root.object("sampling"));
   return cfg;
 }
 
@@ -76,8 +85,21 @@ std::optional<HydrodConfig> parse_config(const nlohmann::json& json, config::Iss
   config::ObjectReader root(&json, "", issues);
   HydrodConfig cfg;
   cfg.app = parse_app_config(root, issues);
+  // The FIS parser takes the raw section; object() marks the key as read and
+  // reports a non-object once, so the FIS then falls back to its default.
+  const auto* fis_json = root.raw("fis");
+  root.object("fis");
+  if (auto fis = fis::parse_dosing_fis(fis_json != nullptr && fis_json->is_object() ? fis_json
+                                                                                   : nullptr,
+                                       "fis", issues))
+    cfg.fis = std::make_shared<const fis::DosingFis>(std::move(*fis));
+  cfg.serial = link::parse_link_config(root.object("serial"), issues);
+  cfg.controller = core::parse_controller_config(root, issues);
+  cfg.history = history::parse_history_config(root.object("history"), issues);
+  cfg.telemetry =
+      telemetry::parse_telemetry_config(root.object("mqtt"), root.object("blynk"), issues);
   root.finish();
-  if (!issues.ok()) return std::nullopt;
+  if (!issues.ok() || !cfg.fis) return std::nullopt;
   return cfg;
 }
 

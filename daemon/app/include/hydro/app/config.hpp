@@ -10,6 +10,13 @@
 #include <string>
 
 #include "hydro/common/config_reader.hpp"
+#include "hydro/core/config.hpp"
+#include "hydro/fis/fis.hpp"
+#include "hydro/history/config.hpp"
+#include "hydro/link/config.hpp"
+#include "hydro/telemetry/config.hpp"
+
+#include <memory>
 
 namespace hydro::app {
 
@@ -29,17 +36,30 @@ struct LogConfig {
   LogTarget target = LogTarget::console;
 };
 
+// How often hydrod asks the firmware for a reading. Not part of `sensors`
+// (CORE) because it is the edge's timer, not a conversion rule.
+struct SamplingConfig {
+  double interval_s = 2.0;
+  int read_samples = 9;  // READ n: the firmware's median over n ADC samples
+};
+
 struct AppConfig {
   std::string state_dir = "/var/lib/hydroctl";
   SocketConfig socket;
   LogConfig log;
+  SamplingConfig sampling;
 };
 
-// Reads the APP-owned root keys: state_dir, socket, log.
+// Reads the APP-owned root keys: state_dir, socket, log, sampling.
 AppConfig parse_app_config(config::ObjectReader& root, config::Issues& issues);
 
 struct HydrodConfig {
   AppConfig app;
+  std::shared_ptr<const fis::DosingFis> fis;  // never null in a parsed config
+  link::LinkConfig serial;
+  core::ControllerConfig controller;
+  history::HistoryConfig history;
+  telemetry::TelemetryConfig telemetry;
 };
 
 // nullopt when `issues` has errors; every section is checked even after the

@@ -1,0 +1,59 @@
+#pragma once
+// Control socket requests (docs/socket.md) parsed into typed commands. Pure:
+// this decides whether a request is well-formed, naming the offending field;
+// whether the controller accepts it (caps, lockouts) is decided later by the
+// core's operator commands.
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <variant>
+
+#include "hydro/core/controller.hpp"
+#include "hydro/history/history.hpp"
+
+namespace hydro::app {
+
+struct StatusCmd {};
+struct PauseCmd {};
+struct ResumeCmd {};
+struct AlarmsCmd {};
+struct ReloadCmd {};
+struct HistoryCmd {
+  history::HistoryQuery query;
+};
+struct DoseCmd {
+  core::Pump pump = core::Pump::ph_up;
+  std::optional<int> pulse_ms;     // exactly one of pulse_ms and volume_ml
+  std::optional<double> volume_ml;
+};
+struct AckCmd {
+  std::int64_t alarm_id = 0;
+};
+struct SetBandCmd {
+  core::Controller::BandChange change;
+};
+enum class CalSensor : std::uint8_t { ph, tds };
+enum class CalAction : std::uint8_t { point, show, save, clear };
+struct CalibrateCmd {
+  CalSensor sensor = CalSensor::ph;
+  CalAction action = CalAction::show;
+  double value = 0;  // the reference solution (pH, or ppm): `point` only
+};
+using Command = std::variant<StatusCmd, HistoryCmd, DoseCmd, PauseCmd, ResumeCmd, AlarmsCmd,
+                             AckCmd, SetBandCmd, CalibrateCmd, ReloadCmd>;
+
+struct ParsedRequest {
+  nlohmann::json id;               // echoed in the reply (null when absent)
+  std::optional<Command> command;  // set when the request is well-formed
+  std::string error_code;          // bad_request | unknown_command otherwise
+  std::string error_message;
+};
+
+inline constexpr int kMaxManualDoseMs = 600000;
+
+// now_ms: the wall clock, for history's default range.
+ParsedRequest parse_request(const nlohmann::json& request, std::int64_t now_ms);
+
+}  // namespace hydro::app

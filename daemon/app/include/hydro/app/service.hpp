@@ -1,0 +1,35 @@
+#pragma once
+// The service edge: logging to the console or the journal, and systemd's
+// notify protocol (READY, STATUS, WATCHDOG, RELOADING, STOPPING). Outside
+// systemd the notifications are no-ops.
+#include <utility>  // Boost 1.74 Asio in C++20 needs it first
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/steady_timer.hpp>
+
+#include <string>
+
+#include "hydro/app/config.hpp"
+
+namespace hydro::app {
+
+void setup_logging(const LogConfig& config);
+
+class SystemdNotifier {
+ public:
+  explicit SystemdNotifier(boost::asio::io_context& io) : watchdog_(io) {}
+  void ready();
+  void status(const std::string& text);
+  void reloading();
+  void stopping();
+  // Pings WATCHDOG=1 at half of WATCHDOG_USEC when the unit has a watchdog.
+  // The ping runs on the daemon's loop, so a stuck loop stops it.
+  void start_watchdog();
+
+ private:
+  void arm();
+  boost::asio::steady_timer watchdog_;
+  std::chrono::microseconds interval_{0};
+};
+
+}  // namespace hydro::app
