@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -21,25 +20,10 @@ using hydro::fis::DosingFis;
 constexpr std::size_t kInputs = 10'000;
 constexpr int kFuzzyliteDefaultResolution = 100;
 
-const DosingFis& paper_fis() {
-  static const DosingFis fis = [] {
-    hydro::config::Issues issues;
-    const auto root = hydro::config::load_json_file(HYDRO_SOURCE_DIR "/config/paper.json");
-    auto f = hydro::fis::parse_dosing_fis(&root.at("fis"), "fis", issues);
-    if (!f) throw std::runtime_error(issues.str());
-    return std::move(*f);
-  }();
-  return fis;
-}
+const DosingFis& paper_fis() { return hydro::fis::testing::paper(); }
 
 const std::vector<std::array<double, 2>>& random_inputs() {
-  static const auto inputs = [] {
-    std::mt19937_64 rng(20240611);
-    std::uniform_real_distribution<double> ph(0, 14), tds(0, 2000);
-    std::vector<std::array<double, 2>> v(kInputs);
-    for (auto& x : v) x = {ph(rng), tds(rng)};
-    return v;
-  }();
+  static const auto inputs = hydro::fis::testing::random_readings(kInputs, 20240611);
   return inputs;
 }
 

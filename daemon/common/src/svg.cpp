@@ -127,9 +127,10 @@ std::string format_number(double v, double step) {
 Document::Document(double width, double height) : width_(width), height_(height) {}
 
 void Document::rect(double x, double y, double w, double h, Color fill, std::optional<Color> stroke,
-                    double stroke_width) {
+                    double stroke_width, bool crisp) {
   body_ += "<rect x=\"" + n(x) + "\" y=\"" + n(y) + "\" width=\"" + n(w) + "\" height=\"" + n(h) +
            "\" fill=\"" + fill.hex() + "\"";
+  if (crisp) body_ += " shape-rendering=\"crispEdges\"";
   if (stroke) body_ += " stroke=\"" + stroke->hex() + "\" stroke-width=\"" + n(stroke_width) + "\"";
   body_ += "/>\n";
 }
@@ -226,7 +227,7 @@ void Plot::cell(double x0, double y0, double x1, double y1, Color fill) {
   // A quarter-pixel overlap hides anti-aliasing seams between neighbours.
   const double l = px(std::min(x0, x1)), r = px(std::max(x0, x1));
   const double t = py(std::max(y0, y1)), b = py(std::min(y0, y1));
-  doc_.rect(l - 0.25, t - 0.25, r - l + 0.5, b - t + 0.5, fill);
+  doc_.rect(l - 0.25, t - 0.25, r - l + 0.5, b - t + 0.5, fill, std::nullopt, 1, true);
 }
 
 void Plot::label(double x, double y, std::string_view s, const TextStyle& style) {
@@ -240,7 +241,7 @@ void colour_bar(Document& doc, double left, double top, double width, double hei
   const double band = height / kBands;
   for (int i = 0; i < kBands; ++i) {
     const double v = values.lo + (values.hi - values.lo) * (i + 0.5) / kBands;
-    doc.rect(left, top + height - (i + 1) * band - 0.25, width, band + 0.5, colour(v));
+    doc.rect(left, top + height - (i + 1) * band - 0.25, width, band + 0.5, colour(v), std::nullopt, 1, true);
   }
   doc.line(left, top, left + width, top, kBlack);
   doc.line(left, top + height, left + width, top + height, kBlack);

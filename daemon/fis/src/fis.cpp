@@ -241,7 +241,8 @@ std::optional<Fis> Fis::build(Definition def, const std::string& path, Issues& i
       // Outside the breakpoints every term is constant (rise 0, width 1).
       const bool inner = k > 0 && k < n;
       t.x0.push_back(k == 0 ? t.bounds.front() : t.bounds[k - 1]);
-      t.width.push_back(inner ? t.bounds[k] - t.bounds[k - 1] : 1.0);
+      t.x1.push_back(inner ? t.bounds[k] : t.x0.back());
+      t.inv_width.push_back(inner ? 1.0 / (t.bounds[k] - t.bounds[k - 1]) : 0.0);
       for (const auto& term : v.terms) {
         const double start = k == 0 ? term.mu(t.bounds.front()) : term.mu_right(t.bounds[k - 1]);
         t.coef.push_back(start);
@@ -362,7 +363,8 @@ void Fis::fuzzify(std::span<const double> inputs, double* truth) const {
     std::size_t k = 0;
     for (const double bound : t.bounds) k += bound < x ? 1 : 0;
     const double* c = t.coef.data() + k * t.terms * 2;
-    const double u = (x - t.x0[k]) / t.width[k];
+    // A multiplication instead of a division; the select keeps t exact at x1.
+    const double u = x == t.x1[k] ? 1.0 : (x - t.x0[k]) * t.inv_width[k];
     double* out = truth + 2 * t.offset;
     for (std::size_t i = 0; i < t.terms; ++i) {
       const double d = c[2 * i] + c[2 * i + 1] * u;

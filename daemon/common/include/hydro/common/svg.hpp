@@ -51,8 +51,9 @@ class Document {
   Document(double width, double height);
   [[nodiscard]] double width() const { return width_; }
   [[nodiscard]] double height() const { return height_; }
+  // crisp: no anti-aliasing, so abutting heat map cells show no seams.
   void rect(double x, double y, double w, double h, Color fill,
-            std::optional<Color> stroke = std::nullopt, double stroke_width = 1);
+            std::optional<Color> stroke = std::nullopt, double stroke_width = 1, bool crisp = false);
   void line(double x1, double y1, double x2, double y2, Color c, double width = 1,
             bool dashed = false);
   void polyline(const std::vector<XY>& pixels, Color c, double width = 2, bool dashed = false);

@@ -119,11 +119,11 @@ class Fis {
  private:
   // Per input: the union of all its terms' breakpoints splits the line into
   // intervals on which every term is linear: mu = start + rise * t with
-  // t = (x - x0) / width. t is exactly 1 at the interval's end, so a term
-  // that reaches 0 there gives exactly 0 and no rule fires on rounding dust.
+  // t = (x - x0) / (x1 - x0), forced to exactly 1 at x1, so a term that
+  // reaches 0 there gives exactly 0 and no rule fires on rounding dust.
   struct InputTable {
     std::vector<double> bounds;
-    std::vector<double> x0, width;  // per interval (bounds.size() + 1 of them)
+    std::vector<double> x0, x1, inv_width;  // per interval (bounds.size() + 1 of them)
     std::vector<double> coef;  // [interval][terms][start, rise]
     std::size_t terms = 0;
     std::size_t offset = 0;    // into the flat degree array
