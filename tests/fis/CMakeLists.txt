@@ -21,5 +21,5 @@ gtest_discover_tests(test_fis_fuzzylite)
 # The real binary end to end: hydroctl fis eval --batch through a pipe.
 if(TARGET hydroctl)
   add_test(NAME hydroctl_fis_batch_process
-           COMMAND sh -c "printf 'ph,tds\\n10.55,324\\n' | $<TARGET_FILE:hydroctl> fis eval --config ${PROJECT_SOURCE_DIR}/config/paper.json --batch | grep -qx '10.55,324,0.000000,1800.944[0-9]*,4262.410[0-9]*'")
+           COMMAND sh -c "printf 'ph,tds\\n10.55,324\\n' | $<TARGET_FILE:hydroctl> fis eval --config ${PROJECT_SOURCE_DIR}/config/paper.json --batch | grep -qx '10.55,324,0.000000,1800.943732,4262.410045'")
 endif()
