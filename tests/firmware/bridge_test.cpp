@@ -341,6 +341,22 @@ TEST(Pulse, RepeatOnSameChannelRestartsTimer) {
   EXPECT_EQ(rig.hal.edges.size(), 2U) << "the relay stayed on across the restart";
 }
 
+// The cap bounds how long a relay stays on, not only one PULSE: restarts
+// cannot keep a pump running past it.
+TEST(Pulse, RestartsCannotStretchAPumpBeyondItsCap) {
+  Rig rig;
+  EXPECT_EQ(rig.command("PULSE ph_up 3000").word(), "OK");
+  rig.run_ms(2000);
+  const Line refused = rig.command("PULSE ph_up 1500");
+  EXPECT_EQ(refused.word(), "ERR");
+  EXPECT_EQ(refused.arg(1), "cap");
+  EXPECT_NEAR(refused.number("max"), 1000.0, 2.0) << "what may still be added now";
+  EXPECT_EQ(rig.command("PULSE ph_up 990").word(), "OK");
+  rig.run_ms(3000);
+  ASSERT_EQ(rig.hal.edges.size(), 2U);
+  EXPECT_LE(rig.hal.edges[1].time_us - rig.hal.edges[0].time_us, 3000U * 1000U);
+}
+
 TEST(Stop, AllOffWithDoneEvents) {
   Rig rig;
   rig.command("PULSE ph_down 2000");

@@ -252,12 +252,18 @@ void Bridge::do_read(FrameWriter& reply, uint8_t samples) {
 
 void Bridge::do_pulse(FrameWriter& reply, Channel channel, uint32_t ms) {
   using protocol::Err;
+  Pulse& pulse = pulses_[static_cast<uint8_t>(channel)];
+  const uint32_t now = hal_.millis();
+  // The cap bounds the relay's continuous on-time: a restart may only add
+  // what the running pulse has not used of it.
+  const uint32_t on_ms = pulse.on ? now - pulse.on_since_ms : 0U;
   const uint32_t cap = protocol::max_pulse_ms(channel);
+  const uint32_t allowed = on_ms < cap ? cap - on_ms : 0U;
   bool refused = true;
   Err err = Err::range;
   if (ms < 1) {
     err = Err::range;
-  } else if (ms > cap) {
+  } else if (ms > allowed) {
     err = Err::cap;
   } else if (failsafe_) {
     err = Err::failsafe;
@@ -268,11 +274,9 @@ void Bridge::do_pulse(FrameWriter& reply, Channel channel, uint32_t ms) {
   }
   if (refused) {
     reply.word("ERR").word("PULSE").word(protocol::name(err)).text("ch", protocol::name(channel));
-    if (err == Err::cap) reply.number("max", cap);
+    if (err == Err::cap) reply.number("max", allowed);
     return;
   }
-  Pulse& pulse = pulses_[static_cast<uint8_t>(channel)];
-  const uint32_t now = hal_.millis();
   if (!pulse.on) pulse.on_since_ms = now;
   pulse.on = true;
   pulse.start_ms = now;
