@@ -22,6 +22,10 @@ using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 using detail::Link;
 
+// paho's buffer limit also counts messages queued while connected, so a
+// discovery burst (about 25 messages) must never push events out.
+constexpr int kNonEventHeadroom = 64;
+
 class Telemetry::Impl : public std::enable_shared_from_this<Impl> {
  public:
   Impl(boost::asio::io_context& io, TelemetryConfig cfg, std::filesystem::path state_dir,
@@ -104,7 +108,7 @@ void Telemetry::Impl::start() {
     o.persist_dir = state_dir_ / "mqtt";
     // Headroom above the event cap for the few non-event messages (replies,
     // discovery) that may race a disconnect.
-    o.max_buffered = cfg_.mqtt.max_buffered_events;
+    o.max_buffered = cfg_.mqtt.max_buffered_events + kNonEventHeadroom;
     o.will = mqtt::message(topics_.availability, "offline", 1, true);
     mqtt_ = Link::create(io_, std::move(o),
                          {guarded([](Impl& s) { s.mqtt_connected(); }),
