@@ -111,7 +111,7 @@ TEST_F(Fixture, StatusIsReadable) {
            "pH               5.92",
            "TDS               812 ppm",
            "24.8 \u00b0C",
-           "volume               - (unknown or sensor fault)",
+           "volume              - (unknown or sensor fault)",
            "Cycle     mixing, next step in 42 s",
            "ab_mix ON (1.4 s left)",
            "ph_up 2.4 ml (1200 ms)",
@@ -310,7 +310,8 @@ TEST(CliTest, ConfigCheckValidatesTheWholeFileOffline) {
     std::ofstream(dir.file(name)) << text;
     return dir.file(name);
   };
-  const auto good = write("good.json", "// defaults everywhere\n{ \"history\": {\"retention_days\": 30} }\n");
+  const auto good = write("good.json", "// defaults everywhere else\n"
+                          "{ \"serial\": {\"port\": \"/dev/ttyACM0\"}, \"history\": {\"retention_days\": 30} }\n");
   auto r = run_cli({"config", "check", good}, "/nonexistent");
   EXPECT_EQ(r.code, kOk) << r.err;
   EXPECT_NE(r.out.find(good + ": ok"), std::string::npos) << r.out;

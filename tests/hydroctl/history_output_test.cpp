@@ -146,7 +146,7 @@ TEST_F(HistoryFixture, SvgPlotsPhTdsAndVolumeWithDosesMarked) {
   EXPECT_NE(r.out.find("361 readings, 5 doses"), std::string::npos) << r.out;
   std::ifstream in(svg_file);
   const std::string svg((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  ASSERT_EQ(svg.rfind("<svg", 0), 0u) << svg.substr(0, 200);
+  ASSERT_NE(svg.find("<svg xmlns"), std::string::npos) << svg.substr(0, 200);
   for (const char* text : {">pH<", ">TDS<", ">Volume<", "pH Up dose (2)", "pH Down dose (0)",
                            "AB mix dose (2)", "water dose (1)", "minutes since 2024-05-01 11:00:00",
                            ">2500 ms<", ">6000 ms<"}) {

@@ -333,9 +333,10 @@ void print_status(const json& s, std::ostream& o) {
   o << '\n';
   const auto reading = [&](const char* label, const char* key, int decimals, const char* unit) {
     const json& v = field(s, key);
+    const std::string suffix = v.is_number() ? unit : "(unknown or sensor fault)";
     o << "  " << std::left << std::setw(13) << label << std::right << std::setw(8)
-      << (v.is_number() ? num(v, decimals) : "-") << ' '
-      << (v.is_number() ? unit : "(unknown or sensor fault)") << '\n';
+      << (v.is_number() ? num(v, decimals) : "-") << (suffix.empty() ? "" : " ") << suffix
+      << '\n';
   };
   reading("pH", "ph", 2, "");
   reading("TDS", "tds_ppm", 0, "ppm");
@@ -356,7 +357,7 @@ void print_status(const json& s, std::ostream& o) {
   o << "Pumps    ";
   for (const char* p : kPumps) {
     const json& st = field(pumps, p);
-    o << ' ' << p << ' ';
+    o << (p == kPumps[0] ? " " : "  ") << p << ' ';
     if (field(st, "on") == true) {
       o << "ON";
       if (field(st, "remaining_ms").is_number()) {
@@ -365,7 +366,6 @@ void print_status(const json& s, std::ostream& o) {
     } else {
       o << "off";
     }
-    o << ' ';
   }
   o << '\n';
 
@@ -373,8 +373,8 @@ void print_status(const json& s, std::ostream& o) {
   o << "Today    ";
   for (const char* p : kPumps) {
     const json& t = field(today, p);
-    o << ' ' << p << ' ' << num(field(t, "ml"), 1) << " ml (" << num(field(t, "ms"), 0)
-      << " ms) ";
+    o << (p == kPumps[0] ? " " : "  ") << p << ' ' << num(field(t, "ml"), 1) << " ml ("
+      << num(field(t, "ms"), 0) << " ms)";
   }
   o << '\n';
 
