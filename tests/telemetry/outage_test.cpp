@@ -110,37 +110,38 @@ TEST(TelemetryOutage, PublisherRestartDuringTheOutageLosesNoEvent) {
   EXPECT_EQ(seqs(*sub, static_cast<std::size_t>(seq - 3)), range(4, seq));
 }
 
-TEST(TelemetryOutage, FullBufferDropsTheOldestAndCountsThem) {
+// Drop-newest: what was buffered first is kept and delivered as one unbroken
+// run, the reconnect's availability/discovery burst evicts nothing, and
+// events flow again once the buffer has drained.
+TEST(TelemetryOutage, FullBufferRefusesTheNewestAndCountsThem) {
+  constexpr int kBound = 10;
+  constexpr int kExtra = 5;
   Broker broker;
   TempDir state;
   auto sub = persistent_subscriber(broker);
   IoThread io;
-  auto cfg = parse_config({{"mqtt", mqtt_config(broker, 10)}});
+  auto cfg = parse_config({{"mqtt", mqtt_config(broker, kBound)}});
   auto tel = io.run([&] {
     auto t = std::make_unique<Telemetry>(io.io, cfg, state.path, nullptr);
     t->start();
     return t;
   });
-  // Start from an empty buffer: discovery and availability all acknowledged.
-  ASSERT_TRUE(eventually([&] {
-    const json h = io.run([&] { return tel->health()["mqtt"]; });
-    return h["connected"].get<bool>() && h["buffered"].get<int>() == 0;
-  }));
+  ASSERT_TRUE(eventually([&] { return io.run([&] { return tel->health()["mqtt"]["connected"].get<bool>(); }); }));
   broker.stop();
   ASSERT_TRUE(eventually([&] { return !io.run([&] { return tel->health()["mqtt"]["connected"].get<bool>(); }); }));
   io.run([&] {
-    for (int i = 1; i <= 10 + 64 + 5; ++i) tel->publish_event(event(i));
+    for (int i = 1; i <= kBound + kExtra; ++i) tel->publish_event(event(i));
   });
-  const json h = io.run([&] { return tel->health()["mqtt"]; });
-  EXPECT_EQ(h["dropped"], 5);
-  EXPECT_EQ(h["buffered"], 10 + 64);
+  const json full = io.run([&] { return tel->health()["mqtt"]; });
+  EXPECT_EQ(full["buffered"], kBound);
+  EXPECT_EQ(full["dropped"], kExtra);
+
   broker.start();
-  // Oldest first: what arrives is an in-order, duplicate-free run ending with
-  // the newest event. (Known gap: the reconnect's availability/discovery
-  // burst can push up to ~25 more of the oldest events out of a full buffer.)
-  const auto got = seqs(*sub, 10 + 64 - 30);
-  ASSERT_GE(got.size(), 10u + 64 - 30);
-  EXPECT_EQ(got, range(got.front(), 10 + 64 + 5));
+  EXPECT_EQ(seqs(*sub, kBound), range(1, kBound));
+  ASSERT_TRUE(eventually([&] { return io.run([&] { return tel->health()["mqtt"]["buffered"].get<int>() == 0; }); }));
+  io.run([&] { tel->publish_event(event(kBound + kExtra + 1)); });
+  EXPECT_EQ(seqs(*sub, 1), std::vector<int>{kBound + kExtra + 1});
+  EXPECT_EQ(io.run([&] { return tel->health()["mqtt"]["dropped"].get<int>(); }), kExtra);
   io.run([&] { tel.reset(); });
 }
 

@@ -45,8 +45,10 @@ class Link::Callback : public mqtt::callback, public mqtt::iaction_listener {
       if (l.handlers_.message) l.handlers_.message(topic, payload);
     });
   }
-  void delivery_complete(mqtt::delivery_token_ptr) override {
-    post([](Link& l) { l.outstanding_ = std::max<std::int64_t>(0, l.outstanding_ - 1); });
+  // paho calls it when a QoS>0 message is acknowledged or has failed; either
+  // way it no longer waits in the buffer.
+  void delivery_complete(mqtt::delivery_token_ptr tok) override {
+    post([tok = std::move(tok)](Link& l) { l.bounded_.erase(tok); });
   }
   void on_success(const mqtt::token&) override {
     post([](Link& l) { l.on_connect_result(true, 0); });
@@ -69,9 +71,10 @@ std::shared_ptr<Link> Link::create(boost::asio::io_context& io, Options opts, Ha
     std::filesystem::permissions(*l->opts_.persist_dir, std::filesystem::perms::owner_all,
                                  std::filesystem::perm_options::replace);
     co.set_send_while_disconnected(true, true);
-    co.set_max_buffered_messages(l->opts_.max_buffered);
-    // When full, paho discards the oldest buffered message (we count it).
-    co.set_delete_oldest_messages(true);
+    co.set_max_buffered_messages(l->opts_.paho_limit);
+    // paho's delete-oldest evicts whatever is queued (availability, discovery
+    // and events alike), so when full it must refuse instead.
+    co.set_delete_oldest_messages(false);
     co.set_restore_messages(true);
     l->client_ = std::make_unique<mqtt::async_client>(l->server_, l->opts_.conn.client_id, co,
                                                       l->opts_.persist_dir->string());
@@ -80,8 +83,6 @@ std::shared_ptr<Link> Link::create(boost::asio::io_context& io, Options opts, Ha
                                                       nullptr);
   }
   l->client_->set_callback(*l->callback_);
-  // Messages restored from disk after a restart are still owed to the broker.
-  l->outstanding_ = static_cast<std::int64_t>(l->client_->get_pending_delivery_tokens().size());
   return l;
 }
 
@@ -189,26 +190,39 @@ void Link::set_error(std::string e) {
 }
 
 bool Link::publish(const std::string& topic, const std::string& payload, int qos, bool retain) {
-  const bool buffering = opts_.persist_dir.has_value();
-  if (!connected_ && !buffering) return false;
-  if (qos > 0) {
-    if (!connected_ && outstanding_ >= opts_.max_buffered) {
-      ++dropped_;  // paho deletes the oldest buffered message to make room
-      if (dropped_ == 1 || dropped_ % 100 == 0)
-        spdlog::warn("{}: offline buffer full ({} messages), {} oldest dropped so far", opts_.name,
-                     opts_.max_buffered, dropped_);
-    } else {
-      ++outstanding_;
+  return send(topic, payload, qos, retain) != nullptr;
+}
+
+bool Link::publish_bounded(const std::string& topic, const std::string& payload) {
+  bool full = bounded_.size() >= static_cast<std::size_t>(opts_.buffer_limit);
+  if (!full) {
+    if (auto tok = send(topic, payload, 1, false, &full)) {
+      bounded_.insert(std::move(tok));
+      return true;
     }
   }
+  if (full) count_drop();
+  return false;
+}
+
+mqtt::delivery_token_ptr Link::send(const std::string& topic, const std::string& payload, int qos,
+                                    bool retain, bool* full) {
+  if (!connected_ && !opts_.persist_dir) return nullptr;
   try {
-    client_->publish(topic, payload.data(), payload.size(), qos, retain);
-    return true;
+    return client_->publish(topic, payload.data(), payload.size(), qos, retain);
   } catch (const mqtt::exception& e) {
-    if (qos > 0) outstanding_ = std::max<std::int64_t>(0, outstanding_ - 1);
-    set_error("publish to " + topic + " failed: " + e.what());
-    return false;
+    if (full && e.get_return_code() == MQTTASYNC_MAX_BUFFERED_MESSAGES) *full = true;
+    else set_error("publish to " + topic + " failed: " + e.what());
+    return nullptr;
   }
+}
+
+void Link::count_drop() {
+  ++dropped_;
+  if (dropped_ == 1 || dropped_ % 100 == 0)
+    spdlog::warn("{}: offline buffer full ({} events): the newest are not buffered, {} dropped so far "
+                 "(the history database keeps them)",
+                 opts_.name, opts_.buffer_limit, dropped_);
 }
 
 void Link::subscribe(const std::string& filter, int qos) {
@@ -257,7 +271,7 @@ nlohmann::json Link::health() const {
   return {{"connected", connected_},
           {"server", server_},
           {"last_error", last_error_.empty() ? nlohmann::json() : nlohmann::json(last_error_)},
-          {"buffered", outstanding_},
+          {"buffered", bounded_.size()},
           {"dropped", dropped_},
           {"connects", connects_}};
 }

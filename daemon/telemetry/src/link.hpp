@@ -4,6 +4,9 @@
 // daemon's loop never waits on the network. Reconnects with exponential
 // backoff; with a persistence dir, QoS>0 messages published while offline are
 // kept on disk by paho and delivered after reconnect (even across restarts).
+// The offline buffer drops the newest: a bounded message is refused while
+// buffer_limit of them are unacknowledged, so what is buffered is always one
+// unbroken run, delivered in order, and nothing else can push it out.
 #include "hydro/telemetry/config.hpp"
 
 #include <utility>  // Boost 1.74 Asio in C++20 needs it first
@@ -18,6 +21,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <unordered_set>
 
 namespace hydro::telemetry::detail {
 
@@ -27,7 +31,11 @@ class Link : public std::enable_shared_from_this<Link> {
     std::string name;  // "mqtt" or "blynk", for logs and errors
     ConnectionConfig conn;
     std::optional<std::filesystem::path> persist_dir;  // offline buffer on disk
-    int max_buffered = 0;
+    int buffer_limit = 0;  // unacknowledged publish_bounded() messages
+    // paho's own cap on queued messages of every kind, above buffer_limit:
+    // it also bounds what a restart restores from disk (which paho does not
+    // report, so it is not in our count).
+    int paho_limit = 0;
     std::optional<mqtt::message> will;
   };
   struct Handlers {
@@ -47,6 +55,9 @@ class Link : public std::enable_shared_from_this<Link> {
   // QoS>0 with persistence: buffered while offline. Returns false when the
   // message could not even be queued (reason in last_error()).
   bool publish(const std::string& topic, const std::string& payload, int qos, bool retain);
+  // QoS 1, counted against buffer_limit; when the buffer is full it is
+  // refused and counted in health().dropped.
+  bool publish_bounded(const std::string& topic, const std::string& payload);
   void subscribe(const std::string& filter, int qos);
   // Connects to another server from now on (Blynk's downlink/redirect).
   void redirect(const std::string& url);
@@ -60,6 +71,10 @@ class Link : public std::enable_shared_from_this<Link> {
   void schedule_reconnect();
   void on_connect_result(bool ok, int rc);
   void on_lost(const std::string& cause);
+  // nullptr on failure; *full is set when paho refused it for lack of room.
+  mqtt::delivery_token_ptr send(const std::string& topic, const std::string& payload, int qos,
+                                bool retain, bool* full = nullptr);
+  void count_drop();
 
   class Callback;
   boost::asio::io_context& io_;
@@ -73,7 +88,8 @@ class Link : public std::enable_shared_from_this<Link> {
   bool connecting_ = false;
   bool connected_ = false;
   std::string last_error_;
-  std::int64_t outstanding_ = 0; // QoS>0 messages published and not yet acknowledged
+  // Bounded messages handed to paho and not yet acknowledged (or failed).
+  std::unordered_set<mqtt::delivery_token_ptr> bounded_;
   std::int64_t dropped_ = 0;
   std::int64_t connects_ = 0;
   std::unique_ptr<Callback> callback_;

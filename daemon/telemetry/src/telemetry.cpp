@@ -22,8 +22,9 @@ using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 using detail::Link;
 
-// paho's buffer limit also counts messages queued while connected, so a
-// discovery burst (about 25 messages) must never push events out.
+// paho's own queue cap sits this far above the event bound, so the few
+// non-event messages that can be queued with a full event buffer (a connect's
+// availability and discovery burst, about 30, and command replies) still fit.
 constexpr int kNonEventHeadroom = 64;
 
 class Telemetry::Impl : public std::enable_shared_from_this<Impl> {
@@ -106,9 +107,8 @@ void Telemetry::Impl::start() {
     o.name = "mqtt";
     o.conn = cfg_.mqtt.connection;
     o.persist_dir = state_dir_ / "mqtt";
-    // Headroom above the event cap for the few non-event messages (replies,
-    // discovery) that may race a disconnect.
-    o.max_buffered = cfg_.mqtt.max_buffered_events + kNonEventHeadroom;
+    o.buffer_limit = cfg_.mqtt.max_buffered_events;
+    o.paho_limit = cfg_.mqtt.max_buffered_events + kNonEventHeadroom;
     o.will = mqtt::message(topics_.availability, "offline", 1, true);
     mqtt_ = Link::create(io_, std::move(o),
                          {guarded([](Impl& s) { s.mqtt_connected(); }),
@@ -283,7 +283,7 @@ void Telemetry::Impl::arm_state_timer() {
 }
 
 void Telemetry::Impl::publish_event(const json& event) {
-  if (mqtt_) mqtt_->publish(topics_.event, event.dump(), 1, false);
+  if (mqtt_) mqtt_->publish_bounded(topics_.event, event.dump());
 }
 
 // ---- Blynk ----

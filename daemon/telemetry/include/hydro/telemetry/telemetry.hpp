@@ -36,7 +36,9 @@ class Telemetry {
   // significant change (at most every state_min_interval_s) and on connect.
   void publish_state(const nlohmann::json& state);
   // An Events JSON object (with its seq): published at once with QoS 1, or
-  // buffered on disk while the broker is unreachable.
+  // buffered on disk while the broker is unreachable. With
+  // mqtt.max_buffered_events unacknowledged it is not buffered but counted in
+  // health().mqtt.dropped (drop-newest, docs/mqtt.md).
   void publish_event(const nlohmann::json& event);
   // Publishes availability "offline" and disconnects (bounded, about 1 s).
   void stop();
