@@ -20,6 +20,10 @@ endif()
 include(cmake/Warnings.cmake)
 include(GNUInstallDirs)
 
+# Imported targets are directory-scoped: find the ones every folder uses here.
+find_package(nlohmann_json 3.9 REQUIRED)
+find_package(Threads REQUIRED)
+
 if(HYDRO_COMPONENTS STREQUAL "all")
   set(HYDRO_COMPONENTS ${HYDRO_ALL_COMPONENTS})
 endif()
