@@ -3,6 +3,7 @@
 #include <cctype>
 #include <cstdio>
 #include <cstring>
+#include <random>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -130,6 +131,16 @@ TEST(Frame, FieldsMatchWholeKeys) {
   EXPECT_FALSE(frame.field_u32("water", value));
   EXPECT_FALSE(frame.field("ph_", token));
   EXPECT_FALSE(frame.field("STATUS", token));  // a bare word is no field
+}
+
+// A NUL inside a token must not walk the comparison past the shorter text.
+TEST(Token, EqualsStopsAtTheTextsEnd) {
+  const char data[] = {'!', '\0', 'x'};
+  const hp::Token token{data, 3};
+  EXPECT_FALSE(token.equals("!"));
+  const std::string bad_crc = std::string("!\0x PING", 8) + "*0000";
+  hp::Frame frame;
+  EXPECT_EQ(hp::parse_frame(bad_crc.data(), bad_crc.size(), frame), PS::bad_crc);
 }
 
 TEST(ParseU32, Table) {
@@ -287,6 +298,82 @@ TEST(LineAssembler, FramesSurviveNoise) {
                                             : hp::parse_frame(line.data(), line.size(), frame));
   }
   EXPECT_EQ(statuses, (std::vector<PS>{PS::bad_syntax, PS::ok, PS::bad_syntax, PS::ok}));
+}
+
+// Bytes the codec must survive, biased towards the ones that mean something.
+char random_byte(std::mt19937& rng) {
+  static const char kSpecial[] = "0123456789ABCDEFabcdef *!?=\n\r";
+  const auto pick = std::uniform_int_distribution<int>(0, 3)(rng);
+  if (pick == 0) return static_cast<char>(std::uniform_int_distribution<int>(0, 255)(rng));
+  if (pick == 1) return static_cast<char>(std::uniform_int_distribution<int>(' ', '~')(rng));
+  return kSpecial[std::uniform_int_distribution<size_t>(0, sizeof kSpecial - 2)(rng)];
+}
+
+// Random streams through LineAssembler and parse_frame (built with ASan and
+// UBSan, so any read outside the line fails the test): lines stay within the
+// limit, a parsed frame's tokens lie inside its line and re-format to the same
+// body. Bounded by fixed seeds and sizes.
+TEST(Fuzz, RandomStreamsStayInBounds) {
+  for (uint32_t seed = 1; seed <= 200; ++seed) {
+    std::mt19937 rng(seed);
+    hp::LineAssembler assembler;
+    std::string stream;
+    for (int i = 0; i < 4000; ++i) {
+      // Mostly noise, with real frames (some of them then damaged) mixed in.
+      if (std::uniform_int_distribution<int>(0, 40)(rng) == 0) {
+        stream += framed(std::to_string(std::uniform_int_distribution<int>(1, 65535)(rng)) + " PULSE ph_up 5") + "\n";
+      } else {
+        stream += random_byte(rng);
+      }
+    }
+    for (char byte : stream) {
+      if (assembler.feed(byte) != hp::LineAssembler::Result::line) continue;
+      const std::string line(assembler.data(), assembler.size());  // exact-size copy for ASan
+      ASSERT_LE(line.size(), hp::limits::max_line);
+      hp::Frame frame;
+      if (hp::parse_frame(line.data(), line.size(), frame) != PS::ok) continue;
+      ASSERT_LE(frame.argc, hp::kMaxArgs);
+      const auto inside = [&](hp::Token t) {
+        return t.size > 0 && t.data >= line.data() && t.data + t.size <= line.data() + line.size();
+      };
+      ASSERT_TRUE(inside(frame.word)) << line;
+      char out[hp::kMaxFrame];
+      hp::FrameWriter writer(out, sizeof out);
+      if (frame.kind == hp::FrameKind::numbered) writer.begin(frame.seq);
+      if (frame.kind == hp::FrameKind::event) writer.begin_event();
+      if (frame.kind == hp::FrameKind::unnumbered) writer.begin_unnumbered();
+      writer.word(std::string(view(frame.word)).c_str());
+      for (uint8_t i = 0; i < frame.argc; ++i) {
+        ASSERT_TRUE(inside(frame.args[i])) << line;
+        writer.word(std::string(view(frame.args[i])).c_str());
+      }
+      const size_t size = writer.finish();
+      ASSERT_EQ(size, line.size() + 1) << line;
+      ASSERT_EQ(std::string_view(out, size - hp::kCrcTail - 1),
+                std::string_view(line).substr(0, line.size() - hp::kCrcTail));
+    }
+  }
+}
+
+// CRC-16 catches every single-bit error: a flipped frame never parses as
+// another frame (only a hex digit's case may flip, which changes nothing).
+TEST(Fuzz, EverySingleBitFlipIsCaught) {
+  const std::string frames[] = {framed("7 PULSE ph_up 900"), framed("65535 PULSE water 120000"),
+                                framed("1 READ 15"), framed("12 STOP")};
+  for (const std::string& good : frames) {
+    for (size_t i = 0; i < good.size(); ++i) {
+      for (int bit = 0; bit < 8; ++bit) {
+        std::string bad = good;
+        bad[i] = static_cast<char>(bad[i] ^ (1 << bit));
+        hp::Frame frame;
+        if (hp::parse_frame(bad.data(), bad.size(), frame) != PS::ok) continue;
+        EXPECT_GE(i, good.size() - 4) << bad;
+        EXPECT_EQ(std::tolower(static_cast<unsigned char>(bad[i])),
+                  std::tolower(static_cast<unsigned char>(good[i])))
+            << bad;
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -109,7 +109,9 @@ const char* name(ResetCause cause) {
 
 bool Token::equals(const char* text) const {
   for (uint8_t i = 0; i < size; ++i) {
-    if (text[i] != data[i]) return false;  // also stops at text's '\0'
+    // A token may hold a NUL (the seq of a bad-CRC line is read unchecked):
+    // stop at text's end, not only at the first difference.
+    if (text[i] == '\0' || text[i] != data[i]) return false;
   }
   return text[size] == '\0';
 }
@@ -316,7 +318,7 @@ FrameWriter& FrameWriter::text(const char* key, const char* text) {
 FrameWriter& FrameWriter::na(const char* key) { return text(key, "NA"); }
 
 void FrameWriter::put_hex16(uint16_t number) {
-  for (int shift = 12; shift >= 0; shift -= 4) put(kHex[(number >> shift) & 0xFU]);
+  for (int shift = 12; shift >= 0; shift -= 4) put(kHex[(static_cast<uint32_t>(number) >> shift) & 0xFU]);
 }
 
 FrameWriter& FrameWriter::hex(const char* key, uint16_t number) {

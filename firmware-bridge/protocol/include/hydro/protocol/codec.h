@@ -109,7 +109,7 @@ constexpr uint16_t kCrcInit = 0xFFFF;
 constexpr uint16_t crc16_update(uint16_t crc, uint8_t byte) {
   crc = static_cast<uint16_t>(crc ^ static_cast<uint16_t>(byte << 8));
   for (uint8_t bit = 0; bit < 8; ++bit) {
-    crc = (crc & 0x8000U) != 0 ? static_cast<uint16_t>((crc << 1) ^ 0x1021U)
+    crc = (crc & 0x8000U) != 0 ? static_cast<uint16_t>((static_cast<uint32_t>(crc) << 1) ^ 0x1021U)
                                : static_cast<uint16_t>(crc << 1);
   }
   return crc;
