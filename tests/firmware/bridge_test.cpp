@@ -2,9 +2,11 @@
 // asks the clock or waits on a sensor, so every test is exact and instant.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <deque>
+#include <random>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -679,3 +681,147 @@ TEST(Reset, RepliesStopsThenResets) {
 }
 
 }  // namespace
+
+namespace {
+
+// Random traffic for the property test: intact frames of every command with
+// random arguments, resent frames, corrupted and truncated ones, raw noise.
+std::string random_command(std::mt19937& rng) {
+  static const char* const kCommands[] = {"HELLO", "READ", "PULSE", "STOP", "STATUS",
+                                          "CLEAR", "PING",  "RESET", "NOPE"};
+  static const char* const kChannels[] = {"ph_up", "ph_down", "ab_mix", "water", "acid"};
+  auto pick = [&rng](uint32_t n) { return std::uniform_int_distribution<uint32_t>(0, n - 1)(rng); };
+  // PULSE is the command that can hurt: half of all frames.
+  std::string text = pick(2) == 0 ? "PULSE" : kCommands[pick(9)];
+  if (text == "PULSE") {
+    const auto channel = static_cast<Channel>(pick(hp::kChannelCount));
+    const uint32_t cap = hp::max_pulse_ms(channel);
+    const uint32_t ms = pick(8) == 0 ? pick(UINT32_MAX) : pick(cap + cap / 4 + 1);
+    text += std::string(" ") + (pick(10) == 0 ? kChannels[4] : hp::name(channel)) + " " +
+            std::to_string(ms);
+  } else if (text == "READ" && pick(2) == 0) {
+    text += " " + std::to_string(pick(20));
+  }
+  return text;
+}
+
+}  // namespace
+
+// Whatever arrives, in any order and at any time: at most one dosing pump on,
+// no relay on past its PULSE's end or its cap, every relay off once the host
+// has been silent for the timeout, a resent frame changes nothing, and every
+// line out is a valid frame (checked by take()). Bounded: fixed seeds and
+// step counts, virtual time.
+TEST(Property, RandomTrafficNeverBreaksTheSafetyRules) {
+  constexpr int kSeeds = 40;
+  constexpr int kSteps = 300;
+  for (int seed = 1; seed <= kSeeds; ++seed) {
+    std::mt19937 rng(static_cast<uint32_t>(seed));
+    auto pick = [&rng](uint32_t n) { return std::uniform_int_distribution<uint32_t>(0, n - 1)(rng); };
+    Rig rig;
+    rig.take();
+    rig.hal.ping_overhead_us = pick(4) == 0 ? pick(8000) : 0;
+    std::array<uint64_t, hp::kChannelCount> on_since_us{};
+    std::array<uint64_t, hp::kChannelCount> end_us{};  // latest end an accepted PULSE allows
+    std::string last_intact;
+    uint64_t host_seen_us = 0;
+    bool host_seen = false;
+
+    auto check = [&](const char* after) {
+      int dosing_on = 0;
+      for (uint8_t i = 0; i < hp::kChannelCount; ++i) {
+        const auto channel = static_cast<Channel>(i);
+        const bool on = rig.hal.relay[i];
+        ASSERT_EQ(on, rig.bridge.relay_on(channel)) << "seed " << seed << " after " << after;
+        if (!on) continue;
+        if (hp::is_dosing(channel)) ++dosing_on;
+        ASSERT_LE(rig.hal.now_us, end_us[i] + 1000U) << hp::name(channel) << " on past its PULSE, seed " << seed;
+        ASSERT_LE(rig.hal.now_us - on_since_us[i], (hp::max_pulse_ms(channel) + 1U) * 1000U)
+            << hp::name(channel) << " on past its cap, seed " << seed;
+        ASSERT_TRUE(host_seen);
+        ASSERT_LE(rig.hal.now_us - host_seen_us, (hp::limits::host_timeout_ms + 1U) * 1000U)
+            << "relay on after host silence, seed " << seed;
+      }
+      ASSERT_LE(dosing_on, 1) << "two dosing pumps on, seed " << seed << " after " << after;
+    };
+    // Relay edges since `from`: record when each relay came on.
+    auto note_edges = [&](size_t from) {
+      for (size_t e = from; e < rig.hal.edges.size(); ++e) {
+        if (rig.hal.edges[e].on) on_since_us[static_cast<size_t>(rig.hal.edges[e].channel)] = rig.hal.edges[e].time_us;
+      }
+    };
+
+    for (int step = 0; step < kSteps; ++step) {
+      rig.hal.hang_after_us = rig.hal.now_us + 20000000U;  // no step takes 20 s
+      const size_t edges_before = rig.hal.edges.size();
+      const uint64_t before_us = rig.hal.now_us;
+      std::string bytes;
+      bool intact = false;
+      bool resend = false;
+      switch (pick(6)) {
+        case 0: case 1: {  // an intact frame with a fresh seq
+          bytes = framed(std::to_string(1 + pick(65535)) + " " + random_command(rng));
+          intact = true;
+          break;
+        }
+        case 2:  // the last intact frame again (a retransmission)
+          bytes = last_intact;
+          intact = resend = !bytes.empty();
+          break;
+        case 3: {  // a corrupted or truncated frame
+          bytes = framed(std::to_string(1 + pick(65535)) + " " + random_command(rng));
+          if (pick(2) == 0) {
+            bytes[pick(static_cast<uint32_t>(bytes.size()))] ^= static_cast<char>(1U << pick(7));
+          } else {
+            bytes.resize(pick(static_cast<uint32_t>(bytes.size())));
+          }
+          break;
+        }
+        case 4: {  // noise, sometimes long
+          const uint32_t n = pick(8) == 0 ? 200 + pick(300) : pick(40);
+          for (uint32_t i = 0; i < n; ++i) bytes += static_cast<char>(pick(256));
+          break;
+        }
+        default: {  // time passes, sometimes past the host timeout
+          const uint64_t ms = pick(10) == 0 ? pick(7000) : pick(300);
+          const uint64_t until = rig.hal.now_us + ms * 1000U;
+          while (rig.hal.now_us < until) {
+            rig.hal.now_us += 50U + pick(1500);
+            rig.bridge.poll();
+            ASSERT_NO_FATAL_FAILURE(note_edges(edges_before));
+            ASSERT_NO_FATAL_FAILURE(check("poll"));
+          }
+          continue;
+        }
+      }
+      rig.hal.adc = {{static_cast<uint16_t>(pick(1024)), static_cast<uint16_t>(pick(1024)),
+                      static_cast<uint16_t>(pick(1024))}};
+      rig.hal.echo_us = pick(4) == 0 ? 0 : pick(30000);
+      // An intact frame starts on a line boundary whatever noise came before.
+      rig.feed((intact ? "\n" : "") + bytes + (!intact && pick(8) == 0 ? "" : "\n"));
+      const std::vector<Line> out = rig.take();
+      const bool replied_ok_or_err = std::any_of(out.begin(), out.end(), [](const Line& l) {
+        return l.frame.kind == hp::FrameKind::numbered && (l.word() == "OK" || l.word() == "ERR");
+      });
+      if (intact && replied_ok_or_err) {
+        host_seen = true;
+        host_seen_us = before_us;
+      }
+      note_edges(edges_before);
+      for (const Line& line : out) {
+        if (line.word() == "OK" && line.arg(0) == "PULSE" && !resend) {
+          Channel channel;
+          ASSERT_TRUE(hp::find_channel(hp::Token{line.field("ch").data(), static_cast<uint8_t>(line.field("ch").size())}, channel));
+          end_us[static_cast<size_t>(channel)] = rig.hal.now_us + line.number("ms") * 1000U;
+        }
+      }
+      if (resend) {
+        for (size_t e = edges_before; e < rig.hal.edges.size(); ++e) {
+          ASSERT_FALSE(rig.hal.edges[e].on) << "a resent frame switched a relay on, seed " << seed;
+        }
+      }
+      if (intact && !resend && replied_ok_or_err) last_intact = bytes;
+      ASSERT_NO_FATAL_FAILURE(check(bytes.c_str()));
+    }
+  }
+}
