@@ -269,6 +269,8 @@ TEST(CliTest, SocketComesFromTheOption) {
   const auto eq = run_cli({"--socket=" + server.path(), "--timeout", "2", "resume"},
                           "/nonexistent/hydrod.sock");
   EXPECT_EQ(eq.code, kOk) << eq.err;
+  const auto after = run_cli({"status", "--json", "--socket", server.path()}, "/nonexistent");
+  EXPECT_EQ(after.code, kOk) << after.err;
 }
 
 TEST(CliTest, TimeArguments) {

@@ -673,25 +673,37 @@ int cmd_ports(ArgList& a, Context& ctx) {
 
 // ---------------------------------------------------------------- dispatch
 
+namespace {
+
+// Applies one --socket or --timeout found in `a`; false when there is none.
+bool take_globals(ArgList& a, Context& ctx) {
+  if (auto s = a.value("--socket")) {
+    if (s->empty()) throw UsageError("--socket needs a path");
+    ctx.socket_path = *s;
+    return true;
+  }
+  if (auto t = a.value("--timeout")) {
+    const double secs = parse_number(*t, "--timeout");
+    if (!(secs > 0 && secs <= 3600)) throw UsageError("--timeout must be in (0, 3600] seconds");
+    ctx.timeout = std::chrono::milliseconds(std::llround(secs * 1000));
+    return true;
+  }
+  return false;
+}
+
+}  // namespace
+
 int run(const std::vector<std::string>& argv, Context& ctx) {
   std::vector<std::string> args = argv;
   std::string cmd;
   try {
-    // Global options come before the command.
+    // Global options before the command; after it they are taken too
+    // (except for `fis`, whose options are its own).
     while (!args.empty() && args[0].rfind("--", 0) == 0 && args[0] != "--help") {
-      // Only the option and its value: a later --socket belongs to no one.
+      // Only the option and its value: what follows belongs to the command.
       const std::size_t before = std::min<std::size_t>(args.size(), 2);
       ArgList g({args.begin(), args.begin() + static_cast<std::ptrdiff_t>(before)});
-      if (auto s = g.value("--socket")) {
-        if (s->empty()) throw UsageError("--socket needs a path");
-        ctx.socket_path = *s;
-      } else if (auto t = g.value("--timeout")) {
-        const double secs = parse_number(*t, "--timeout");
-        if (!(secs > 0 && secs <= 3600)) throw UsageError("--timeout must be in (0, 3600] seconds");
-        ctx.timeout = std::chrono::milliseconds(std::llround(secs * 1000));
-      } else {
-        throw UsageError("unknown global option '" + args[0] + "'");
-      }
+      if (!take_globals(g, ctx)) throw UsageError("unknown global option '" + args[0] + "'");
       args.erase(args.begin(), args.begin() + static_cast<std::ptrdiff_t>(before - g.size()));
     }
     if (args.empty()) {
@@ -707,6 +719,8 @@ int run(const std::vector<std::string>& argv, Context& ctx) {
     }
     if (cmd == "fis") return fis::cli_main(args, ctx.in, ctx.out, ctx.err);
     ArgList a(args);
+    while (take_globals(a, ctx)) {
+    }
     if (cmd == "status") return cmd_status(a, ctx);
     if (cmd == "history") {
       if (wants_help(a)) {
