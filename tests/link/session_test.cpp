@@ -180,7 +180,7 @@ TEST(Session, NoAnswerAfterOpenBacksOffExponentially) {
 }
 
 // What the firmware does with each transmission of one PULSE.
-enum class Answer { reply, nak, nak_unnumbered, silent, bad_crc, garbage, stray, err };
+enum class Answer { reply, nak, nak_want, nak_unnumbered, silent, bad_crc, garbage, stray, err };
 
 struct RetryCase {
   const char* name;
@@ -207,6 +207,7 @@ TEST_P(Retransmission, SameSeqEveryTimeAndCountersMatch) {
       case Answer::reply: h.answer("OK PULSE ch=ph_up ms=689"); break;
       case Answer::err: h.answer("ERR PULSE busy ch=ab_mix"); break;
       case Answer::nak: h.answer("NAK crc"); break;
+      case Answer::nak_want: h.answer("NAK crc want=1A2B"); break;  // what the firmware sends
       case Answer::nak_unnumbered: h.feed(test::framed("? NAK syntax")); break;
       case Answer::silent: h.advance(250ms); break;
       case Answer::bad_crc: {
@@ -249,6 +250,7 @@ INSTANTIATE_TEST_SUITE_P(
         RetryCase{"first_reply", {A::reply}, true, false, 0, 0, 0, 0, 0, 0},
         RetryCase{"err_is_a_final_answer", {A::err}, false, false, 0, 0, 0, 0, 0, 0},
         RetryCase{"nak_then_reply", {A::nak, A::reply}, true, false, 1, 1, 0, 0, 0, 0},
+        RetryCase{"nak_with_fields_then_reply", {A::nak_want, A::reply}, true, false, 1, 1, 0, 0, 0, 0},
         RetryCase{"unnumbered_nak_then_reply", {A::nak_unnumbered, A::reply}, true, false, 1, 1, 0, 0, 0, 0},
         RetryCase{"timeout_then_reply", {A::silent, A::reply}, true, false, 0, 1, 1, 0, 0, 0},
         RetryCase{"bad_crc_reply_is_ignored", {A::bad_crc, A::reply}, true, false, 0, 1, 1, 1, 0, 0},

@@ -38,21 +38,23 @@ std::variant<Line, LineError> decode_line(std::string_view line) {
   } else {
     if (f.kind == protocol::FrameKind::numbered) out.seq = f.seq;
     if (f.word.equals("NAK")) {
-      if (f.argc != 1) return LineError::syntax;
+      // "NAK crc want=XXXX": the reason, then fields like any reply's.
+      if (f.argc < 1) return LineError::syntax;
       out.kind = Line::Kind::nak;
       out.code = text(f.args[0]);
-      return out;
-    }
-    const bool ok = f.word.equals("OK");
-    if ((!ok && !f.word.equals("ERR")) || !out.seq || f.argc < (ok ? 1 : 2)) {
-      return LineError::syntax;
-    }
-    out.kind = ok ? Line::Kind::ok : Line::Kind::err;
-    out.word = text(f.args[0]);
-    next = 1;
-    if (!ok) {
-      out.code = text(f.args[1]);
-      next = 2;
+      next = 1;
+    } else {
+      const bool ok = f.word.equals("OK");
+      if ((!ok && !f.word.equals("ERR")) || !out.seq || f.argc < (ok ? 1 : 2)) {
+        return LineError::syntax;
+      }
+      out.kind = ok ? Line::Kind::ok : Line::Kind::err;
+      out.word = text(f.args[0]);
+      next = 1;
+      if (!ok) {
+        out.code = text(f.args[1]);
+        next = 2;
+      }
     }
   }
   for (std::uint8_t i = next; i < f.argc; ++i) {
