@@ -89,6 +89,17 @@ TEST(Config, ErrorsNameThePath) {
        "sensors.ph.calibration", "2 or 3 points"},
       {R"({"sensors": {"ph": {"calibration": [{"volts": 2.0, "ph": 7.0}, {"volts": 1.5, "ph": 4.0}]}}})",
        "sensors.ph.calibration[1]", "volts must increase"},
+      {R"({"sensors": {"ph": {"calibration": [{"volts": 2.0, "ph": 7.0}, {"volts": 2.0, "ph": 4.0}]}}})",
+       "sensors.ph.calibration[1]", "volts must increase"},  // identical volts: a division by zero
+      // A flat segment reads one pH for a whole range of volts; a bend back
+      // maps two pH values to one reading. Both would dose blind.
+      {R"({"sensors": {"ph": {"calibration": [{"volts": 1.5, "ph": 4.0}, {"volts": 2.0, "ph": 4.0},
+                                              {"volts": 2.5, "ph": 10.0}]}}})",
+       "sensors.ph.calibration[1]", "ph must change"},
+      {R"({"sensors": {"ph": {"calibration": [{"volts": 1.5, "ph": 4.0}, {"volts": 2.0, "ph": 7.0},
+                                              {"volts": 2.5, "ph": 5.0}]}}})",
+       "sensors.ph.calibration[2]", "same direction"},
+      {R"({"sensors": {"ph": {"slope_ph_per_v": 0}}})", "sensors.ph.slope_ph_per_v", "0"},
       {R"({"sensors": {"ph": {"min_ph": 8, "max_ph": 7}}})", "sensors.ph.max_ph", "greater"},
       {R"({"sensors": {"temperature": {"sensor": "ds18b20"}}})", "sensors.temperature.sensor", "one of"},
       {R"({"sensors": {"tds": {"kk": 1}}})", "sensors.tds.kk", "unknown key"},
@@ -103,6 +114,16 @@ TEST(Config, ErrorsNameThePath) {
       found |= e.path == c.path && e.message.find(c.words) != std::string::npos;
     EXPECT_TRUE(found) << c.text << "\n got: " << p.issues.str();
   }
+}
+
+// A loose mL cap on a slow pump is 1e11 ms: it must lose to the ms cap, not
+// overflow an int into a negative cap.
+TEST(Config, HugeMlCapsDoNotOverflow) {
+  auto p = parse(R"({"dosing": {"pumps": {"ph_up": {"ml_per_s": 0.01, "max_dose_ml": 1000000,
+                                                   "max_day_ml": 1000000000}}}})");
+  EXPECT_TRUE(p.issues.ok()) << p.issues.str();
+  EXPECT_EQ(p.config.dosing.pumps[0].max_dose_ms, 2000);
+  EXPECT_EQ(p.config.dosing.pumps[0].max_day_ms, 20000);
 }
 
 TEST(Config, BandValidation) {

@@ -1,5 +1,6 @@
 #include "hydro/core/config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -32,6 +33,9 @@ Plausibility read_limits(ObjectReader& r, const std::string& unit, const Plausib
 
 void read_ph(ObjectReader r, Issues& issues, SensorsConfig& s) {
   s.ph.slope_ph_per_v = r.number("slope_ph_per_v", s.ph.slope_ph_per_v, -20, 20);
+  if (std::fabs(s.ph.slope_ph_per_v) < 0.1)
+    r.error("slope_ph_per_v", "must be at least 0.1 pH/V away from 0, got " + fmt(s.ph.slope_ph_per_v) +
+                                  ": the reading would not follow the probe");
   s.ph.offset_ph = r.number("offset_ph", s.ph.offset_ph, -14, 14);
   if (const auto* arr = r.array("calibration")) {
     const auto path = r.child_path("calibration");
@@ -41,14 +45,20 @@ void read_ph(ObjectReader r, Issues& issues, SensorsConfig& s) {
       pt.volts = p.required_number("volts", 0, 5.5);
       pt.ph = p.required_number("ph", 0, 14);
       p.finish();
-      if (!s.ph.points.empty() && pt.volts <= s.ph.points.back().volts)
+      const auto& pts = s.ph.points;
+      // Each segment must have a slope, all of the same sign: a flat one reads
+      // one pH over a range of volts, a bend back gives one reading two pHs.
+      if (!pts.empty() && pt.volts <= pts.back().volts)
         issues.error(hydro::config::index(path, i), "volts must increase from point to point");
+      else if (!pts.empty() && pt.ph == pts.back().ph)
+        issues.error(hydro::config::index(path, i), "ph must change from point to point");
+      else if (pts.size() >= 2 && (pt.ph > pts.back().ph) != (pts[1].ph > pts[0].ph))
+        issues.error(hydro::config::index(path, i),
+                     "ph must run in the same direction from point to point");
       s.ph.points.push_back(pt);
     }
     if (s.ph.points.size() != 2 && s.ph.points.size() != 3)
       issues.error(path, "must have 2 or 3 points, got " + std::to_string(s.ph.points.size()));
-    if (s.ph.points.size() >= 2 && s.ph.points.front().ph == s.ph.points.back().ph)
-      issues.error(path, "points must have different ph");
   }
   s.ph_limits = read_limits(r, "_ph", s.ph_limits, 0, 14);
   r.finish();
@@ -123,10 +133,12 @@ void read_pump(ObjectReader r, Pump pump, PumpConfig& p) {
                                std::string(to_string(pump)) + " (" + std::to_string(fw_max) +
                                " ms), got " + std::to_string(p.max_dose_ms));
   // A cap in mL lowers the cap in ms: whichever is stricter wins.
+  // Compared as doubles first: a loose mL cap on a slow pump overflows an int.
   if (auto ml = r.optional_number("max_dose_ml", 0.01, 1e6))
-    p.max_dose_ms = std::min(p.max_dose_ms, static_cast<int>(*ml / p.ml_per_s * 1000.0));
+    p.max_dose_ms = static_cast<int>(std::min<double>(p.max_dose_ms, *ml / p.ml_per_s * 1000.0));
   if (auto ml = r.optional_number("max_day_ml", 0, 1e9))
-    p.max_day_ms = std::min(p.max_day_ms, static_cast<std::int64_t>(*ml / p.ml_per_s * 1000.0));
+    p.max_day_ms = static_cast<std::int64_t>(
+        std::min(static_cast<double>(p.max_day_ms), *ml / p.ml_per_s * 1000.0));
   if (p.min_pulse_ms > p.max_dose_ms)
     r.error("min_pulse_ms", "must not exceed the per-dose cap (" + std::to_string(p.max_dose_ms) +
                                 " ms)");
