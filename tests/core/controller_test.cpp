@@ -163,6 +163,20 @@ TEST(Caps, PendingDoseFromACrashIsCountedOnce) {
   EXPECT_EQ(r.c.persistent().today[index(Pump::ph_up)].ms, 3000);
 }
 
+// The app's pending list need not be sorted: every dose above the persisted
+// last_dose_id counts, whatever order they come in.
+TEST(Caps, PendingDosesCountInAnyOrder) {
+  PersistentState ps;
+  ps.day = local_day({0, kStartWall, 0});
+  ps.last_dose_id = 4;
+  Rig r(small_day_cap(), ps);
+  r.plant.ph = 6.0;
+  r.start({{6, Pump::ph_up, 1000, 55, kStartWall - 1000},
+           {5, Pump::ph_up, 1500, 82.5, kStartWall - 2000}});
+  EXPECT_EQ(r.c.persistent().today[index(Pump::ph_up)].ms, 2500);
+  EXPECT_EQ(r.c.persistent().last_dose_id, 6);
+}
+
 TEST(Lockout, NoEffectLocksThePumpUntilAcknowledged) {
   Rig r;
   r.plant.ph = 4.5;

@@ -83,10 +83,12 @@ Actions Controller::on_start(const Now& now, const std::vector<PendingDose>& pen
   Actions out;
   started_ = true;
   roll_day(now);
+  // Ids at or below the persisted last_dose_id were counted before they were
+  // sent; the others count, in whatever order the app lists them.
+  const std::int64_t counted_up_to = ps_.last_dose_id;
   for (const auto& d : pending) {
-    // Ids at or below last_dose_id were counted before they were sent.
-    if (d.dose_id <= ps_.last_dose_id) continue;
-    ps_.last_dose_id = d.dose_id;
+    if (d.dose_id <= counted_up_to) continue;
+    ps_.last_dose_id = std::max(ps_.last_dose_id, d.dose_id);
     if (local_day(Now{0, d.wall_ms, now.utc_offset_s}) == ps_.day) {
       ps_.today[index(d.pump)].ms += d.pulse_ms;
       ps_.today[index(d.pump)].ml += d.volume_ml;
