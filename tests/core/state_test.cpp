@@ -51,6 +51,10 @@ TEST(PersistentState, BadFieldsAreNamed) {
       {"/version", 2, "version"},
       {"/last_ph_direction", "sideways", "last_ph_direction"},
       {"/band/ph_min", 7.0, "band"},
+      // A negative total would hand out budget beyond the daily cap.
+      {"/today/ph_up/ms", -5000, "today.ph_up.ms: must not be negative"},
+      {"/today/ph_up/ml", -1.5, "today.ph_up.ml: must not be negative"},
+      {"/no_effect/ph_up", -3, "no_effect.ph_up: must not be negative"},
   };
   for (const auto& c : cases) {
     auto j = to_json(sample_state());

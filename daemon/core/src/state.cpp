@@ -118,6 +118,10 @@ PersistentState persistent_state_from_json(const json& j) {
     s.today[index(p)].ms = get_int(t, path, "ms");
     s.today[index(p)].ml = get_double(t, path, "ml");
     s.no_effect[index(p)] = static_cast<int>(get_int(no_effect, "no_effect", to_string(p)));
+    // A negative total would hand out budget beyond the daily cap.
+    if (s.today[index(p)].ms < 0) bad(path + ".ms", "must not be negative");
+    if (!(s.today[index(p)].ml >= 0)) bad(path + ".ml", "must not be negative");
+    if (s.no_effect[index(p)] < 0) bad(std::string("no_effect.") + to_string(p), "must not be negative");
   }
   s.last_dose_id = get_int(j, root, "last_dose_id");
   s.last_alarm_id = get_int(j, root, "last_alarm_id");
