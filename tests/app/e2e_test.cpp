@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <iostream>
 #include <memory>
 #include <optional>
 #include <string>
@@ -48,6 +49,7 @@ class Rig {
     plug(std::move(sim));
   }
   ~Rig() {
+    if (hydrod_) log_ += hydrod_->log();
     hydrod_.reset();
     sim_.reset();
     if (::testing::Test::HasFailure() && !log_.empty()) std::cerr << log_;
@@ -72,9 +74,6 @@ class Rig {
   }
   HydrodProcess& hydrod() { return *hydrod_; }
   MegaSim& sim() { return *sim_; }
-  void dump_log_on_failure() {
-    if (::testing::Test::HasFailure() && hydrod_) std::cerr << hydrod_->log();
-  }
 
  private:
   std::string dir_;

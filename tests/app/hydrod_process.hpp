@@ -50,6 +50,9 @@ class HydrodProcess {
         {"log", {{"level", "debug"}}},
         {"sampling", {{"interval_s", 0.5}, {"read_samples", 5}}},
         {"serial", {{"port", port_path()}}},
+        // mega-sim mixes in seconds: doses move the probes faster than a
+        // real reservoir, past the shipped spike limits.
+        {"sensors", {{"ph", {{"spike_ph", 2.5}}}, {"tds", {{"spike_ppm", 1500}}}}},
         {"control", {{"mix_s", 8}, {"recheck_s", 8}, {"settle_samples", 4}}},
         {"level", {{"mix_after_fill_s", 5}}},
         {"history", {{"flush_interval_s", 2}}},
