@@ -180,7 +180,10 @@ TEST(Session, NoAnswerAfterOpenBacksOffExponentially) {
 }
 
 // What the firmware does with each transmission of one PULSE.
-enum class Answer { reply, nak, nak_want, nak_unnumbered, silent, bad_crc, garbage, stray, err };
+enum class Answer {
+  reply, nak, nak_want, nak_unnumbered, nak_syntax, nak_args, nak_unknown, silent, bad_crc, garbage,
+  stray, err
+};
 
 struct RetryCase {
   const char* name;
@@ -209,6 +212,9 @@ TEST_P(Retransmission, SameSeqEveryTimeAndCountersMatch) {
       case Answer::nak: h.answer("NAK crc"); break;
       case Answer::nak_want: h.answer("NAK crc want=1A2B"); break;  // what the firmware sends
       case Answer::nak_unnumbered: h.feed(test::framed("? NAK syntax")); break;
+      case Answer::nak_syntax: h.answer("NAK syntax"); break;
+      case Answer::nak_args: h.answer("NAK args"); break;
+      case Answer::nak_unknown: h.answer("NAK unknown"); break;
       case Answer::silent: h.advance(250ms); break;
       case Answer::bad_crc: {
         std::string line = reply(first.seq, "OK PULSE ch=ph_up ms=689");
@@ -258,7 +264,11 @@ INSTANTIATE_TEST_SUITE_P(
         RetryCase{"stray_reply_is_ignored", {A::stray, A::reply}, true, false, 0, 1, 1, 0, 0, 1},
         RetryCase{"three_retries_then_reply", {A::silent, A::nak, A::silent, A::reply}, true, false, 1, 3, 2, 0, 0, 0},
         RetryCase{"four_timeouts_is_down", {A::silent, A::silent, A::silent, A::silent}, false, true, 0, 3, 4, 0, 0, 0},
-        RetryCase{"four_naks_is_down", {A::nak, A::nak, A::nak, A::nak}, false, true, 4, 3, 0, 0, 0, 0}),
+        RetryCase{"four_naks_is_down", {A::nak, A::nak, A::nak, A::nak}, false, true, 4, 3, 0, 0, 0, 0},
+        RetryCase{"nak_syntax_then_reply", {A::nak_syntax, A::reply}, true, false, 1, 1, 0, 0, 0, 0},
+        // An intact frame NAKed for its content fails the same way every time.
+        RetryCase{"nak_args_is_a_final_answer", {A::nak_args}, false, false, 1, 0, 0, 0, 0, 0},
+        RetryCase{"nak_unknown_is_a_final_answer", {A::nak_unknown}, false, false, 1, 0, 0, 0, 0, 0}),
     [](const auto& p) { return std::string(p.param.name); });
 
 TEST(Session, ErrReplyIsRefusedWithCode) {
@@ -272,6 +282,40 @@ TEST(Session, ErrReplyIsRefusedWithCode) {
   EXPECT_EQ((*r)->error().code, "cap");
   EXPECT_EQ((*r)->error().message, "firmware refused PULSE: cap ch=ph_up max=3000");
 }
+
+struct NakCase { const char* reason; const char* message; };
+class FinalNak : public ::testing::TestWithParam<NakCase> {};
+
+TEST_P(FinalNak, IsRefusedOnceAndTheLinkStaysUp) {
+  Harness h;
+  h.link_up();
+  const std::size_t before = h.sent.size();
+  auto* r = h.submit(wire::Command::pulse, {"ph_up", "689"});
+  h.answer(std::string("NAK ") + GetParam().reason);
+  ASSERT_TRUE(r->has_value());
+  ASSERT_FALSE((*r)->ok());
+  EXPECT_EQ((*r)->error().kind, Error::Kind::refused);
+  EXPECT_EQ((*r)->error().code, GetParam().reason);
+  EXPECT_EQ((*r)->error().message, GetParam().message);
+  EXPECT_FALSE((*r)->error().maybe_executed);
+  EXPECT_EQ(h.sent.size(), before + 1) << "not retransmitted";
+  EXPECT_TRUE(h.session.up());
+  EXPECT_EQ(h.closes, 0);
+  EXPECT_TRUE(h.downs.empty());
+  // The next request goes out as usual.
+  auto* next = h.submit(wire::Command::ping);
+  ASSERT_EQ(h.last().word, "PING");
+  h.answer("OK PING up_ms=5");
+  ASSERT_TRUE(next->has_value());
+  EXPECT_TRUE((*next)->ok());
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Reasons, FinalNak,
+    ::testing::Values(NakCase{"args", "firmware rejected PULSE: NAK args (wrong arguments)"},
+                      NakCase{"unknown",
+                              "firmware rejected PULSE: NAK unknown (command not in this firmware)"}),
+    [](const auto& p) { return std::string(p.param.reason); });
 
 TEST(Session, EventsInterleavedWithRepliesByteByByte) {
   Harness h;

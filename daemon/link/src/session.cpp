@@ -213,12 +213,23 @@ void Session::handle_line(const wire::Line& line) {
     ++counters_.stray_replies;
     return;
   }
+  const std::string_view cmd = wire::command_name(in_flight_->req.cmd);
   if (line.kind == wire::Line::Kind::nak) {
     if (state_ != State::syncing) ++counters_.naks;
+    // `unknown` and `args` need a frame that arrived intact: sent again it is
+    // NAKed again, and dropping the link for it would reset the Mega on the
+    // reopen. Every other reason can be damage on the wire: retransmit.
+    if (line.code == "unknown" || line.code == "args") {
+      complete(Error{Error::Kind::refused, line.code,
+                     "firmware rejected " + std::string(cmd) + ": NAK " + line.code +
+                         (line.code == "unknown" ? " (command not in this firmware)"
+                                                 : " (wrong arguments)"),
+                     false});
+      return;
+    }
     retry_or_fail("NAK " + line.code);
     return;
   }
-  const std::string_view cmd = wire::command_name(in_flight_->req.cmd);
   if (line.word != cmd) {
     ++counters_.malformed;  // same seq, other command: ignore, the timeout retransmits
     return;

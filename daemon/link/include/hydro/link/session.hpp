@@ -7,8 +7,10 @@
 // Lifecycle: start -> open -> sync (the Mega resets on open: HELLO is retried
 // until answered or `! BOOT` arrives, bounded by open_timeout) -> HELLO
 // checked (protocol version) -> STATUS (failsafe latched?) -> linked.
-// Linked: stop-and-wait requests, retransmitted with the SAME seq on NAK or
-// timeout (the firmware replays its stored reply, so a PULSE never doubles),
+// Linked: stop-and-wait requests, retransmitted with the SAME seq on NAK
+// crc/long/syntax or timeout (the firmware replays its stored reply, so a
+// PULSE never doubles); ERR and NAK unknown/args (an intact frame the firmware
+// will never take) complete the request as refused and keep the link up;
 // PING whenever the line was idle for `heartbeat`. Retries exhausted, an I/O
 // error or an open failure -> close, fail every queued request, back off
 // exponentially, re-open. Requests from the owner are refused unless linked.

@@ -90,12 +90,12 @@ struct Error {
   enum class Kind : std::uint8_t {
     not_linked,  // refused locally: the link is not up, nothing was sent
     link_lost,   // the link went down while this request was queued or in flight
-    refused,     // the firmware answered ERR: understood, nothing executed
+    refused,     // the firmware answered ERR, or NAK unknown/args: nothing executed
     protocol,    // the reply could not be understood
     stopped,     // the link is being stopped
   };
   Kind kind = Kind::protocol;
-  std::string code;             // firmware ERR code for refused (cap, busy, failsafe, range)
+  std::string code;             // refused: the ERR code (cap, busy, ...) or NAK reason (unknown, args)
   std::string message;          // human-readable, names what went wrong
   bool maybe_executed = false;  // link_lost after the frame was sent: the outcome is unknown
 };
