@@ -265,6 +265,31 @@ TEST(Level, SlowSupplyHitsTheFillTimeout) {
   ASSERT_TRUE(r.run_until([&] { return !r.pulses_of(Pump::ph_up).empty(); }, 300));
 }
 
+TEST(Level, NoisySonarWhileFillingAlarmsAndEndsTheFill) {
+  Rig r;
+  r.plant.volume_l = 12.0;  // several chunks to the target
+  r.start();
+  ASSERT_TRUE(r.run_until([&] { return !r.pulses.empty(); }, 60));
+  ASSERT_EQ(r.c.state(), CycleState::filling);
+  r.plant.sonar_noise_us = 58;  // +-1 cm: +-0.7 L, over the settle spread, under the spike limit
+  ASSERT_TRUE(r.run_until([&] { return r.alarm_raised("readings_unsettled"); }, 400));
+  EXPECT_NE(r.c.state(), CycleState::filling);
+  EXPECT_EQ(r.pulses_of(Pump::water).size(), 1u) << "no chunk is pumped blind";
+  auto manual = r.c.manual_dose(r.now, Pump::ph_down, 300);
+  EXPECT_TRUE(manual.ok) << manual.error;
+  r.handle(manual.actions);
+  // No decision on readings that do not settle: nothing automatic, the alarm stays.
+  r.plant.ph = 4.8;
+  r.run_s(600);
+  EXPECT_TRUE(r.pulses_of(Pump::ph_up).empty());
+  EXPECT_EQ(r.pulses_of(Pump::water).size(), 1u);
+  EXPECT_TRUE(r.open_alarm("readings_unsettled"));
+  r.plant.sonar_noise_us = 0;
+  ASSERT_TRUE(r.run_until([&] { return !r.pulses_of(Pump::ph_up).empty(); }, 900));
+  EXPECT_FALSE(r.open_alarm("readings_unsettled"));
+  EXPECT_GE(r.plant.volume_l, 19.9) << "the fill is taken up again once the level settles";
+}
+
 TEST(Level, HourlyLimit) {
   auto cfg = test_config();
   cfg.level.max_fill_s = 100;
@@ -405,6 +430,35 @@ TEST(Commands, LostDoneDoesNotBlockForever) {
   EXPECT_FALSE(r.c.manual_dose(r.now, Pump::ph_down, 500).ok) << "still inside pulse + grace";
   r.run_s(0.2);
   EXPECT_TRUE(r.c.manual_dose(r.now, Pump::ph_down, 500).ok);
+}
+
+TEST(Commands, OnlyTheDoneOfThePulseInFlightEndsIt) {
+  struct Case { const char* name; bool accepted; int done_ms; bool ends; };
+  const Case cases[] = {
+      {"its own DONE", true, 1500, true},
+      {"its own DONE within the MCU's tick", true, 1510, true},
+      {"a late DONE of an earlier 500 ms pulse", true, 500, false},
+      {"a DONE before the OK", false, 1500, false},
+  };
+  for (const auto& c : cases) {
+    Rig r;
+    r.start();
+    r.handle(r.c.pause(r.now).actions);
+    auto m = r.c.manual_dose(r.now, Pump::ph_down, 1500);
+    ASSERT_TRUE(m.ok) << m.error;
+    if (c.accepted) {
+      r.handle(m.actions);
+      r.running.reset();  // the test delivers the DONE itself
+    }
+    r.handle(r.c.on_pulse_done(r.now, Pump::ph_down, c.done_ms));
+    if (c.accepted) {
+      EXPECT_EQ(r.c.status(r.now).pumps[index(Pump::ph_down)].on, !c.ends) << c.name;
+    }
+    EXPECT_EQ(r.c.manual_dose(r.now, Pump::ph_up, 300).ok, c.ends) << c.name;
+    // Whatever came, the grace period ends the pulse.
+    r.run_s(1.5 + 3.1);
+    EXPECT_TRUE(r.c.manual_dose(r.now, Pump::ph_up, 300).ok) << c.name;
+  }
 }
 
 TEST(Commands, PauseSurvivesARestart) {

@@ -20,6 +20,8 @@ std::int64_t floor_div(std::int64_t a, std::int64_t b) {
 }
 
 constexpr std::int64_t kHourMs = 3600 * 1000;
+// The MCU times a pulse to the millisecond; this only absorbs its tick.
+constexpr int kDoneToleranceMs = 20;
 
 std::int64_t seconds_ms(double s) { return static_cast<std::int64_t>(std::llround(s * 1000.0)); }
 
@@ -185,11 +187,21 @@ Actions Controller::on_pulse_rejected(const Now& now, std::int64_t dose_id,
   return out;
 }
 
-Actions Controller::on_pulse_done(const Now& now, Pump pump, int /*pulse_ms*/) {
+Actions Controller::on_pulse_done(const Now& now, Pump pump, int pulse_ms) {
   Actions out;
   if (inflight_ && inflight_->pump == pump) {
-    inflight_.reset();
-    if (fill_ && pump == Pump::water) fill_->measure_since = now.mono_ms;
+    // A DONE of an earlier pulse of this pump, given up on after the grace
+    // period, may still arrive: only one after the OK and of the length asked
+    // for ends this pulse. A pulse cut short ends by the grace period instead.
+    if (inflight_->accepted_ms && std::abs(pulse_ms - inflight_->pulse_ms) <= kDoneToleranceMs) {
+      inflight_.reset();
+      if (fill_ && pump == Pump::water) fill_->measure_since = now.mono_ms;
+    } else {
+      out.push_back(CycleEvent{to_string(state_), to_string(state_),
+                               std::string("DONE ") + to_string(pump) + " " +
+                                   std::to_string(pulse_ms) + " ms ignored: not the " +
+                                   std::to_string(inflight_->pulse_ms) + " ms pulse in flight"});
+    }
   }
   advance(now, out);
   return out;
@@ -437,6 +449,7 @@ bool Controller::step_measuring(const Now& now, Actions& out) {
   if (cfg_.level.enabled && vol_.healthy())
     waiting |= !(vol = vol_.settled(since, c.settle_samples, c.settle_volume_l));
   if (waiting) return false;
+  clear(out, "readings_unsettled");
 
   evaluate_effect(now, out, ph, tds);
 
@@ -625,7 +638,17 @@ bool Controller::step_filling(const Now& now, Actions& out) {
   Fill& f = *fill_;
   const auto v = vol_.settled(f.measure_since, cfg_.control.settle_samples,
                               cfg_.control.settle_volume_l);
-  if (!v) return false;
+  if (!v) {
+    // A level that never settles (noisy sonar) must not hold the cycle here,
+    // where nothing is dosed and manual doses are refused.
+    if (now.mono_ms - f.measure_since < seconds_ms(cfg_.control.measure_timeout_s)) return false;
+    raise(now, out, "readings_unsettled",
+          "level readings did not settle within " + num(cfg_.control.measure_timeout_s) +
+              " s while filling (noisy sonar?): fill stopped, no decision");
+    finish_fill(now, out, "fill stopped: level readings did not settle");
+    return true;
+  }
+  clear(out, "readings_unsettled");
   const std::string at = fixed(*v, 1) + " L after " +
                          fixed(static_cast<double>(f.pumped_ms) / 1000.0, 0) + " s of pumping";
   if (*v >= l.target_l) {
@@ -806,8 +829,8 @@ void Controller::update_condition_alarms(const Now& now, Actions& out) {
     raise(now, out, "readings_unsettled",
           "readings did not settle within " + num(cfg_.control.measure_timeout_s) +
               " s (noisy probe?): no decision");
-  else if (state_ != CycleState::measuring)
-    clear(out, "readings_unsettled");
+  else if (state_ == CycleState::paused || state_ == CycleState::link_down)
+    clear(out, "readings_unsettled");  // else it clears when the readings settle
   if (cfg_.level.enabled) {
     if (const auto v = vol_.value(); v && *v > cfg_.level.high_l)
       raise(now, out, "level_high",
