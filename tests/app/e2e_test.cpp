@@ -115,7 +115,7 @@ TEST(EndToEnd, AcidLowTdsReservoirReachesTheBand) {
     if (dose["pump"] == "ph_up") ph_up_ms += dose["pulse_ms"].get<double>();
   }
   // The firmware's own timing of the relay matches what the daemon recorded.
-  EXPECT_NEAR(plant["on_time_ms"]["ph_up"].get<double>(), ph_up_ms, 5.0 * h["doses"].size());
+  EXPECT_NEAR(plant["on_time_ms"]["ph_up"].get<double>(), ph_up_ms, 5.0 * static_cast<double>(h["doses"].size()));
   EXPECT_FALSE(h["readings"].empty());
   EXPECT_TRUE(last["link"]["last_reading_to_pulse_ms"].is_number()) << last["link"];
   rig.stop_hydrod();
