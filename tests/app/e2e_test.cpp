@@ -278,6 +278,7 @@ TEST(EndToEnd, SighupWithABrokenConfigKeepsTheOldOne) {
 TEST(EndToEnd, SocketRejectsMalformedRequestsAndKeepsServing) {
   Rig rig(start_sim({"--ph", "6.0", "--tds-ppm", "1200"}));
   auto& d = rig.start_hydrod();
+  ASSERT_TRUE(d.wait_for([](const json& s) { return s["link"]["up"] == true; }, 30s));
   struct Case {
     std::string line;
     const char* code;
