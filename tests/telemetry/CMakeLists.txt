@@ -22,3 +22,15 @@ add_dependencies(test_telemetry_mqtt telemetry_probe)
 target_compile_definitions(test_telemetry_mqtt PRIVATE HYDRO_VERSION="${PROJECT_VERSION}")
 hydro_warnings(test_telemetry_mqtt)
 gtest_discover_tests(test_telemetry_mqtt PROPERTIES LABELS "integration" TIMEOUT 300)
+
+# hydrod + mega-sim (the real firmware) + mosquitto: a broker outage while dosing.
+if(TARGET hydro::simtest AND TARGET hydrod)
+  add_executable(test_telemetry_daemon_outage daemon_outage_test.cpp)
+  target_link_libraries(test_telemetry_daemon_outage PRIVATE telemetry_test_support hydro::simtest
+                                                             GTest::gtest_main)
+  target_include_directories(test_telemetry_daemon_outage PRIVATE ${PROJECT_SOURCE_DIR}/tests/app)
+  target_compile_definitions(test_telemetry_daemon_outage PRIVATE HYDRO_HYDROD="$<TARGET_FILE:hydrod>")
+  add_dependencies(test_telemetry_daemon_outage hydrod)
+  hydro_warnings(test_telemetry_daemon_outage)
+  gtest_discover_tests(test_telemetry_daemon_outage PROPERTIES LABELS "integration" TIMEOUT 300)
+endif()
