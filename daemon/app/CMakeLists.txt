@@ -20,16 +20,8 @@ target_link_libraries(hydro_app
          Boost::headers spdlog::spdlog
   PRIVATE PkgConfig::SYSTEMD)
 hydro_warnings(hydro_app)
-# GCC 12 reports -Wnull-dereference inside Boost.Asio's scheduler after
-# inlining (boost/asio/detail/impl/scheduler.ipp:325); the system-header
-# exemption does not cover middle-end warnings. Every Asio user needs this.
-function(hydro_asio_warnings target)
-  target_compile_options(${target} PRIVATE -Wno-null-dereference)
-endfunction()
-hydro_asio_warnings(hydro_app)
 
 add_executable(hydrod main.cpp)
 target_link_libraries(hydrod PRIVATE hydro::app)
 hydro_warnings(hydrod)
-hydro_asio_warnings(hydrod)
 install(TARGETS hydrod)

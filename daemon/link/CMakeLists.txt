@@ -18,6 +18,3 @@ target_link_libraries(hydro_link
   PUBLIC hydro::common hydro::protocol Boost::headers Threads::Threads
   PRIVATE PkgConfig::SERIALPORT)
 hydro_warnings(hydro_link)
-# GCC 12 reports -Wnull-dereference inside Boost 1.74's inlined Asio scheduler
-# (a middle-end warning, so SYSTEM headers do not hide it).
-set_source_files_properties(src/link.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)

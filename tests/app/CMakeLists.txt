@@ -3,7 +3,6 @@ add_executable(test_app_unit config_test.cpp control_server_test.cpp requests_te
 target_link_libraries(test_app_unit PRIVATE hydro::app GTest::gtest_main)
 target_compile_definitions(test_app_unit PRIVATE HYDRO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 hydro_warnings(test_app_unit)
-hydro_asio_warnings(test_app_unit)
 gtest_discover_tests(test_app_unit)
 
 add_test(NAME app.systemd_unit
