@@ -4,6 +4,8 @@
 
 #include "socket_client.hpp"
 
+#include <boost/asio/steady_timer.hpp>
+
 #include <grp.h>
 #include <poll.h>
 #include <sys/socket.h>
@@ -56,7 +58,17 @@ class ControlServerTest : public ::testing::Test {
 
   void start() {
     server_ = std::make_unique<hydro::app::ControlServer>(
-        io_, config_, [this](const json& r) { return test_handler(r, big_bytes_); });
+        io_, config_, [this](const json& r, hydro::app::ControlServer::Reply reply) {
+          // "slow" answers later, from the loop, as a history query does.
+          if (r.is_object() && r.value("cmd", "") == "slow") {
+            auto timer = std::make_shared<boost::asio::steady_timer>(io_, std::chrono::milliseconds(300));
+            timer->async_wait([timer, r, reply](const boost::system::error_code&) {
+              reply({{"id", r["id"]}, {"ok", true}, {"result", "slow"}});
+            });
+            return;
+          }
+          reply(test_handler(r, big_bytes_));
+        });
     server_->start();
     work_.emplace(io_.get_executor());
     thread_ = std::thread([this] { io_.run(); });
@@ -91,6 +103,25 @@ TEST_F(ControlServerTest, AnswersPipelinedRequestsInOrder) {
   }
 }
 
+// A reply that comes later holds back the next request's, so replies stay
+// in request order, and other clients are served meanwhile.
+TEST_F(ControlServerTest, LateRepliesKeepRequestOrder) {
+  start();
+  Client c(config_.path);
+  ASSERT_TRUE(c.send("{\"id\":1,\"cmd\":\"slow\"}\n{\"id\":2,\"cmd\":\"a\"}\n"
+                     "{\"id\":3,\"cmd\":\"slow\"}\n{\"id\":4,\"cmd\":\"b\"}\n"));
+  Client other(config_.path);
+  ASSERT_TRUE(other.send("{\"id\":9}\n"));
+  auto o = other.reply();
+  ASSERT_TRUE(o);
+  EXPECT_EQ((*o)["id"], 9);
+  for (int id = 1; id <= 4; ++id) {
+    auto r = c.reply();
+    ASSERT_TRUE(r);
+    EXPECT_EQ((*r)["id"], id);
+  }
+}
+
 struct BadLine {
   std::string bytes;
   std::string message_part;
@@ -104,6 +135,11 @@ TEST_F(ControlServerTest, BadJsonGetsAnErrorAndTheConnectionKeepsServing) {
       {"not json\n", "invalid JSON"},
       {"{\"cmd\":\"x\"} trailing\n", "invalid JSON"},
       {std::string("\"\xff\xfe\"\n"), "invalid JSON"},
+      // nlohmann throws out_of_range, not parse_error, for these: it escaped
+      // the catch and killed hydrod.
+      {"{\"id\":1e999}\n", "invalid JSON: line 1, column 11: number overflow parsing '1e999'"},
+      {"{\"cmd\":\"a\",\"x\":[-1e400]}\n", "number overflow parsing '-1e400'"},
+      {"{\"id\":" + std::string(1000, '[') + "\n", "nested deeper than 64 levels"},
   };
   for (const auto& bad : table) {
     ASSERT_TRUE(c.send(bad.bytes));
@@ -218,6 +254,40 @@ TEST_F(ControlServerTest, IdleClientIsDisconnected) {
   EXPECT_TRUE(idle.closed_by_server(15000));
 }
 
+// A byte every 300 ms keeps resetting the idle timer; the line deadline
+// still cuts the client off, with the reason, and others are served.
+TEST_F(ControlServerTest, TricklingClientIsCutOffAtTheLineDeadline) {
+  config_.idle_timeout_s = 30;
+  config_.line_timeout_s = 1;
+  start();
+  Client trickler(config_.path);
+  const auto started = std::chrono::steady_clock::now();
+  std::optional<json> r;
+  for (char c : std::string("{\"id\":1,\"cmd\":\"status\"           ")) {
+    if (!trickler.send(std::string(1, c))) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    if (std::chrono::steady_clock::now() - started > std::chrono::seconds(2)) break;
+  }
+  r = trickler.reply();
+  ASSERT_TRUE(r);
+  EXPECT_EQ((*r)["error"]["code"], "bad_request");
+  EXPECT_NE((*r)["error"]["message"].get<std::string>().find(
+                "request line not completed within 1 s of its first byte"),
+            std::string::npos)
+      << *r;
+  EXPECT_TRUE(trickler.closed_by_server());
+  // A client that completes each line in time is never cut off.
+  Client normal(config_.path);
+  for (int id = 0; id < 3; ++id) {
+    ASSERT_TRUE(normal.send("{\"id\":"));
+    std::this_thread::sleep_for(std::chrono::milliseconds(600));
+    ASSERT_TRUE(normal.send(std::to_string(id) + "}\n"));
+    auto ok = normal.reply();
+    ASSERT_TRUE(ok);
+    EXPECT_EQ((*ok)["id"], id);
+  }
+}
+
 TEST_F(ControlServerTest, ClientsBeyondTheLimitAreRefused) {
   config_.max_clients = 2;
   start();
@@ -253,7 +323,7 @@ TEST_F(ControlServerTest, SocketFileHasConfiguredModeAndGroupAndIsRemovedOnStop)
 
 TEST_F(ControlServerTest, UnknownGroupIsAClearError) {
   config_.group = "no-such-group-hydro";
-  hydro::app::ControlServer server(io_, config_, [](const json& r) { return r; });
+  hydro::app::ControlServer server(io_, config_, [](const json& r, hydro::app::ControlServer::Reply reply) { reply(r); });
   try {
     server.start();
     FAIL() << "start() accepted an unknown group";
@@ -282,7 +352,7 @@ TEST_F(ControlServerTest, StaleSocketFileIsReplaced) {
 TEST_F(ControlServerTest, RefusesToStealALiveSocketOrRemoveAFile) {
   start();
   boost::asio::io_context other_io;
-  hydro::app::ControlServer second(other_io, config_, [](const json& r) { return r; });
+  hydro::app::ControlServer second(other_io, config_, [](const json& r, hydro::app::ControlServer::Reply reply) { reply(r); });
   EXPECT_THROW(second.start(), std::runtime_error);
   // The first server still serves.
   Client c(config_.path);
@@ -292,7 +362,7 @@ TEST_F(ControlServerTest, RefusesToStealALiveSocketOrRemoveAFile) {
   auto file_config = config_;
   file_config.path = (dir_ / "not-a-socket").string();
   std::ofstream(file_config.path) << "precious";
-  hydro::app::ControlServer third(other_io, file_config, [](const json& r) { return r; });
+  hydro::app::ControlServer third(other_io, file_config, [](const json& r, hydro::app::ControlServer::Reply reply) { reply(r); });
   EXPECT_THROW(third.start(), std::runtime_error);
   EXPECT_TRUE(fs::exists(file_config.path));
 }

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 using hydro::config::Issues;
 using hydro::config::ObjectReader;
 using nlohmann::json;
@@ -32,6 +34,27 @@ TEST(ConfigReader, ErrorsNameThePath) {
   EXPECT_EQ(issues.errors()[1].str(), "control.name: must be a string, not number");
   EXPECT_EQ(issues.errors()[2].str(), "control.sub.n: must be a number, not string");
   EXPECT_EQ(issues.errors()[3].str(), "control.typo: unknown key");
+}
+
+// Overflowing integers are reported as written, not as the int64 they wrap
+// or saturate to ("got -9223372036854775808" for 1e308 was a finding).
+TEST(ConfigReader, OutOfRangeIntegersAreReportedAsGiven) {
+  const json j = json::parse(R"({"a": 1e308, "b": 18446744073709551615, "c": -1e19, "d": 9223372036854775807,
+                                 "e": 9.2233720368547758e18, "f": 600000.0, "g": 0})");
+  Issues issues;
+  ObjectReader r(&j, "", issues);
+  constexpr auto kMax = std::numeric_limits<std::int64_t>::max();
+  for (const char* key : {"a", "b", "c"}) EXPECT_EQ(r.integer(key, 7, 1, 600000), 7) << key;
+  EXPECT_EQ(r.integer("d", 7, 0, kMax), kMax);
+  EXPECT_EQ(r.integer("e", 7, 0, kMax), 7);  // 2^63: (double)INT64_MAX rounds up to it
+  EXPECT_EQ(r.integer("f", 7, 1, 600000), 600000);
+  EXPECT_EQ(r.integer("g", 7, 1, 600000), 7);  // nlohmann holds 0 as unsigned
+  ASSERT_EQ(issues.errors().size(), 5u) << issues.str();
+  EXPECT_EQ(issues.errors()[0].str(), "a: must be within [1, 600000], got 1e+308");
+  EXPECT_EQ(issues.errors()[1].str(), "b: must be within [1, 600000], got 18446744073709551615");
+  EXPECT_EQ(issues.errors()[2].str(), "c: must be within [1, 600000], got -1e+19");
+  EXPECT_EQ(issues.errors()[3].str(), "e: must be within [0, 9223372036854775807], got 9.22337e+18");
+  EXPECT_EQ(issues.errors()[4].str(), "g: must be within [1, 600000], got 0");
 }
 
 TEST(ConfigReader, AbsentSectionGivesDefaults) {

@@ -253,7 +253,11 @@ TEST(Level, EmptySupplyLocksOutTheWaterPump) {
 }
 
 TEST(Level, SlowSupplyHitsTheFillTimeout) {
-  Rig r;
+  // A bucket with room for more than max_fill_s of pumping: with the
+  // default 25 L bucket the capacity rule below stops the fill first.
+  auto cfg = test_config();
+  cfg.level.reservoir.capacity_l = 60;
+  Rig r(cfg);
   r.plant.volume_l = 10.0;
   r.plant.water_l_per_ms = 0.00002;  // 20 mL/s: 300 s give only 6 L
   r.start();

@@ -32,7 +32,7 @@ TEST(FisConfig, EveryValidationErrorNamesItsPath) {
       {"section not an object", [](json& f) { f = json::array(); }, "fis: must be an object, not array"},
       {"inputs missing", [](json& f) { f.erase("inputs"); }, "fis.inputs: is required"},
       {"inputs empty", [](json& f) { f["inputs"] = json::array(); }, "fis.inputs: must list at least one input"},
-      {"outputs not an array", [](json& f) { f["outputs"] = 3; }, "fis.outputs: must be a array, not number"},
+      {"outputs not an array", [](json& f) { f["outputs"] = 3; }, "fis.outputs: must be an array, not number"},
       {"name missing", [](json& f) { f["outputs"][2].erase("name"); }, "fis.outputs[2].name: is required"},
       {"name not an identifier", [](json& f) { f["inputs"][0]["name"] = "p h"; },
        "fis.inputs[0].name: 'p h' must be an identifier (letters, digits, _; not starting with a digit)"},

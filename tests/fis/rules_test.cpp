@@ -60,9 +60,18 @@ TEST(FisRules, ParseAndEvaluate) {
 }
 
 struct Bad {
-  const char* text;
-  const char* error;  // exact message after "fis.rules[1]: "
+  std::string text;
+  std::string error;  // exact message after "fis.rules[1]: "
 };
+
+// "IF " + open x n + "ph IS acid" + close x n + " THEN up IS fast"
+std::string nested(std::size_t n, const std::string& open, const std::string& close) {
+  std::string r = "IF ";
+  for (std::size_t i = 0; i < n; ++i) r += open;
+  r += "ph IS acid";
+  for (std::size_t i = 0; i < n; ++i) r += close;
+  return r + " THEN up IS fast";
+}
 
 TEST(FisRules, ErrorsNameRuleAndColumn) {
   const Bad cases[] = {
@@ -80,13 +89,26 @@ TEST(FisRules, ErrorsNameRuleAndColumn) {
       {"IF ph IS acid THEN up IS fast OR down IS fast", "column 31: expected AND or the end of the rule, found 'OR'"},
       {"IF ph IS acid; THEN up IS fast", "column 14: unexpected character ';'"},
       {"", "column 1: a rule starts with IF, found the end of the rule"},
+      // Recursion is bounded: 50,000 '(' or 100,000 NOT overflowed the stack.
+      {nested(50000, "(", ")"), "column 36: nested deeper than 32 levels of '(' and NOT, found '('"},
+      {nested(100000, "NOT ", ""), "column 132: nested deeper than 32 levels of '(' and NOT, found 'NOT'"},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.text);
     hydro::config::Issues issues;
     EXPECT_FALSE(Fis::build(base({"IF ph IS acid THEN up IS fast", c.text}), "fis", issues));
     ASSERT_EQ(issues.errors().size(), 1u) << issues.str();
-    EXPECT_EQ(issues.errors()[0].str(), std::string("fis.rules[1]: ") + c.error);
+    EXPECT_EQ(issues.errors()[0].str(), "fis.rules[1]: " + c.error);
+  }
+}
+
+TEST(FisRules, ThirtyTwoLevelsOfNestingParse) {
+  for (const auto& rule : {nested(32, "(", ")"), nested(32, "NOT ", ""),
+                           nested(16, "NOT (", ")")}) {
+    SCOPED_TRACE(rule);
+    hydro::config::Issues issues;
+    EXPECT_TRUE(Fis::build(base({"IF ph IS acid THEN up IS fast", rule}), "fis", issues))
+        << issues.str();
   }
 }
 

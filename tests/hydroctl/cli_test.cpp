@@ -1,10 +1,23 @@
 // hydroctl against a real Unix socket served by a thread speaking
 // docs/socket.md: command lines, the requests they send, what they print,
 // and their exit codes.
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <cstring>
 #include <fstream>
+#include <thread>
 
 #include <gtest/gtest.h>
 
+#include <utility>  // Boost 1.74 Asio in C++20 needs it first
+
+#include <boost/asio/executor_work_guard.hpp>
+#include <boost/asio/post.hpp>
+
+#include "hydro/app/control_server.hpp"
+#include "hydro/fis/fis.hpp"
 #include "test_server.hpp"
 
 namespace hydro::cli::test {
@@ -261,6 +274,39 @@ TEST(CliTest, BrokenDaemonRepliesAreFailures) {
   }
 }
 
+// With every slot taken, hydroctl prints the server's reason, not "Broken
+// pipe" or "hydrod answered request null" (issue 11).
+TEST(CliTest, AFullServersReasonIsShown) {
+  TempDir dir;
+  boost::asio::io_context io;
+  app::SocketConfig sc;
+  sc.path = dir.file("full.sock");
+  sc.max_clients = 1;
+  app::ControlServer server(io, sc, [](const json& req, app::ControlServer::Reply reply) {
+    reply(json{{"id", req["id"]}, {"ok", true}, {"result", json::object()}});
+  });
+  server.start();
+  auto work = boost::asio::make_work_guard(io);
+  std::thread loop([&] { io.run(); });
+  const int holder = ::socket(AF_UNIX, SOCK_STREAM, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::strncpy(addr.sun_path, sc.path.c_str(), sizeof addr.sun_path - 1);
+  ASSERT_EQ(::connect(holder, reinterpret_cast<const sockaddr*>(&addr), sizeof addr), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // accepted and counted
+  for (int i = 0; i < 20; ++i) {
+    const auto r = run_cli({"pause"}, sc.path);
+    EXPECT_EQ(r.code, kFailed);
+    EXPECT_NE(r.err.find("too many clients"), std::string::npos) << r.err;
+  }
+  ::close(holder);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(run_cli({"pause"}, sc.path).code, kOk);
+  boost::asio::post(io, [&] { server.stop(); });
+  work.reset();
+  loop.join();
+}
+
 TEST(CliTest, SocketComesFromTheOption) {
   TempDir dir;
   TestServer server(dir.file("other.sock"), daemon_like);
@@ -329,6 +375,20 @@ TEST(CliTest, ConfigCheckValidatesTheWholeFileOffline) {
   r = run_cli({"config", "check", broken}, "/nonexistent");
   EXPECT_EQ(r.code, kFailed);
   EXPECT_NE(r.err.find("broken.json:2:"), std::string::npos) << r.err;
+
+  // These crashed `config check` (exit 134 and 139) and a reloading hydrod.
+  const auto overflow = write("overflow.json", "{\n  \"control\": {\"mix_s\": 1e999}\n}\n");
+  r = run_cli({"config", "check", overflow}, "/nonexistent");
+  EXPECT_EQ(r.code, kFailed);
+  EXPECT_NE(r.err.find("overflow.json:2:"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("number overflow parsing '1e999'"), std::string::npos) << r.err;
+  json deep_config = {{"serial", {{"port", "/dev/ttyACM0"}}}, {"fis", fis::default_fis_json()}};
+  deep_config["fis"]["rules"][0] = "IF " + std::string(50000, '(') + "ph IS normal" +
+                                   std::string(50000, ')') + " THEN ph_up IS fast";
+  const auto deep = write("deep.json", deep_config.dump());
+  r = run_cli({"config", "check", deep}, "/nonexistent");
+  EXPECT_EQ(r.code, kFailed);
+  EXPECT_NE(r.err.find("nested deeper than 32 levels"), std::string::npos) << r.err.substr(0, 2000);
 
   r = run_cli({"config", "check", dir.file("missing.json")}, "/nonexistent");
   EXPECT_EQ(r.code, kFailed);

@@ -64,6 +64,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"usb_empty", R"({"usb": {}})", "serial.usb: give at least one of vid, pid, serial"},
         BadCase{"usb_unknown", R"({"usb": {"product": "Mega"}})", "serial.usb: give at least one of vid, pid, serial"},
         BadCase{"heartbeat", R"({"port": "/dev/ttyACM0", "heartbeat_ms": 60000})", "serial.heartbeat_ms: must be within [100, 10000], got 60000"},
+        // Passed config check, then the link never came up ("too slow").
+        BadCase{"heartbeat_vs_host_timeout", R"({"port": "/dev/ttyACM0", "heartbeat_ms": 2500})", "serial.heartbeat_ms: must be under half the firmware's host timeout of 5000 ms, got 2500"},
         BadCase{"backoff", R"({"port": "/dev/ttyACM0", "backoff_min_ms": 5000, "backoff_max_ms": 1000})", "serial.backoff_max_ms: must not be below backoff_min_ms"},
         BadCase{"unknown", R"({"port": "/dev/ttyACM0", "baudrate": 9600})", "serial.baudrate: unknown key"}),
     [](const auto& p) { return std::string(p.param.name); });

@@ -7,6 +7,8 @@
 
 #include <atomic>
 #include <mutex>
+#include <set>
+#include <thread>
 
 namespace hydro::telemetry::test {
 namespace {
@@ -267,15 +269,21 @@ struct CommandCase {
   std::string message;  // part of the error
 };
 
-TEST(TelemetryMqtt, CommandsAreValidatedAndAnswered) {
+// Commands enabled, and a client that watches the replies and availability.
+struct MqttCommands : ::testing::Test {
+  MqttCommands() {
+    m["commands_enabled"] = true;
+    cli.subscribe("hydroctl/t1/cmd/result");
+    cli.subscribe("hydroctl/t1/availability");
+  }
   Broker broker;
   TempDir state;
   Handler handler;
   json m = base_mqtt(broker);
-  m["commands_enabled"] = true;
-  Client cli(broker.url());
-  cli.subscribe("hydroctl/t1/cmd/result");
-  cli.subscribe("hydroctl/t1/availability");
+  Client cli{broker.url()};
+};
+
+TEST_F(MqttCommands, AreValidatedAndAnswered) {
   Rig rig(m, state.path, handler.fn());
   ASSERT_TRUE(cli.wait("hydroctl/t1/availability"));
 
@@ -348,6 +356,69 @@ TEST(TelemetryMqtt, CommandsWhileDisabledAreRefused) {
   cli.publish("hydroctl/t1/cmd/ha_dose/ph_up", "PRESS");
   EXPECT_EQ(wait_json(cli, "hydroctl/t1/cmd/result")["error"]["code"], "refused");
   EXPECT_EQ(handler.count(), 0u);
+}
+
+// A command runs at most once and only when meant (issue 11, finding 4).
+TEST_F(MqttCommands, RetainedOnesAreNeverExecuted) {
+  // Left on the broker before hydrod starts, as after a restart.
+  cli.publish("hydroctl/t1/cmd", R"({"id":"r","cmd":"dose","pump":"ab_mix","ms":500})", 1, true);
+  cli.publish("hydroctl/t1/cmd/ha_dose/ph_up", "PRESS", 1, true);
+  for (int restart = 0; restart < 2; ++restart) {
+    SCOPED_TRACE(restart);
+    Rig rig(m, state.path, handler.fn());
+    std::set<std::string> ids;
+    for (int i = 0; i < 2; ++i) {
+      const json r = wait_json(cli, "hydroctl/t1/cmd/result");
+      EXPECT_EQ(r["error"]["code"], "refused") << r;
+      EXPECT_NE(r["error"]["message"].get<std::string>().find("retained command not executed"),
+                std::string::npos)
+          << r;
+      ids.insert(r["id"].get<std::string>());
+    }
+    EXPECT_EQ(ids, (std::set<std::string>{"r", "ha-dose-ph_up"}));
+    // A live command on the same topic still runs.
+    cli.publish("hydroctl/t1/cmd", R"({"id":"live","cmd":"pause"})");
+    EXPECT_TRUE(wait_json(cli, "hydroctl/t1/cmd/result")["ok"].get<bool>());
+  }
+  ASSERT_EQ(handler.count(), 2u);
+  EXPECT_EQ(handler.calls[0]["cmd"], "pause");
+  EXPECT_EQ(handler.calls[1]["cmd"], "pause");
+}
+
+TEST_F(MqttCommands, OneSentWhileHydrodIsOfflineDoesNotRunLater) {
+  {
+    Rig rig(m, state.path, handler.fn());
+    ASSERT_TRUE(cli.wait("hydroctl/t1/availability"));
+  }
+  // hydrod is gone, its persistent session stays on the broker. Before the
+  // fix the broker queued this QoS 1 dose and hydrod ran it on reconnect.
+  cli.publish("hydroctl/t1/cmd", R"({"id":"late","cmd":"dose","pump":"ab_mix","ms":500})");
+  std::this_thread::sleep_for(500ms);
+  Rig rig(m, state.path, handler.fn());
+  ASSERT_TRUE(cli.wait("hydroctl/t1/availability"));
+  EXPECT_TRUE(cli.drain("hydroctl/t1/cmd/result", 3s).empty());
+  EXPECT_EQ(handler.count(), 0u);
+}
+
+TEST_F(MqttCommands, StampedTooLongAgoAreRefused) {
+  m["max_command_age_s"] = 10;
+  Rig rig(m, state.path, handler.fn());
+  ASSERT_TRUE(cli.wait("hydroctl/t1/availability"));
+  const double now =
+      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  for (const double age : {29.0, -60.0}) {
+    cli.publish("hydroctl/t1/cmd", json{{"id", "old"}, {"cmd", "dose"}, {"pump", "ph_up"},
+                                        {"ms", 500}, {"ts", now - age}}.dump());
+    const json r = wait_json(cli, "hydroctl/t1/cmd/result");
+    EXPECT_EQ(r["error"]["code"], "refused") << r;
+    EXPECT_NE(r["error"]["message"].get<std::string>().find("mqtt.max_command_age_s (10 s)"),
+              std::string::npos)
+        << r;
+  }
+  cli.publish("hydroctl/t1/cmd", json{{"id", "fresh"}, {"cmd", "pause"}, {"ts", now}}.dump());
+  EXPECT_TRUE(wait_json(cli, "hydroctl/t1/cmd/result")["ok"].get<bool>());
+  ASSERT_EQ(handler.count(), 1u);
+  EXPECT_EQ(handler.calls[0], (json{{"id", "fresh"}, {"cmd", "pause"}}));  // ts is not passed on
 }
 
 // ---- TLS and authentication ----

@@ -142,7 +142,26 @@ INSTANTIATE_TEST_SUITE_P(
         CommandCase{R"({"cmd":"set_band"})", "bad_request", "at least one"},
         CommandCase{R"({"cmd":"set_band","ph_min":7,"ph_max":6})", "bad_request", "ph_min must be less than ph_max"},
         CommandCase{R"({"cmd":"set_band","tds_max_ppm":20000})", "bad_request", "tds_max_ppm must be within"},
-        CommandCase{R"({"cmd":"pause","id":{"x":1}})", "bad_request", "id must be"}));
+        CommandCase{R"({"cmd":"pause","id":{"x":1}})", "bad_request", "id must be"},
+        CommandCase{R"({"cmd":"pause","ts":1765760000.5})", "", ""},
+        CommandCase{R"({"cmd":"pause","ts":"now"})", "bad_request", "ts must be a number"},
+        CommandCase{R"({"cmd":"set_band","ts":1765760000})", "bad_request", "at least one"},
+        CommandCase{R"({"cmd":"set_band","tds_max_ppm":5001})", "bad_request",
+                    "tds_max_ppm must be within [0, 5000]"},
+        CommandCase{R"({"cmd":"dose","pump":"ph_up","ms":1e999})", "bad_request",
+                    "number overflow parsing '1e999'"}));
+
+TEST(CommandValidation, StalenessNeedsRetainOrAnOldStamp) {
+  EXPECT_EQ(command_staleness(false, std::nullopt, 1000, 10), std::nullopt);
+  EXPECT_EQ(command_staleness(false, 995.0, 1000, 10), std::nullopt);
+  EXPECT_EQ(command_staleness(false, 1010.0, 1000, 10), std::nullopt);
+  EXPECT_NE(command_staleness(true, std::nullopt, 1000, 10)->find("retained command not executed"),
+            std::string::npos);
+  EXPECT_EQ(*command_staleness(false, 971.0, 1000, 10),
+            "command stamped ts=971.0 is 29 s old; commands older than mqtt.max_command_age_s (10 "
+            "s) are not executed");
+  EXPECT_TRUE(command_staleness(false, 1011.0, 1000, 10));  // a clock far ahead
+}
 
 TEST(CommandValidation, OversizedPayloadIsRejectedBeforeParsing) {
   const std::string big = R"({"cmd":"pause","pad":")" + std::string(2000, 'x') + "\"}";

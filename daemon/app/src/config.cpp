@@ -48,6 +48,8 @@ SocketConfig parse_socket(config::ObjectReader reader) {
   cfg.max_clients = static_cast<int>(reader.integer("max_clients", cfg.max_clients, 1, 256));
   cfg.idle_timeout_s =
       static_cast<int>(reader.integer("idle_timeout_s", cfg.idle_timeout_s, 1, 86400));
+  cfg.line_timeout_s =
+      static_cast<int>(reader.integer("line_timeout_s", cfg.line_timeout_s, 1, 3600));
   reader.finish();
   return cfg;
 }
@@ -104,14 +106,15 @@ std::optional<HydrodConfig> parse_config(const nlohmann::json& json, config::Iss
 }
 
 std::optional<HydrodConfig> parse_config_file(const std::string& file, config::Issues& issues) {
-  nlohmann::json json;
+  // Total: whatever the file holds, the caller gets issues, never an
+  // exception. At startup an escaped exception would exit 134 (systemd
+  // restarts it) instead of 78; on SIGHUP it would kill a running daemon.
   try {
-    json = config::load_json_file(file);
-  } catch (const std::runtime_error& e) {
+    return parse_config(config::load_json_file(file), issues);
+  } catch (const std::exception& e) {
     issues.error("(file)", e.what());
     return std::nullopt;
   }
-  return parse_config(json, issues);
 }
 
 }  // namespace hydro::app

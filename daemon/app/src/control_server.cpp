@@ -1,5 +1,7 @@
 #include "hydro/app/control_server.hpp"
 
+#include "hydro/common/json_text.hpp"
+
 #include <grp.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -71,7 +73,10 @@ gid_t lookup_group(const std::string& name) {
 class ControlServer::Session : public std::enable_shared_from_this<Session> {
  public:
   Session(ControlServer& server, local::socket socket)
-      : server_(server), socket_(std::move(socket)), idle_(socket_.get_executor()) {}
+      : server_(server),
+        socket_(std::move(socket)),
+        idle_(socket_.get_executor()),
+        line_deadline_(socket_.get_executor()) {}
 
   void start() {
     arm_idle_timer();
@@ -90,6 +95,7 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
     closed_ = true;
     boost::system::error_code ignored;
     idle_.cancel();
+    line_deadline_.cancel();
     socket_.shutdown(local::socket::shutdown_both, ignored);
     socket_.close(ignored);
     server_.forget(shared_from_this());
@@ -106,29 +112,53 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
     });
   }
 
+  // The idle timer restarts with every byte, so a client trickling one byte
+  // every 20 s would hold its slot forever (16 such clients locked hydroctl
+  // out). A line must therefore also complete within line_timeout_s of its
+  // first byte.
+  void arm_line_deadline() {
+    line_deadline_.expires_after(std::chrono::seconds(server_.config_.line_timeout_s));
+    line_deadline_.async_wait([self = shared_from_this()](const boost::system::error_code& ec) {
+      if (ec || self->closed_ || self->line_.empty()) return;
+      spdlog::warn("control socket: closing a client whose request line took over {} s",
+                   self->server_.config_.line_timeout_s);
+      self->reject("bad_request", "request line not completed within " +
+                                      std::to_string(self->server_.config_.line_timeout_s) +
+                                      " s of its first byte; closing the connection");
+    });
+  }
+
   void read() {
+    reading_ = true;
     socket_.async_read_some(
         asio::buffer(chunk_),
         [self = shared_from_this()](const boost::system::error_code& ec, std::size_t n) {
+          self->reading_ = false;
           if (self->closed_) return;
           if (ec) {
             self->close();
             return;
           }
           self->arm_idle_timer();
-          self->consume(std::string_view(self->chunk_.data(), n));
-          if (!self->closed_ && !self->close_after_flush_) self->read();
+          self->input_.append(self->chunk_.data(), n);
+          self->process();
         });
   }
 
-  void consume(std::string_view bytes) {
-    for (char c : bytes) {
-      if (closed_ || close_after_flush_) return;
+  // Handles buffered lines until one waits for an asynchronous reply (a
+  // history query runs off the loop); replies stay in request order because
+  // the next line is only read once that reply is sent.
+  void process() {
+    std::size_t i = 0;
+    while (i < input_.size() && !awaiting_ && !closed_ && !close_after_flush_) {
+      const char c = input_[i++];
       if (c == '\n') {
         handle_line();
         line_.clear();
+        line_deadline_.cancel();
         continue;
       }
+      if (line_.empty()) arm_line_deadline();
       line_.push_back(c);
       if (line_.size() >= kMaxLineBytes) {
         // Nobody can know where the next request starts inside an
@@ -136,33 +166,46 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
         // (docs/socket.md).
         reject("bad_request", "request line longer than " + std::to_string(kMaxLineBytes) +
                                   " bytes (including the newline); closing the connection");
-        return;
       }
     }
+    input_.erase(0, i);
+    if (!awaiting_ && !closed_ && !close_after_flush_ && !reading_) read();
   }
 
   void handle_line() {
     if (!line_.empty() && line_.back() == '\r') line_.pop_back();
     if (line_.find_first_not_of(" \t") == std::string::npos) return;
-    json request;
-    try {
-      request = json::parse(line_);
-    } catch (const json::parse_error& e) {
-      std::string what = e.what();
-      if (auto pos = what.find(": "); pos != std::string::npos) what = what.substr(pos + 2);
-      send(error_reply(nullptr, "bad_request", "invalid JSON: " + what));
+    auto parsed = json_text::parse(line_);
+    if (!parsed.ok()) {
+      send(error_reply(nullptr, "bad_request", "invalid JSON: " + parsed.error->str()));
       return;
     }
-    json reply;
+    const json& request = parsed.value;
+    const json id = request.is_object() && request.contains("id") ? request["id"] : json();
+    awaiting_ = true;
+    idle_.cancel();  // a slow query is not an idle client
+    auto answered = std::make_shared<bool>(false);
+    auto reply = [weak = weak_from_this(), answered](json r) {
+      auto self = weak.lock();
+      if (*answered || !self) return;
+      *answered = true;
+      self->awaiting_ = false;
+      if (self->closed_) return;
+      self->arm_idle_timer();
+      self->send(r);
+      // Called from inside handler_ for a synchronous reply: handle_line's
+      // caller (process) goes on by itself.
+      if (!self->in_handler_) self->process();
+    };
+    in_handler_ = true;
     try {
-      reply = server_.handler_(request);
+      server_.handler_(request, reply);
     } catch (const std::exception& e) {
       // A bug in a command must not take the daemon down with it.
       spdlog::error("control socket: command failed: {}", e.what());
-      const json id = request.is_object() && request.contains("id") ? request["id"] : json();
-      reply = error_reply(id, "internal", e.what());
+      reply(error_reply(id, "internal", e.what()));
     }
-    send(reply);
+    in_handler_ = false;
   }
 
   void send(const json& message) {
@@ -203,8 +246,13 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
   ControlServer& server_;
   local::socket socket_;
   asio::steady_timer idle_;
+  asio::steady_timer line_deadline_;
   std::array<char, 4096> chunk_{};
+  std::string input_;  // read, not yet handled (while a reply is awaited)
   std::string line_;
+  bool reading_ = false;
+  bool awaiting_ = false;
+  bool in_handler_ = false;
   std::deque<std::string> queue_;
   std::size_t queued_bytes_ = 0;
   bool close_after_flush_ = false;

@@ -178,8 +178,12 @@ void Daemon::start() {
           [this](const std::string& reason) { on_link_down(reason); },
           [this](const link::Event& e) { on_link_event(e); }});
 
-  server_ = std::make_unique<ControlServer>(io_, config_.app.socket,
-                                            [this](const json& r) { return handle(r); });
+  // As many queued history queries as there can be clients.
+  queries_ = std::make_unique<history::QueryWorker>(
+      history_->path(), static_cast<std::size_t>(config_.app.socket.max_clients));
+  server_ = std::make_unique<ControlServer>(
+      io_, config_.app.socket,
+      [this](const json& r, ControlServer::Reply reply) { handle_async(r, std::move(reply)); });
   server_->start();
   spdlog::info("control socket: {}", config_.app.socket.path);
 
@@ -322,7 +326,11 @@ void Daemon::on_link_event(const link::Event& event) {
       record("dose done", [&] { history_->dose_done(id, now().wall_ms); });
       dose_finished(id, core::to_string(pump), done->pulse_ms, "done", "");
     }
-    apply(controller_->on_pulse_done(now(), pump, done->pulse_ms));
+    using End = core::Controller::DoneEnd;
+    const End end = done->end == "stop"       ? End::stop
+                    : done->end == "failsafe" ? End::failsafe
+                                              : End::timer;
+    apply(controller_->on_pulse_done(now(), pump, done->pulse_ms, end));
   } else if (const auto* boot = std::get_if<link::BootEvent>(&event)) {
     spdlog::warn("firmware rebooted (reset cause {})", boot->reset_cause);
     interrupt_running_doses("the firmware rebooted (" + boot->reset_cause + ")");
@@ -572,11 +580,39 @@ std::vector<std::string> Daemon::reload() {
 
 // ---- commands ----
 
-json Daemon::handle(const json& request) {
-  auto parsed = parse_request(request, now().wall_ms);
+json Daemon::handle(const json& request) { return dispatch(parse_request(request, now().wall_ms)); }
+
+json Daemon::dispatch(const ParsedRequest& parsed) {
   if (!parsed.command) return error_reply(parsed.id, parsed.error_code, parsed.error_message);
   if (stopping_) return error_reply(parsed.id, "refused", "hydrod is shutting down");
   return execute(parsed.id, *parsed.command);
+}
+
+void Daemon::handle_async(const json& request, ControlServer::Reply reply) {
+  const auto parsed = parse_request(request, now().wall_ms);
+  const auto* history = parsed.command ? std::get_if<HistoryCmd>(&*parsed.command) : nullptr;
+  if (history == nullptr || stopping_) {
+    reply(dispatch(parsed));
+    return;
+  }
+  // The worker reads on its own connection: buffered readings must be in
+  // the file first (one short transaction, here on the loop).
+  record("flush before a query", [&] { history_->flush(); });
+  auto& io = io_;
+  const bool queued = queries_->submit(
+      history->query, [&io, alive = std::weak_ptr<bool>(alive_), id = parsed.id,
+                       reply](json result, std::string error) mutable {
+        asio::post(io, [alive, id = std::move(id), reply = std::move(reply),
+                        result = std::move(result), error = std::move(error)]() mutable {
+          if (alive.expired()) return;
+          reply(error.empty() ? ok_reply(id, std::move(result))
+                              : error_reply(id, "internal", error));
+        });
+      });
+  if (!queued)
+    reply(error_reply(parsed.id, "refused",
+                      std::to_string(queries_->max_queued()) +
+                          " history queries are already waiting; try again shortly"));
 }
 
 json Daemon::command_result(const json& id, core::Controller::CommandResult r, json result) {
@@ -593,11 +629,9 @@ json Daemon::execute(const json& id, const Command& command) {
         if constexpr (std::is_same_v<T, StatusCmd>) {
           return ok_reply(id, state_json());
         } else if constexpr (std::is_same_v<T, HistoryCmd>) {
-          try {
-            return ok_reply(id, history_->query(cmd.query));
-          } catch (const std::exception& e) {
-            return error_reply(id, "internal", e.what());
-          }
+          // Only the control socket serves history (handle_async, off the
+          // loop); remote commands never include it.
+          return error_reply(id, "refused", "history is served on the control socket only");
         } else if constexpr (std::is_same_v<T, DoseCmd>) {
           auto r = cmd.pulse_ms ? controller_->manual_dose(n, cmd.pump, *cmd.pulse_ms)
                                 : controller_->manual_dose_ml(n, cmd.pump, *cmd.volume_ml);

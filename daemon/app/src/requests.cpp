@@ -1,5 +1,7 @@
 #include "hydro/app/requests.hpp"
 
+#include "hydro/common/limits.hpp"
+
 #include <limits>
 #include <stdexcept>
 
@@ -73,12 +75,12 @@ ParsedRequest parse_request(const json& request, std::int64_t now_ms) {
       }
       if (r.has("ms") == r.has("ml")) {
         r.error("ms", "exactly one of ms and ml is required");
-        r.integer("ms", 0, 1, kMaxManualDoseMs);  // marks the keys read
+        r.integer("ms", 0, 1, limits::kMaxManualDoseMs);  // marks the keys read
         r.number("ml", 0, 0, 1e6);
         return dose;
       }
       if (r.has("ms")) {
-        if (auto ms = r.integer("ms", -1, 1, kMaxManualDoseMs); ms > 0)
+        if (auto ms = r.integer("ms", -1, 1, limits::kMaxManualDoseMs); ms > 0)
           dose.pulse_ms = static_cast<int>(ms);
       } else if (auto ml = r.optional_number("ml", 0, 1e6)) {
         if (*ml <= 0) r.error("ml", "must be greater than 0");
@@ -96,10 +98,10 @@ ParsedRequest parse_request(const json& request, std::int64_t now_ms) {
   if (cmd == "set_band") {
     return with_args(id, request, [](config::ObjectReader& r) -> Command {
       SetBandCmd band;
-      band.change.ph_min = r.optional_number("ph_min", 0, 14);
-      band.change.ph_max = r.optional_number("ph_max", 0, 14);
-      band.change.tds_min_ppm = r.optional_number("tds_min_ppm", 0, 5000);
-      band.change.tds_max_ppm = r.optional_number("tds_max_ppm", 0, 5000);
+      band.change.ph_min = r.optional_number("ph_min", limits::kBandPhMin, limits::kBandPhMax);
+      band.change.ph_max = r.optional_number("ph_max", limits::kBandPhMin, limits::kBandPhMax);
+      band.change.tds_min_ppm = r.optional_number("tds_min_ppm", 0, limits::kBandTdsMaxPpm);
+      band.change.tds_max_ppm = r.optional_number("tds_max_ppm", 0, limits::kBandTdsMaxPpm);
       if (!band.change.ph_min && !band.change.ph_max && !band.change.tds_min_ppm &&
           !band.change.tds_max_ppm && !r.has("ph_min") && !r.has("ph_max") &&
           !r.has("tds_min_ppm") && !r.has("tds_max_ppm"))

@@ -1,5 +1,7 @@
 #include "hydro/common/config_reader.hpp"
 
+#include "hydro/common/json_text.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -26,27 +28,13 @@ std::string Issues::str() const {
 }
 
 json parse_json_text(std::string_view text, std::string_view origin) {
-  try {
-    return json::parse(text.begin(), text.end(), nullptr, /*allow_exceptions=*/true,
-                       /*ignore_comments=*/true);
-  } catch (const json::parse_error& e) {
-    // nlohmann reports a byte offset; growers edit by line and column.
-    std::size_t line = 1, col = 1;
-    const std::size_t end = std::min<std::size_t>(e.byte == 0 ? 0 : e.byte - 1, text.size());
-    for (std::size_t i = 0; i < end; ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        col = 1;
-      } else {
-        ++col;
-      }
-    }
-    std::string what = e.what();
-    // Strip nlohmann's "[json.exception.parse_error.101] parse error at line 1, column 2: ".
-    if (auto pos = what.find(": "); pos != std::string::npos) what = what.substr(pos + 2);
-    throw std::runtime_error(std::string(origin) + ":" + std::to_string(line) + ":" +
-                             std::to_string(col) + ": invalid JSON: " + what);
+  auto parsed = json_text::parse(text, {.comments = true});
+  if (!parsed.ok()) {
+    const auto& e = *parsed.error;
+    throw std::runtime_error(std::string(origin) + ":" + std::to_string(e.line) + ":" +
+                             std::to_string(e.column) + ": invalid JSON: " + e.message);
   }
+  return std::move(parsed.value);
 }
 
 json load_json_file(const std::string& file) {
@@ -107,8 +95,9 @@ const json* ObjectReader::member(std::string_view key, std::string_view expected
   else if (expected_type == "object") ok = v->is_object();
   else if (expected_type == "array") ok = v->is_array();
   if (!ok) {
-    error(key, "must be " + std::string(expected_type == "integer" ? "an integer" : "a " +
-                                        std::string(expected_type)) +
+    const bool vowel = expected_type == "integer" || expected_type == "object" ||
+                       expected_type == "array";
+    error(key, std::string("must be ") + (vowel ? "an " : "a ") + std::string(expected_type) +
                    ", not " + v->type_name());
     return nullptr;
   }
@@ -153,14 +142,30 @@ std::int64_t ObjectReader::integer(std::string_view key, std::int64_t fallback, 
                                    std::int64_t hi) {
   const json* v = member(key, "integer", false);
   if (v == nullptr) return fallback;
-  const auto d = v->is_number_integer() ? v->get<std::int64_t>()
-                                        : static_cast<std::int64_t>(v->get<double>());
-  if (d < lo || d > hi) {
+  // Range-check in the value's own representation before any conversion: an
+  // unsigned 2^64-1 or a float 1e308 must be reported as given, not as the
+  // int64 it wraps or saturates to.
+  const auto out_of_range = [&](const std::string& given) {
     error(key, "must be within [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-                   std::to_string(d));
+                   given);
     return fallback;
+  };
+  if (v->is_number_unsigned()) {
+    const auto u = v->get<std::uint64_t>();
+    if (hi < 0 || u > static_cast<std::uint64_t>(hi) || static_cast<std::int64_t>(u) < lo)
+      return out_of_range(std::to_string(u));
+    return static_cast<std::int64_t>(u);
   }
-  return d;
+  if (v->is_number_float()) {
+    const double d = v->get<double>();
+    // 0x1p63 guards the cast: (double)INT64_MAX rounds up to 2^63.
+    if (!(d >= static_cast<double>(lo) && d <= static_cast<double>(hi) && d < 0x1p63))
+      return out_of_range(fmt_num(d));
+    return static_cast<std::int64_t>(d);
+  }
+  const auto i = v->get<std::int64_t>();
+  if (i < lo || i > hi) return out_of_range(std::to_string(i));
+  return i;
 }
 
 bool ObjectReader::boolean(std::string_view key, bool fallback) {

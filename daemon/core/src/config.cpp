@@ -1,5 +1,7 @@
 #include "hydro/core/config.hpp"
 
+#include "hydro/common/limits.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -107,8 +109,8 @@ ControlConfig read_control(ObjectReader r) {
   ControlConfig c;
   c.band.ph_min = r.number("ph_min", c.band.ph_min, 0, 14);
   c.band.ph_max = r.number("ph_max", c.band.ph_max, 0, 14);
-  c.band.tds_min_ppm = r.number("tds_min_ppm", c.band.tds_min_ppm, 0, 5000);
-  c.band.tds_max_ppm = r.number("tds_max_ppm", c.band.tds_max_ppm, 0, 5000);
+  c.band.tds_min_ppm = r.number("tds_min_ppm", c.band.tds_min_ppm, 0, limits::kBandTdsMaxPpm);
+  c.band.tds_max_ppm = r.number("tds_max_ppm", c.band.tds_max_ppm, 0, limits::kBandTdsMaxPpm);
   if (auto err = validate_band(c.band)) r.error("ph_min", *err);
   c.mix_s = r.number("mix_s", c.mix_s, 1, 3600);
   c.recheck_s = r.number("recheck_s", c.recheck_s, 1, 86400);
@@ -217,6 +219,8 @@ LevelConfig read_level(ObjectReader r, Issues& issues) {
   if (!(l.high_l <= l.reservoir.capacity_l))
     r.error("high_l", "must not exceed reservoir.capacity_l (" + fmt(l.reservoir.capacity_l) + " L)");
   l.max_fill_s = r.number("max_fill_s", l.max_fill_s, 1, 86400);
+  l.max_drop_l_per_h = r.number("max_drop_l_per_h", l.max_drop_l_per_h, 0, 100000);
+  l.drop_tolerance_l = r.number("drop_tolerance_l", l.drop_tolerance_l, 0, 100000);
   l.max_fill_per_hour_s = r.number("max_fill_per_hour_s", l.max_fill_per_hour_s, 1, 3600);
   l.no_rise_s = r.number("no_rise_s", l.no_rise_s, 1, 86400);
   l.min_rise_l = r.number("min_rise_l", l.min_rise_l, 0, 100000);
@@ -233,8 +237,8 @@ std::optional<std::string> validate_band(const Band& b) {
   if (!(b.ph_min >= 0 && b.ph_max <= 14 && b.ph_max - b.ph_min >= 0.2))
     return "pH band must lie within 0..14 with ph_max at least 0.2 above ph_min, got " +
            fmt(b.ph_min) + ".." + fmt(b.ph_max);
-  if (!(b.tds_min_ppm >= 0 && b.tds_max_ppm <= 5000 && b.tds_max_ppm - b.tds_min_ppm >= 10))
-    return "TDS band must lie within 0..5000 ppm with tds_max_ppm at least 10 above tds_min_ppm, got " +
+  if (!(b.tds_min_ppm >= 0 && b.tds_max_ppm <= limits::kBandTdsMaxPpm && b.tds_max_ppm - b.tds_min_ppm >= 10))
+    return "TDS band must lie within 0.." + fmt(limits::kBandTdsMaxPpm) + " ppm with tds_max_ppm at least 10 above tds_min_ppm, got " +
            fmt(b.tds_min_ppm) + ".." + fmt(b.tds_max_ppm);
   return std::nullopt;
 }

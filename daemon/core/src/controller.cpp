@@ -187,20 +187,32 @@ Actions Controller::on_pulse_rejected(const Now& now, std::int64_t dose_id,
   return out;
 }
 
-Actions Controller::on_pulse_done(const Now& now, Pump pump, int pulse_ms) {
+Actions Controller::on_pulse_done(const Now& now, Pump pump, int pulse_ms, DoneEnd end) {
   Actions out;
-  if (inflight_ && inflight_->pump == pump) {
-    // A DONE of an earlier pulse of this pump, given up on after the grace
-    // period, may still arrive: only one after the OK and of the length asked
-    // for ends this pulse. A pulse cut short ends by the grace period instead.
-    if (inflight_->accepted_ms && std::abs(pulse_ms - inflight_->pulse_ms) <= kDoneToleranceMs) {
-      inflight_.reset();
-      if (fill_ && pump == Pump::water) fill_->measure_since = now.mono_ms;
-    } else {
-      out.push_back(CycleEvent{to_string(state_), to_string(state_),
-                               std::string("DONE ") + to_string(pump) + " " +
-                                   std::to_string(pulse_ms) + " ms ignored: not the " +
-                                   std::to_string(inflight_->pulse_ms) + " ms pulse in flight"});
+  const bool ours = inflight_ && inflight_->pump == pump && inflight_->accepted_ms;
+  // A DONE of an earlier pulse of this pump, given up on after the grace
+  // period, may still arrive: only one after the OK and of the length asked
+  // for ends this pulse. A pulse cut short by our STOP (pause) ends it too:
+  // the relay is off, and waiting for the grace period would refuse manual
+  // doses as busy for up to pulse + 3 s. Other short pulses end by the grace
+  // period.
+  if (ours && (end == DoneEnd::stop || std::abs(pulse_ms - inflight_->pulse_ms) <= kDoneToleranceMs)) {
+    inflight_.reset();
+    if (fill_ && pump == Pump::water) fill_->measure_since = now.mono_ms;
+  } else {
+    ++unmatched_done_;
+    constexpr MonoMs kReportEvery = 60'000;
+    if (!unmatched_done_reported_ms_ || now.mono_ms - *unmatched_done_reported_ms_ >= kReportEvery) {
+      const auto more = unmatched_done_ - unmatched_done_reported_ - 1;
+      std::string what = std::string("DONE ") + to_string(pump) + " " + std::to_string(pulse_ms) +
+                         " ms ignored: " +
+                         (inflight_ ? "not the " + std::to_string(inflight_->pulse_ms) + " ms " +
+                                          to_string(inflight_->pump) + " pulse in flight"
+                                    : std::string("no pulse in flight"));
+      if (more > 0) what += " (" + std::to_string(more) + " more ignored in the last minute)";
+      out.push_back(CycleEvent{to_string(state_), to_string(state_), std::move(what)});
+      unmatched_done_reported_ = unmatched_done_;
+      unmatched_done_reported_ms_ = now.mono_ms;
     }
   }
   advance(now, out);
@@ -419,8 +431,13 @@ bool Controller::step(const Now& now, Actions& out) {
 bool Controller::fill_needed() const {
   const auto v = vol_.value();
   const auto& water = cfg_.dosing.pumps[index(Pump::water)];
-  return cfg_.level.enabled && v && *v < cfg_.level.low_l && !locked(Pump::water) &&
-         day_remaining_ms(Pump::water) >= water.min_pulse_ms;
+  // An implausible drop waits for the sonar or the grower's acknowledgement,
+  // not for another measurement every few seconds.
+  const bool implausible = std::any_of(ps_.alarms.begin(), ps_.alarms.end(), [](const Alarm& a) {
+    return a.code == "level_implausible" && !a.acked;
+  });
+  return cfg_.level.enabled && v && *v < cfg_.level.low_l && !implausible &&
+         !locked(Pump::water) && day_remaining_ms(Pump::water) >= water.min_pulse_ms;
 }
 
 bool Controller::step_waiting(const Now& now, Actions& out) {
@@ -452,11 +469,15 @@ bool Controller::step_measuring(const Now& now, Actions& out) {
   clear(out, "readings_unsettled");
 
   evaluate_effect(now, out, ph, tds);
+  vol = plausible_volume(now, out, vol);
 
   std::vector<std::string> notes;
   if (vol && *vol < cfg_.level.low_l) {
     if (fill_needed()) {
-      fill_ = Fill{*vol, 0, now.mono_ms};
+      const auto& water = cfg_.dosing.pumps[index(Pump::water)];
+      const double room_l = std::max(0.0, cfg_.level.reservoir.capacity_l - *vol);
+      fill_ = Fill{*vol, 0, now.mono_ms,
+                   static_cast<std::int64_t>(room_l * 1000.0 / water.ml_per_s * 1000.0)};
       enter(now, out, CycleState::filling,
             "volume " + fixed(*vol, 1) + " L below the low mark " + num(cfg_.level.low_l) + " L");
       return true;
@@ -668,6 +689,12 @@ bool Controller::step_filling(const Now& now, Actions& out) {
   else if (hour_left < wp.min_pulse_ms)
     lockout = {"fill_hourly_limit", "water pump ran " + num(l.max_fill_per_hour_s) +
                                         " s within an hour; at " + at + ": leak?"};
+  else if (f.room_ms - f.pumped_ms < wp.min_pulse_ms)
+    lockout = {"fill_capacity",
+               "pumped what the " + num(l.reservoir.capacity_l) + " L bucket holds above the " +
+                   fixed(f.start_l, 1) + " L the fill started from, at water.ml_per_s, yet the "
+                   "level reads " + at + ": a slow supply (calibrate ml_per_s) or a sonar "
+                   "reading low; pumping on could overflow"};
   if (lockout) {
     raise(now, out, lockout->first, lockout->second + "; water pump locked out until acknowledged",
           true, Pump::water);
@@ -676,8 +703,9 @@ bool Controller::step_filling(const Now& now, Actions& out) {
   }
   const auto estimate = static_cast<std::int64_t>(
       std::ceil((l.target_l - *v) * 1000.0 / wp.ml_per_s * 1000.0));
-  const std::int64_t ms = std::min({estimate, static_cast<std::int64_t>(wp.max_dose_ms),
-                                    attempt_left, hour_left, day_remaining_ms(Pump::water)});
+  const std::int64_t ms =
+      std::min({estimate, static_cast<std::int64_t>(wp.max_dose_ms), attempt_left, hour_left,
+                day_remaining_ms(Pump::water), f.room_ms - f.pumped_ms});
   if (ms < wp.min_pulse_ms) {
     finish_fill(now, out,
                 estimate < wp.min_pulse_ms ? "fill finished at " + at + " (within one minimum pulse)"
@@ -688,6 +716,32 @@ bool Controller::step_filling(const Now& now, Actions& out) {
              "fill: " + fixed(*v, 1) + " L -> " + num(l.target_l) + " L", false);
   f.pumped_ms += ms;
   return false;
+}
+
+std::optional<double> Controller::plausible_volume(const Now& now, Actions& out,
+                                                   std::optional<double> vol) {
+  if (!vol) return vol;
+  const auto& l = cfg_.level;
+  const auto acked = std::find_if(ps_.alarms.begin(), ps_.alarms.end(), [](const Alarm& a) {
+    return a.code == "level_implausible" && a.acked;
+  });
+  // The grower acknowledged it: the low reading is real (a leak), trust it.
+  if (acked != ps_.alarms.end()) trusted_volume_.reset();
+  if (trusted_volume_) {
+    const double hours = static_cast<double>(now.mono_ms - trusted_volume_->at_ms) / 3'600'000.0;
+    const double allowed = l.drop_tolerance_l + l.max_drop_l_per_h * hours;
+    if (trusted_volume_->volume_l - *vol > allowed) {
+      raise(now, out, "level_implausible",
+            "volume fell from " + fixed(trusted_volume_->volume_l, 1) + " L to " + fixed(*vol, 1) +
+                " L in " + fixed(hours * 60.0, 1) + " min, more than " + fixed(allowed, 1) +
+                " L can drain: sonar fault (lost echo, obstruction)? No fill until it reads "
+                "plausibly again or this alarm is acknowledged (a real leak)");
+      return std::nullopt;
+    }
+  }
+  clear(out, "level_implausible");
+  trusted_volume_ = TrustedVolume{*vol, now.mono_ms};
+  return vol;
 }
 
 void Controller::finish_fill(const Now& now, Actions& out, std::string detail) {

@@ -120,13 +120,34 @@ class Parser {
     }
     return true;
   }
+  // The parser recurses once per '(' and NOT. A rule is at most a few dozen
+  // propositions, so anything deeper is a hostile or broken file and must be
+  // an error, not a stack overflow (a 100 KB rule of '(' crashed hydrod).
+  static constexpr int kMaxNesting = 32;
+  struct Nest {
+    int& depth;
+    explicit Nest(int& d) : depth(++d) {}
+    ~Nest() { --depth; }
+    Nest(const Nest&) = delete;
+    Nest& operator=(const Nest&) = delete;
+  };
+  bool too_deep() {
+    if (depth_ <= kMaxNesting) return false;
+    fail("nested deeper than " + std::to_string(kMaxNesting) + " levels of '(' and NOT");
+    return true;
+  }
   bool unary() {
-    if (keyword("NOT")) {
+    if (is_kw(peek(), "NOT")) {
+      const Nest nest(depth_);
+      if (too_deep()) return false;
+      ++pos_;
       if (!unary()) return false;
       emit(Rule::OpKind::op_not);
       return true;
     }
     if (peek().kind == Tok::lparen) {
+      const Nest nest(depth_);
+      if (too_deep()) return false;
       ++pos_;
       if (!expr()) return false;
       if (peek().kind != Tok::rparen) {
@@ -201,6 +222,7 @@ class Parser {
 
   std::vector<Token> toks_;
   std::size_t pos_ = 0;
+  int depth_ = 0;
   const std::vector<Variable>& inputs_;
   const std::vector<Variable>& outputs_;
   Rule rule_;

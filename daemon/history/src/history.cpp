@@ -1,5 +1,7 @@
 #include "hydro/history/history.hpp"
 
+#include "hydro/common/json_text.hpp"
+
 #include <algorithm>
 #include <utility>
 
@@ -406,18 +408,14 @@ std::optional<json> History::load_state(std::string_view key) {
   sql::Stmt q(impl_->db, "SELECT value FROM kv WHERE key=?");
   q.bind(1, key);
   if (!q.step()) return std::nullopt;
-  try {
-    return json::parse(q.text(0));
-  } catch (const json::parse_error& e) {
+  auto parsed = json_text::parse(q.text(0));
+  if (!parsed.ok())
     throw HistoryError("history database " + impl_->db.path() + ": state '" + std::string(key) +
-                       "' is not valid JSON: " + e.what());
-  }
+                       "' is not valid JSON: " + parsed.error->str());
+  return std::move(parsed.value);
 }
 
-json History::query(const HistoryQuery& q) {
-  impl_->flush();
-  return impl_->query(q);
-}
+json History::query(const HistoryQuery& q) { return impl_->query(q); }
 
 RetentionStats History::apply_retention(std::int64_t now_ms) {
   impl_->flush();

@@ -19,6 +19,8 @@ inline constexpr const char* kDoseSelect =
     "error FROM doses";
 DoseRecord read_dose(const sql::Stmt& q);  // a row of kDoseSelect
 nlohmann::json event_row(const sql::Stmt& q);  // columns seq, t_ms, body
+// The `history` request on any connection (the daemon's, or a reader's).
+nlohmann::json run_query(sql::Db& db, const HistoryQuery& q);
 
 struct Impl {
   Impl(HistoryConfig c, const std::string& state_dir);

@@ -1,5 +1,7 @@
 // The `history` request: argument parsing and the rows it returns
 // (docs/socket.md).
+#include "hydro/common/json_text.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <set>
@@ -45,17 +47,35 @@ json split_faults(const std::string& joined) {
   return json(names);
 }
 
-// The statement selects newest first with LIMIT limit + 1; returns the newest
-// `limit` rows oldest first and whether more existed.
-template <class Row>
-json newest_rows(sql::Stmt& q, std::size_t limit, Row&& row, bool& truncated) {
-  q.bind(3, static_cast<std::int64_t>(limit) + 1);
+// One kind's share of a page. `sql` selects newest first and ends in
+// "LIMIT ?3"; the selected set is its newest `limit` rows, returned oldest
+// first from `offset`, at most `budget` of them.
+struct Slice {
   json rows = json::array();
-  while (q.step()) rows.push_back(row(q));
-  truncated = rows.size() > limit;
-  if (truncated) rows.erase(rows.end() - 1);
-  std::reverse(rows.begin(), rows.end());
-  return rows;
+  bool truncated = false;   // more than `limit` rows lie in the range
+  std::size_t next = 0;     // offset of the next page, 0 when this kind is complete
+};
+
+template <class Row>
+Slice page_rows(sql::Db& db, const std::string& sql, std::int64_t since_ms, std::int64_t until_ms,
+                std::size_t limit, std::size_t offset, std::size_t budget, Row&& row) {
+  Slice out;
+  sql::Stmt count(db, "SELECT COUNT(*) FROM (" + sql + ")");
+  count.bind(1, since_ms).bind(2, until_ms).bind(3, static_cast<std::int64_t>(limit) + 1);
+  count.step();
+  const auto found = static_cast<std::size_t>(count.int64(0));
+  out.truncated = found > limit;
+  const std::size_t selected = std::min(found, limit);
+  if (offset >= selected) return out;
+  // Oldest-first [offset, offset + take) is newest-first [selected - offset - take, selected - offset).
+  const std::size_t take = std::min(budget, selected - offset);
+  sql::Stmt q(db, sql + " OFFSET ?4");
+  q.bind(1, since_ms).bind(2, until_ms).bind(3, static_cast<std::int64_t>(take));
+  q.bind(4, static_cast<std::int64_t>(selected - offset - take));
+  while (q.step()) out.rows.push_back(row(q));
+  std::reverse(out.rows.begin(), out.rows.end());
+  if (offset + take < selected) out.next = offset + take;
+  return out;
 }
 
 }  // namespace
@@ -65,7 +85,7 @@ HistoryQuery parse_history_query(const json& req, std::int64_t now_ms) {
   HistoryQuery q;
   for (const auto& [key, v] : req.items()) {
     if (key != "id" && key != "cmd" && key != "since_s" && key != "until_s" && key != "kinds" &&
-        key != "limit" && key != "bucket_s") {
+        key != "limit" && key != "bucket_s" && key != "offset") {
       bad("unknown argument '" + key + "'");
     }
   }
@@ -96,6 +116,14 @@ HistoryQuery parse_history_query(const json& req, std::int64_t now_ms) {
     }
     q.limit = l.get<std::size_t>();
   }
+  if (req.contains("offset")) {
+    const auto& o = req["offset"];
+    if (!o.is_number_integer() || o.get<std::int64_t>() < 0 ||
+        o.get<std::int64_t>() >= static_cast<std::int64_t>(q.limit)) {
+      bad("offset must be an integer in 0.." + std::to_string(q.limit - 1) + ", not " + o.dump());
+    }
+    q.offset = o.get<std::size_t>();
+  }
   if (req.contains("bucket_s")) {
     const auto& b = req["bucket_s"];
     if (!b.is_number() || !std::isfinite(b.get<double>()) || b.get<double>() < 0 ||
@@ -124,7 +152,7 @@ DoseRecord read_dose(const sql::Stmt& q) {
 }
 
 json event_row(const sql::Stmt& q) {
-  json e = json::parse(q.text(2), nullptr, /*allow_exceptions=*/false);
+  json e = json_text::parse(q.text(2)).value;
   if (!e.is_object()) e = json::object({{"type", "corrupt"}});
   e["seq"] = q.int64(0);
   e["time"] = iso8601_utc(q.int64(1));
@@ -132,19 +160,40 @@ json event_row(const sql::Stmt& q) {
 }
 
 json Impl::query(const HistoryQuery& hq) {
+  flush();
+  return run_query(db, hq);
+}
+
+json run_query(sql::Db& db, const HistoryQuery& hq) {
   json out = json::object();
   out["since"] = iso8601_utc(hq.since_ms);
   out["until"] = iso8601_utc(hq.until_ms);
   json truncated = json::array();
+  std::size_t budget = hq.page_rows;
+  bool first = true;
+  json next_kinds = json::array();
+  std::size_t next_offset = 0;
   const auto want = [&](const char* kind) { return hq.kinds.count(kind) != 0; };
-  // Binds since/until as ?1/?2 (limit is ?3), runs, stores rows under `kind`.
+  // Binds since/until as ?1/?2; stores this page's rows under `kind`. Kinds
+  // come in kKinds order; the offset belongs to the first one. Once the page
+  // is full, the rest go to the next page.
   const auto collect = [&](const char* kind, const std::string& sql_text, auto row) {
     if (!want(kind)) return;
-    sql::Stmt q(db, sql_text);
-    q.bind(1, hq.since_ms).bind(2, hq.until_ms);
-    bool more = false;
-    out[kind] = newest_rows(q, hq.limit, row, more);
-    if (more) truncated.push_back(kind);
+    const std::size_t offset = first ? hq.offset : 0;
+    first = false;
+    if (!next_kinds.empty() || budget == 0) {
+      if (next_kinds.empty()) next_offset = offset;
+      next_kinds.push_back(kind);
+      return;
+    }
+    Slice s = page_rows(db, sql_text, hq.since_ms, hq.until_ms, hq.limit, offset, budget, row);
+    budget -= s.rows.size();
+    out[kind] = std::move(s.rows);
+    if (s.truncated) truncated.push_back(kind);
+    if (s.next != 0) {
+      next_kinds.push_back(kind);
+      next_offset = s.next;
+    }
   };
 
   if (hq.bucket_ms == 0) {
@@ -241,6 +290,17 @@ json Impl::query(const HistoryQuery& hq) {
           "ORDER BY seq DESC LIMIT ?3",
           [](const sql::Stmt& q) { return event_row(q); });
   out["truncated"] = truncated;
+  out["next"] = nullptr;
+  if (!next_kinds.empty()) {
+    // The range is pinned, so rows added meanwhile cannot shift the pages.
+    out["next"] = {{"cmd", "history"},
+                   {"since_s", static_cast<double>(hq.since_ms) / 1000.0},
+                   {"until_s", static_cast<double>(hq.until_ms) / 1000.0},
+                   {"kinds", next_kinds},
+                   {"limit", hq.limit},
+                   {"bucket_s", static_cast<double>(hq.bucket_ms) / 1000.0},
+                   {"offset", next_offset}};
+  }
   return out;
 }
 

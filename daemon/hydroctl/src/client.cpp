@@ -1,5 +1,7 @@
 #include "hydro/cli/client.hpp"
 
+#include "hydro/common/json_text.hpp"
+
 #include <poll.h>
 #include <sys/socket.h>
 #include <sys/un.h>
@@ -55,11 +57,16 @@ nlohmann::json Client::request(nlohmann::json req) {
     if (e == EACCES) hint = " (is your user in hydrod's socket group?)";
     throw Unreachable("cannot connect to hydrod at " + path_ + ": " + std::strerror(e) + hint);
   }
+  // A server that refuses us (too many clients) writes its reason and
+  // closes, so the send may fail with EPIPE: read that reason before
+  // reporting the broken pipe.
+  std::string send_error;
   for (std::size_t sent = 0; sent < line.size();) {
     const ssize_t n = ::send(fd.get(), line.data() + sent, line.size() - sent, MSG_NOSIGNAL);
     if (n < 0) {
       if (errno == EINTR) continue;
-      throw ProtocolError("sending to hydrod at " + path_ + ": " + errno_text());
+      send_error = "sending to hydrod at " + path_ + ": " + errno_text();
+      break;
     }
     sent += static_cast<std::size_t>(n);
   }
@@ -82,16 +89,22 @@ nlohmann::json Client::request(nlohmann::json req) {
     if (pr == 0) continue;
     const ssize_t n = ::recv(fd.get(), chunk, sizeof chunk, 0);
     if (n < 0 && errno == EINTR) continue;
+    if (n <= 0 && !send_error.empty()) throw ProtocolError(send_error);
     if (n < 0) throw ProtocolError("reading from hydrod at " + path_ + ": " + errno_text());
     if (n == 0) throw ProtocolError("hydrod at " + path_ + " closed the connection without a reply");
     buf.append(chunk, static_cast<std::size_t>(n));
   }
-  nlohmann::json reply = nlohmann::json::parse(buf.substr(0, nl), nullptr, false);
+  nlohmann::json reply = json_text::parse(std::string_view(buf).substr(0, nl)).value;
   if (!reply.is_object() || !reply.contains("ok") || !reply["ok"].is_boolean()) {
     throw ProtocolError("hydrod sent a reply that is not in the socket schema: " +
                         buf.substr(0, std::min<std::size_t>(nl, 200)));
   }
-  if (reply.value("id", nlohmann::json()) != nlohmann::json(id)) {
+  // An error with id null answers no request in particular: the server
+  // refused the connection itself (too many clients, a line too long or too
+  // slow). Its reason is the answer.
+  const bool connection_refusal =
+      !reply["ok"].get<bool>() && reply.value("id", nlohmann::json()).is_null();
+  if (!connection_refusal && reply.value("id", nlohmann::json()) != nlohmann::json(id)) {
     throw ProtocolError("hydrod answered request " + reply.value("id", nlohmann::json()).dump() +
                         ", expected " + std::to_string(id));
   }

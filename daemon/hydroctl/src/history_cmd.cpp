@@ -299,6 +299,29 @@ std::vector<std::string> split_kinds(const std::string& text) {
   return out;
 }
 
+// hydrod answers a big range in pages (docs/socket.md, "next"); this
+// follows them and returns the rows of every page as one result.
+json fetch_history(Context& ctx, const json& request) {
+  json result = call(ctx, request);
+  json next = result.value("next", json());
+  while (next.is_object()) {
+    json page = call(ctx, next);
+    for (auto& [key, rows] : page.items()) {
+      if (key == "truncated" || !rows.is_array()) continue;
+      auto& into = result[key];
+      if (!into.is_array()) into = json::array();
+      for (auto& row : rows) into.push_back(std::move(row));
+    }
+    for (const auto& kind : page.value("truncated", json::array()))
+      if (std::find(result["truncated"].begin(), result["truncated"].end(), kind) ==
+          result["truncated"].end())
+        result["truncated"].push_back(kind);
+    next = page.value("next", json());
+  }
+  result.erase("next");
+  return result;
+}
+
 }  // namespace
 
 int cmd_history(ArgList& a, Context& ctx) {
@@ -354,7 +377,7 @@ int cmd_history(ArgList& a, Context& ctx) {
     if (b >= 1) req["bucket_s"] = b;
   }
 
-  const json r = call(ctx, req);
+  const json r = fetch_history(ctx, req);
   if (as_json) {
     ctx.out << r.dump(2) << '\n';
   } else if (csv) {

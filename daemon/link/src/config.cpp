@@ -1,5 +1,7 @@
 #include "hydro/link/config.hpp"
 
+#include "hydro/protocol/codec.h"
+
 #include <charconv>
 #include <cstdio>
 
@@ -69,6 +71,14 @@ LinkConfig parse_link_config(hydro::config::ObjectReader serial, hydro::config::
   s.reply_timeout = ms(serial, "reply_timeout_ms", s.reply_timeout, 20, 5000);
   s.retries = static_cast<int>(serial.integer("retries", s.retries, 0, 10));
   s.heartbeat = ms(serial, "heartbeat_ms", s.heartbeat, 100, 10'000);
+  // The session refuses the link at HELLO on the same rule (the firmware
+  // reports its timeout); checking it here too means `config check` fails
+  // instead of a daemon whose link never comes up.
+  if (2 * s.heartbeat.count() >= static_cast<long>(protocol::limits::host_timeout_ms)) {
+    serial.error("heartbeat_ms", "must be under half the firmware's host timeout of " +
+                                     std::to_string(protocol::limits::host_timeout_ms) +
+                                     " ms, got " + std::to_string(s.heartbeat.count()));
+  }
   s.open_timeout = ms(serial, "open_timeout_ms", s.open_timeout, 100, 60'000);
   s.backoff_min = ms(serial, "backoff_min_ms", s.backoff_min, 10, 60'000);
   s.backoff_max = ms(serial, "backoff_max_ms", s.backoff_max, 10, 600'000);

@@ -1,5 +1,8 @@
 #include "hydro/telemetry/command.hpp"
 
+#include "hydro/common/json_text.hpp"
+#include "hydro/common/limits.hpp"
+
 #include <array>
 #include <cstdint>
 #include <cmath>
@@ -49,10 +52,10 @@ std::vector<Spec> specs(const CommandLimits& l) {
       {"resume", {}},
       {"ack", {{"alarm_id", Type::integer, 1, 9.007199254740992e15}}},
       {"set_band",
-       {{"ph_min", Type::number, 0, 14},
-        {"ph_max", Type::number, 0, 14},
-        {"tds_min_ppm", Type::number, 0, 10000},
-        {"tds_max_ppm", Type::number, 0, 10000}}},
+       {{"ph_min", Type::number, limits::kBandPhMin, limits::kBandPhMax},
+        {"ph_max", Type::number, limits::kBandPhMin, limits::kBandPhMax},
+        {"tds_min_ppm", Type::number, 0, limits::kBandTdsMaxPpm},
+        {"tds_max_ppm", Type::number, 0, limits::kBandTdsMaxPpm}}},
   };
 }
 
@@ -87,14 +90,29 @@ json error_reply(const json& id, std::string_view code, std::string_view message
   return {{"id", id}, {"ok", false}, {"error", {{"code", code}, {"message", message}}}};
 }
 
+std::optional<std::string> command_staleness(bool retained, const std::optional<double>& sent_at_s,
+                                             double now_s, double max_age_s) {
+  if (retained)
+    return std::string(
+        "retained command not executed: a retained message on a command topic would run again "
+        "at every restart (publish commands with retain=false; clear it with an empty retained "
+        "message)");
+  if (sent_at_s && std::abs(now_s - *sent_at_s) > max_age_s)
+    return "command stamped ts=" + json(*sent_at_s).dump() + " is " + fmt(now_s - *sent_at_s) +
+           " s old; commands older than mqtt.max_command_age_s (" + fmt(max_age_s) +
+           " s) are not executed";
+  return std::nullopt;
+}
+
 CommandVerdict validate_command_text(std::string_view payload, const CommandLimits& limits) {
   if (payload.size() > kMaxCommandBytes)
     return reject({}, "bad_request",
                   "payload is " + std::to_string(payload.size()) + " bytes; the limit is " +
                       std::to_string(kMaxCommandBytes));
-  json parsed = json::parse(payload.begin(), payload.end(), nullptr, false);
-  if (parsed.is_discarded()) return reject({}, "bad_request", "payload is not valid JSON");
-  return validate_command(parsed, limits);
+  const auto parsed = json_text::parse(payload);
+  if (!parsed.ok())
+    return reject({}, "bad_request", "payload is not valid JSON: " + parsed.error->str());
+  return validate_command(parsed.value, limits);
 }
 
 CommandVerdict validate_command(const json& request, const CommandLimits& limits) {
@@ -107,6 +125,11 @@ CommandVerdict validate_command(const json& request, const CommandLimits& limits
                         it->is_number_integer();
     if (!usable) return reject(v, "bad_request", "id must be an integer or a string of at most 64 characters");
     v.id = *it;
+  }
+  if (auto it = request.find("ts"); it != request.end()) {
+    if (!it->is_number() || !std::isfinite(it->get<double>()))
+      return reject(v, "bad_request", "ts must be a number (Unix time in seconds)");
+    v.sent_at_s = it->get<double>();
   }
   auto cmd_it = request.find("cmd");
   if (cmd_it == request.end() || !cmd_it->is_string())
@@ -122,7 +145,7 @@ CommandVerdict validate_command(const json& request, const CommandLimits& limits
                       "\"; remote commands are dose, pause, resume, ack, set_band");
 
   for (const auto& [key, value] : request.items()) {
-    if (key == "id" || key == "cmd") continue;
+    if (key == "id" || key == "cmd" || key == "ts") continue;
     const Field* field = nullptr;
     for (const auto& f : spec->fields)
       if (f.name == key) field = &f;
@@ -138,7 +161,7 @@ CommandVerdict validate_command(const json& request, const CommandLimits& limits
   } else if (cmd == "ack") {
     if (!has("alarm_id")) return reject(v, "bad_request", "ack needs alarm_id");
   } else if (cmd == "set_band") {
-    if (request.size() - (has("id") ? 1 : 0) == 1)
+    if (request.size() - (has("id") ? 1 : 0) - (has("ts") ? 1 : 0) == 1)
       return reject(v, "bad_request", "set_band needs at least one of ph_min, ph_max, tds_min_ppm, tds_max_ppm");
     for (auto [lo, hi] : std::array<std::pair<const char*, const char*>, 2>{
              {{"ph_min", "ph_max"}, {"tds_min_ppm", "tds_max_ppm"}}}) {
@@ -147,6 +170,7 @@ CommandVerdict validate_command(const json& request, const CommandLimits& limits
     }
   }
   v.request = request;
+  v.request->erase("ts");  // the dispatcher's schema has no ts
   (*v.request)["id"] = v.id;
   // 500.0 is a valid ms; the dispatcher gets it as the integer it is.
   for (const auto& f : spec->fields)

@@ -1,5 +1,7 @@
 #include "hydro/telemetry/config.hpp"
 
+#include "hydro/common/limits.hpp"
+
 #include <sys/stat.h>
 
 #include <algorithm>
@@ -129,7 +131,9 @@ MqttConfig parse_mqtt(ObjectReader r) {
   m.max_buffered_events =
       static_cast<int>(r.integer("max_buffered_events", m.max_buffered_events, 10, 1000000));
   m.commands_enabled = r.boolean("commands_enabled", false);
-  m.max_dose_ms = static_cast<int>(r.integer("max_dose_ms", m.max_dose_ms, 1, 600000));
+  m.max_command_age_s = r.number("max_command_age_s", m.max_command_age_s, 1, 3600);
+  m.max_dose_ms =
+      static_cast<int>(r.integer("max_dose_ms", m.max_dose_ms, 1, limits::kMaxManualDoseMs));
   m.max_dose_ml = r.number("max_dose_ml", m.max_dose_ml, 0.01, 10000);
 
   ObjectReader ha = r.object("homeassistant");

@@ -41,8 +41,9 @@ class Link::Callback : public mqtt::callback, public mqtt::iaction_listener {
     post([cause](Link& l) { l.on_lost(cause); });
   }
   void message_arrived(mqtt::const_message_ptr msg) override {
-    post([topic = msg->get_topic(), payload = msg->to_string()](Link& l) {
-      if (l.handlers_.message) l.handlers_.message(topic, payload);
+    post([topic = msg->get_topic(), payload = msg->to_string(),
+          retained = msg->is_retained()](Link& l) {
+      if (l.handlers_.message) l.handlers_.message(topic, payload, retained);
     });
   }
   // paho calls it when a QoS>0 message is acknowledged or has failed; either

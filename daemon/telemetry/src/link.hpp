@@ -40,7 +40,10 @@ class Link : public std::enable_shared_from_this<Link> {
   };
   struct Handlers {
     std::function<void()> connected;
-    std::function<void(const std::string& topic, const std::string& payload)> message;
+    // retained: the broker replayed a stored message on subscribe (MQTT
+    // sets the flag only then), not something sent now.
+    std::function<void(const std::string& topic, const std::string& payload, bool retained)>
+        message;
   };
 
   static std::shared_ptr<Link> create(boost::asio::io_context& io, Options opts, Handlers h);

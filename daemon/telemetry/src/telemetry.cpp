@@ -58,7 +58,8 @@ class Telemetry::Impl : public std::enable_shared_from_this<Impl> {
   }
   // MQTT side
   void mqtt_connected();
-  void mqtt_message(const std::string& topic, const std::string& payload);
+  void mqtt_message(const std::string& topic, const std::string& payload, bool retained);
+  bool refuse_stale(const json& id, bool retained, const std::optional<double>& sent_at_s);
   void send_state();
   void arm_state_timer();
   void reply(const json& r);
@@ -112,9 +113,8 @@ void Telemetry::Impl::start() {
     o.will = mqtt::message(topics_.availability, "offline", 1, true);
     mqtt_ = Link::create(io_, std::move(o),
                          {guarded([](Impl& s) { s.mqtt_connected(); }),
-                          guarded([](Impl& s, const std::string& t, const std::string& p) {
-                            s.mqtt_message(t, p);
-                          })});
+                          guarded([](Impl& s, const std::string& t, const std::string& p,
+                                     bool retained) { s.mqtt_message(t, p, retained); })});
     mqtt_->start();
     arm_state_timer();
   }
@@ -124,9 +124,8 @@ void Telemetry::Impl::start() {
     o.conn = cfg_.blynk.connection;
     blynk_ = Link::create(io_, std::move(o),
                           {guarded([](Impl& s) { s.blynk_connected(); }),
-                           guarded([](Impl& s, const std::string& t, const std::string& p) {
-                             s.blynk_message(t, p);
-                           })});
+                           guarded([](Impl& s, const std::string& t, const std::string& p,
+                                      bool /*retained*/) { s.blynk_message(t, p); })});
     blynk_->start();
     arm_blynk_timer();
   }
@@ -145,8 +144,12 @@ void Telemetry::Impl::stop() {
 
 void Telemetry::Impl::mqtt_connected() {
   mqtt_->publish(topics_.availability, "online", 1, true);
-  mqtt_->subscribe(topics_.cmd, 1);
-  mqtt_->subscribe(topics_.ha_dose_prefix + "+", 1);
+  // Commands at QoS 0: the session is persistent (for the offline buffer),
+  // and a QoS 1 subscription would have the broker queue a dose sent during
+  // an outage and deliver it whenever hydrod comes back. A command is meant
+  // now or not at all; the sender sees no reply on cmd/result and can resend.
+  mqtt_->subscribe(topics_.cmd, 0);
+  mqtt_->subscribe(topics_.ha_dose_prefix + "+", 0);
   mqtt_->subscribe(topics_.ha_dose_amount_cmd, 1);
   if (cfg_.mqtt.homeassistant.enabled) {
     mqtt_->subscribe(topics_.ha_status, 1);
@@ -157,7 +160,23 @@ void Telemetry::Impl::mqtt_connected() {
   if (!latest_state_.is_null()) send_state();
 }
 
-void Telemetry::Impl::mqtt_message(const std::string& topic, const std::string& payload) {
+// A retained command would run again at every restart and resubscribe; one
+// stamped longer ago than max_command_age_s was meant for another moment.
+bool Telemetry::Impl::refuse_stale(const json& id, bool retained,
+                                   const std::optional<double>& sent_at_s) {
+  const double now_s =
+      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  const auto why = command_staleness(retained, sent_at_s, now_s, cfg_.mqtt.max_command_age_s);
+  if (!why) return false;
+  ++commands_rejected_;
+  last_command_error_ = *why;
+  spdlog::warn("mqtt: refused command: {}", *why);
+  reply(error_reply(id, "refused", *why));
+  return true;
+}
+
+void Telemetry::Impl::mqtt_message(const std::string& topic, const std::string& payload,
+                                   bool retained) {
   if (topic == topics_.ha_status) {
     if (payload == "online") {
       spdlog::info("mqtt: Home Assistant is online, re-sending discovery");
@@ -170,6 +189,7 @@ void Telemetry::Impl::mqtt_message(const std::string& topic, const std::string& 
   }
   if (topic == topics_.cmd) {
     const CommandVerdict v = validate_command_text(payload, limits_);
+    if (refuse_stale(v.id, retained, v.sent_at_s)) return;
     if (!cfg_.mqtt.commands_enabled) {
       ++commands_rejected_;
       last_command_error_ = "commands are disabled";
@@ -181,6 +201,9 @@ void Telemetry::Impl::mqtt_message(const std::string& topic, const std::string& 
     return;
   }
   if (topic.rfind(topics_.ha_dose_prefix, 0) == 0) {
+    if (refuse_stale("ha-dose-" + topic.substr(topics_.ha_dose_prefix.size(), 16), retained,
+                     std::nullopt))
+      return;
     ha_dose(topic.substr(topics_.ha_dose_prefix.size()));
     return;
   }

@@ -23,6 +23,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "hydro/common/json_text.hpp"
+
 #include "board.hpp"
 #include "options.hpp"
 #include "plant.hpp"
@@ -227,13 +229,12 @@ class Simulator {
   }
 
   void handle(Client& c, const std::string& line) {
-    json request;
-    try {
-      request = json::parse(line);
-    } catch (const json::parse_error& e) {
-      reply(c, {{"ok", false}, {"error", std::string("not JSON: ") + e.what()}});
+    auto parsed = hydro::json_text::parse(line);
+    if (!parsed.ok()) {
+      reply(c, {{"ok", false}, {"error", "not JSON: " + parsed.error->str()}});
       return;
     }
+    const json request = std::move(parsed.value);
     if (!request.is_object() || !request.contains("cmd") || !request["cmd"].is_string()) {
       reply(c, {{"ok", false}, {"error", "a request is a JSON object with a string \"cmd\""}}, request);
       return;

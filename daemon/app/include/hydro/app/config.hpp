@@ -26,6 +26,7 @@ struct SocketConfig {
   std::string group;             // empty: keep the daemon's group
   int max_clients = 16;
   int idle_timeout_s = 30;       // a client silent this long is disconnected
+  int line_timeout_s = 5;        // a request line must end this long after its first byte
   std::size_t max_queued_bytes = 4u << 20;  // replies waiting for a slow reader
 };
 

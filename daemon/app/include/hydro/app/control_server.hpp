@@ -21,7 +21,11 @@ namespace hydro::app {
 
 class ControlServer {
  public:
-  using Handler = std::function<nlohmann::json(const nlohmann::json& request)>;
+  // Answers a request by calling `reply` once, at once or later on the same
+  // io_context (a history query replies when its worker is done). The
+  // connection reads no further request until then.
+  using Reply = std::function<void(nlohmann::json reply)>;
+  using Handler = std::function<void(const nlohmann::json& request, Reply reply)>;
   static constexpr std::size_t kMaxLineBytes = 4096;
 
   ControlServer(boost::asio::io_context& io, SocketConfig config, Handler handler);

@@ -24,6 +24,7 @@
 #include "hydro/app/requests.hpp"
 #include "hydro/core/controller.hpp"
 #include "hydro/history/history.hpp"
+#include "hydro/history/query_worker.hpp"
 #include "hydro/link/link.hpp"
 #include "hydro/telemetry/telemetry.hpp"
 
@@ -55,6 +56,9 @@ class Daemon {
   void shutdown(std::function<void()> done);
   // The dispatcher shared by the control socket and telemetry.
   nlohmann::json handle(const nlohmann::json& request);
+  // The control socket's: the same, but `history` runs on the query worker
+  // and replies later, so it never holds up the loop.
+  void handle_async(const nlohmann::json& request, ControlServer::Reply reply);
   // SIGHUP and the `reload` command: every error, empty when applied.
   std::vector<std::string> reload();
 
@@ -91,6 +95,7 @@ class Daemon {
   template <class F>
   bool record(const char* what, F&& write);
 
+  nlohmann::json dispatch(const ParsedRequest& parsed);
   nlohmann::json execute(const nlohmann::json& id, const Command& command);
   nlohmann::json command_result(const nlohmann::json& id, core::Controller::CommandResult r,
                                 nlohmann::json result);
@@ -111,6 +116,10 @@ class Daemon {
   std::unique_ptr<link::Link> link_;
   std::unique_ptr<ControlServer> server_;
   std::unique_ptr<telemetry::Telemetry> telemetry_;
+  std::unique_ptr<history::QueryWorker> queries_;
+  // Results the worker posts to the loop check this first: the Daemon may
+  // be gone by the time they run.
+  std::shared_ptr<bool> alive_ = std::make_shared<bool>(true);
 
   boost::asio::steady_timer sample_timer_, tick_timer_, flush_timer_, retention_timer_,
       stop_timer_;

@@ -51,8 +51,6 @@ struct ParsedRequest {
   std::string error_message;
 };
 
-inline constexpr int kMaxManualDoseMs = 600000;
-
 // now_ms: the wall clock, for history's default range.
 ParsedRequest parse_request(const nlohmann::json& request, std::int64_t now_ms);
 

@@ -83,6 +83,12 @@ struct LevelConfig {
   double no_rise_s = 60;             // after this much pumping the volume must have...
   double min_rise_l = 0.3;           // ...risen by at least this
   double mix_after_fill_s = 60;
+  // Nothing drains the reservoir but plants, evaporation and the NFT
+  // channels filling: a settled volume further below the last trusted one
+  // than drop_tolerance_l + max_drop_l_per_h x the hours between them is a
+  // sonar fault (lost echo, obstruction), not water to replace.
+  double max_drop_l_per_h = 5;
+  double drop_tolerance_l = 1.5;
 };
 
 struct ControllerConfig {

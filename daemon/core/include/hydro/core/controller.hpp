@@ -164,7 +164,13 @@ class Controller {
   // Only for a definitive refusal (ERR/NAK reply: nothing ran); the dose is
   // refunded. A timeout is not a rejection: report the link instead.
   Actions on_pulse_rejected(const Now&, std::int64_t dose_id, const std::string& reason);
-  Actions on_pulse_done(const Now&, Pump, int pulse_ms);
+  // How the firmware says a relay went off (DONE end=...).
+  enum class DoneEnd : std::uint8_t { timer, stop, failsafe };
+  // A DONE that matches no pulse in flight is counted and reported at most
+  // once a minute: a flood of spoofed DONEs must not write a history row and
+  // a log line each.
+  Actions on_pulse_done(const Now&, Pump, int pulse_ms, DoneEnd end = DoneEnd::timer);
+  [[nodiscard]] std::uint64_t unmatched_done_count() const { return unmatched_done_; }
   Actions on_tick(const Now&);  // app calls this at least every 100 ms
 
   // Operator commands (socket, MQTT, Blynk all go through these). They
@@ -202,7 +208,18 @@ class Controller {
     double volume_ml;
   };
   struct Effect { double ph_before = 0, tds_before = 0; std::array<bool, kPumpCount> dosed{}; };
-  struct Fill { double start_l = 0; std::int64_t pumped_ms = 0; MonoMs measure_since = 0; };
+  // room_ms: pumping that the bucket can take above the trusted start volume
+  // (capacity_l - start_l at the water pump's rate), whatever the sonar says.
+  struct Fill {
+    double start_l = 0;
+    std::int64_t pumped_ms = 0;
+    MonoMs measure_since = 0;
+    std::int64_t room_ms = 0;
+  };
+  struct TrustedVolume { double volume_l; MonoMs at_ms; };
+  // nullopt (and alarm level_implausible) when `vol` fell faster than
+  // physics allows since the last trusted volume.
+  std::optional<double> plausible_volume(const Now&, Actions&, std::optional<double> vol);
 
   void advance(const Now&, Actions&);
   bool step(const Now&, Actions&);
@@ -252,8 +269,12 @@ class Controller {
   std::optional<MonoMs> deadline_;
   std::vector<Planned> queue_;
   std::optional<Inflight> inflight_;
+  std::uint64_t unmatched_done_ = 0;
+  std::uint64_t unmatched_done_reported_ = 0;
+  std::optional<MonoMs> unmatched_done_reported_ms_;
   std::optional<Effect> effect_;
   std::optional<Fill> fill_;
+  std::optional<TrustedVolume> trusted_volume_;
 };
 
 }  // namespace hydro::core

@@ -54,11 +54,20 @@ struct HistoryQuery {
   static constexpr std::int64_t kDefaultSpanMs = 86'400'000;
   static constexpr std::size_t kDefaultLimit = 10'000;
   static constexpr std::size_t kMaxLimit = 100'000;
+  // Rows of all kinds in one reply. A week of readings at the documented
+  // limit is ~30 MB of JSON: far past the socket's 4 MiB output cap, so big
+  // results come in pages of at most this many rows (~1.5 MB), each reply
+  // carrying the request for the next ("next"), which hydroctl follows.
+  static constexpr std::size_t kPageRows = 5'000;
   std::int64_t since_ms = 0;
   std::int64_t until_ms = 0;
   std::set<std::string> kinds;  // subset of kKinds; never empty after parsing
   std::size_t limit = kDefaultLimit;
   std::int64_t bucket_ms = 0;   // 0 = raw readings
+  // Paging: rows to skip, oldest first, in the first requested kind (in
+  // kKinds order) of the selected newest `limit`.
+  std::size_t offset = 0;
+  std::size_t page_rows = kPageRows;
 };
 inline constexpr const char* kKinds[] = {"readings", "doses", "cycles",
                                          "alarms",   "fills", "events"};

@@ -50,6 +50,7 @@ struct MqttConfig {
   bool commands_enabled = false;
   int max_dose_ms = 60000;             // remote commands beyond these are rejected before
   double max_dose_ml = 100;            // the daemon's own caps even see them
+  double max_command_age_s = 10;       // a command stamped longer ago ("ts") is refused
   HomeAssistantConfig homeassistant;
 
   [[nodiscard]] std::string base_topic() const { return topic_prefix + "/" + device_id; }

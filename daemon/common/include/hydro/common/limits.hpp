@@ -1,0 +1,17 @@
+#pragma once
+// Limits that more than one entry point enforces (config file, control socket,
+// MQTT/Blynk), defined once so the copies cannot disagree again (the TDS band
+// maximum was 5000 ppm in the daemon and 10000 in the MQTT validator).
+namespace hydro::limits {
+
+// A band is what the grower targets; the SEN0244 reads 0..2000 ppm, so 5000
+// leaves room for other probes without admitting typos like 12000.
+inline constexpr double kBandPhMin = 0;
+inline constexpr double kBandPhMax = 14;
+inline constexpr double kBandTdsMaxPpm = 5000;
+
+// The longest manual pulse any request may ask for (10 min of water); the
+// per-pump caps then apply.
+inline constexpr int kMaxManualDoseMs = 600000;
+
+}  // namespace hydro::limits

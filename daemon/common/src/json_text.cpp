@@ -1,0 +1,138 @@
+#include "hydro/common/json_text.hpp"
+
+#include <iterator>
+#include <utility>
+
+namespace hydro::json_text {
+
+using nlohmann::json;
+
+namespace {
+
+// An input iterator that remembers how far the lexer has read, so an error
+// raised from a SAX callback (which nlohmann gives no position) still gets one.
+class Tracked {
+ public:
+  using iterator_category = std::input_iterator_tag;
+  using value_type = char;
+  using difference_type = std::ptrdiff_t;
+  using pointer = const char*;
+  using reference = const char&;
+
+  Tracked(const char* p, const char** furthest) : p_(p), furthest_(furthest) {}
+  reference operator*() const { return *p_; }
+  Tracked& operator++() {
+    ++p_;
+    if (p_ > *furthest_) *furthest_ = p_;
+    return *this;
+  }
+  Tracked operator++(int) {
+    Tracked old = *this;
+    ++*this;
+    return old;
+  }
+  bool operator==(const Tracked& o) const { return p_ == o.p_; }
+
+ private:
+  const char* p_;
+  const char** furthest_;
+};
+
+// nlohmann's DOM builder with a depth limit and errors captured instead of thrown.
+class Builder : public nlohmann::detail::json_sax_dom_parser<json> {
+  using Base = nlohmann::detail::json_sax_dom_parser<json>;
+
+ public:
+  Builder(json& result, std::size_t max_depth) : Base(result, false), max_depth_(max_depth) {}
+
+  bool start_object(std::size_t len) { return enter() && Base::start_object(len); }
+  bool start_array(std::size_t len) { return enter() && Base::start_array(len); }
+  bool end_object() {
+    --depth_;
+    return Base::end_object();
+  }
+  bool end_array() {
+    --depth_;
+    return Base::end_array();
+  }
+
+  template <class Exception>
+  bool parse_error(std::size_t byte, const std::string& /*token*/, const Exception& ex) {
+    byte_ = byte;
+    message_ = strip_prefix(ex.what());
+    return false;
+  }
+
+  [[nodiscard]] bool too_deep() const { return too_deep_; }
+  [[nodiscard]] std::optional<std::size_t> byte() const { return byte_; }
+  [[nodiscard]] const std::string& message() const { return message_; }
+
+ private:
+  bool enter() {
+    if (++depth_ <= max_depth_) return true;
+    too_deep_ = true;
+    message_ = "nested deeper than " + std::to_string(max_depth_) + " levels";
+    return false;
+  }
+
+  // "[json.exception.parse_error.101] parse error at line 1, column 2: syntax
+  // error ..." -> "syntax error ..."; "[json.exception.out_of_range.406] number
+  // overflow parsing '1e999'" -> "number overflow parsing '1e999'". We add our
+  // own line and column (nlohmann's count only for parse_error).
+  static std::string strip_prefix(std::string what) {
+    if (what.starts_with("[json.exception.")) {
+      if (auto close = what.find("] "); close != std::string::npos) what.erase(0, close + 2);
+    }
+    if (what.starts_with("parse error")) {
+      if (auto colon = what.find(": "); colon != std::string::npos) what.erase(0, colon + 2);
+    }
+    return what;
+  }
+
+  std::size_t max_depth_;
+  std::size_t depth_ = 0;
+  bool too_deep_ = false;
+  std::optional<std::size_t> byte_;
+  std::string message_;
+};
+
+Error located(std::string_view text, std::size_t end, std::string message) {
+  Error e;
+  e.message = std::move(message);
+  end = std::min(end, text.size());
+  for (std::size_t i = 0; i < end; ++i) {
+    if (text[i] == '\n') {
+      ++e.line;
+      e.column = 1;
+    } else {
+      ++e.column;
+    }
+  }
+  return e;
+}
+
+}  // namespace
+
+std::string Error::str() const {
+  return "line " + std::to_string(line) + ", column " + std::to_string(column) + ": " + message;
+}
+
+Parsed parse(std::string_view text, const Options& options) {
+  Parsed out;
+  Builder builder(out.value, options.max_depth);
+  const char* furthest = text.data();
+  const bool ok = json::sax_parse(Tracked(text.data(), &furthest),
+                                  Tracked(text.data() + text.size(), &furthest), &builder,
+                                  json::input_format_t::json, /*strict=*/true, options.comments);
+  if (ok) return out;
+  // nlohmann's byte is one past the offending character; the tracked position
+  // is where the lexer stood when a callback refused (just after the bracket).
+  const std::size_t after =
+      builder.byte() ? *builder.byte() : static_cast<std::size_t>(furthest - text.data());
+  out.error = located(text, after == 0 ? 0 : after - 1,
+                      builder.message().empty() ? "invalid JSON" : builder.message());
+  out.value = nullptr;
+  return out;
+}
+
+}  // namespace hydro::json_text
