@@ -1,3 +1,4 @@
+find_package(SQLite3 REQUIRED)
 find_package(PahoMqttCpp REQUIRED)
 add_library(telemetry_test_support STATIC support.cpp)
 target_link_libraries(telemetry_test_support PUBLIC hydro::telemetry PahoMqttCpp::paho-mqttpp3)
@@ -33,4 +34,14 @@ if(TARGET hydro::simtest AND TARGET hydrod)
   add_dependencies(test_telemetry_daemon_outage hydrod)
   hydro_warnings(test_telemetry_daemon_outage)
   gtest_discover_tests(test_telemetry_daemon_outage PROPERTIES LABELS "integration" TIMEOUT 300)
+
+  # Random kills, resets, pulled links and broker restarts (scripts/chaos.sh runs it longer).
+  add_executable(test_telemetry_chaos chaos_test.cpp)
+  target_link_libraries(test_telemetry_chaos PRIVATE telemetry_test_support hydro::simtest
+                                                     SQLite::SQLite3 GTest::gtest_main)
+  target_include_directories(test_telemetry_chaos PRIVATE ${PROJECT_SOURCE_DIR}/tests/app)
+  target_compile_definitions(test_telemetry_chaos PRIVATE HYDRO_HYDROD="$<TARGET_FILE:hydrod>")
+  add_dependencies(test_telemetry_chaos hydrod)
+  hydro_warnings(test_telemetry_chaos)
+  gtest_discover_tests(test_telemetry_chaos PROPERTIES LABELS "integration" TIMEOUT 600)
 endif()

@@ -26,6 +26,8 @@ namespace {
 
 constexpr const char* kCoreStateKey = "core";
 constexpr const char* kCalibrationKey = "calibration";
+// The last event seq handed to MQTT (sent or in paho's on-disk buffer).
+constexpr const char* kMqttHandedKey = "mqtt_event_seq";
 constexpr milliseconds kTickInterval{100};
 constexpr milliseconds kShutdownLinkTimeout{3000};
 constexpr std::chrono::hours kRetentionInterval{24};
@@ -169,6 +171,13 @@ void Daemon::start() {
                                d.ph_up_fired, d.ph_down_fired, d.ab_mix_fired};
       },
       std::move(state));
+  // Read before on_start emits its first event. Absent (a new database, or
+  // one from before this was kept): what is there now counts as handed.
+  std::int64_t handed = 0;
+  if (auto saved = history_->load_state(kMqttHandedKey); saved && saved->is_number_integer())
+    handed = saved->get<std::int64_t>();
+  else
+    handed = history_->max_event_seq();
   apply(controller_->on_start(n, pending));
 
   link_ = std::make_unique<link::Link>(
@@ -191,6 +200,7 @@ void Daemon::start() {
     telemetry_ = std::make_unique<telemetry::Telemetry>(
         io_, config_.telemetry, dir, [this](const json& r) { return handle(r); });
     telemetry_->start();
+    publish_unhanded_events(handed);
   }
 
   link_->start();
@@ -469,7 +479,30 @@ void Daemon::emit(json event) {
   json stored;
   if (!record("event", [&] { stored = history_->append_event(now().wall_ms, std::move(event)); }))
     return;
-  if (telemetry_) telemetry_->publish_event(stored);
+  if (telemetry_ && mqtt_handed_seq_ && telemetry_->publish_event(stored)) mark_handed(stored);
+}
+
+void Daemon::mark_handed(const json& event) {
+  mqtt_handed_seq_ = event["seq"].get<std::int64_t>();
+  record("mqtt event seq", [&] { history_->save_state(kMqttHandedKey, *mqtt_handed_seq_); });
+}
+
+// Events in the history that MQTT never took: those emitted before
+// telemetry existed (the first cycle event at start) and any a kill -9 cut
+// between the history write and the hand-over to paho's on-disk buffer.
+// One handed over and then killed before its mark is sent twice; QoS 1 is
+// at-least-once anyway and consumers dedupe on seq (docs/mqtt.md).
+void Daemon::publish_unhanded_events(std::int64_t handed_before_start) {
+  if (!telemetry_ || !config_.telemetry.mqtt.enabled) return;
+  mqtt_handed_seq_ = handed_before_start;
+  for (;;) {
+    const auto batch = history_->events_after(*mqtt_handed_seq_, 500);
+    if (batch.empty()) return;
+    for (const auto& e : batch) {
+      if (!telemetry_->publish_event(e)) return;  // buffer full: counted as dropped
+      mark_handed(e);
+    }
+  }
 }
 
 void Daemon::save_state_if_changed() {

@@ -276,6 +276,11 @@ std::optional<DoseRecord> History::dose(std::int64_t dose_id) {
   return read_dose(q);
 }
 
+std::int64_t History::max_event_seq() {
+  sql::Stmt q(impl_->db, "SELECT COALESCE(MAX(seq), 0) FROM events");
+  return q.step() ? q.int64(0) : 0;
+}
+
 std::int64_t History::max_dose_id() {
   sql::Stmt q(impl_->db, "SELECT COALESCE(MAX(id), 0) FROM doses");
   return q.step() ? q.int64(0) : 0;

@@ -46,7 +46,7 @@ class Telemetry::Impl : public std::enable_shared_from_this<Impl> {
   void start();
   void stop();
   void publish_state(const json& state);
-  void publish_event(const json& event);
+  bool publish_event(const json& event);
   json health() const;
 
  private:
@@ -305,8 +305,8 @@ void Telemetry::Impl::arm_state_timer() {
   }));
 }
 
-void Telemetry::Impl::publish_event(const json& event) {
-  if (mqtt_) mqtt_->publish_bounded(topics_.event, event.dump());
+bool Telemetry::Impl::publish_event(const json& event) {
+  return mqtt_ && mqtt_->publish_bounded(topics_.event, event.dump());
 }
 
 // ---- Blynk ----
@@ -418,7 +418,7 @@ Telemetry::~Telemetry() { impl_->stop(); }
 void Telemetry::start() { impl_->start(); }
 void Telemetry::stop() { impl_->stop(); }
 void Telemetry::publish_state(const json& state) { impl_->publish_state(state); }
-void Telemetry::publish_event(const json& event) { impl_->publish_event(event); }
+bool Telemetry::publish_event(const json& event) { return impl_->publish_event(event); }
 json Telemetry::health() const { return impl_->health(); }
 
 }  // namespace hydro::telemetry

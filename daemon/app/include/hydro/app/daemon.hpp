@@ -79,6 +79,8 @@ class Daemon {
                      const std::string& outcome, const std::string& error);
   void interrupt_running_doses(const std::string& why);
   void emit(nlohmann::json event);
+  void mark_handed(const nlohmann::json& event);
+  void publish_unhanded_events(std::int64_t handed_before_start);
   void save_state_if_changed();
   void notify_status();
   void sample();
@@ -117,6 +119,7 @@ class Daemon {
   std::unique_ptr<ControlServer> server_;
   std::unique_ptr<telemetry::Telemetry> telemetry_;
   std::unique_ptr<history::QueryWorker> queries_;
+  std::optional<std::int64_t> mqtt_handed_seq_;  // set once MQTT telemetry runs
   // Results the worker posts to the loop check this first: the Daemon may
   // be gone by the time they run.
   std::shared_ptr<bool> alive_ = std::make_shared<bool>(true);

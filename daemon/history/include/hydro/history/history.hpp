@@ -140,6 +140,7 @@ class History {
   nlohmann::json append_event(std::int64_t wall_ms, nlohmann::json event);
   // Events with seq > after_seq, oldest first (telemetry replay after an outage).
   std::vector<nlohmann::json> events_after(std::int64_t after_seq, std::size_t limit);
+  std::int64_t max_event_seq();  // 0 if none
 
   // ---- the core's PersistentState (and any other small JSON blob) ----
   void save_state(std::string_view key, const nlohmann::json& value);

@@ -38,8 +38,9 @@ class Telemetry {
   // An Events JSON object (with its seq): published at once with QoS 1, or
   // buffered on disk while the broker is unreachable. With
   // mqtt.max_buffered_events unacknowledged it is not buffered but counted in
-  // health().mqtt.dropped (drop-newest, docs/mqtt.md).
-  void publish_event(const nlohmann::json& event);
+  // health().mqtt.dropped (drop-newest, docs/mqtt.md). True when MQTT took
+  // it (sent, or in the on-disk buffer, which survives a kill).
+  bool publish_event(const nlohmann::json& event);
   // Publishes availability "offline" and disconnects (bounded, about 1 s).
   void stop();
   // {"mqtt":{enabled,connected,server,last_error,buffered,dropped,connects,commands_enabled},
