@@ -63,7 +63,7 @@ class ControlServerTest : public ::testing::Test {
           if (r.is_object() && r.value("cmd", "") == "slow") {
             auto timer = std::make_shared<boost::asio::steady_timer>(io_, std::chrono::milliseconds(300));
             timer->async_wait([timer, r, reply](const boost::system::error_code&) {
-              reply({{"id", r["id"]}, {"ok", true}, {"result", "slow"}});
+              reply(json{{"id", r["id"]}, {"ok", true}, {"result", "slow"}});
             });
             return;
           }

@@ -185,14 +185,15 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
     awaiting_ = true;
     idle_.cancel();  // a slow query is not an idle client
     auto answered = std::make_shared<bool>(false);
-    auto reply = [weak = weak_from_this(), answered](json r) {
+    auto reply = [weak = weak_from_this(), answered](ControlServer::Answer r) {
       auto self = weak.lock();
       if (*answered || !self) return;
       *answered = true;
       self->awaiting_ = false;
       if (self->closed_) return;
       self->arm_idle_timer();
-      self->send(r);
+      if (r.dumped.empty()) self->send(r.message);
+      else self->send_line(std::move(r.dumped));
       // Called from inside handler_ for a synchronous reply: handle_line's
       // caller (process) goes on by itself.
       if (!self->in_handler_) self->process();
@@ -209,7 +210,10 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
   }
 
   void send(const json& message) {
-    std::string line = message.dump(-1, ' ', false, json::error_handler_t::replace);
+    send_line(message.dump(-1, ' ', false, json::error_handler_t::replace));
+  }
+
+  void send_line(std::string line) {
     line.push_back('\n');
     queued_bytes_ += line.size();
     if (queued_bytes_ > server_.config_.max_queued_bytes) {

@@ -635,11 +635,13 @@ void Daemon::handle_async(const json& request, ControlServer::Reply reply) {
   const bool queued = queries_->submit(
       history->query, [&io, alive = std::weak_ptr<bool>(alive_), id = parsed.id,
                        reply](json result, std::string error) mutable {
-        asio::post(io, [alive, id = std::move(id), reply = std::move(reply),
-                        result = std::move(result), error = std::move(error)]() mutable {
+        // Serialised here, on the worker: a 5000-row page is ~1.5 MB of JSON.
+        std::string line =
+            (error.empty() ? ok_reply(id, std::move(result)) : error_reply(id, "internal", error))
+                .dump(-1, ' ', false, json::error_handler_t::replace);
+        asio::post(io, [alive, reply = std::move(reply), line = std::move(line)]() mutable {
           if (alive.expired()) return;
-          reply(error.empty() ? ok_reply(id, std::move(result))
-                              : error_reply(id, "internal", error));
+          reply(ControlServer::Answer::line(std::move(line)));
         });
       });
   if (!queued)

@@ -24,7 +24,19 @@ class ControlServer {
   // Answers a request by calling `reply` once, at once or later on the same
   // io_context (a history query replies when its worker is done). The
   // connection reads no further request until then.
-  using Reply = std::function<void(nlohmann::json reply)>;
+  // A reply, or the line it dumps to: a worker thread that serialises a
+  // big history page itself keeps even that off the loop.
+  struct Answer {
+    Answer(nlohmann::json m) : message(std::move(m)) {}  // NOLINT: implicit by design
+    static Answer line(std::string dumped) {
+      Answer a(nullptr);
+      a.dumped = std::move(dumped);
+      return a;
+    }
+    nlohmann::json message;
+    std::string dumped;  // without the '\n'; used when not empty
+  };
+  using Reply = std::function<void(Answer reply)>;
   using Handler = std::function<void(const nlohmann::json& request, Reply reply)>;
   static constexpr std::size_t kMaxLineBytes = 4096;
 
