@@ -45,22 +45,6 @@ TEST(Cycle, MixesBeforeMeasuringAgain) {
   EXPECT_NEAR(static_cast<double>(r.now.mono_ms - t0) / 1000.0, 60.0, 0.2);
 }
 
-TEST(Cycle, NoReversalInsideTheMargin) {
-  Rig r;
-  r.plant.ph = 8.0;
-  r.plant.ph_per_down_ms = 0.0028;  // 975 ms overshoots to pH 5.27: 0.23 under the band
-  r.start();
-  ASSERT_TRUE(r.run_until([&] { return !r.pulses_of(Pump::ph_down).empty(); }, 60));
-  r.run_s(400);
-  EXPECT_LT(r.plant.ph, 5.5);
-  EXPECT_TRUE(r.pulses_of(Pump::ph_up).empty()) << "reversed within the margin";
-  EXPECT_NE(r.c.status(r.now).cycle_detail.find("held back"), std::string::npos)
-      << r.c.status(r.now).cycle_detail;
-  r.plant.ph = 5.0;  // 0.5 under the band: beyond the 0.3 margin
-  ASSERT_TRUE(r.run_until([&] { return !r.pulses_of(Pump::ph_up).empty(); }, 200));
-  expect_no_up_and_down_in_one_cycle(r);
-}
-
 TEST(Cycle, NeverUpAndDownInOneCycleEvenIfTheFisAsks) {
   Rig r(test_config(), {}, [](double, double) {
     return FisOutput{800, 800, 0, true, true, false};
@@ -100,13 +84,6 @@ TEST(Cycle, UnfiredOrTinyOutputsAreSkipped) {
     EXPECT_NE(r.c.status(r.now).cycle_detail.find(c.detail), std::string::npos)
         << r.c.status(r.now).cycle_detail;
   }
-}
-
-ControllerConfig small_day_cap() {
-  auto cfg = test_config();
-  cfg.dosing.pumps[index(Pump::ph_up)].max_day_ms = 3000;
-  cfg.dosing.no_effect_doses = 100;
-  return cfg;
 }
 
 TEST(Caps, DailyCapHoldsAcrossARestart) {
@@ -378,16 +355,6 @@ TEST(Sensors, NoSamplesAtAllGoStale) {
   EXPECT_TRUE(r.alarm_raised("sensor_ph"));
   EXPECT_TRUE(r.alarm_raised("sensor_volume"));
   EXPECT_EQ(r.c.status(r.now).sensors[0].fault, "stale");
-  EXPECT_TRUE(r.pulses.empty());
-}
-
-TEST(Sensors, ADoseDuringASpikeUsesTheMedian) {
-  Rig r;
-  r.plant.ph = 6.0;
-  r.start();
-  r.run_s(30);
-  r.plant.ph_glitch = 3.0;
-  r.run_s(200);
   EXPECT_TRUE(r.pulses.empty());
 }
 

@@ -38,6 +38,7 @@ struct Plant {
   double mix_tau_s = 10;
   std::optional<double> probe_ph, probe_tds;  // what the probes see
   std::optional<double> ph_glitch;            // one wild reading
+  std::optional<double> ph_spikes;            // every third reading from the 4th on
   double ph_per_up_ms = 0.0015, ph_per_down_ms = 0.0015;
   double ppm_per_ab_ms = 0.22, ph_per_ab_ms = 0.00004;
   double water_l_per_ms = 0.0001;  // 100 mL/s
@@ -73,7 +74,8 @@ struct Plant {
   RawSample sample() {
     // One ADC count of alternating noise, like a real probe.
     const int n = (++tick % 2 == 0) ? 1 : -1;
-    const double seen_ph = ph_glitch ? *ph_glitch : probe_ph.value_or(ph);
+    const bool spike = ph_spikes && tick > 3 && tick % 3 == 1;
+    const double seen_ph = ph_glitch ? *ph_glitch : spike ? *ph_spikes : probe_ph.value_or(ph);
     const double seen_tds = probe_tds.value_or(tds_ppm);
     ph_glitch.reset();
     double lo = 0, hi = 3;  // invert the SEN0244 curve at 25 °C
@@ -92,6 +94,15 @@ struct Plant {
 };
 
 inline ControllerConfig test_config() { return ControllerConfig{}; }
+
+// pH Up may run 3 s a day, and a pump without effect is never locked out: the
+// FIS keeps asking until the daily cap stops it.
+inline ControllerConfig small_day_cap() {
+  auto cfg = test_config();
+  cfg.dosing.pumps[index(Pump::ph_up)].max_day_ms = 3000;
+  cfg.dosing.no_effect_doses = 100;
+  return cfg;
+}
 
 class Rig {
  public:

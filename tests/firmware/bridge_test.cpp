@@ -23,6 +23,9 @@ namespace {
 
 constexpr uint64_t kAdcConversionUs = 112;  // 13 ADC clocks at 125 kHz, plus overhead
 constexpr uint64_t kClockReadUs = 4;        // keeps busy-wait loops moving
+// The failsafe's promise (README, PROTOCOL.md), written out rather than taken
+// from commands.def so that a changed limit fails here.
+constexpr uint32_t kHostTimeoutMs = 5000;
 
 struct RelayEdge {
   uint64_t time_us;
@@ -259,7 +262,7 @@ TEST(Hello, ReportsTableAndBoard) {
     EXPECT_EQ(reply.number("max_ph_down"), 3000U);
     EXPECT_EQ(reply.number("max_ab_mix"), 8000U);
     EXPECT_EQ(reply.number("max_water"), 120000U);
-    EXPECT_EQ(reply.number("timeout"), hp::limits::host_timeout_ms);
+    EXPECT_EQ(reply.number("timeout"), kHostTimeoutMs);
     EXPECT_EQ(reply.field("reset"), c.reset);
     EXPECT_EQ(reply.field("relays"), c.relays);
   }
@@ -359,6 +362,44 @@ TEST(Pulse, RestartsCannotStretchAPumpBeyondItsCap) {
   EXPECT_LE(rig.hal.edges[1].time_us - rig.hal.edges[0].time_us, 3000U * 1000U);
 }
 
+// A host that keeps restarting a pulse (half the cap, every quarter of the
+// cap) for twice the cap: the relay may stay on for the cap, never longer.
+// The restarts that would stretch it are refused; once the relay went off, a
+// new pulse starts a new on-time.
+TEST(Pulse, RepeatedRestartsNeverKeepARelayOnPastItsCap) {
+  for (uint8_t i = 0; i < hp::kChannelCount; ++i) {
+    const auto channel = static_cast<Channel>(i);
+    const std::string ch = hp::name(channel);
+    SCOPED_TRACE(ch);
+    const uint32_t cap = hp::max_pulse_ms(channel);
+    Rig rig;
+    std::vector<Line> events;
+    int refused = 0;
+    for (int restart = 0; restart < 8; ++restart) {
+      const Line reply = rig.command("PULSE " + ch + " " + std::to_string(cap / 2), &events);
+      if (reply.word() == "ERR") {
+        EXPECT_EQ(reply.arg(1), "cap") << reply.text;
+        ++refused;
+      }
+      rig.run_ms_with_host(cap / 4, &events);
+    }
+    rig.run_ms_with_host(cap, &events);
+    for (Line& line : rig.take()) events.push_back(line);
+    EXPECT_GE(refused, 2) << "restarts that would pass the cap were accepted";
+    ASSERT_FALSE(rig.hal.edges.empty());
+    ASSERT_EQ(rig.hal.edges.size() % 2, 0U) << "the relay is still on";
+    for (size_t e = 0; e + 1 < rig.hal.edges.size(); e += 2) {
+      const uint64_t on_us = rig.hal.edges[e + 1].time_us - rig.hal.edges[e].time_us;
+      EXPECT_LE(on_us, (cap + 1U) * 1000U) << "relay on for " << on_us / 1000U << " ms";
+    }
+    for (const Line& event : events) {
+      if (event.word() == "DONE") {
+        EXPECT_LE(event.number("ms"), cap + 1U) << event.text;
+      }
+    }
+  }
+}
+
 TEST(Stop, AllOffWithDoneEvents) {
   Rig rig;
   rig.command("PULSE ph_down 2000");
@@ -376,14 +417,14 @@ TEST(Failsafe, HostSilenceTurnsAllOffAndLatchesUntilClear) {
   Rig rig;
   rig.command("PULSE water 120000");
   rig.command("PULSE ab_mix 8000");
-  rig.run_ms(hp::limits::host_timeout_ms - 10);
+  rig.run_ms(kHostTimeoutMs - 10);
   EXPECT_TRUE(rig.hal.any_relay_on());
   EXPECT_FALSE(rig.bridge.failsafe());
   rig.run_ms(20);
   EXPECT_FALSE(rig.hal.any_relay_on());
   EXPECT_TRUE(rig.bridge.failsafe());
   const uint64_t off_at_us = rig.hal.edges.back().time_us;
-  EXPECT_LE(off_at_us, (hp::limits::host_timeout_ms + 2) * 1000U);
+  EXPECT_LE(off_at_us, (kHostTimeoutMs + 2) * 1000U);
 
   const auto events = rig.take();
   ASSERT_EQ(events.size(), 3U);

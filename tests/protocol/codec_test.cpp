@@ -32,8 +32,13 @@ TEST(Crc, KnownVectors) {
     std::string_view data;
     uint16_t crc;
   };
+  // The fourth, a real command body, was computed outside this code base
+  // with Python's CRC-CCITT (poly 0x1021, no reflection; init 0xFFFF makes it
+  // CRC-16/CCITT-FALSE, whose check value is the first case):
+  //   python3 -c "import binascii; print(hex(binascii.crc_hqx(b'7 PULSE ph_up 689', 0xFFFF)))"
+  //   -> 0xb9f5 (a bit-by-bit loop over the same polynomial gives the same).
   for (const Case& c : {Case{"123456789", 0x29B1}, Case{"A", 0xB915}, Case{"", 0xFFFF},
-                        Case{"7 PULSE ph_up 689", hp::crc16("7 PULSE ph_up 689", 17)}}) {
+                        Case{"7 PULSE ph_up 689", 0xB9F5}}) {
     EXPECT_EQ(hp::crc16(c.data.data(), c.data.size()), c.crc) << c.data;
   }
 }
