@@ -5,7 +5,7 @@ project(hydroctl VERSION 0.1.0 LANGUAGES C CXX)
 # some of them (e.g. "common;fis") while another component is mid-change.
 set(HYDRO_ALL_COMPONENTS common fis protocol firmware sim core link history app telemetry cli)
 set(HYDRO_COMPONENTS "all" CACHE STRING "Semicolon list of components to build, or 'all'")
-option(HYDRO_BUILD_FIRMWARE "Build the Mega 2560 firmware (needs gcc-avr, avr-libc, arduino-core-avr)" ON)
+option(HYDRO_BUILD_FIRMWARE "Build the Mega 2560 firmware (needs gcc-avr, avr-libc, arduino-core-avr; configure fails without them unless OFF)" ON)
 option(HYDRO_BUILD_TESTS "Build tests and benchmarks" ON)
 option(HYDRO_WERROR "Treat warnings as errors" OFF)
 

@@ -3,7 +3,8 @@
 # stay g++, every object has its own depfile, so an edit rebuilds one object
 # and relinks.
 #
-# hydro_avr_find()                  sets HYDRO_AVR_FOUND (and tells why not)
+# hydro_avr_find()                  sets HYDRO_AVR_FOUND, or stops the configuration
+#                                   naming what is missing (see below)
 # hydro_avr_core(<out_var>)         compiles the Arduino core into an archive
 # hydro_avr_objects(<out_var> <subdir> SOURCES ... [DEFINES ...] [INCLUDES ...])
 # hydro_avr_firmware(<name> OBJECTS ... CORE <archive>)
@@ -31,6 +32,15 @@ if(HYDRO_WERROR)
   list(APPEND HYDRO_AVR_WARNINGS -Werror)
 endif()
 
+# A missing toolchain is an error, not a quiet skip: without the firmware the
+# MegaSim, LinkOnMegaSim, EndToEnd, DaemonOutage and demo tests are never
+# registered and the test run would still pass. Opting out is explicit.
+function(_hydro_avr_missing why)
+  message(FATAL_ERROR "hydro firmware: ${why}.\n"
+    "Run scripts/install-deps.sh, or configure with -DHYDRO_BUILD_FIRMWARE=OFF to build "
+    "without the firmware, mega-sim and the tests that run them (the `gateway` preset does).")
+endfunction()
+
 function(hydro_avr_find)
   set(HYDRO_AVR_FOUND FALSE PARENT_SCOPE)
   foreach(pair GCC:avr-gcc GXX:avr-g++ GCC_AR:avr-gcc-ar OBJCOPY:avr-objcopy SIZE:avr-size)
@@ -39,19 +49,16 @@ function(hydro_avr_find)
     list(GET pair 1 tool)
     find_program(HYDRO_AVR_${var} ${tool})
     if(NOT HYDRO_AVR_${var})
-      message(STATUS "hydro firmware: ${tool} not found (install gcc-avr, binutils-avr); skipping the AVR build")
-      return()
+      _hydro_avr_missing("${tool} not found (install gcc-avr, binutils-avr)")
     endif()
   endforeach()
   if(NOT EXISTS ${HYDRO_ARDUINO_CORE_DIR}/Arduino.h OR NOT EXISTS ${HYDRO_ARDUINO_VARIANT_DIR}/pins_arduino.h)
-    message(STATUS "hydro firmware: Arduino core not found at ${HYDRO_ARDUINO_CORE_DIR} (install arduino-core-avr); skipping the AVR build")
-    return()
+    _hydro_avr_missing("Arduino core not found at ${HYDRO_ARDUINO_CORE_DIR} (install arduino-core-avr)")
   endif()
   execute_process(COMMAND ${HYDRO_AVR_GCC} -print-file-name=include/avr/io.h
                   OUTPUT_VARIABLE libc_probe OUTPUT_STRIP_TRAILING_WHITESPACE)
   if(NOT EXISTS /usr/lib/avr/include/avr/io.h AND NOT EXISTS "${libc_probe}")
-    message(STATUS "hydro firmware: avr-libc not found (install avr-libc); skipping the AVR build")
-    return()
+    _hydro_avr_missing("avr-libc not found (install avr-libc)")
   endif()
   set(HYDRO_AVR_FOUND TRUE PARENT_SCOPE)
 endfunction()

@@ -17,3 +17,16 @@ hydro_test_dir(telemetry telemetry)
 hydro_test_dir(app       app)
 hydro_test_dir(cli       hydroctl)
 hydro_test_dir(fis       bench)
+
+# The registered tests may not fall below the count in test-floor.txt (raise it
+# with every test added). Only a deliberately partial build skips the check.
+set(partial_build "")
+if(NOT HYDRO_BUILD_FIRMWARE)
+  set(partial_build "HYDRO_BUILD_FIRMWARE=OFF")
+elseif(NOT "${HYDRO_COMPONENTS}" STREQUAL "${HYDRO_ALL_COMPONENTS}")
+  set(partial_build "HYDRO_COMPONENTS=${HYDRO_COMPONENTS}")
+endif()
+add_test(NAME repo.test_floor
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_test_floor.sh ${CMAKE_CTEST_COMMAND}
+                 ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/test-floor.txt "${partial_build}")
+set_tests_properties(repo.test_floor PROPERTIES SKIP_RETURN_CODE 77)
