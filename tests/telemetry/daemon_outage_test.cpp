@@ -1,14 +1,18 @@
 // End to end: a real hydrod dosing an acid, weak reservoir in mega-sim (the
 // real firmware) while its MQTT broker, a real mosquitto, is down for 60 s.
 // Control must not notice the outage, and once the broker is back a real
-// subscriber must get every event of the outage, in seq order, none twice.
+// subscriber must get every event of the run, in seq order, none twice, each
+// payload as the daemon recorded it; and the doses among them must be the
+// ones mega-sim's relays actually ran (its relay log, an independent record).
 #include "hydro/simtest/mega_sim.hpp"
 #include "hydrod_process.hpp"
 #include "support.hpp"
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <iostream>
+#include <map>
 
 namespace hydro::telemetry::test {
 namespace {
@@ -26,12 +30,50 @@ double total_on_time_ms(simtest::MegaSim& sim) {
 }
 
 // The daemon's own record of every event it emitted, ascending seq.
-std::vector<std::int64_t> history_seqs(const apptest::HydrodProcess& d) {
+std::vector<json> history_events(const apptest::HydrodProcess& d) {
   const auto r = d.request({{"cmd", "history"}, {"kinds", {"events"}}});
   if (r["ok"] != true) throw std::runtime_error("history failed: " + r.dump());
+  return r["result"]["events"].get<std::vector<json>>();
+}
+
+std::vector<std::int64_t> history_seqs(const apptest::HydrodProcess& d) {
   std::vector<std::int64_t> seqs;
-  for (const auto& e : r["result"]["events"]) seqs.push_back(e["seq"].get<std::int64_t>());
+  for (const auto& e : history_events(d)) seqs.push_back(e["seq"].get<std::int64_t>());
   return seqs;
+}
+
+// One relay on-time as the simulated board saw its pin: from mega-sim's event
+// log, cycle exact, knowing nothing of the daemon or of MQTT.
+struct RelayPulse {
+  std::string pump;
+  double on_ms;
+};
+
+std::vector<RelayPulse> relay_pulses(simtest::MegaSim& sim) {
+  const auto log = sim.events(0);
+  if (log.empty() || log.front()["seq"] != 0)
+    throw std::runtime_error("mega-sim's event log no longer starts at seq 0");
+  std::map<std::string, double> on_since_s;
+  std::vector<RelayPulse> pulses;
+  for (const auto& e : log) {
+    if (e["kind"] != "relay") continue;
+    const auto pump = e["relay"].get<std::string>();
+    if (e["on"] == true) {
+      on_since_s[pump] = e["t_s"].get<double>();
+    } else if (const auto it = on_since_s.find(pump); it != on_since_s.end()) {
+      pulses.push_back({pump, (e["t_s"].get<double>() - it->second) * 1000.0});
+      on_since_s.erase(it);
+    }
+  }
+  if (!on_since_s.empty()) throw std::runtime_error("a relay is still on: " + on_since_s.begin()->first);
+  return pulses;
+}
+
+std::vector<json> of_type(const std::vector<json>& events, const std::string& type) {
+  std::vector<json> out;
+  for (const auto& e : events)
+    if (e["type"] == type) out.push_back(e);
+  return out;
 }
 
 std::size_t doses_in_history(const apptest::HydrodProcess& d) {
@@ -43,8 +85,6 @@ std::size_t doses_in_history(const apptest::HydrodProcess& d) {
 bool mqtt_connected(const json& status) {
   return status.contains("telemetry") && status["telemetry"]["mqtt"]["connected"] == true;
 }
-
-std::int64_t seq_of(const std::string& payload) { return json::parse(payload)["seq"].get<std::int64_t>(); }
 
 // Prints hydrod's log when the test failed, however it left.
 struct LogOnFailure {
@@ -77,10 +117,11 @@ TEST(DaemonOutage, BrokerDownSixtySecondsWhileDosingLosesNoEvent) {
   ASSERT_TRUE(d.wait_for(mqtt_connected, 30s, &last)) << last.dump(2);
 
   // Events flow before the outage.
-  std::vector<std::int64_t> received;
+  std::vector<json> received;
   auto first = sub.wait(kEventTopic, 30s);
   ASSERT_TRUE(first);
-  received.push_back(seq_of((*first)->to_string()));
+  received.push_back(json::parse((*first)->to_string()));
+  auto seq = [](const json& e) { return e["seq"].get<std::int64_t>(); };
 
   broker.stop();
   const auto seqs_at_stop = history_seqs(d);
@@ -100,25 +141,73 @@ TEST(DaemonOutage, BrokerDownSixtySecondsWhileDosingLosesNoEvent) {
 
   broker.start();
   ASSERT_TRUE(d.wait_for(mqtt_connected, 30s, &last)) << last.dump(2);
+  // Stop dosing so that the relay log and the events end together: pause
+  // (a pulse still running is stopped and reported), then wait for the relays.
+  ASSERT_EQ(d.request({{"cmd", "pause"}})["ok"], true);
+  ASSERT_TRUE(d.wait_for([](const json& s) { return s["cycle"]["state"] == "paused"; }, 30s, &last))
+      << last.dump(2);
+  const auto relays_off = [&] {
+    for (const auto& [pump, on] : sim.state()["relays"].items())
+      if (on == true) return false;
+    return true;
+  };
+  for (int i = 0; i < 40 && !relays_off(); ++i) std::this_thread::sleep_for(250ms);
+  ASSERT_TRUE(relays_off()) << sim.state();
+  std::this_thread::sleep_for(1s);  // the DONE or STOP reply reaches hydrod's history
+  const std::int64_t last_seq = history_seqs(d).back();
   const auto deadline = std::chrono::steady_clock::now() + 60s;
-  while (received.back() < last_outage_seq && std::chrono::steady_clock::now() < deadline)
-    if (auto m = sub.wait(kEventTopic, 2s)) received.push_back(seq_of((*m)->to_string()));
+  while (seq(received.back()) < last_seq && std::chrono::steady_clock::now() < deadline)
+    if (auto m = sub.wait(kEventTopic, 2s)) received.push_back(json::parse((*m)->to_string()));
   // Anything extra, a duplicate above all, would show up here.
-  for (const auto& extra : sub.drain(kEventTopic, 2s)) received.push_back(seq_of(extra));
+  for (const auto& extra : sub.drain(kEventTopic, 2s)) received.push_back(json::parse(extra));
 
-  // What arrived is exactly the daemon's history over the same seq range:
-  // ascending, no gap, nothing twice, and it reaches past the outage.
-  const auto all = history_seqs(d);
-  std::vector<std::int64_t> expected;
-  for (const auto s : all)
-    if (s >= received.front() && s <= received.back()) expected.push_back(s);
-  EXPECT_EQ(received, expected);
-  EXPECT_GE(received.back(), last_outage_seq);
-  EXPECT_LE(received.front(), seqs_at_stop.back());
+  // What arrived is exactly the daemon's history from its start: ascending,
+  // no gap, nothing twice, every payload as recorded, and it reaches past the
+  // outage. hydrod emits its very first event (starting -> link_down) before
+  // its MQTT client exists, so MQTT never carries that one (a gap in the
+  // product, left as is here); from the second event on, nothing may be missing.
+  const auto all = history_events(d);
+  ASSERT_GE(all.size(), 2u);
+  EXPECT_LE(seq(received.front()), seq(all[1])) << "events at the start were never published";
+  std::vector<json> expected;
+  for (const auto& e : all)
+    if (seq(e) >= seq(received.front()) && seq(e) <= seq(received.back())) expected.push_back(e);
+  ASSERT_EQ(received.size(), expected.size());
+  for (std::size_t i = 0; i < received.size(); ++i)
+    EXPECT_EQ(received[i], expected[i]) << "event " << i;
+  EXPECT_GE(seq(received.back()), last_outage_seq);
+  EXPECT_LE(seq(received.front()), seqs_at_stop.back());
+
+  // The doses in what arrived are the ones the relays ran, in order: the
+  // pump, and for a pulse that ran to its end, its length within the MCU's
+  // millisecond tick. A dose the daemon forgot to record or publish, or one
+  // it published but never ran, shows here.
+  const auto pulses = relay_pulses(sim);
+  const auto started = of_type(received, "dose_started");
+  const auto finished = of_type(received, "dose_finished");
+  ASSERT_GT(pulses.size(), 1u);
+  ASSERT_EQ(started.size(), pulses.size());
+  ASSERT_EQ(finished.size(), pulses.size());
+  for (std::size_t i = 0; i < pulses.size(); ++i) {
+    SCOPED_TRACE("dose " + std::to_string(i) + ": " + started[i].dump());
+    EXPECT_EQ(started[i]["pump"], pulses[i].pump);
+    EXPECT_EQ(finished[i]["dose_id"], started[i]["dose_id"]);
+    EXPECT_EQ(finished[i]["pump"], pulses[i].pump);
+    const double asked_ms = started[i]["pulse_ms"].get<double>();
+    if (finished[i]["outcome"] == "done") {
+      EXPECT_NEAR(asked_ms, pulses[i].on_ms, 2.0);
+      EXPECT_NEAR(finished[i]["pulse_ms"].get<double>(), pulses[i].on_ms, 2.0);
+    } else {
+      EXPECT_EQ(finished[i]["outcome"], "interrupted") << "only the pause may cut a pulse short";
+      EXPECT_EQ(i + 1, pulses.size());
+      EXPECT_LE(pulses[i].on_ms, asked_ms + 2.0);
+    }
+  }
   std::cout << "outage: " << seqs_at_restart.size() - seqs_at_stop.size() << " events (seq "
             << seqs_at_stop.back() + 1 << ".." << last_outage_seq << "), "
-            << doses_in_history(d) - doses_at_stop << " doses since the broker stopped, "
-            << received.size() << " events received in order\n";
+            << doses_in_history(d) - doses_at_stop << " doses since the broker stopped; "
+            << received.size() << " events received in order, " << pulses.size()
+            << " doses matching mega-sim's relay log\n";
   EXPECT_EQ(d.stop(), 0);
 }
 
