@@ -1,0 +1,194 @@
+#!/usr/bin/env bash
+# Mutation testing of the safety rules: applies each mutation listed in
+# scripts/mutations.txt, one at a time, to a scratch copy of the tree (never
+# this tree), builds only the test executables the mutation names, runs them
+# and prints which mutations the tests kill and which survive. Exits non-zero
+# if any mutation survives, fails to apply or fails to build, or is caught but
+# not by the test its record names in `expect`. A static_assert in a test
+# source that stops the mutant from compiling counts as a kill.
+#
+#   scripts/mutate.sh                 every mutation
+#   scripts/mutate.sh 'fw-|clock'     those whose name matches the regex
+#
+# The scratch copy lives in $HYDRO_MUTATE_DIR (default
+# /tmp/hydroctl-mutate-<uid>) and is kept between runs: the same paths make
+# every unchanged object a ccache hit, and only the mutated file's dependants
+# rebuild. The firmware toolchain is not needed (host test binaries only).
+# Lists of targets are word-split on purpose.
+# shellcheck disable=SC2086
+set -euo pipefail
+
+repo=$(cd "$(dirname "$0")/.." && pwd)
+list="$repo/scripts/mutations.txt"
+filter=${1:-}
+scratch=${HYDRO_MUTATE_DIR:-/tmp/hydroctl-mutate-$(id -u)}
+src="$scratch/src"
+build="$scratch/build"
+logs="$scratch/logs"
+jobs=${HYDRO_MUTATE_JOBS:-2}
+test_timeout_s=${HYDRO_MUTATE_TEST_TIMEOUT_S:-900}
+
+case "$scratch" in
+  "$repo" | "$repo"/*) echo "mutate.sh: the scratch dir must be outside the tree" >&2; exit 2 ;;
+esac
+
+# ---- the mutation list: name, rule, file, tests, from, to per record
+names=() rules=() files=() tests=() froms=() tos=() expects=()
+parse_list() {
+  local line key value n=-1
+  while IFS= read -r line || [ -n "$line" ]; do
+    case "$line" in '#'* | '') continue ;; esac
+    key=${line%%:*}
+    value=${line#*:}
+    value=${value#"${value%%[![:space:]]*}"}  # strip the padding after "key:"
+    case "$key" in
+      name) n=$((n + 1)); names[n]=$value; rules[n]=''; files[n]=''; tests[n]=''; froms[n]=''; tos[n]=''; expects[n]='' ;;
+      rule) rules[n]=$value ;;
+      file) files[n]=$value ;;
+      tests) tests[n]=$value ;;
+      from) froms[n]=$value ;;
+      to) tos[n]=$value ;;
+      expect) expects[n]=$value ;;
+      *) echo "mutate.sh: $list: unknown key '$key' in: $line" >&2; exit 2 ;;
+    esac
+  done <"$list"
+  local i
+  for i in "${!names[@]}"; do
+    if [ -z "${files[i]}" ] || [ -z "${tests[i]}" ] || [ -z "${froms[i]}" ]; then
+      echo "mutate.sh: $list: record '${names[i]}' needs file, tests and from" >&2
+      exit 2
+    fi
+  done
+}
+
+# Replaces the one occurrence of FROM by TO in FILE ("\n" = line break).
+# Exit 3 when FROM does not occur exactly once.
+apply_mutation() {
+  python3 - "$1" "$2" "$3" <<'EOF'
+import sys
+path, old, new = sys.argv[1], sys.argv[2].replace("\\n", "\n"), sys.argv[3].replace("\\n", "\n")
+text = open(path, encoding="utf-8").read()
+n = text.count(old)
+if n != 1:
+    print(f"'{old}' occurs {n} times in {path}", file=sys.stderr)
+    sys.exit(3)
+open(path, "w", encoding="utf-8").write(text.replace(old, new))
+EOF
+}
+
+copy_tree() {
+  rm -rf "$src"
+  mkdir -p "$src" "$logs"
+  # What git would commit, including uncommitted edits; never build dirs.
+  (cd "$repo" && git ls-files -z --cached --others --exclude-standard |
+     tar --null --ignore-failed-read -cf - -T - 2>/dev/null) | tar -xf - -C "$src"
+}
+
+binary_of() {
+  find "$build/tests" -type f -name "$1" -perm -u+x | head -n 1
+}
+
+# Runs the test executables; prints the first failing tests. Status 0 = all pass.
+run_tests() {
+  local log=$1 t bin status=0
+  shift
+  : >"$log"
+  for t in "$@"; do
+    bin=$(binary_of "$t")
+    if [ -z "$bin" ]; then echo "no executable $t" >>"$log"; return 2; fi
+    # A mutant that hangs counts as detected when the timeout ends it.
+    if ! (cd "$(dirname "$bin")" && timeout "$test_timeout_s" "$bin" --gtest_brief=1) >>"$log" 2>&1; then
+      status=1
+    fi
+  done
+  return $status
+}
+
+# Every failing test of a run, one per line.
+failed_tests() {
+  grep -o '^\[  FAILED  \] [A-Za-z0-9_]*\.[A-Za-z0-9_]*' "$1" | sed 's/^\[  FAILED  \] //' | sort -u || true
+}
+
+# "N failed: first three" for the table.
+summary() {
+  local failed n
+  failed=$(failed_tests "$1")
+  n=$(printf '%s' "$failed" | grep -c . || true)
+  echo "$n failed: $(printf '%s\n' "$failed" | head -n 3 | paste -sd, -)"
+}
+
+# A static_assert in a test source that no longer holds kills a mutant at
+# compile time; prints where, or nothing.
+static_assert_kill() {
+  grep -m 1 -oE '[^ ]*/tests/[^ :]+:[0-9]+:[0-9]+: error: static assertion failed' "$1" |
+    sed -E "s|^.*/tests/|tests/|; s|:[0-9]+: error: static assertion failed| static_assert|" || true
+}
+
+parse_list
+selected=()
+for i in "${!names[@]}"; do
+  if [ -z "$filter" ] || [[ ${names[i]} =~ $filter ]]; then selected+=("$i"); fi
+done
+[ ${#selected[@]} -gt 0 ] || { echo "mutate.sh: no mutation matches '$filter'" >&2; exit 2; }
+
+all_targets=$(for i in "${selected[@]}"; do echo "${tests[i]}"; done | tr ' ' '\n' | sort -u | paste -sd' ' -)
+echo "mutate.sh: ${#selected[@]} mutations, scratch $scratch, tests: $all_targets"
+copy_tree
+cmake -S "$src" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHYDRO_BUILD_FIRMWARE=OFF \
+      -DHYDRO_WERROR=OFF >"$logs/configure.log" 2>&1 ||
+  { cat "$logs/configure.log"; echo "mutate.sh: configure failed" >&2; exit 1; }
+cmake --build "$build" -j "$jobs" --target $all_targets >"$logs/baseline-build.log" 2>&1 ||
+  { tail -n 40 "$logs/baseline-build.log"; echo "mutate.sh: the unmutated tree does not build" >&2; exit 1; }
+if ! run_tests "$logs/baseline-tests.log" $all_targets; then
+  tail -n 40 "$logs/baseline-tests.log"
+  echo "mutate.sh: tests fail on the unmutated tree; fix that first" >&2
+  exit 1
+fi
+
+results=()
+survivors=0
+started=$SECONDS
+for i in "${selected[@]}"; do
+  name=${names[i]} file="$src/${files[i]}"
+  cp "$file" "$scratch/original"
+  t0=$SECONDS
+  if ! apply_mutation "$file" "${froms[i]}" "${tos[i]}" 2>"$logs/$name.apply.log"; then
+    results+=("$(printf '%-30s %-9s %s' "$name" "STALE" "$(cat "$logs/$name.apply.log")")")
+    survivors=$((survivors + 1))
+    continue
+  fi
+  if ! cmake --build "$build" -j "$jobs" --target ${tests[i]} >"$logs/$name.build.log" 2>&1; then
+    by=$(static_assert_kill "$logs/$name.build.log")
+    if [ -n "$by" ]; then
+      outcome="killed" by="at compile time: $by"
+    else
+      outcome="NO-BUILD" by="the mutant does not compile: $logs/$name.build.log"
+      survivors=$((survivors + 1))
+    fi
+  elif run_tests "$logs/$name.tests.log" ${tests[i]}; then
+    outcome="SURVIVED" by="${rules[i]}"
+    survivors=$((survivors + 1))
+  elif [ -n "${expects[i]}" ] && ! failed_tests "$logs/$name.tests.log" | grep -qxF "${expects[i]}"; then
+    # Caught, but not by the test written for this rule: that test is weak.
+    outcome="MISSED" by="${expects[i]} passed ($(summary "$logs/$name.tests.log"))"
+    survivors=$((survivors + 1))
+  else
+    outcome="killed" by=$(summary "$logs/$name.tests.log")
+    grep -q '^\[  FAILED  \]' "$logs/$name.tests.log" || by="crash or timeout: $logs/$name.tests.log"
+  fi
+  # Written anew (not cp -p): a fresh mtime makes make rebuild the original.
+  cat "$scratch/original" >"$file"
+  results+=("$(printf '%-30s %-9s %4ss  %s' "$name" "$outcome" $((SECONDS - t0)) "$by")")
+done
+# Leave the scratch build matching the tree.
+cmake --build "$build" -j "$jobs" --target $all_targets >"$logs/final-build.log" 2>&1 || true
+
+echo
+printf '%-30s %-9s %5s  %s\n' "mutation" "result" "time" "failing tests (first three) / the rule left unguarded"
+for r in "${results[@]}"; do echo "$r"; done
+echo
+echo "$((${#selected[@]} - survivors)) of ${#selected[@]} killed in $((SECONDS - started)) s; logs in $logs"
+if [ "$survivors" -gt 0 ]; then
+  echo "mutate.sh: $survivors mutation(s) not killed" >&2
+  exit 1
+fi
