@@ -82,6 +82,53 @@ std::size_t doses_in_history(const apptest::HydrodProcess& d) {
   return r["result"]["doses"].size();
 }
 
+// The doses among the received events are the ones the relays ran, in
+// order: the pump, and for a pulse that ran to its end, its length within the
+// MCU's millisecond tick. A dose the daemon forgot to record or publish, or
+// one it published but never ran, shows here.
+void expect_doses_ran_as_published(const std::vector<json>& received,
+                                   const std::vector<RelayPulse>& pulses) {
+  const auto started = of_type(received, "dose_started");
+  const auto finished = of_type(received, "dose_finished");
+  ASSERT_EQ(started.size(), pulses.size());
+  ASSERT_EQ(finished.size(), pulses.size());
+  for (std::size_t i = 0; i < pulses.size(); ++i) {
+    SCOPED_TRACE("dose " + std::to_string(i) + ": " + started[i].dump());
+    EXPECT_EQ(started[i]["pump"], pulses[i].pump);
+    EXPECT_EQ(finished[i]["dose_id"], started[i]["dose_id"]);
+    EXPECT_EQ(finished[i]["pump"], pulses[i].pump);
+    const double asked_ms = started[i]["pulse_ms"].get<double>();
+    if (finished[i]["outcome"] == "done") {
+      EXPECT_NEAR(asked_ms, pulses[i].on_ms, 2.0);
+      EXPECT_NEAR(finished[i]["pulse_ms"].get<double>(), pulses[i].on_ms, 2.0);
+    } else {
+      // Only the pause at the end may cut a pulse short.
+      EXPECT_EQ(finished[i]["outcome"], "interrupted");
+      EXPECT_EQ(i + 1, pulses.size());
+      EXPECT_LE(pulses[i].on_ms, asked_ms + 2.0);
+    }
+  }
+}
+
+// Stops dosing so that the relay log and the events end together: pause (a
+// pulse still running is stopped and reported), then wait for the relays.
+::testing::AssertionResult pause_until_the_relays_are_off(const apptest::HydrodProcess& d,
+                                                          simtest::MegaSim& sim) {
+  if (d.request({{"cmd", "pause"}})["ok"] != true) return ::testing::AssertionFailure() << "pause refused";
+  json last;
+  if (!d.wait_for([](const json& s) { return s["cycle"]["state"] == "paused"; }, 30s, &last))
+    return ::testing::AssertionFailure() << "not paused: " << last.dump(2);
+  const auto relays_off = [&] {
+    for (const auto& [pump, on] : sim.state()["relays"].items())
+      if (on == true) return false;
+    return true;
+  };
+  for (int i = 0; i < 40 && !relays_off(); ++i) std::this_thread::sleep_for(250ms);
+  if (!relays_off()) return ::testing::AssertionFailure() << "a relay stays on: " << sim.state();
+  std::this_thread::sleep_for(1s);  // the DONE or STOP reply reaches hydrod's history
+  return ::testing::AssertionSuccess();
+}
+
 bool mqtt_connected(const json& status) {
   return status.contains("telemetry") && status["telemetry"]["mqtt"]["connected"] == true;
 }
@@ -141,19 +188,7 @@ TEST(DaemonOutage, BrokerDownSixtySecondsWhileDosingLosesNoEvent) {
 
   broker.start();
   ASSERT_TRUE(d.wait_for(mqtt_connected, 30s, &last)) << last.dump(2);
-  // Stop dosing so that the relay log and the events end together: pause
-  // (a pulse still running is stopped and reported), then wait for the relays.
-  ASSERT_EQ(d.request({{"cmd", "pause"}})["ok"], true);
-  ASSERT_TRUE(d.wait_for([](const json& s) { return s["cycle"]["state"] == "paused"; }, 30s, &last))
-      << last.dump(2);
-  const auto relays_off = [&] {
-    for (const auto& [pump, on] : sim.state()["relays"].items())
-      if (on == true) return false;
-    return true;
-  };
-  for (int i = 0; i < 40 && !relays_off(); ++i) std::this_thread::sleep_for(250ms);
-  ASSERT_TRUE(relays_off()) << sim.state();
-  std::this_thread::sleep_for(1s);  // the DONE or STOP reply reaches hydrod's history
+  ASSERT_TRUE(pause_until_the_relays_are_off(d, sim));
   const std::int64_t last_seq = history_seqs(d).back();
   const auto deadline = std::chrono::steady_clock::now() + 60s;
   while (seq(received.back()) < last_seq && std::chrono::steady_clock::now() < deadline)
@@ -178,31 +213,9 @@ TEST(DaemonOutage, BrokerDownSixtySecondsWhileDosingLosesNoEvent) {
   EXPECT_GE(seq(received.back()), last_outage_seq);
   EXPECT_LE(seq(received.front()), seqs_at_stop.back());
 
-  // The doses in what arrived are the ones the relays ran, in order: the
-  // pump, and for a pulse that ran to its end, its length within the MCU's
-  // millisecond tick. A dose the daemon forgot to record or publish, or one
-  // it published but never ran, shows here.
   const auto pulses = relay_pulses(sim);
-  const auto started = of_type(received, "dose_started");
-  const auto finished = of_type(received, "dose_finished");
   ASSERT_GT(pulses.size(), 1u);
-  ASSERT_EQ(started.size(), pulses.size());
-  ASSERT_EQ(finished.size(), pulses.size());
-  for (std::size_t i = 0; i < pulses.size(); ++i) {
-    SCOPED_TRACE("dose " + std::to_string(i) + ": " + started[i].dump());
-    EXPECT_EQ(started[i]["pump"], pulses[i].pump);
-    EXPECT_EQ(finished[i]["dose_id"], started[i]["dose_id"]);
-    EXPECT_EQ(finished[i]["pump"], pulses[i].pump);
-    const double asked_ms = started[i]["pulse_ms"].get<double>();
-    if (finished[i]["outcome"] == "done") {
-      EXPECT_NEAR(asked_ms, pulses[i].on_ms, 2.0);
-      EXPECT_NEAR(finished[i]["pulse_ms"].get<double>(), pulses[i].on_ms, 2.0);
-    } else {
-      EXPECT_EQ(finished[i]["outcome"], "interrupted") << "only the pause may cut a pulse short";
-      EXPECT_EQ(i + 1, pulses.size());
-      EXPECT_LE(pulses[i].on_ms, asked_ms + 2.0);
-    }
-  }
+  expect_doses_ran_as_published(received, pulses);
   std::cout << "outage: " << seqs_at_restart.size() - seqs_at_stop.size() << " events (seq "
             << seqs_at_stop.back() + 1 << ".." << last_outage_seq << "), "
             << doses_in_history(d) - doses_at_stop << " doses since the broker stopped; "
