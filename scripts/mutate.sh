@@ -109,11 +109,14 @@ failed_tests() {
   grep -o '^\[  FAILED  \] [A-Za-z0-9_]*\.[A-Za-z0-9_]*' "$1" | sed 's/^\[  FAILED  \] //' | sort -u || true
 }
 
-# "N failed: first three" for the table.
+# "N failed: first three" for the table, the rule's own test (if any) first.
 summary() {
   local failed n
   failed=$(failed_tests "$1")
   n=$(printf '%s' "$failed" | grep -c . || true)
+  if [ -n "${2:-}" ]; then
+    failed=$(printf '%s\n' "$2"; printf '%s\n' "$failed" | grep -vxF "$2" || true)
+  fi
   echo "$n failed: $(printf '%s\n' "$failed" | head -n 3 | paste -sd, -)"
 }
 
@@ -173,7 +176,7 @@ for i in "${selected[@]}"; do
     outcome="MISSED" by="${expects[i]} passed ($(summary "$logs/$name.tests.log"))"
     survivors=$((survivors + 1))
   else
-    outcome="killed" by=$(summary "$logs/$name.tests.log")
+    outcome="killed" by=$(summary "$logs/$name.tests.log" "${expects[i]}")
     grep -q '^\[  FAILED  \]' "$logs/$name.tests.log" || by="crash or timeout: $logs/$name.tests.log"
   fi
   # Written anew (not cp -p): a fresh mtime makes make rebuild the original.
