@@ -1,6 +1,6 @@
 # The bridge and codec sources are compiled in with ASan and UBSan so the
 # property test catches any read or write outside a buffer.
-add_executable(test_firmware bridge_test.cpp
+add_executable(test_firmware bridge_test.cpp bridge_read_test.cpp bridge_safety_test.cpp
   ${PROJECT_SOURCE_DIR}/firmware-bridge/firmware/src/bridge.cpp ${HYDRO_PROTOCOL_DIR}/src/codec.cpp)
 target_include_directories(test_firmware PRIVATE
   ${PROJECT_SOURCE_DIR}/firmware-bridge/firmware/include ${HYDRO_PROTOCOL_DIR}/include)
