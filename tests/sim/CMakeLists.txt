@@ -6,8 +6,8 @@ gtest_discover_tests(test_reservoir)
 # The real firmware in mega-sim: needs the AVR build (HYDRO_FIRMWARE_ELF).
 if(HYDRO_FIRMWARE_ELF AND TARGET mega-sim)
   add_subdirectory(fixture)
-  add_executable(test_mega_sim mega_sim_test.cpp)
-  target_link_libraries(test_mega_sim PRIVATE hydro::simtest GTest::gtest_main)
+  add_executable(test_mega_sim mega_sim_test.cpp mega_sim_plant_test.cpp)
+  target_link_libraries(test_mega_sim PRIVATE hydro::simtest hydro::reservoir GTest::gtest_main)
   hydro_warnings(test_mega_sim)
   gtest_discover_tests(test_mega_sim DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)
 

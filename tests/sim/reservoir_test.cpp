@@ -3,6 +3,8 @@
 #include <cmath>
 #include <ostream>
 #include <stdexcept>
+#include <string>
+#include <utility>
 
 #include "hydro/reservoir/chemistry.hpp"
 #include "hydro/reservoir/reservoir.hpp"
@@ -180,6 +182,73 @@ TEST(Chemistry, InverseIsExact) {
     EXPECT_NEAR(equilibrium_ph(strong_base_for_ph(ph, p.buffers), p.buffers), ph, 1e-9);
     EXPECT_GT(buffer_capacity(ph, p.buffers), 0.0);
   }
+}
+
+// dose_to inverts the charge balance: dosing exactly what it says, one
+// bottle after the other, lands the bulk on the target, on the calibrated
+// reservoir and on others, from acid and alkaline starts.
+struct DoseCase {
+  const char* name;
+  Strengths strengths;
+  double ph, tds_ppm, volume_l;
+};
+void PrintTo(const DoseCase& c, std::ostream* os) { *os << c.name; }
+class DoseTo : public ::testing::TestWithParam<DoseCase> {};
+
+TEST_P(DoseTo, DosingItLandsExactlyOnTheTarget) {
+  const auto& c = GetParam();
+  ReservoirParams p = with_strengths(ReservoirParams{}, c.strengths);
+  p.evaporation_l_per_h = 0.0;
+  p.uptake_l_per_h = 0.0;
+  Reservoir r(p, c.ph, c.tds_ppm, c.volume_l);
+  const auto dose = r.dose_to(6.0, 1225.0);
+  EXPECT_EQ(dose.ph_up_l > 0.0, c.ph < 6.0);
+  EXPECT_EQ(dose.ph_down_l > 0.0, c.ph > 6.0);
+  EXPECT_EQ(dose.ab_mix_l > 0.0, c.tds_ppm < 1225.0);
+  const double l_per_s = p.dosing_pump_l_per_h / 3600.0;
+  for (const auto& [pump, litres] : {std::pair{Pump::ab_mix, dose.ab_mix_l}, std::pair{Pump::ph_up, dose.ph_up_l},
+                                     std::pair{Pump::ph_down, dose.ph_down_l}}) {
+    r.set_pump(pump, true);
+    r.step(litres / l_per_s);
+    r.set_pump(pump, false);
+  }
+  EXPECT_NEAR(r.ph(), 6.0, 1e-6);
+  if (c.tds_ppm < 1225.0)
+    EXPECT_NEAR(r.tds_ppm(), 1225.0, 1e-6);
+  else
+    EXPECT_LT(r.tds_ppm(), c.tds_ppm);  // only diluted by the pH dose
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Plants, DoseTo,
+    ::testing::Values(DoseCase{"calibrated_acid", {}, 4.5, 300, 20}, DoseCase{"calibrated_alkaline", {}, 9.46, 531, 20},
+                      DoseCase{"soft_water", {0.25, 1, 1, 1}, 3.2, 1500, 12},
+                      DoseCase{"hard_water_weak_bottles", {4, 0.5, 0.5, 2}, 10.8, 150, 24}),
+    [](const ::testing::TestParamInfo<DoseCase>& i) { return std::string(i.param.name); });
+
+TEST(Strengths, ScaleTheFittedValues) {
+  const ReservoirParams base;
+  const auto p = with_strengths(base, {2.0, 0.5, 1.5, 3.0});
+  for (std::size_t i = 0; i < base.buffers.size(); ++i) {
+    EXPECT_EQ(p.buffers[i].pka, base.buffers[i].pka);
+    EXPECT_DOUBLE_EQ(p.buffers[i].mol_per_l, 2.0 * base.buffers[i].mol_per_l);
+  }
+  EXPECT_DOUBLE_EQ(p.ph_up.strong_base_mol_per_l, 0.5 * base.ph_up.strong_base_mol_per_l);
+  EXPECT_DOUBLE_EQ(p.ph_down.strong_base_mol_per_l, 1.5 * base.ph_down.strong_base_mol_per_l);
+  EXPECT_DOUBLE_EQ(p.ab_mix.solids_mg_per_l, 3.0 * base.ab_mix.solids_mg_per_l);
+  EXPECT_DOUBLE_EQ(p.ab_mix.strong_base_mol_per_l, 3.0 * base.ab_mix.strong_base_mol_per_l);
+  // Harder water needs more pH Up for the same step.
+  Reservoir soft(with_strengths(base, {0.5, 1, 1, 1}), 4.5, 1000, 20);
+  Reservoir hard(with_strengths(base, {2.0, 1, 1, 1}), 4.5, 1000, 20);
+  EXPECT_GT(hard.dose_to(6.0, 1000).ph_up_l, 2.0 * soft.dose_to(6.0, 1000).ph_up_l);
+}
+
+TEST(Strengths, RejectFactorsThatMeanNothing) {
+  EXPECT_THROW((void)with_strengths({}, {-0.1, 1, 1, 1}), std::invalid_argument);
+  EXPECT_THROW((void)with_strengths({}, {1, 0, 1, 1}), std::invalid_argument);
+  EXPECT_THROW((void)with_strengths({}, {1, 1, std::nan(""), 1}), std::invalid_argument);
+  EXPECT_THROW((void)with_strengths({}, {1, 1, 1, -2}), std::invalid_argument);
+  EXPECT_NO_THROW((void)with_strengths({}, {0, 1, 1, 1}));  // unbuffered water is a real thing
 }
 
 }  // namespace

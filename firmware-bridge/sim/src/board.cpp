@@ -15,15 +15,6 @@
 
 namespace hydro::sim {
 
-const char* reset_cause_name(ResetCause cause) {
-  switch (cause) {
-    case ResetCause::power: return "power";
-    case ResetCause::external: return "external";
-    case ResetCause::watchdog: return "watchdog";
-  }
-  return "?";
-}
-
 namespace {
 
 // ATmega2560 data-space addresses (iom2560.h: I/O address + 0x20).

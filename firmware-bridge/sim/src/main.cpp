@@ -25,7 +25,7 @@
 
 #include "board.hpp"
 #include "options.hpp"
-#include "plant.hpp"
+#include "hydro/sim/plant.hpp"
 #include "pty.hpp"
 
 namespace hydro::sim {

@@ -33,6 +33,11 @@ a simulated reservoir. UART0 is a pseudo-terminal at PATH (a symlink).
   --evaporation-l-per-h L  evaporation (default 0.01)
   --fresh-ph P             supply water pH (default 7.2)
   --fresh-tds-ppm T        supply water TDS (default 120)
+  --buffer-scale X         every buffer total x X, reservoir and supply water
+                           (default 1 = the Table II fit; 0 = unbuffered, max 100)
+  --ph-up-strength X       pH Up bottle x X (default 1; 0.01..100)
+  --ph-down-strength X     pH Down bottle x X (default 1; 0.01..100)
+  --ab-strength X          AB concentrate (solids and base) x X (default 1; 0.01..100)
   --help                   this text
 Control: JSON lines on stdin (replies on stdout) and on --control; see README.md.
 )";
@@ -58,6 +63,7 @@ std::optional<Options> parse_options(const std::vector<std::string>& args) {
   Options o;
   auto& r = o.plant.reservoir;
   auto& s = o.plant.sensors;
+  auto& x = o.plant.strengths;
   constexpr double kBig = std::numeric_limits<double>::max();
   const std::map<std::string, std::function<void(const std::string&, const std::string&)>> with_value = {
       {"--elf", [&](const std::string&, const std::string& v) { o.elf = v; }},
@@ -86,6 +92,12 @@ std::optional<Options> parse_options(const std::vector<std::string>& args) {
       {"--fresh-ph", [&](const std::string& k, const std::string& v) { r.fresh_water.ph = parse_number(k, v, 0, 14); }},
       {"--fresh-tds-ppm",
        [&](const std::string& k, const std::string& v) { r.fresh_water.tds_ppm = parse_number(k, v, 0, 100'000); }},
+      {"--buffer-scale", [&](const std::string& k, const std::string& v) { x.buffer_scale = parse_number(k, v, 0, 100); }},
+      {"--ph-up-strength",
+       [&](const std::string& k, const std::string& v) { x.ph_up_strength = parse_number(k, v, 0.01, 100); }},
+      {"--ph-down-strength",
+       [&](const std::string& k, const std::string& v) { x.ph_down_strength = parse_number(k, v, 0.01, 100); }},
+      {"--ab-strength", [&](const std::string& k, const std::string& v) { x.ab_strength = parse_number(k, v, 0.01, 100); }},
   };
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];

@@ -4,7 +4,7 @@
 #include <string>
 #include <vector>
 
-#include "plant.hpp"
+#include "hydro/sim/plant.hpp"
 
 namespace hydro::sim {
 

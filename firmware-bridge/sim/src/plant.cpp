@@ -1,4 +1,4 @@
-#include "plant.hpp"
+#include "hydro/sim/plant.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -45,7 +45,8 @@ json error(const std::string& message) { return json{{"ok", false}, {"error", me
 }  // namespace
 
 Plant::Plant(const PlantOptions& options)
-    : reservoir_(options.reservoir, options.ph, options.tds_ppm, options.volume_l),
+    : strengths_(options.strengths),
+      reservoir_(reservoir::with_strengths(options.reservoir, options.strengths), options.ph, options.tds_ppm, options.volume_l),
       sensors_(options.sensors),
       noise_(options.seed),
       temperature_c_(options.temperature_c) {}
@@ -171,6 +172,11 @@ json Plant::state(double t_s) {
       {"activations", activations},
       {"delivered_ml", delivered},
       {"overflow_l", reservoir_.overflow_l()},
+      {"strengths",
+       {{"buffer_scale", strengths_.buffer_scale},
+        {"ph_up_strength", strengths_.ph_up_strength},
+        {"ph_down_strength", strengths_.ph_down_strength},
+        {"ab_strength", strengths_.ab_strength}}},
       {"faults",
        {{"ph_probe", sensor_faults_.ph_probe_disconnected ? "disconnected" : "ok"},
         {"tds_probe", sensor_faults_.tds_probe_disconnected ? "disconnected" : "ok"},

@@ -33,6 +33,26 @@ void check_tds(double tds_ppm) {
 
 }  // namespace
 
+ReservoirParams with_strengths(ReservoirParams params, const Strengths& strengths) {
+  auto factor = [](double x, bool zero_ok, const char* name) {
+    require(std::isfinite(x) && (zero_ok ? x >= 0.0 : x > 0.0),
+            std::string(name) + (zero_ok ? " must be >= 0" : " must be > 0") + ", got " + std::to_string(x));
+    return x;
+  };
+  const double buffers = factor(strengths.buffer_scale, true, "buffer_scale");
+  for (auto& b : params.buffers) b.mol_per_l *= buffers;
+  const double up = factor(strengths.ph_up_strength, false, "ph_up_strength");
+  params.ph_up.strong_base_mol_per_l *= up;
+  params.ph_up.solids_mg_per_l *= up;
+  const double down = factor(strengths.ph_down_strength, false, "ph_down_strength");
+  params.ph_down.strong_base_mol_per_l *= down;
+  params.ph_down.solids_mg_per_l *= down;
+  const double ab = factor(strengths.ab_strength, false, "ab_strength");
+  params.ab_mix.strong_base_mol_per_l *= ab;
+  params.ab_mix.solids_mg_per_l *= ab;
+  return params;
+}
+
 Reservoir::Reservoir(ReservoirParams params, double ph, double tds_ppm, double volume_l)
     : params_(std::move(params)), volume_l_(params_.min_volume_l) {
   require(params_.capacity_l > params_.min_volume_l && params_.min_volume_l > 0.0,
@@ -122,6 +142,46 @@ void Reservoir::step(double dt_s) {
   probe_.solids_mg_per_l += alpha * (target.solids_mg_per_l - probe_.solids_mg_per_l);
   for (std::size_t i = 0; i < probe_.buffers.size(); ++i)
     probe_.buffers[i].mol_per_l += alpha * (target.buffers[i].mol_per_l - probe_.buffers[i].mol_per_l);
+}
+
+BottleDose Reservoir::dose_to(double ph, double tds_ppm) const {
+  check_ph(ph);
+  check_tds(tds_ppm);
+  // At the target [H+] = h the balance needs n_b = W V + A with W = Kw/h - h
+  // and A = sum n_i Ka_i / (Ka_i + h): the buffer amounts do not change with
+  // a dose (concentrates carry none), so after v litres of bottles with base
+  // c the missing base is W (V + v) + A - n_b - c v. Each dose dilutes what
+  // the other one did; alternating the two closed-form solutions converges
+  // in a few rounds (the pH dose is a fraction of a percent of the volume).
+  const double h = std::pow(10.0, -ph);
+  const double w = std::pow(10.0, -kWaterPkw) / h - h;
+  double a = 0.0;
+  for (std::size_t i = 0; i < buffer_mol_.size(); ++i) {
+    const double ka = std::pow(10.0, -params_.buffers[i].pka);
+    a += buffer_mol_[i] * ka / (ka + h);
+  }
+  const Concentrate& ab = params_.ab_mix;
+  BottleDose dose;
+  for (int round = 0; round < 50; ++round) {
+    const BottleDose before = dose;
+    // TDS: (m + s_ab v_ab + s_ph v_ph) / (V + v_ab + v_ph) = T, only upwards.
+    const double ph_l = dose.ph_up_l + dose.ph_down_l;
+    const double ph_mg = params_.ph_up.solids_mg_per_l * dose.ph_up_l + params_.ph_down.solids_mg_per_l * dose.ph_down_l;
+    const double short_mg = tds_ppm * (volume_l_ + ph_l) - solids_mg_ - ph_mg;
+    dose.ab_mix_l = short_mg > 0.0 && ab.solids_mg_per_l > tds_ppm ? short_mg / (ab.solids_mg_per_l - tds_ppm) : 0.0;
+    // pH, counting the AB concentrate's own base.
+    const double volume_l = volume_l_ + dose.ab_mix_l;
+    const double missing_mol = w * volume_l + a - strong_base_mol_ - ab.strong_base_mol_per_l * dose.ab_mix_l;
+    const Concentrate& bottle = missing_mol > 0.0 ? params_.ph_up : params_.ph_down;
+    const double gain = bottle.strong_base_mol_per_l - w;  // net base per litre of bottle
+    require(missing_mol == 0.0 || (missing_mol > 0.0) == (gain > 0.0),
+            "no bottle can reach pH " + std::to_string(ph));
+    const double litres = missing_mol == 0.0 ? 0.0 : missing_mol / gain;
+    dose.ph_up_l = missing_mol > 0.0 ? litres : 0.0;
+    dose.ph_down_l = missing_mol < 0.0 ? litres : 0.0;
+    if (std::abs(dose.ab_mix_l - before.ab_mix_l) + std::abs(litres - before.ph_up_l - before.ph_down_l) < 1e-15) break;
+  }
+  return dose;
 }
 
 void Reservoir::set_ph(double ph) {

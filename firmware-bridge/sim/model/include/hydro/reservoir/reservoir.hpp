@@ -48,6 +48,27 @@ struct ReservoirParams {
   double min_volume_l = 1.0;          // losses stop here (the tank is never pumped dry)
 };
 
+// How another reservoir differs from the calibration: factors on the fitted
+// values (mega-sim --buffer-scale, --ph-up-strength, ...; control-bench's
+// plant variations). 1 everywhere is the Table II reservoir.
+struct Strengths {
+  double buffer_scale = 1.0;      // every buffer total (reservoir and supply water)
+  double ph_up_strength = 1.0;    // the pH Up bottle's base
+  double ph_down_strength = 1.0;  // the pH Down bottle's acid
+  double ab_strength = 1.0;       // the AB concentrate (its solids and its base)
+};
+// Throws std::invalid_argument on a factor that is negative, not finite, or
+// 0 for a bottle (an empty bottle is a fault, not a strength).
+[[nodiscard]] ReservoirParams with_strengths(ReservoirParams params, const Strengths& strengths);
+
+// Litres of each bottle that take the well-mixed bulk exactly to a state:
+// the charge balance solved for the dose (closed form; docs/reservoir-model.md).
+struct BottleDose {
+  double ph_up_l = 0.0;
+  double ph_down_l = 0.0;
+  double ab_mix_l = 0.0;
+};
+
 struct Faults {
   bool supply_empty = false;
   std::array<bool, 3> bottle_empty{};  // ph_up, ph_down, ab_mix
@@ -81,6 +102,12 @@ class Reservoir {
   [[nodiscard]] double delivered_l(Pump pump) const { return delivered_l_[index(pump)]; }
   [[nodiscard]] double overflow_l() const { return overflow_l_; }
   [[nodiscard]] const ReservoirParams& params() const { return params_; }
+
+  // The smallest dose that brings the bulk to tds_ppm (AB mix, none if it is
+  // already there or above: nothing here lowers TDS) and then to ph (pH Up or
+  // pH Down, counting the AB concentrate's own base). Dilution by the doses
+  // themselves is included; losses and the probe lag are not.
+  [[nodiscard]] BottleDose dose_to(double ph, double tds_ppm) const;
 
  private:
   struct Concentrations {

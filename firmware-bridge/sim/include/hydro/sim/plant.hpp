@@ -12,7 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "board.hpp"
+#include "hydro/sim/board_peer.hpp"
 #include "hydro/reservoir/reservoir.hpp"
 #include "hydro/reservoir/sensors.hpp"
 
@@ -20,6 +20,7 @@ namespace hydro::sim {
 
 struct PlantOptions {
   reservoir::ReservoirParams reservoir;
+  reservoir::Strengths strengths;  // applied to `reservoir` by the Plant
   reservoir::SensorParams sensors;
   double ph = 6.0;
   double tds_ppm = 1000.0;
@@ -64,6 +65,7 @@ class Plant final : public BoardPeer {
   [[nodiscard]] double noiseless_mv(int channel) const;
   void line_byte(double t_s, std::uint8_t byte, std::string& line, const char* kind);
 
+  reservoir::Strengths strengths_;
   reservoir::Reservoir reservoir_;
   reservoir::SensorParams sensors_;
   reservoir::Noise noise_;
