@@ -3,7 +3,7 @@ project(hydroctl VERSION 0.1.0 LANGUAGES C CXX)
 
 # Components in dependency order. HYDRO_COMPONENTS lets a developer build only
 # some of them (e.g. "common;fis") while another component is mid-change.
-set(HYDRO_ALL_COMPONENTS common fis protocol firmware sim core link history app telemetry cli)
+set(HYDRO_ALL_COMPONENTS common fis protocol firmware sim core link history app telemetry cli bench)
 set(HYDRO_COMPONENTS "all" CACHE STRING "Semicolon list of components to build, or 'all'")
 option(HYDRO_BUILD_FIRMWARE "Build the Mega 2560 firmware (needs gcc-avr, avr-libc, arduino-core-avr)" ON)
 option(HYDRO_BUILD_TESTS "Build tests and benchmarks" ON)
@@ -50,6 +50,7 @@ hydro_component(history   daemon/history)
 hydro_component(telemetry daemon/telemetry)
 hydro_component(app       daemon/app)
 hydro_component(cli       daemon/hydroctl)
+hydro_component(bench     tools/control-bench)
 
 if(HYDRO_BUILD_TESTS)
   add_subdirectory(tests)

@@ -55,6 +55,7 @@ void Plant::advance(double t_s) {
   if (t_s <= now_s_) return;
   reservoir_.step(t_s - now_s_);
   now_s_ = t_s;
+  pin_mv_ = {};
 }
 
 void Plant::log_event(double t_s, json event) {
@@ -107,6 +108,12 @@ void Plant::board_reset(double t_s, ResetCause cause) {
 }
 
 double Plant::noiseless_mv(int channel) const {
+  auto& cached = pin_mv_[static_cast<std::size_t>(std::clamp(channel, 0, 2))];
+  if (!cached) cached = pin_mv_now(channel);
+  return *cached;
+}
+
+double Plant::pin_mv_now(int channel) const {
   switch (channel) {
     case 0:
       // An unplugged SEN0161 board drifts to its supply rail.
@@ -210,6 +217,7 @@ void Plant::set(const json& request) {
   }
   reservoir_ = std::move(next);
   temperature_c_ = temperature_c;
+  pin_mv_ = {};
 }
 
 void Plant::fault(const json& request) {
@@ -246,6 +254,7 @@ void Plant::fault(const json& request) {
   }
   sensor_faults_ = sensors;
   reservoir_.set_faults(plant);
+  pin_mv_ = {};
 }
 
 json Plant::events(const json& request) const {

@@ -43,6 +43,8 @@ class Plant final : public BoardPeer {
   std::function<void(std::uint8_t)> tx_sink;
 
   void advance(double t_s);
+  // The model itself, for drivers that judge the truth (control-bench).
+  [[nodiscard]] const reservoir::Reservoir& reservoir() const { return reservoir_; }
 
   // Handles {"cmd":"state"|"set"|"fault"|"events", ...}. Returns the reply
   // object; on bad input {"ok":false,"error":"..."} and nothing changes.
@@ -63,6 +65,7 @@ class Plant final : public BoardPeer {
   void fault(const nlohmann::json& request);
   [[nodiscard]] nlohmann::json events(const nlohmann::json& request) const;
   [[nodiscard]] double noiseless_mv(int channel) const;
+  [[nodiscard]] double pin_mv_now(int channel) const;
   void line_byte(double t_s, std::uint8_t byte, std::string& line, const char* kind);
 
   reservoir::Strengths strengths_;
@@ -72,6 +75,10 @@ class Plant final : public BoardPeer {
   double temperature_c_;
   SensorFaults sensor_faults_{};
   double now_s_ = 0.0;
+  // Noise-free pin voltages at now_s_: the firmware's READ converts each input
+  // several times at one instant of a virtual clock, and the probe pH is a
+  // bisection. Cleared whenever the plant changes.
+  mutable std::array<std::optional<double>, 3> pin_mv_{};
 
   std::array<bool, 4> relays_{};
   std::array<double, 4> relay_since_s_{};

@@ -1,0 +1,16 @@
+# control-bench: hydrod's controller against the reservoir model on a virtual
+# clock, for every policy in policies.json (README.md, docs/performance.md).
+# The library holds everything; main is a thin wrapper, and the regression
+# test (tests/control-bench) links the library.
+add_library(hydro_control_bench src/plants.cpp src/policies.cpp src/simulate.cpp src/report.cpp src/cli.cpp)
+add_library(hydro::control_bench ALIAS hydro_control_bench)
+target_include_directories(hydro_control_bench PUBLIC include)
+target_link_libraries(hydro_control_bench
+  PUBLIC hydro::app hydro::core hydro::reservoir
+  PRIVATE hydro::sim_plant hydro::protocol hydro::common Threads::Threads)
+hydro_warnings(hydro_control_bench)
+
+add_executable(control-bench main.cpp)
+target_link_libraries(control-bench PRIVATE hydro::control_bench)
+target_compile_definitions(control-bench PRIVATE HYDRO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+hydro_warnings(control-bench)

@@ -1,0 +1,168 @@
+#pragma once
+// control-bench: closed-loop control quality on a virtual clock. The real
+// hydro::core Controller, configured from real config files and driven by the
+// real FIS (or a baseline dose rule), doses the real reservoir model
+// (hydro::sim_plant, mega-sim's plant without simavr) through readings taken
+// the way the firmware takes them. No simavr, no sockets, no wall clock:
+// every run is a pure function of its plant, its start and its policy.
+// docs/performance.md shows the figures; tools/control-bench/README.md how.
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "hydro/app/config.hpp"
+#include "hydro/core/controller.hpp"
+#include "hydro/reservoir/reservoir.hpp"
+
+namespace hydro::bench {
+
+// ---- plants and starts ----
+
+// One reservoir a grower might have: the Table II fit with factors, plus the
+// probe and mixing a real tank adds.
+struct PlantSpec {
+  std::string name;                 // "calibrated", "buffer x0.25", "random 17", ...
+  reservoir::Strengths strengths;   // buffers and bottles x the fit
+  double volume_l = 20.0;
+  double mix_tau_s = 10.0;          // bulk -> probe lag (mega-sim --mix-tau-s)
+  double noise_mv = 0.0;            // Gaussian sigma per ADC conversion (mega-sim --noise-mv)
+  double noise_echo_us = 0.0;       // Gaussian sigma per sonar echo (mega-sim --noise-echo-us)
+  double ph_offset = 0.0;           // probe offset: the controller reads pH - offset
+};
+
+struct StartSpec {
+  double ph = 6.0;
+  double tds_ppm = 1000.0;
+  std::string label;  // "table2 exp 6", "grid", "random"
+};
+
+struct RunSpec {
+  PlantSpec plant;
+  StartSpec start;
+  std::uint64_t seed = 1;  // sensor noise
+};
+
+// The default set (>= 2000 runs): the calibrated plant and one variation at a
+// time over a grid of starts and the six Table II starts, plus seeded random
+// plants from random starts. Deterministic for a given seed.
+std::vector<RunSpec> default_runs(std::uint64_t seed = 1);
+// The regression subset ctest runs: the calibrated plant from the Table II
+// starts and the README demo's start (pH 4.5, 300 ppm), a soft and a hard
+// water from acid and alkaline starts.
+std::vector<RunSpec> regression_runs();
+// Table II's experiments: first row's start and the number of steps the paper took.
+struct PaperExperiment {
+  int experiment;
+  StartSpec start;
+  int steps;
+};
+std::vector<PaperExperiment> paper_experiments();
+
+// ---- policies ----
+
+// A dose rule replacing the FIS for the baselines. It sees what the FIS sees
+// (the settled pH and TDS at a decision) and answers in ms; the Controller
+// keeps every cap, lockout, band gate and the no-reversal rule above it.
+class DoseRule {
+ public:
+  virtual ~DoseRule() = default;
+  virtual core::FisOutput dose(double ph, double tds_ppm) = 0;
+};
+
+struct PolicySpec {
+  std::string name;
+  std::string description;
+  std::string config;        // config file, relative to the source root
+  nlohmann::json overrides;  // JSON merge patch on that file (e.g. {"control":{"adaptive":true}})
+  nlohmann::json rule;       // null: the config's FIS; else a baseline rule {"kind": ...}
+};
+// Reads the policy list (tools/control-bench/policies.json). Throws
+// std::runtime_error naming the bad entry.
+std::vector<PolicySpec> load_policies(const std::string& file);
+
+// A policy ready to run: its parsed config, or why it cannot run.
+struct Policy {
+  PolicySpec spec;
+  std::optional<app::HydrodConfig> config;  // nullopt: unavailable
+  std::string unavailable;                  // the config errors, when unavailable
+  // A fresh rule per run (rules may keep state between decisions).
+  [[nodiscard]] core::FisFunction dose_function() const;
+};
+// Parses the policy's config (file + overrides + the plant's level targets
+// for volume_l). Never throws for a config error: the policy is then
+// unavailable, with the errors (e.g. "control.adaptive: unknown key").
+Policy prepare_policy(const PolicySpec& spec, const std::string& source_root, double volume_l = 20.0);
+
+// ---- one run ----
+
+struct RunOptions {
+  double duration_s = 7200.0;  // the paper's timing, judged at 2 h
+  int tick_ms = 100;           // hydrod's tick
+};
+
+struct DoseRecord {
+  double t_s;
+  core::Pump pump;
+  int pulse_ms;
+  double ph_before;  // bulk, at the decision
+};
+
+struct RunResult {
+  bool available = true;
+  std::optional<int> cycles_to_band;  // dose cycles until pH (and TDS where reachable) in band
+  int cycles = 0;                     // dose cycles in the whole run
+  bool in_band_end = false;
+  bool tds_reachable = true;          // start TDS at or below the band's top
+  double overshoot_ph = 0.0;          // worst excursion past the band's far edge (bulk)
+  int reversals = 0;                  // pH Up <-> pH Down changes
+  double ph_ms = 0.0, ab_ms = 0.0;    // chemical used (pump ms)
+  double min_ph_ms = 0.0, min_ab_ms = 0.0;  // the exact dose to the band centre
+  int oracle_cycles = 0;              // ceil(minimum / per-dose cap), the best any policy can do
+  double end_ph = 0.0, end_tds_ppm = 0.0;  // bulk at the end
+  std::vector<DoseRecord> doses;
+};
+
+// Runs one plant from one start under one policy. Deterministic.
+RunResult run_one(const Policy& policy, const RunSpec& run, const RunOptions& options = {});
+
+// ---- many runs ----
+
+struct BenchResult {
+  std::vector<std::string> policies;
+  std::vector<std::string> unavailable;  // per policy: empty, or why
+  std::vector<RunSpec> runs;
+  std::vector<std::vector<RunResult>> results;  // [policy][run]
+};
+// Every policy on every run, on `threads` threads (results do not depend on it).
+BenchResult run_all(const std::vector<PolicySpec>& policies, const std::vector<RunSpec>& runs,
+                    const std::string& source_root, int threads, const RunOptions& options = {});
+
+// Per policy, over its runs.
+struct Summary {
+  std::string policy;
+  bool available = true;
+  std::string unavailable;
+  int runs = 0;
+  double reached_pct = 0, in_band_end_pct = 0;
+  double cycles_median = 0, cycles_p90 = 0;
+  int cycles_max = 0;
+  double within_oracle_plus1_pct = 0;  // of all runs: reached band within oracle + 1 cycles
+  double reversal_runs_pct = 0;
+  double overshoot_runs_pct = 0;       // runs with any excursion past the far edge
+  double overshoot_max_ph = 0;
+  double ph_chem_ratio_median = 0;     // used / minimum, runs with a pH minimum
+  double ab_chem_ratio_median = 0;
+  std::vector<std::optional<int>> table2_cycles;  // per paper experiment, calibrated plant
+};
+std::vector<Summary> summarize(const BenchResult& r);
+
+std::string table_text(const std::vector<Summary>& s);
+std::string table_csv(const std::vector<Summary>& s);
+std::string runs_csv(const BenchResult& r);  // one row per policy and run
+std::string svg(const BenchResult& r, const std::vector<Summary>& s);
+
+}  // namespace hydro::bench

@@ -1,0 +1,192 @@
+// Figures per policy, as a table (Markdown, for stdout and docs), CSV and SVG.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "hydro/bench/bench.hpp"
+#include "hydro/common/svg.hpp"
+
+namespace hydro::bench {
+
+namespace {
+
+double pct(int n, int of) { return of == 0 ? 0.0 : 100.0 * n / of; }
+
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const auto i = static_cast<std::size_t>(pos);
+  const double frac = pos - static_cast<double>(i);
+  return i + 1 < v.size() ? v[i] + frac * (v[i + 1] - v[i]) : v[i];
+}
+
+std::string f(double v, int decimals) {
+  if (std::isnan(v)) return "-";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
+  return buf;
+}
+
+std::string table2_text(const Summary& s) {
+  std::string out;
+  for (const auto& c : s.table2_cycles) out += (out.empty() ? "" : ",") + (c ? std::to_string(*c) : std::string("-"));
+  return out;
+}
+
+std::string paper_steps_text() {
+  std::string out;
+  for (const auto& e : paper_experiments()) out += (out.empty() ? "" : ",") + std::to_string(e.steps);
+  return out;
+}
+
+}  // namespace
+
+std::vector<Summary> summarize(const BenchResult& r) {
+  std::vector<Summary> out;
+  const auto experiments = paper_experiments();
+  for (std::size_t p = 0; p < r.policies.size(); ++p) {
+    Summary s;
+    s.policy = r.policies[p];
+    s.unavailable = r.unavailable[p];
+    s.available = s.unavailable.empty();
+    s.table2_cycles.assign(experiments.size(), std::nullopt);
+    if (!s.available) {
+      out.push_back(s);
+      continue;
+    }
+    std::vector<double> cycles, ph_ratio, ab_ratio;
+    int reached = 0, end = 0, oracle = 0, reversal = 0, overshoot = 0;
+    for (std::size_t i = 0; i < r.runs.size(); ++i) {
+      const auto& res = r.results[p][i];
+      ++s.runs;
+      if (res.cycles_to_band) {
+        ++reached;
+        cycles.push_back(*res.cycles_to_band);
+        s.cycles_max = std::max(s.cycles_max, *res.cycles_to_band);
+        if (*res.cycles_to_band <= res.oracle_cycles + 1) ++oracle;
+      }
+      end += res.in_band_end ? 1 : 0;
+      reversal += res.reversals > 0 ? 1 : 0;
+      overshoot += res.overshoot_ph > 0.0 ? 1 : 0;
+      s.overshoot_max_ph = std::max(s.overshoot_max_ph, res.overshoot_ph);
+      if (res.min_ph_ms > 0) ph_ratio.push_back(res.ph_ms / res.min_ph_ms);
+      if (res.min_ab_ms > 0) ab_ratio.push_back(res.ab_ms / res.min_ab_ms);
+      const auto& run = r.runs[i];
+      for (std::size_t e = 0; e < experiments.size(); ++e)
+        if (run.plant.name == "calibrated" && run.start.label == experiments[e].start.label)
+          s.table2_cycles[e] = res.cycles_to_band;
+    }
+    s.reached_pct = pct(reached, s.runs);
+    s.in_band_end_pct = pct(end, s.runs);
+    s.cycles_median = quantile(cycles, 0.5);
+    s.cycles_p90 = quantile(cycles, 0.9);
+    s.within_oracle_plus1_pct = pct(oracle, s.runs);
+    s.reversal_runs_pct = pct(reversal, s.runs);
+    s.overshoot_runs_pct = pct(overshoot, s.runs);
+    s.ph_chem_ratio_median = quantile(ph_ratio, 0.5);
+    s.ab_chem_ratio_median = quantile(ab_ratio, 0.5);
+    out.push_back(s);
+  }
+  return out;
+}
+
+std::string table_text(const std::vector<Summary>& summaries) {
+  std::ostringstream o;
+  o << "| policy | runs | reached band | in band at 2 h | cycles to band: median / p90 / max | cycles <= oracle+1"
+       " | runs with a reversal | runs with overshoot | worst overshoot (pH) | pH chemical / minimum (median)"
+       " | AB / minimum (median) | Table II cycles (paper "
+    << paper_steps_text() << ") |\n";
+  o << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& s : summaries) {
+    if (!s.available) {
+      o << "| " << s.policy << " | unavailable: " << s.unavailable.substr(0, s.unavailable.find('\n'))
+        << " |||||||||||\n";
+      continue;
+    }
+    o << "| " << s.policy << " | " << s.runs << " | " << f(s.reached_pct, 1) << " % | " << f(s.in_band_end_pct, 1)
+      << " % | " << f(s.cycles_median, 0) << " / " << f(s.cycles_p90, 0) << " / " << s.cycles_max << " | "
+      << f(s.within_oracle_plus1_pct, 1) << " % | " << f(s.reversal_runs_pct, 1) << " % | "
+      << f(s.overshoot_runs_pct, 1) << " % | " << f(s.overshoot_max_ph, 2) << " | " << f(s.ph_chem_ratio_median, 2)
+      << " | " << f(s.ab_chem_ratio_median, 2) << " | " << table2_text(s) << " |\n";
+  }
+  return o.str();
+}
+
+std::string table_csv(const std::vector<Summary>& summaries) {
+  std::ostringstream o;
+  o << "policy,available,runs,reached_pct,in_band_end_pct,cycles_median,cycles_p90,cycles_max,"
+       "within_oracle_plus1_pct,reversal_runs_pct,overshoot_runs_pct,overshoot_max_ph,ph_chem_ratio_median,"
+       "ab_chem_ratio_median,table2_cycles\n";
+  for (const auto& s : summaries) {
+    o << s.policy << "," << (s.available ? 1 : 0) << "," << s.runs << "," << f(s.reached_pct, 2) << ","
+      << f(s.in_band_end_pct, 2) << "," << f(s.cycles_median, 1) << "," << f(s.cycles_p90, 1) << "," << s.cycles_max
+      << "," << f(s.within_oracle_plus1_pct, 2) << "," << f(s.reversal_runs_pct, 2) << ","
+      << f(s.overshoot_runs_pct, 2) << "," << f(s.overshoot_max_ph, 3) << "," << f(s.ph_chem_ratio_median, 3) << ","
+      << f(s.ab_chem_ratio_median, 3) << ",\"" << table2_text(s) << "\"\n";
+  }
+  return o.str();
+}
+
+std::string runs_csv(const BenchResult& r) {
+  std::ostringstream o;
+  o << "policy,plant,start,start_ph,start_tds_ppm,cycles_to_band,cycles,oracle_cycles,in_band_end,end_ph,"
+       "end_tds_ppm,overshoot_ph,reversals,ph_ms,min_ph_ms,ab_ms,min_ab_ms,doses\n";
+  for (std::size_t p = 0; p < r.policies.size(); ++p) {
+    if (!r.unavailable[p].empty()) continue;
+    for (std::size_t i = 0; i < r.runs.size(); ++i) {
+      const auto& run = r.runs[i];
+      const auto& res = r.results[p][i];
+      std::string doses;
+      for (const auto& d : res.doses)
+        doses += (doses.empty() ? "" : " ") + std::string(core::to_string(d.pump)) + ":" +
+                 std::to_string(d.pulse_ms) + "@" + f(d.ph_before, 2);
+      o << r.policies[p] << ",\"" << run.plant.name << "\"," << run.start.label << "," << f(run.start.ph, 2) << ","
+        << f(run.start.tds_ppm, 0) << "," << (res.cycles_to_band ? std::to_string(*res.cycles_to_band) : "") << ","
+        << res.cycles << "," << res.oracle_cycles << "," << (res.in_band_end ? 1 : 0) << "," << f(res.end_ph, 2)
+        << "," << f(res.end_tds_ppm, 0) << "," << f(res.overshoot_ph, 3) << "," << res.reversals << ","
+        << f(res.ph_ms, 0) << "," << f(res.min_ph_ms, 0) << "," << f(res.ab_ms, 0) << "," << f(res.min_ab_ms, 0)
+        << ",\"" << doses << "\"\n";
+    }
+  }
+  return o.str();
+}
+
+std::string svg(const BenchResult& r, const std::vector<Summary>& summaries) {
+  constexpr int kMaxCycles = 12;
+  svg::Document doc(1000, 470);
+  svg::Plot cycles(doc, 70, 50, 380, 330, {0, kMaxCycles}, {0, 100});
+  cycles.axes("dose cycles", "% of runs in band within N cycles", 12, 5);
+  cycles.title("Cycles to band (pH and TDS, bulk)");
+  svg::Plot over(doc, 560, 50, 380, 330, {0, 2}, {0, 100});
+  over.axes("overshoot past the band's far edge (pH)", "% of runs overshooting more", 8, 5);
+  over.title("Overshoot");
+  std::size_t shown = 0;
+  for (std::size_t p = 0; p < r.policies.size(); ++p) {
+    if (!summaries[p].available) continue;
+    const auto colour = svg::category(shown);
+    const auto& res = r.results[p];
+    const double n = static_cast<double>(res.size());
+    std::vector<svg::XY> cdf, ccdf;
+    for (int c = 0; c <= kMaxCycles; ++c) {
+      const auto k = std::count_if(res.begin(), res.end(),
+                                   [c](const RunResult& x) { return x.cycles_to_band && *x.cycles_to_band <= c; });
+      cdf.emplace_back(c, 100.0 * static_cast<double>(k) / n);
+    }
+    for (double x = 0; x <= 2.0 + 1e-9; x += 0.02) {
+      const auto k = std::count_if(res.begin(), res.end(), [x](const RunResult& v) { return v.overshoot_ph > x; });
+      ccdf.emplace_back(x, 100.0 * static_cast<double>(k) / n);
+    }
+    cycles.polyline(cdf, colour, 2);
+    over.polyline(ccdf, colour, 2);
+    doc.rect(70 + 150 * static_cast<double>(shown % 6), 425, 14, 14, colour);
+    doc.text(90 + 150 * static_cast<double>(shown % 6), 437, r.policies[p]);
+    ++shown;
+  }
+  doc.text(70, 460, std::to_string(r.runs.size()) + " runs per policy: plants x starts of control-bench's set",
+           {11, svg::Anchor::start, 0, svg::kGrey});
+  return doc.str();
+}
+
+}  // namespace hydro::bench
