@@ -178,10 +178,17 @@ INSTANTIATE_TEST_SUITE_P(Bad, ReservoirRejects,
 
 TEST(Chemistry, InverseIsExact) {
   const ReservoirParams p;
-  for (double ph = 1.0; ph <= 13.0; ph += 0.25) {
-    EXPECT_NEAR(equilibrium_ph(strong_base_for_ph(ph, p.buffers), p.buffers), ph, 1e-9);
-    EXPECT_GT(buffer_capacity(ph, p.buffers), 0.0);
+  for (double scale : {0.0, 0.25, 1.0, 4.0, 100.0}) {
+    auto buffers = p.buffers;
+    for (auto& b : buffers) b.mol_per_l *= scale;
+    for (double ph = 0.0; ph <= 14.0; ph += 0.125) {
+      EXPECT_NEAR(equilibrium_ph(strong_base_for_ph(ph, buffers), buffers), ph, 1e-9) << "x" << scale;
+      EXPECT_GT(buffer_capacity(ph, buffers), 0.0);
+    }
   }
+  // Beyond what any solution reaches: the ends of the range.
+  EXPECT_EQ(equilibrium_ph(-100.0, p.buffers), kMinPh);
+  EXPECT_EQ(equilibrium_ph(100.0, p.buffers), kMaxPh);
 }
 
 // dose_to inverts the charge balance: dosing exactly what it says, one

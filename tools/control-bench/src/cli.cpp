@@ -28,11 +28,13 @@ policy list, and prints the figures per policy (docs/performance.md).
                             plant given by the plant options below
   --buffer-scale X  --ph-up-strength X  --ph-down-strength X  --ab-strength X
   --volume-l V  --mix-tau-s S  --noise-mv M  --noise-echo-us U  --ph-offset O
-                            the plant of --start (default: the calibrated one)
+                            the plant of --start (default: the calibrated one,
+                            20 L, tau 10 s, noise 3 mV / 10 us, offset 0)
   --policies FILE           policy list (default tools/control-bench/policies.json)
   --policy NAME             run only this policy (repeatable)
   --override JSON           merge patch applied to every policy's config
   --hours H                 length of each run (default 2)
+  --tick-ms MS              controller tick (default: at every READ; 100 = hydrod's)
   --threads N               worker threads (default 2); results do not depend on it
   --root DIR                source tree the config paths are relative to
   --csv                     the summary as CSV instead of a table
@@ -63,7 +65,11 @@ struct Args {
   std::string set = "default";
   std::uint64_t seed = 1;
   std::optional<StartSpec> start;
-  PlantSpec plant{"command line", {}, 20.0, 10.0, 0.0, 0.0, 0.0};
+  PlantSpec plant = [] {
+    PlantSpec p;
+    p.name = "command line";
+    return p;
+  }();
   std::string policies_file;
   std::vector<std::string> only;
   nlohmann::json overrides;
@@ -111,6 +117,7 @@ Args parse(const std::vector<std::string>& argv, const std::string& default_root
          if (!a.overrides.is_object()) throw std::invalid_argument(k + ": expected a JSON object");
        }},
       {"--hours", [&](const std::string& k, const std::string& v) { a.run.duration_s = 3600 * number(k, v, 0.01, 48); }},
+      {"--tick-ms", [&](const std::string& k, const std::string& v) { a.run.tick_ms = int(number(k, v, 1, 60000)); }},
       {"--threads", [&](const std::string& k, const std::string& v) { a.threads = int(number(k, v, 1, 64)); }},
       {"--root", [&](const std::string&, const std::string& v) { a.root = v; }},
       {"--runs-csv", [&](const std::string&, const std::string& v) { a.runs_csv = v; }},
@@ -164,6 +171,7 @@ void print_single(const BenchResult& r, std::ostream& out) {
         << (res.cycles_to_band ? std::to_string(*res.cycles_to_band) : std::string("never")) << " (oracle "
         << res.oracle_cycles << "), reversals " << res.reversals << ", overshoot "
         << std::round(res.overshoot_ph * 100) / 100 << " pH\n";
+    for (const auto& a : res.alarms) out << "  alarm " << a << "\n";
   }
 }
 

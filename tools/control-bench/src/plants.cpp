@@ -18,7 +18,11 @@ std::string fmt(double v) {
   return s;
 }
 
-PlantSpec calibrated() { return PlantSpec{"calibrated", {}, 20.0, 10.0, 0.0, 0.0, 0.0}; }
+PlantSpec calibrated() {
+  PlantSpec p;
+  p.name = "calibrated";
+  return p;
+}
 
 // The calibrated plant and each variation of the ranges on its own,
 // so a weakness can be traced to one cause.
@@ -36,10 +40,10 @@ std::vector<PlantSpec> one_at_a_time() {
   for (double x : {0.5, 2.0}) vary("ab x" + fmt(x), [x](PlantSpec& p) { p.strengths.ab_strength = x; });
   for (double v : {10.0, 15.0, 25.0}) vary(fmt(v) + " L", [v](PlantSpec& p) { p.volume_l = v; });
   for (double t : {5.0, 30.0, 60.0}) vary("mix tau " + fmt(t) + " s", [t](PlantSpec& p) { p.mix_tau_s = t; });
-  for (double n : {2.0, 5.0})
+  for (double n : {8.0, 15.0})
     vary("noise " + fmt(n) + " mV", [n](PlantSpec& p) {
       p.noise_mv = n;
-      p.noise_echo_us = 4.0 * n;  // about a millimetre of water per 2 mV
+      p.noise_echo_us = 4.0 * n;  // 58 us is a centimetre of water
     });
   for (double o : {-0.1, 0.1}) vary("offset " + fmt(o) + " pH", [o](PlantSpec& p) { p.ph_offset = o; });
   return out;
@@ -86,7 +90,7 @@ std::vector<RunSpec> default_runs(std::uint64_t seed) {
     p.strengths = {log_uniform(0.25, 4.0), log_uniform(0.5, 2.0), log_uniform(0.5, 2.0), log_uniform(0.5, 2.0)};
     p.volume_l = uniform(10.0, 25.0);
     p.mix_tau_s = uniform(5.0, 60.0);
-    p.noise_mv = uniform(0.0, 5.0);
+    p.noise_mv = uniform(3.0, 15.0);
     p.noise_echo_us = 4.0 * p.noise_mv;
     p.ph_offset = uniform(-0.1, 0.1);
     for (int k = 0; k < 20; ++k) {

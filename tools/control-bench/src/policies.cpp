@@ -159,10 +159,11 @@ Policy prepare_policy(const PolicySpec& spec, const std::string& source_root, do
   // There is no serial link here; a config written for the FIS alone
   // (config/paper.json) names no port.
   if (!json.contains("serial")) json["serial"] = {{"port", "/dev/null"}};
-  // The grower sets the level control to the tank they have; the bucket holds
-  // 25 L and the high mark must stay above the target and within it.
+  // The grower sets the level control to the tank they have, with the shipped
+  // margins (19 / 20 / 24 L); the bucket holds 25 L.
   const double target = std::min(volume_l, 24.0);
-  json.merge_patch({{"level", {{"low_l", target - 1.0}, {"target_l", target}, {"high_l", target + 1.0}}}});
+  json.merge_patch(
+      {{"level", {{"low_l", target - 1.0}, {"target_l", target}, {"high_l", std::min(target + 4.0, 25.0)}}}});
   config::Issues issues;
   p.config = app::parse_config(json, issues);
   if (!p.config) p.unavailable = issues.str();

@@ -132,7 +132,7 @@ std::string table_csv(const std::vector<Summary>& summaries) {
 std::string runs_csv(const BenchResult& r) {
   std::ostringstream o;
   o << "policy,plant,start,start_ph,start_tds_ppm,cycles_to_band,cycles,oracle_cycles,in_band_end,end_ph,"
-       "end_tds_ppm,overshoot_ph,reversals,ph_ms,min_ph_ms,ab_ms,min_ab_ms,doses\n";
+       "end_tds_ppm,overshoot_ph,reversals,ph_ms,min_ph_ms,ab_ms,min_ab_ms,doses,alarms\n";
   for (std::size_t p = 0; p < r.policies.size(); ++p) {
     if (!r.unavailable[p].empty()) continue;
     for (std::size_t i = 0; i < r.runs.size(); ++i) {
@@ -142,12 +142,14 @@ std::string runs_csv(const BenchResult& r) {
       for (const auto& d : res.doses)
         doses += (doses.empty() ? "" : " ") + std::string(core::to_string(d.pump)) + ":" +
                  std::to_string(d.pulse_ms) + "@" + f(d.ph_before, 2);
+      std::string alarms;
+      for (const auto& a : res.alarms) alarms += (alarms.empty() ? "" : " ") + a.substr(0, a.find(':'));
       o << r.policies[p] << ",\"" << run.plant.name << "\"," << run.start.label << "," << f(run.start.ph, 2) << ","
         << f(run.start.tds_ppm, 0) << "," << (res.cycles_to_band ? std::to_string(*res.cycles_to_band) : "") << ","
         << res.cycles << "," << res.oracle_cycles << "," << (res.in_band_end ? 1 : 0) << "," << f(res.end_ph, 2)
         << "," << f(res.end_tds_ppm, 0) << "," << f(res.overshoot_ph, 3) << "," << res.reversals << ","
         << f(res.ph_ms, 0) << "," << f(res.min_ph_ms, 0) << "," << f(res.ab_ms, 0) << "," << f(res.min_ab_ms, 0)
-        << ",\"" << doses << "\"\n";
+        << ",\"" << doses << "\"," << alarms << "\n";
     }
   }
   return o.str();

@@ -125,7 +125,8 @@ class Run {
   RunResult go(const RunOptions& o) {
     const std::int64_t end_ms = std::llround(o.duration_s * 1000.0);
     const std::int64_t sample_ms = std::max<std::int64_t>(1, std::llround(cfg_.app.sampling.interval_s * 1000.0));
-    std::int64_t next_tick = o.tick_ms, next_sample = sample_ms;
+    const std::int64_t tick_ms = o.tick_ms > 0 ? o.tick_ms : sample_ms;
+    std::int64_t next_tick = tick_ms, next_sample = sample_ms;
     set_time(0);
     handle(controller_.on_start(now_));
     handle(controller_.on_link(now_, true));
@@ -145,7 +146,7 @@ class Run {
       }
       if (t == next_tick) {
         handle(controller_.on_tick(now_));
-        next_tick += o.tick_ms;
+        next_tick += tick_ms;
       }
     }
     set_time(end_ms);
@@ -188,6 +189,7 @@ class Run {
       if (const auto* p = std::get_if<core::SendPulse>(&a)) on_pulse(*p);
       if (std::holds_alternative<core::SendStop>(a) && pulse_) relays_off();
       if (const auto* e = std::get_if<core::CycleEvent>(&a)) on_cycle(*e);
+      if (const auto* r = std::get_if<core::AlarmRaised>(&a)) res_.alarms.push_back(r->code + ": " + r->message);
     }
   }
   void on_pulse(const core::SendPulse& p) {

@@ -56,7 +56,7 @@ double volume_for_echo_us(double echo_us, const SensorParams& params) {
 
 double Noise::gaussian(double sigma) {
   if (sigma <= 0.0) return 0.0;
-  return std::normal_distribution<double>(0.0, sigma)(rng_);
+  return sigma * unit_(rng_);
 }
 
 }  // namespace hydro::reservoir

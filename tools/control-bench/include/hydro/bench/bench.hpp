@@ -29,8 +29,12 @@ struct PlantSpec {
   reservoir::Strengths strengths;   // buffers and bottles x the fit
   double volume_l = 20.0;
   double mix_tau_s = 10.0;          // bulk -> probe lag (mega-sim --mix-tau-s)
-  double noise_mv = 0.0;            // Gaussian sigma per ADC conversion (mega-sim --noise-mv)
-  double noise_echo_us = 0.0;       // Gaussian sigma per sonar echo (mega-sim --noise-echo-us)
+  // Gaussian sigma per ADC conversion and per echo (mega-sim --noise-mv,
+  // --noise-echo-us). A real probe is never perfectly still: with no noise
+  // the median of 9 conversions repeats one count for ever, and hydrod's
+  // stuck-sensor check (pH within 0.001 for 30 min) faults the probe.
+  double noise_mv = 3.0;
+  double noise_echo_us = 10.0;
   double ph_offset = 0.0;           // probe offset: the controller reads pH - offset
 };
 
@@ -101,7 +105,11 @@ Policy prepare_policy(const PolicySpec& spec, const std::string& source_root, do
 
 struct RunOptions {
   double duration_s = 7200.0;  // the paper's timing, judged at 2 h
-  int tick_ms = 100;           // hydrod's tick
+  // hydrod ticks every 100 ms; 0 ticks at every READ instead. Nothing the
+  // controller waits for (mixing, recheck) can lead to a decision before the
+  // next reading, so the runs are the same (checked on the regression set)
+  // at a twentieth of the cost.
+  int tick_ms = 0;
 };
 
 struct DoseRecord {
@@ -124,6 +132,7 @@ struct RunResult {
   int oracle_cycles = 0;              // ceil(minimum / per-dose cap), the best any policy can do
   double end_ph = 0.0, end_tds_ppm = 0.0;  // bulk at the end
   std::vector<DoseRecord> doses;
+  std::vector<std::string> alarms;  // "code: message" of every alarm raised, in order
 };
 
 // Runs one plant from one start under one policy. Deterministic.

@@ -51,6 +51,9 @@ class Noise {
 
  private:
   std::mt19937_64 rng_;
+  // One distribution for the whole stream, so each pair of draws it makes
+  // is used in full (a fresh one per call would throw half away).
+  std::normal_distribution<double> unit_{0.0, 1.0};
 };
 
 }  // namespace hydro::reservoir
