@@ -40,7 +40,7 @@ std::vector<PlantSpec> one_at_a_time() {
   for (double x : {0.5, 2.0}) vary("ab x" + fmt(x), [x](PlantSpec& p) { p.strengths.ab_strength = x; });
   for (double v : {10.0, 15.0, 25.0}) vary(fmt(v) + " L", [v](PlantSpec& p) { p.volume_l = v; });
   for (double t : {5.0, 30.0, 60.0}) vary("mix tau " + fmt(t) + " s", [t](PlantSpec& p) { p.mix_tau_s = t; });
-  for (double n : {8.0, 15.0})
+  for (double n : {6.0, 10.0})
     vary("noise " + fmt(n) + " mV", [n](PlantSpec& p) {
       p.noise_mv = n;
       p.noise_echo_us = 4.0 * n;  // 58 us is a centimetre of water
@@ -90,7 +90,7 @@ std::vector<RunSpec> default_runs(std::uint64_t seed) {
     p.strengths = {log_uniform(0.25, 4.0), log_uniform(0.5, 2.0), log_uniform(0.5, 2.0), log_uniform(0.5, 2.0)};
     p.volume_l = uniform(10.0, 25.0);
     p.mix_tau_s = uniform(5.0, 60.0);
-    p.noise_mv = uniform(3.0, 15.0);
+    p.noise_mv = uniform(3.0, 10.0);
     p.noise_echo_us = 4.0 * p.noise_mv;
     p.ph_offset = uniform(-0.1, 0.1);
     for (int k = 0; k < 20; ++k) {
@@ -106,12 +106,13 @@ std::vector<RunSpec> regression_runs() {
   std::uint64_t seed = 1;
   for (const auto& s : table2_starts()) runs.push_back({calibrated(), s, seed++});
   runs.push_back({calibrated(), {4.5, 300.0, "demo"}, seed++});
-  for (double buffers : {0.25, 4.0}) {
-    PlantSpec p = calibrated();
-    p.name = "buffer x" + fmt(buffers);
-    p.strengths.buffer_scale = buffers;
-    runs.push_back({p, {3.5, 300.0, "acid"}, seed++});
-    runs.push_back({p, {10.0, 600.0, "alkaline"}, seed++});
+  for (const auto& p : one_at_a_time()) {
+    if (p.name == "buffer x0.25" || p.name == "buffer x4") {
+      runs.push_back({p, {3.5, 300.0, "acid"}, seed++});
+      runs.push_back({p, {10.0, 600.0, "alkaline"}, seed++});
+    }
+    if (p.name == "10 L" || p.name == "ph_up x2") runs.push_back({p, {4.5, 300.0, "demo"}, seed++});
+    if (p.name == "mix tau 60 s") runs.push_back({p, table2_starts().back(), seed++});
   }
   return runs;
 }

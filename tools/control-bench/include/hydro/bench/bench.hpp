@@ -54,9 +54,10 @@ struct RunSpec {
 // time over a grid of starts and the six Table II starts, plus seeded random
 // plants from random starts. Deterministic for a given seed.
 std::vector<RunSpec> default_runs(std::uint64_t seed = 1);
-// The regression subset ctest runs: the calibrated plant from the Table II
-// starts and the README demo's start (pH 4.5, 300 ppm), a soft and a hard
-// water from acid and alkaline starts.
+// The regression subset ctest runs (14 runs): the calibrated plant from the
+// Table II starts and the README demo's start (pH 4.5, 300 ppm), a soft and
+// a hard water from acid and alkaline starts, a 10 L tank and a strong pH Up
+// from the demo start, slow mixing from experiment 6's start.
 std::vector<RunSpec> regression_runs();
 // Table II's experiments: first row's start and the number of steps the paper took.
 struct PaperExperiment {
