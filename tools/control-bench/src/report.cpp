@@ -156,37 +156,50 @@ std::string runs_csv(const BenchResult& r) {
 }
 
 std::string svg(const BenchResult& r, const std::vector<Summary>& summaries) {
-  constexpr int kMaxCycles = 12;
-  svg::Document doc(1000, 470);
+  constexpr int kMaxCycles = 20;
+  constexpr double kMaxOvershoot = 3.0;
+  svg::Document doc(1000, 480);
   svg::Plot cycles(doc, 70, 50, 380, 330, {0, kMaxCycles}, {0, 100});
-  cycles.axes("dose cycles", "% of runs in band within N cycles", 12, 5);
+  cycles.axes("dose cycles", "% of runs in band within N cycles", 10, 5);
   cycles.title("Cycles to band (pH and TDS, bulk)");
-  svg::Plot over(doc, 560, 50, 380, 330, {0, 2}, {0, 100});
-  over.axes("overshoot past the band's far edge (pH)", "% of runs overshooting more", 8, 5);
+  svg::Plot over(doc, 560, 50, 380, 330, {0, kMaxOvershoot}, {0, 100});
+  over.axes("overshoot past the band's far edge (pH)", "% of runs overshooting more", 6, 5);
   over.title("Overshoot");
   std::size_t shown = 0;
   for (std::size_t p = 0; p < r.policies.size(); ++p) {
-    if (!summaries[p].available) continue;
+    const double lx = 70 + 150 * static_cast<double>(p % 6);
+    if (!summaries[p].available) {
+      doc.text(lx, 437, r.policies[p] + ": unavailable", {12, svg::Anchor::start, 0, svg::kGrey});
+      continue;
+    }
     const auto colour = svg::category(shown);
+    // The first drawn wide and every other one dashed, so identical curves
+    // (paper and shipped share their FIS up to 1400 ppm) stay visible.
+    const double width = shown == 0 ? 6.0 : 2.5;
+    const bool dashed = shown % 2 == 1;
     const auto& res = r.results[p];
     const double n = static_cast<double>(res.size());
     std::vector<svg::XY> cdf, ccdf;
     for (int c = 0; c <= kMaxCycles; ++c) {
       const auto k = std::count_if(res.begin(), res.end(),
                                    [c](const RunResult& x) { return x.cycles_to_band && *x.cycles_to_band <= c; });
-      cdf.emplace_back(c, 100.0 * static_cast<double>(k) / n);
+      const double y = 100.0 * static_cast<double>(k) / n;
+      if (!cdf.empty()) cdf.emplace_back(c, cdf.back().second);  // a staircase: cycles are whole
+      cdf.emplace_back(c, y);
     }
-    for (double x = 0; x <= 2.0 + 1e-9; x += 0.02) {
+    for (double x = 0; x <= kMaxOvershoot + 1e-9; x += 0.02) {
       const auto k = std::count_if(res.begin(), res.end(), [x](const RunResult& v) { return v.overshoot_ph > x; });
       ccdf.emplace_back(x, 100.0 * static_cast<double>(k) / n);
     }
-    cycles.polyline(cdf, colour, 2);
-    over.polyline(ccdf, colour, 2);
-    doc.rect(70 + 150 * static_cast<double>(shown % 6), 425, 14, 14, colour);
-    doc.text(90 + 150 * static_cast<double>(shown % 6), 437, r.policies[p]);
+    cycles.polyline(cdf, colour, width, dashed);
+    over.polyline(ccdf, colour, width, dashed);
+    doc.rect(lx, 425, 14, 14, colour);
+    doc.text(lx + 20, 437, r.policies[p]);
     ++shown;
   }
-  doc.text(70, 460, std::to_string(r.runs.size()) + " runs per policy: plants x starts of control-bench's set",
+  doc.text(70, 468,
+           std::to_string(r.runs.size()) + " runs per policy (control-bench plants x starts), 2 h each at the "
+                                           "paper's timing",
            {11, svg::Anchor::start, 0, svg::kGrey});
   return doc.str();
 }
