@@ -2,6 +2,10 @@
 # clock, for every policy in policies.json (README.md, docs/performance.md).
 # The library holds everything; main is a thin wrapper, and the regression
 # test (tests/control-bench) links the library.
+if(NOT TARGET hydro::app OR NOT TARGET hydro::sim_plant)
+  message(STATUS "control-bench: needs the app and sim components; skipped")
+  return()
+endif()
 add_library(hydro_control_bench src/plants.cpp src/policies.cpp src/simulate.cpp src/report.cpp src/cli.cpp)
 add_library(hydro::control_bench ALIAS hydro_control_bench)
 target_include_directories(hydro_control_bench PUBLIC include)

@@ -38,6 +38,7 @@ policy list, and prints the figures per policy (docs/performance.md).
   --threads N               worker threads (default 2); results do not depend on it
   --root DIR                source tree the config paths are relative to
   --csv                     the summary as CSV instead of a table
+  --by-plant                also: per plant, % in band at 2 h / % with a reversal
   --runs-csv FILE           every run as CSV (doses included)
   --svg FILE                cycles-to-band and overshoot distributions
   --help                    this text
@@ -76,7 +77,7 @@ struct Args {
   RunOptions run;
   int threads = 2;
   std::string root;
-  bool csv = false;
+  bool csv = false, by_plant = false;
   std::string runs_csv, svg;
 };
 
@@ -124,8 +125,8 @@ Args parse(const std::vector<std::string>& argv, const std::string& default_root
       {"--svg", [&](const std::string&, const std::string& v) { a.svg = v; }},
   };
   for (std::size_t i = 0; i < argv.size(); ++i) {
-    if (argv[i] == "--csv") {
-      a.csv = true;
+    if (argv[i] == "--csv" || argv[i] == "--by-plant") {
+      (argv[i] == "--csv" ? a.csv : a.by_plant) = true;
       continue;
     }
     const auto it = options.find(argv[i]);
@@ -198,6 +199,7 @@ int run_cli(const std::vector<std::string>& argv, const std::string& default_roo
     }
     const auto summaries = summarize(result);
     out << (a.csv ? table_csv(summaries) : table_text(summaries));
+    if (a.by_plant) out << "\n" << table_by_plant(result);
     if (!a.runs_csv.empty()) write_file(a.runs_csv, runs_csv(result));
     if (!a.svg.empty()) write_file(a.svg, svg(result, summaries));
     // Speed goes to stderr: the figures on stdout do not depend on the machine.

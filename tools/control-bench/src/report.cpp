@@ -155,6 +155,40 @@ std::string runs_csv(const BenchResult& r) {
   return o.str();
 }
 
+std::string table_by_plant(const BenchResult& r) {
+  // Plants in the order of the set; the random ones as one group.
+  std::vector<std::string> groups;
+  auto group_of = [](const std::string& plant) { return plant.rfind("random", 0) == 0 ? "random" : plant; };
+  for (const auto& run : r.runs)
+    if (std::find(groups.begin(), groups.end(), group_of(run.plant.name)) == groups.end())
+      groups.push_back(group_of(run.plant.name));
+  std::ostringstream o;
+  o << "| plant | runs |";
+  for (std::size_t p = 0; p < r.policies.size(); ++p)
+    if (r.unavailable[p].empty()) o << " " << r.policies[p] << " |";
+  o << "\n|---|---|";
+  for (std::size_t p = 0; p < r.policies.size(); ++p)
+    if (r.unavailable[p].empty()) o << "---|";
+  o << "\n";
+  for (const auto& g : groups) {
+    int n = 0;
+    for (const auto& run : r.runs) n += group_of(run.plant.name) == g ? 1 : 0;
+    o << "| " << g << " | " << n << " |";
+    for (std::size_t p = 0; p < r.policies.size(); ++p) {
+      if (!r.unavailable[p].empty()) continue;
+      int reached = 0, reversed = 0;
+      for (std::size_t i = 0; i < r.runs.size(); ++i) {
+        if (group_of(r.runs[i].plant.name) != g) continue;
+        reached += r.results[p][i].in_band_end ? 1 : 0;
+        reversed += r.results[p][i].reversals > 0 ? 1 : 0;
+      }
+      o << " " << f(pct(reached, n), 0) << " / " << f(pct(reversed, n), 0) << " |";
+    }
+    o << "\n";
+  }
+  return o.str();
+}
+
 std::string svg(const BenchResult& r, const std::vector<Summary>& summaries) {
   constexpr int kMaxCycles = 20;
   constexpr double kMaxOvershoot = 3.0;

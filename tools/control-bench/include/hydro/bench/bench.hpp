@@ -173,6 +173,8 @@ std::vector<Summary> summarize(const BenchResult& r);
 std::string table_text(const std::vector<Summary>& s);
 std::string table_csv(const std::vector<Summary>& s);
 std::string runs_csv(const BenchResult& r);  // one row per policy and run
+// Per plant (random plants as one group) and policy: "% in band at 2 h / % with a reversal".
+std::string table_by_plant(const BenchResult& r);
 std::string svg(const BenchResult& r, const std::vector<Summary>& s);
 
 }  // namespace hydro::bench
