@@ -1,7 +1,6 @@
 #include "hydro/core/sensors.hpp"
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -13,11 +12,9 @@ namespace {
 // Enough history for the longest settle window the config accepts.
 constexpr std::size_t kHistory = 16;
 
-// The filter runs on every sample and tick: a fixed buffer, no allocation.
-using Window = std::array<double, kHistory>;
-
-double median(Window& v, std::size_t n) {
-  std::sort(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(n));
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
   return n % 2 == 1 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2.0;
 }
 
@@ -169,10 +166,10 @@ void SensorChannel::check_stale(MonoMs now, MonoMs since, MonoMs stale_ms) {
 }
 
 double SensorChannel::window_median() const {
-  const std::size_t n = std::min({good_.size(), static_cast<std::size_t>(filter_.window), kHistory});
-  Window w;
-  for (std::size_t i = 0; i < n; ++i) w[i] = good_[good_.size() - n + i].value;
-  return median(w, n);
+  const std::size_t n = std::min<std::size_t>(good_.size(), static_cast<std::size_t>(filter_.window));
+  std::vector<double> w;
+  for (std::size_t i = good_.size() - n; i < good_.size(); ++i) w.push_back(good_[i].value);
+  return median(std::move(w));
 }
 
 std::optional<double> SensorChannel::value() const {
@@ -182,16 +179,15 @@ std::optional<double> SensorChannel::value() const {
 
 std::optional<double> SensorChannel::settled(MonoMs since, int n, double spread) const {
   const auto count = static_cast<std::size_t>(n);
-  if (!healthy() || n <= 0 || good_.size() < count || count > kHistory) return std::nullopt;
-  Window w;
-  for (std::size_t i = 0; i < count; ++i) {
-    const auto& s = good_[good_.size() - count + i];
-    if (s.at < since) return std::nullopt;
-    w[i] = s.value;
+  if (!healthy() || n <= 0 || good_.size() < count) return std::nullopt;
+  std::vector<double> w;
+  for (std::size_t i = good_.size() - count; i < good_.size(); ++i) {
+    if (good_[i].at < since) return std::nullopt;
+    w.push_back(good_[i].value);
   }
-  const auto [lo, hi] = std::minmax_element(w.begin(), w.begin() + static_cast<std::ptrdiff_t>(count));
+  const auto [lo, hi] = std::minmax_element(w.begin(), w.end());
   if (*hi - *lo > spread) return std::nullopt;
-  return median(w, count);
+  return median(std::move(w));
 }
 
 }  // namespace hydro::core
