@@ -1,6 +1,7 @@
 #include "hydro/core/sensors.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -167,9 +168,17 @@ void SensorChannel::check_stale(MonoMs now, MonoMs since, MonoMs stale_ms) {
 
 double SensorChannel::window_median() const {
   const std::size_t n = std::min<std::size_t>(good_.size(), static_cast<std::size_t>(filter_.window));
-  std::vector<double> w;
-  for (std::size_t i = good_.size() - n; i < good_.size(); ++i) w.push_back(good_[i].value);
-  return median(std::move(w));
+  // This runs for every sample and every tick: no allocation for the windows
+  // the config accepts (1..15).
+  std::array<double, 15> w{};
+  if (n > w.size()) {
+    std::vector<double> v;
+    for (std::size_t i = good_.size() - n; i < good_.size(); ++i) v.push_back(good_[i].value);
+    return median(std::move(v));
+  }
+  for (std::size_t i = 0; i < n; ++i) w[i] = good_[good_.size() - n + i].value;
+  std::sort(w.begin(), w.begin() + static_cast<std::ptrdiff_t>(n));
+  return n % 2 == 1 ? w[n / 2] : (w[n / 2 - 1] + w[n / 2]) / 2.0;
 }
 
 std::optional<double> SensorChannel::value() const {

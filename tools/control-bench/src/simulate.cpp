@@ -140,12 +140,15 @@ class Run {
         relays_off();
         handle(controller_.on_pulse_done(now_, p.pump, p.pulse_ms));
       }
-      if (t == next_sample) {
+      const bool sampled = t == next_sample;
+      if (sampled) {
         handle(controller_.on_sample(now_, read(plant_, t_s(), cfg_.app.sampling.read_samples)));
         next_sample += sample_ms;
       }
       if (t == next_tick) {
-        handle(controller_.on_tick(now_));
+        // on_sample has just advanced the cycle at this very instant and no
+        // reading can be stale: a tick now would change nothing.
+        if (!sampled) handle(controller_.on_tick(now_));
         next_tick += tick_ms;
       }
     }
