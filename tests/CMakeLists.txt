@@ -17,6 +17,7 @@ hydro_test_dir(telemetry telemetry)
 hydro_test_dir(app       app)
 hydro_test_dir(cli       hydroctl)
 hydro_test_dir(fis       bench)
+hydro_test_dir(bench     control-bench)
 
 # The registered tests may not fall below the count in test-floor.txt (raise it
 # with every test added). Only a deliberately partial build skips the check.

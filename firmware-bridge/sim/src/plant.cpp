@@ -1,4 +1,4 @@
-#include "plant.hpp"
+#include "hydro/sim/plant.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -45,7 +45,8 @@ json error(const std::string& message) { return json{{"ok", false}, {"error", me
 }  // namespace
 
 Plant::Plant(const PlantOptions& options)
-    : reservoir_(options.reservoir, options.ph, options.tds_ppm, options.volume_l),
+    : strengths_(options.strengths),
+      reservoir_(reservoir::with_strengths(options.reservoir, options.strengths), options.ph, options.tds_ppm, options.volume_l),
       sensors_(options.sensors),
       noise_(options.seed),
       temperature_c_(options.temperature_c) {}
@@ -54,6 +55,7 @@ void Plant::advance(double t_s) {
   if (t_s <= now_s_) return;
   reservoir_.step(t_s - now_s_);
   now_s_ = t_s;
+  pin_mv_ = {};
 }
 
 void Plant::log_event(double t_s, json event) {
@@ -106,6 +108,12 @@ void Plant::board_reset(double t_s, ResetCause cause) {
 }
 
 double Plant::noiseless_mv(int channel) const {
+  auto& cached = pin_mv_[static_cast<std::size_t>(std::clamp(channel, 0, 2))];
+  if (!cached) cached = pin_mv_now(channel);
+  return *cached;
+}
+
+double Plant::pin_mv_now(int channel) const {
   switch (channel) {
     case 0:
       // An unplugged SEN0161 board drifts to its supply rail.
@@ -171,6 +179,11 @@ json Plant::state(double t_s) {
       {"activations", activations},
       {"delivered_ml", delivered},
       {"overflow_l", reservoir_.overflow_l()},
+      {"strengths",
+       {{"buffer_scale", strengths_.buffer_scale},
+        {"ph_up_strength", strengths_.ph_up_strength},
+        {"ph_down_strength", strengths_.ph_down_strength},
+        {"ab_strength", strengths_.ab_strength}}},
       {"faults",
        {{"ph_probe", sensor_faults_.ph_probe_disconnected ? "disconnected" : "ok"},
         {"tds_probe", sensor_faults_.tds_probe_disconnected ? "disconnected" : "ok"},
@@ -204,6 +217,7 @@ void Plant::set(const json& request) {
   }
   reservoir_ = std::move(next);
   temperature_c_ = temperature_c;
+  pin_mv_ = {};
 }
 
 void Plant::fault(const json& request) {
@@ -240,6 +254,7 @@ void Plant::fault(const json& request) {
   }
   sensor_faults_ = sensors;
   reservoir_.set_faults(plant);
+  pin_mv_ = {};
 }
 
 json Plant::events(const json& request) const {
