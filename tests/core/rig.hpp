@@ -91,7 +91,14 @@ struct Plant {
   }
 };
 
-inline ControllerConfig test_config() { return ControllerConfig{}; }
+// The paper's policy: these scenarios test the cycle and its safety rules on
+// the toy plant above. Adaptive dosing is tested on the reservoir model
+// (adaptive_test.cpp).
+inline ControllerConfig test_config() {
+  ControllerConfig c;
+  c.control.adaptive = false;
+  return c;
+}
 
 class Rig {
  public:

@@ -48,7 +48,7 @@ TEST(PersistentState, BadFieldsAreNamed) {
       {"/today/ph_up/ms", "x", "today.ph_up.ms: must be an integer"},
       {"/alarms/0/lockout", "pump9", "alarms[0].lockout: unknown pump"},
       {"/alarms/0/id", 99, "alarms[0].id: is above last_alarm_id"},
-      {"/version", 2, "version"},
+      {"/version", 3, "version"},
       {"/last_ph_direction", "sideways", "last_ph_direction"},
       {"/band/ph_min", 7.0, "band"},
       // A negative total would hand out budget beyond the daily cap.

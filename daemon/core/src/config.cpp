@@ -118,6 +118,9 @@ ControlConfig read_control(ObjectReader r) {
   c.settle_volume_l = r.number("settle_volume_l", c.settle_volume_l, 0.01, 100);
   c.measure_timeout_s = r.number("measure_timeout_s", c.measure_timeout_s, 10, 86400);
   c.link_alarm_s = r.number("link_alarm_s", c.link_alarm_s, 0, 3600);
+  c.adaptive = r.boolean("adaptive", c.adaptive);
+  c.reversal_hold_s = r.number("reversal_hold_s", c.reversal_hold_s, 60, 7 * 86400);
+  c.prior_spread = r.number("prior_spread", c.prior_spread, 1.1, 16);
   r.finish();
   return c;
 }

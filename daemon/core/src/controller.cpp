@@ -4,16 +4,15 @@
 #include <cmath>
 #include <cstdio>
 
+#include "text.hpp"
+
 namespace hydro::core {
 
-namespace {
+using detail::fixed;
+using detail::num;
+using detail::seconds_ms;
 
-std::string fixed(double v, int decimals) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
-  return buf;
-}
-std::string num(double v) { return fixed(v, v == std::floor(v) ? 0 : 2); }
+namespace {
 
 std::int64_t floor_div(std::int64_t a, std::int64_t b) {
   return a / b - ((a % b != 0) && ((a < 0) != (b < 0)) ? 1 : 0);
@@ -22,8 +21,6 @@ std::int64_t floor_div(std::int64_t a, std::int64_t b) {
 constexpr std::int64_t kHourMs = 3600 * 1000;
 // The MCU times a pulse to the millisecond; this only absorbs its tick.
 constexpr int kDoneToleranceMs = 20;
-
-std::int64_t seconds_ms(double s) { return static_cast<std::int64_t>(std::llround(s * 1000.0)); }
 
 // The firmware flags an input within 2 counts of a rail as NA; the same rule
 // here keeps a firmware without that check from feeding rail values.
@@ -448,7 +445,7 @@ bool Controller::step_measuring(const Now& now, Actions& out) {
   if (tds_.healthy()) waiting |= !(tds = tds_.settled(since, c.settle_samples, c.settle_tds_ppm));
   if (cfg_.level.enabled && vol_.healthy())
     waiting |= !(vol = vol_.settled(since, c.settle_samples, c.settle_volume_l));
-  if (waiting) return false;
+  if (waiting || still_moving(now, since)) return false;
   clear(out, "readings_unsettled");
 
   evaluate_effect(now, out, ph, tds);
@@ -475,6 +472,7 @@ bool Controller::step_measuring(const Now& now, Actions& out) {
   const double ph_in = ph.value_or((b.ph_min + b.ph_max) / 2);
   const double tds_in = tds.value_or((b.tds_min_ppm + b.tds_max_ppm) / 2);
   const FisOutput f = fis_(ph_in, tds_in);
+  decision_ = Decision{ph_in, tds_in, vol ? *vol : vol_.value().value_or(cfg_.level.target_l)};
   auto ms_of = [](double v, bool fired) { return fired && std::isfinite(v) && v > 0 ? v : 0.0; };
   const std::string why = "fis: ph=" + fixed(ph_in, 2) + " tds=" + fixed(tds_in, 0) + " ppm";
   bool blocked = false;
@@ -489,25 +487,33 @@ bool Controller::step_measuring(const Now& now, Actions& out) {
     double up = *ph < b.ph_min ? ms_of(f.ph_up_ms, f.ph_up_fired) : 0.0;
     double down = *ph > b.ph_max ? ms_of(f.ph_down_ms, f.ph_down_fired) : 0.0;
     const double margin = cfg_.dosing.reversal_margin_ph;
+    // Adaptive: not for ever. After reversal_hold_s outside the band the
+    // reversal is allowed, shaped so the model predicts it stays inside.
+    const bool hold_over = reversal_hold_over(now);
+    const std::string hold = hold_over ? " allowed: " + num(cfg_.control.reversal_hold_s / 60) +
+                                             " min since the last pH dose, still outside the band"
+                                       : "";
     if (up > 0 && ps_.last_ph_direction == PhDirection::down && *ph > b.ph_min - margin) {
-      notes.push_back("pH Up held back: the last pH dose was pH Down and pH " + fixed(*ph, 2) +
-                      " is within " + num(margin) + " of the band");
-      up = 0;
+      notes.push_back(hold_over ? "pH Up" + hold
+                                : "pH Up held back: the last pH dose was pH Down and pH " +
+                                      fixed(*ph, 2) + " is within " + num(margin) + " of the band");
+      if (!hold_over) up = 0;
     }
     if (down > 0 && ps_.last_ph_direction == PhDirection::up && *ph < b.ph_max + margin) {
-      notes.push_back("pH Down held back: the last pH dose was pH Up and pH " + fixed(*ph, 2) +
-                      " is within " + num(margin) + " of the band");
-      down = 0;
+      notes.push_back(hold_over ? "pH Down" + hold
+                                : "pH Down held back: the last pH dose was pH Up and pH " +
+                                      fixed(*ph, 2) + " is within " + num(margin) + " of the band");
+      if (!hold_over) down = 0;
     }
-    if (up > 0) plan(Pump::ph_up, up, why, notes, blocked);
-    if (down > 0) plan(Pump::ph_down, down, why, notes, blocked);
+    if (up > 0) plan(now, Pump::ph_up, up, why, notes, blocked);
+    if (down > 0) plan(now, Pump::ph_down, down, why, notes, blocked);
   } else {
     notes.push_back("pH sensor faulty: no pH dose");
   }
   if (tds) {
     if (*tds < b.tds_min_ppm) {
       const double ab = ms_of(f.ab_mix_ms, f.ab_mix_fired);
-      if (ab > 0) plan(Pump::ab_mix, ab, why, notes, blocked);
+      if (ab > 0) plan(now, Pump::ab_mix, ab, why, notes, blocked);
     }
   } else {
     notes.push_back("TDS sensor faulty: no AB mix dose");
@@ -515,7 +521,7 @@ bool Controller::step_measuring(const Now& now, Actions& out) {
   std::string detail;
   for (const auto& n : notes) detail += (detail.empty() ? "" : "; ") + n;
   if (!queue_.empty()) {
-    effect_ = Effect{ph.value_or(0), tds.value_or(0), {}};
+    effect_ = Effect{ph.value_or(0), tds.value_or(0), decision_->volume_l, {}, {}};
     enter(now, out, CycleState::dosing, detail.empty() ? why : why + "; " + detail);
     return true;
   }
@@ -528,7 +534,7 @@ bool Controller::step_measuring(const Now& now, Actions& out) {
   return true;
 }
 
-void Controller::plan(Pump pump, double fis_ms, const std::string& why,
+void Controller::plan(const Now& now, Pump pump, double fis_ms, const std::string& why,
                       std::vector<std::string>& notes, bool& blocked) {
   const auto& pc = cfg_.dosing.pumps[index(pump)];
   const std::string name = to_string(pump);
@@ -537,7 +543,8 @@ void Controller::plan(Pump pump, double fis_ms, const std::string& why,
     blocked = true;
     return;
   }
-  auto ms = static_cast<std::int64_t>(std::llround(std::min(fis_ms, 1e9)));
+  const auto shaped = shape_dose(pump);
+  auto ms = static_cast<std::int64_t>(std::llround(std::min(shaped ? shaped->pulse_ms : fis_ms, 1e9)));
   std::string reason = why + " -> " + name + " " + std::to_string(ms) + " ms";
   // The FIS may ask for more than a pump may give at once; the firmware would
   // reject a pulse over its compiled maximum, so clamp (never exceed the cap).
@@ -551,12 +558,16 @@ void Controller::plan(Pump pump, double fis_ms, const std::string& why,
     reason += ", limited by the daily cap (" + std::to_string(left) + " ms left)";
   }
   if (ms < pc.min_pulse_ms) {
-    notes.push_back(left < pc.min_pulse_ms
-                        ? name + " at its daily cap"
+    notes.push_back(left < pc.min_pulse_ms ? name + " at its daily cap"
+                    : shaped && shaped->far_edge_limited
+                        ? name + " " + std::to_string(ms) +
+                              " ms skipped: the model predicts the minimum pulse " +
+                              std::to_string(pc.min_pulse_ms) + " ms could cross the band"
                         : name + " " + std::to_string(ms) + " ms skipped: below the minimum pulse " +
                               std::to_string(pc.min_pulse_ms) + " ms");
     return;
   }
+  if (shaped) reason += " (" + record_shaping(now, pump, fis_ms, static_cast<int>(ms), *shaped) + ")";
   queue_.push_back({pump, static_cast<int>(ms), reason});
 }
 
@@ -579,7 +590,10 @@ bool Controller::step_dosing(const Now& now, Actions& out) {
       continue;
     }
     send_pulse(now, out, p.pump, ms, p.reason, false);
-    if (effect_) effect_->dosed[index(p.pump)] = true;
+    if (effect_) {
+      effect_->dosed[index(p.pump)] = true;
+      effect_->ms[index(p.pump)] = ms;
+    }
     return false;  // one pulse at a time: the next waits for DONE
   }
   const bool dosed = effect_ && std::any_of(effect_->dosed.begin(), effect_->dosed.end(),
@@ -626,6 +640,11 @@ void Controller::evaluate_effect(const Now& now, Actions& out, std::optional<dou
   if (e.dosed[index(Pump::ab_mix)] && tds)
     judge(Pump::ab_mix, *tds - e.tds_before >= d.no_effect_tds_ppm,
           "TDS rising by at least " + num(d.no_effect_tds_ppm) + " ppm");
+  // Every dose that worked is an experiment: what it did is learned.
+  for (Pump p : {Pump::ph_up, Pump::ph_down})
+    if (e.dosed[index(p)] && ph && ps_.no_effect[index(p)] == 0) learn(now, p, e.ph_before, *ph, e);
+  if (e.dosed[index(Pump::ab_mix)] && tds && ps_.no_effect[index(Pump::ab_mix)] == 0)
+    learn(now, Pump::ab_mix, e.tds_before, *tds, e);
 }
 
 bool Controller::step_filling(const Now& now, Actions& out) {
@@ -711,6 +730,7 @@ void Controller::send_pulse(const Now& now, Actions& out, Pump pump, int pulse_m
   if (pump == Pump::water) ps_.fills.push_back({now.wall_ms, pulse_ms});
   if (pump == Pump::ph_up) ps_.last_ph_direction = PhDirection::up;
   if (pump == Pump::ph_down) ps_.last_ph_direction = PhDirection::down;
+  if (pump == Pump::ph_up || pump == Pump::ph_down) ps_.last_ph_dose_ms = now.wall_ms;
   touch();
   inflight_ = Inflight{id, pump, pulse_ms, now.mono_ms, std::nullopt, manual, ml};
   out.push_back(SendPulse{id, pump, pulse_ms, ml, std::move(reason)});

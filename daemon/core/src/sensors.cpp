@@ -10,7 +10,7 @@ namespace hydro::core {
 namespace {
 
 // Enough history for the longest settle window the config accepts.
-constexpr std::size_t kHistory = 16;
+constexpr std::size_t kHistory = 30;  // 2 x the largest settle_samples: drift()
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -175,6 +175,17 @@ double SensorChannel::window_median() const {
 std::optional<double> SensorChannel::value() const {
   if (!healthy() || good_.empty()) return std::nullopt;
   return window_median();
+}
+
+std::optional<double> SensorChannel::drift(MonoMs since, int n) const {
+  const auto count = static_cast<std::size_t>(n);
+  if (!healthy() || n <= 0 || good_.size() < 2 * count) return std::nullopt;
+  std::vector<double> older, newer;
+  for (std::size_t i = good_.size() - 2 * count; i < good_.size(); ++i) {
+    if (good_[i].at < since) return std::nullopt;
+    (i < good_.size() - count ? older : newer).push_back(good_[i].value);
+  }
+  return median(std::move(newer)) - median(std::move(older));
 }
 
 std::optional<double> SensorChannel::settled(MonoMs since, int n, double spread) const {

@@ -71,6 +71,30 @@ json band_json(const Band& b) {
           {"tds_max_ppm", b.tds_max_ppm}};
 }
 
+// The learned response: each dose must be one the model could have learned
+// from (a move in the pump's direction, a pulse the firmware accepts), or
+// the next dose would be planned on garbage.
+void read_response(const json& r, ResponseState& out) {
+  for (Pump p : {Pump::ph_up, Pump::ph_down, Pump::ab_mix}) {
+    const std::string path = std::string("response.") + to_string(p);
+    const json& doses = get_array(r, "response", to_string(p));
+    if (doses.size() > kMaxObservations)
+      bad(path, "holds more than " + std::to_string(kMaxObservations) + " doses");
+    for (std::size_t i = 0; i < doses.size(); ++i) {
+      const std::string at = path + "[" + std::to_string(i) + "]";
+      DoseObservation o;
+      o.before = get_double(doses[i], at, "before");
+      o.after = get_double(doses[i], at, "after");
+      const auto ms = get_int(doses[i], at, "pulse_ms");
+      o.pulse_ms = static_cast<int>(std::clamp<std::int64_t>(ms, -1, 1000000));
+      o.volume_l = get_double(doses[i], at, "volume_l");
+      o.wall_ms = get_int(doses[i], at, "wall_ms");
+      if (auto err = validate_observation(p, o)) bad(at, *err);
+      out.doses[index(p)].push_back(o);
+    }
+  }
+}
+
 json opt(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
 
 }  // namespace
@@ -92,7 +116,18 @@ json to_json(const PersistentState& s) {
                       {"lockout", a.lockout ? json(to_string(*a.lockout)) : json(nullptr)}});
   json fills = json::array();
   for (const auto& f : s.fills) fills.push_back({{"wall_ms", f.wall_ms}, {"ms", f.ms}});
-  return {{"version", 1},
+  json response = json::object();
+  for (Pump p : {Pump::ph_up, Pump::ph_down, Pump::ab_mix}) {
+    json doses = json::array();
+    for (const auto& o : s.response.doses[index(p)])
+      doses.push_back({{"before", o.before},
+                       {"after", o.after},
+                       {"pulse_ms", o.pulse_ms},
+                       {"volume_l", o.volume_l},
+                       {"wall_ms", o.wall_ms}});
+    response[to_string(p)] = doses;
+  }
+  return {{"version", 2},
           {"day", s.day ? json(*s.day) : json(nullptr)},
           {"today", today},
           {"last_dose_id", s.last_dose_id},
@@ -102,12 +137,16 @@ json to_json(const PersistentState& s) {
           {"last_ph_direction", to_string(s.last_ph_direction)},
           {"fills", fills},
           {"paused", s.paused},
-          {"band", s.band ? band_json(*s.band) : json(nullptr)}};
+          {"band", s.band ? band_json(*s.band) : json(nullptr)},
+          {"response", response},
+          {"last_ph_dose_ms", s.last_ph_dose_ms ? json(*s.last_ph_dose_ms) : json(nullptr)}};
 }
 
 PersistentState persistent_state_from_json(const json& j) {
   const std::string root = "(root)";
-  if (get_int(j, root, "version") != 1) bad("version", "unsupported (expected 1)");
+  // Version 1 had no learned response: it loads with nothing learned.
+  const auto version = get_int(j, root, "version");
+  if (version != 1 && version != 2) bad("version", "unsupported (expected 1 or 2)");
   PersistentState s;
   if (const json& d = field(j, root, "day"); !d.is_null()) s.day = get_int(j, root, "day");
   const json& today = field(j, root, "today");
@@ -158,6 +197,11 @@ PersistentState persistent_state_from_json(const json& j) {
               get_double(b, "band", "tds_min_ppm"), get_double(b, "band", "tds_max_ppm")};
     if (auto err = validate_band(band)) bad("band", *err);
     s.band = band;
+  }
+  if (version >= 2) {
+    read_response(field(j, root, "response"), s.response);
+    if (const json& t = field(j, root, "last_ph_dose_ms"); !t.is_null())
+      s.last_ph_dose_ms = get_int(j, root, "last_ph_dose_ms");
   }
   return s;
 }
@@ -227,6 +271,7 @@ Status Controller::status(const Now& now) const {
   s.alarms = ps_.alarms;
   s.alarm_active = std::any_of(s.alarms.begin(), s.alarms.end(),
                                [](const Alarm& a) { return !a.acked; });
+  fill_response_status(s);
   return s;
 }
 
@@ -257,6 +302,23 @@ json to_json(const Status& s) {
   sensors["tds"]["volts"] = opt(s.tds_v);
   json band = band_json(s.band);
   band["source"] = s.band_source;
+  json response = json::object();
+  for (Pump p : {Pump::ph_up, Pump::ph_down, Pump::ab_mix}) {
+    const auto& r = s.response[index(p)];
+    response[to_string(p)] = {{"doses", r.doses},
+                              {p == Pump::ab_mix ? "ppm_per_ms" : "ph_per_ms", r.per_ms},
+                              {"uncertainty_pct", r.uncertainty_pct},
+                              {"at", r.at},
+                              {"volume_l", r.volume_l}};
+  }
+  json last = nullptr;
+  if (const auto& l = s.last_shaping)
+    last = {{"pump", to_string(l->pump)},   {"fis_ms", l->fis_ms},
+            {"sent_ms", l->sent_ms},        {"from", l->from},
+            {"predicted", l->predicted},    {"low", l->low},
+            {"high", l->high},              {"target", l->target},
+            {"far_edge_limited", l->far_edge_limited},
+            {"learned_doses", l->learned_doses}, {"at", iso8601_utc(l->wall_ms)}};
   return {{"ph", opt(s.ph)},
           {"tds_ppm", opt(s.tds_ppm)},
           {"temperature_c", opt(s.temperature_c)},
@@ -273,7 +335,8 @@ json to_json(const Status& s) {
           {"today", today},
           {"sensors", sensors},
           {"alarms", alarms},
-          {"alarm_active", s.alarm_active}};
+          {"alarm_active", s.alarm_active},
+          {"adaptive", {{"enabled", s.adaptive}, {"response", response}, {"last_dose", last}}}};
 }
 
 }  // namespace hydro::core

@@ -54,6 +54,11 @@ struct ControlConfig {
   double settle_volume_l = 0.3;
   double measure_timeout_s = 300;  // unsettled this long -> alarm
   double link_alarm_s = 10;        // link down this long -> alarm
+  // Adaptive dosing (docs/control.md): doses shaped by the learned response
+  // of this reservoir. false = the paper's policy exactly.
+  bool adaptive = true;
+  double reversal_hold_s = 1800;  // adaptive: reversal allowed after this long outside the band
+  double prior_spread = 4;        // adaptive: x weaker/stronger than typical before any dose
 };
 
 struct PumpConfig {

@@ -16,6 +16,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include "hydro/core/config.hpp"
+#include "hydro/core/response.hpp"
 #include "hydro/core/sensors.hpp"
 
 namespace hydro::core {
@@ -100,6 +101,8 @@ struct PersistentState {
   std::vector<FillRecord> fills;   // water pulses of the last hour
   bool paused = false;
   std::optional<Band> band;        // operator's set_band, overrides the config
+  ResponseState response;          // what the doses taught (adaptive dosing)
+  std::optional<std::int64_t> last_ph_dose_ms;  // wall clock of the last pH Up/Down pulse
 };
 nlohmann::json to_json(const PersistentState& s);
 // Throws std::runtime_error naming the bad field.
@@ -133,6 +136,19 @@ struct SensorStatus {
   std::string fault;            // "none", "na", "range", "spike", "stuck", "stale"
   std::string detail;
 };
+// Why the last automatic dose was what it was (adaptive dosing).
+struct DoseShaping {
+  Pump pump = Pump::ph_up;
+  double fis_ms = 0;     // what the FIS said
+  int sent_ms = 0;       // what was sent (after shaping and the caps)
+  double from = 0;       // the reading it was decided on (pH or ppm)
+  double predicted = 0;  // the model's median after the dose
+  double low = 0, high = 0;  // central 95 %
+  double target = 0;     // the band centre it aimed at
+  bool far_edge_limited = false;
+  int learned_doses = 0;
+  std::int64_t wall_ms = 0;
+};
 struct Status {
   std::optional<double> ph, tds_ppm, temperature_c, volume_l;
   std::optional<double> readings_age_s;
@@ -147,6 +163,10 @@ struct Status {
   std::array<SensorStatus, 4> sensors{};  // ph, tds, temperature, volume
   std::vector<Alarm> alarms;
   bool alarm_active = false;  // an open alarm nobody has acknowledged yet
+  bool adaptive = false;
+  // The learned response per dosing pump at the present reading and volume.
+  std::array<ResponseSummary, kDosingPumpCount> response{};
+  std::optional<DoseShaping> last_shaping;
 };
 // The State JSON fields owned by CORE (APP adds "link").
 nlohmann::json to_json(const Status& s);
@@ -179,6 +199,9 @@ class Controller {
     std::optional<double> ph_min, ph_max, tds_min_ppm, tds_max_ppm;
   };
   CommandResult set_band(const Now&, const BandChange&);
+  // Forgets what the doses taught about one pump (a new bottle), or about all
+  // of them (nullopt: the tank was refilled). `why` goes into the cycle event.
+  CommandResult reset_response(const Now&, std::optional<Pump> pump, const std::string& why);
 
   // Config reload: totals, alarms and lockouts are kept; a cycle in progress
   // is finished under the new limits; sensor filters restart.
@@ -201,7 +224,12 @@ class Controller {
     bool manual;
     double volume_ml;
   };
-  struct Effect { double ph_before = 0, tds_before = 0; std::array<bool, kPumpCount> dosed{}; };
+  struct Effect {
+    double ph_before = 0, tds_before = 0, volume_l = 0;
+    std::array<bool, kPumpCount> dosed{};
+    std::array<int, kPumpCount> ms{};
+  };
+  struct Decision { double ph = 0, tds_ppm = 0, volume_l = 0; };
   struct Fill { double start_l = 0; std::int64_t pumped_ms = 0; MonoMs measure_since = 0; };
 
   void advance(const Now&, Actions&);
@@ -214,8 +242,16 @@ class Controller {
              std::optional<MonoMs> deadline = std::nullopt);
   void abort_cycle();
   void evaluate_effect(const Now&, Actions&, std::optional<double> ph, std::optional<double> tds);
-  void plan(Pump, double fis_ms, const std::string& why, std::vector<std::string>& notes,
+  void plan(const Now&, Pump, double fis_ms, const std::string& why, std::vector<std::string>& notes,
             bool& blocked);
+  // adaptive.cpp: learning, shaping, the reversal hold, the drift wait.
+  void learn(const Now&, Pump, double before, double after, const Effect&);
+  [[nodiscard]] ResponsePrior response_prior() const;
+  [[nodiscard]] std::optional<ShapedDose> shape_dose(Pump) const;
+  std::string record_shaping(const Now&, Pump, double fis_ms, int sent_ms, const ShapedDose&);
+  [[nodiscard]] bool reversal_hold_over(const Now&) const;
+  [[nodiscard]] bool still_moving(const Now&, MonoMs since) const;
+  void fill_response_status(Status&) const;
   bool fill_needed() const;
   void finish_fill(const Now&, Actions&, std::string detail);
   void send_pulse(const Now&, Actions&, Pump, int pulse_ms, std::string reason, bool manual);
@@ -254,6 +290,8 @@ class Controller {
   std::optional<Inflight> inflight_;
   std::optional<Effect> effect_;
   std::optional<Fill> fill_;
+  std::optional<Decision> decision_;        // the reading the present plan is made for
+  std::optional<DoseShaping> last_shaping_;
 };
 
 }  // namespace hydro::core

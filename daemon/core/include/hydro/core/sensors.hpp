@@ -106,6 +106,9 @@ class SensorChannel {
   // Median of the last n good samples if all of them arrived at or after
   // `since` and they agree within `spread`; nullopt otherwise (not settled).
   [[nodiscard]] std::optional<double> settled(MonoMs since, int n, double spread) const;
+  // Median of the newest n good samples minus the median of the n before
+  // them, all arrived at or after `since`; nullopt until there are 2n.
+  [[nodiscard]] std::optional<double> drift(MonoMs since, int n) const;
 
  private:
   struct Sample {

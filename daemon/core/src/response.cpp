@@ -1,0 +1,279 @@
+#include "hydro/core/response.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace hydro::core {
+
+namespace {
+
+// The prior: a typical reservoir, the paper's (docs/reservoir-model.md fits
+// these to Table II). Buffer acids per litre (pKa, mol/L)...
+struct Buffer { double pka, mol_per_l; };
+constexpr std::array<Buffer, 4> kBuffers{{{4.76, 3.38e-3}, {6.35, 2.76e-3}, {7.20, 1.26e-3},
+                                          {9.25, 6.12e-3}}};
+// ...and bottles: about 1 M base / acid, AB mix ~87 g of solids per litre.
+constexpr double kPhUpMolPerL = 1.053;
+constexpr double kPhDownMolPerL = 0.995;
+constexpr double kAbMgPerL = 86'800.0;
+
+// The grid the posterior lives on: multiples of the prior value.
+constexpr int kStrengthSteps = 41;
+constexpr double kStrengthSpan = 4.0;  // 1/4 .. 4
+constexpr int kBufferSteps = 41;
+constexpr double kBufferSpan = 8.0;    // 1/8 .. 8
+constexpr int kAbSteps = 121;
+constexpr double kAbSpan = 8.0;
+
+// Measurement: the model is good to ~10 % of a dose; a settled pH reading to
+// ~0.03 (ADC count, probe noise), TDS to ~8 ppm.
+constexpr double kModelRel = 0.10;
+constexpr double kPhNoise = 0.03;
+constexpr double kTdsNoise = 8.0;
+
+constexpr double kFarEdgeRisk = 0.02;  // chance the far edge is crossed
+
+constexpr double kLn10 = std::numbers::ln10;
+constexpr double kKw = 1e-14;
+
+using Basis = PumpResponse::Basis;
+// cb = W(pH) + c * B(pH); beta = dcb/dpH = Wd(pH) + c * Bd(pH).
+Basis basis(double ph) {
+  const double h = std::pow(10.0, -ph);
+  Basis r{kKw / h - h, 0.0, kLn10 * (h + kKw / h), 0.0};
+  for (const auto& buf : kBuffers) {
+    const double ka = std::pow(10.0, -buf.pka);
+    r.b += buf.mol_per_l * ka / (ka + h);
+    r.bd += kLn10 * buf.mol_per_l * ka * h / ((ka + h) * (ka + h));
+  }
+  return r;
+}
+
+double grid_value(int i, int steps, double span) {
+  return std::exp(std::log(span) * (2.0 * i / (steps - 1) - 1.0));
+}
+
+double sign_of(Pump p) { return p == Pump::ph_down ? -1.0 : 1.0; }
+bool is_ph(Pump p) { return p == Pump::ph_up || p == Pump::ph_down; }
+
+}  // namespace
+
+bool is_dosing_pump(Pump p) { return p != Pump::water; }
+
+std::optional<std::string> validate_observation(Pump pump, const DoseObservation& o) {
+  const bool ph = is_ph(pump);
+  const double hi = ph ? 14.0 : 5000.0;
+  for (const double v : {o.before, o.after})
+    if (!std::isfinite(v) || v < 0 || v > hi)
+      return std::string(ph ? "pH" : "TDS") + " must lie within 0.." + (ph ? "14" : "5000");
+  const bool forward = sign_of(pump) * (o.after - o.before) > 0;
+  if (!forward)
+    return std::string("after must be ") + (pump == Pump::ph_down ? "below" : "above") +
+           " before for " + to_string(pump);
+  if (o.pulse_ms < 1 || o.pulse_ms > kFirmwareMaxMs[index(pump)])
+    return "pulse_ms must lie within 1.." + std::to_string(kFirmwareMaxMs[index(pump)]);
+  if (!std::isfinite(o.volume_l) || o.volume_l <= 0 || o.volume_l > 100000)
+    return "volume_l must lie within 0..100000 (exclusive of 0)";
+  if (o.wall_ms < 0) return "wall_ms must not be negative";
+  return std::nullopt;
+}
+
+namespace {
+
+struct Seen {
+  DoseObservation o;
+  Basis b0, b1;
+};
+std::vector<Seen> seen_of(Pump pump, const std::vector<DoseObservation>& doses) {
+  std::vector<Seen> seen;
+  for (const auto& o : doses)
+    seen.push_back({o, is_ph(pump) ? basis(o.before) : Basis{}, is_ph(pump) ? basis(o.after) : Basis{}});
+  return seen;
+}
+
+// log p(doses | inv_q, c): each dose's ms against the ms the model needs for
+// the same move, with the model's error and the readings' noise.
+double log_likelihood(Pump pump, const std::vector<Seen>& seen, double inv_q, double c) {
+  double ll = 0;
+  for (const auto& s : seen) {
+    double pred = 0, slope0 = 0, slope1 = 0, noise = kTdsNoise;
+    if (is_ph(pump)) {
+      pred = sign_of(pump) * s.o.volume_l * inv_q * (s.b1.w - s.b0.w + c * (s.b1.b - s.b0.b));
+      slope0 = s.o.volume_l * inv_q * (s.b0.wd + c * s.b0.bd);
+      slope1 = s.o.volume_l * inv_q * (s.b1.wd + c * s.b1.bd);
+      noise = kPhNoise;
+    } else {
+      pred = s.o.volume_l * inv_q * (s.o.after - s.o.before);
+      slope0 = slope1 = s.o.volume_l * inv_q;
+    }
+    if (!(pred > 0)) return -1e9;
+    const double r = std::log(s.o.pulse_ms / pred);
+    const double var =
+        kModelRel * kModelRel + noise * noise * (slope0 * slope0 + slope1 * slope1) / (pred * pred);
+    ll -= 0.5 * r * r / var + 0.5 * std::log(var);
+  }
+  return ll;
+}
+
+double log_prior(double ratio, double sigma) {
+  const double z = std::log(ratio) / sigma;
+  return -0.5 * z * z;
+}
+
+double log_sum_exp(const std::vector<double>& v) {
+  const double top = *std::max_element(v.begin(), v.end());
+  double sum = 0;
+  for (double x : v) sum += std::exp(x - top);
+  return top + std::log(sum);
+}
+
+double inv_q_prior(Pump pump, double ml_per_s) {
+  const double l_per_ms = ml_per_s * 1e-6;
+  switch (pump) {
+    case Pump::ph_up: return 1.0 / (kPhUpMolPerL * l_per_ms);
+    case Pump::ph_down: return 1.0 / (kPhDownMolPerL * l_per_ms);
+    default: return 1.0 / (kAbMgPerL * l_per_ms);
+  }
+}
+
+}  // namespace
+
+PumpResponse::PumpResponse(Pump pump, const ResponseState& state, const ResponsePrior& prior)
+    : pump_(pump), doses_(static_cast<int>(state.doses[index(pump)].size())) {
+  const auto own = seen_of(pump, state.doses[index(pump)]);
+  // Spread of the prior: prior.spread times weaker or stronger is ~2 sigma.
+  const double sigma = std::log(std::max(1.01, prior.spread)) / 2.05;
+  std::vector<double> log_w;
+  if (is_ph(pump)) {
+    // Both pH pumps act on the same buffer: what one has shown about it
+    // (its likelihood, summed over its own bottle strength) is part of the
+    // other's prior. A pH Down after a pH Up overshoot knows the buffer is weak.
+    const Pump other_pump = pump == Pump::ph_up ? Pump::ph_down : Pump::ph_up;
+    const auto other = seen_of(other_pump, state.doses[index(other_pump)]);
+    const double inv_q0 = inv_q_prior(pump, prior.ml_per_s[index(pump)]);
+    const double other_q0 = inv_q_prior(other_pump, prior.ml_per_s[index(other_pump)]);
+    const double s_strength = 0.55 * sigma, s_buffer = 0.85 * sigma;
+    for (int j = 0; j < kBufferSteps; ++j) {
+      const double c = grid_value(j, kBufferSteps, kBufferSpan);
+      double shared = 0;
+      if (!other.empty()) {
+        std::vector<double> terms;
+        for (int i = 0; i < kStrengthSteps; ++i) {
+          const double k = grid_value(i, kStrengthSteps, kStrengthSpan);
+          terms.push_back(log_prior(k, s_strength) + log_likelihood(other_pump, other, other_q0 / k, c));
+        }
+        shared = log_sum_exp(terms);
+      }
+      for (int i = 0; i < kStrengthSteps; ++i) {
+        const double k = grid_value(i, kStrengthSteps, kStrengthSpan);  // strength multiple
+        points_.push_back({inv_q0 / k, c, 0.0});
+        log_w.push_back(log_prior(k, s_strength) + log_prior(c, s_buffer) + shared +
+                        log_likelihood(pump, own, inv_q0 / k, c));
+      }
+    }
+  } else {
+    const double inv_g0 = inv_q_prior(pump, prior.ml_per_s[index(pump)]);
+    for (int i = 0; i < kAbSteps; ++i) {
+      const double k = grid_value(i, kAbSteps, kAbSpan);
+      points_.push_back({inv_g0 / k, 0.0, 0.0});
+      log_w.push_back(log_prior(k, sigma) + log_likelihood(pump, own, inv_g0 / k, 0.0));
+    }
+  }
+  const double norm = log_sum_exp(log_w);
+  for (std::size_t i = 0; i < points_.size(); ++i) points_[i].w = std::exp(log_w[i] - norm);
+}
+
+PumpResponse::Ends PumpResponse::ends(double from, double to) const {
+  Ends e{from, to, {}, {}};
+  if (is_ph(pump_)) {
+    e.a = basis(from);
+    e.b = basis(to);
+  }
+  return e;
+}
+
+double PumpResponse::ms_to(const Point& p, const Ends& e, double volume_l) const {
+  const double ms = is_ph(pump_) ? sign_of(pump_) * volume_l * p.inv_q *
+                                       (e.b.w - e.a.w + p.c * (e.b.b - e.a.b))
+                                 : volume_l * p.inv_q * (e.to - e.from);
+  return std::max(0.0, ms);
+}
+
+double PumpResponse::quantile_ms(double from, double to, double volume_l, double q) const {
+  const Ends e = ends(from, to);
+  std::vector<std::pair<double, double>> ms;
+  ms.reserve(points_.size());
+  for (const auto& p : points_) ms.emplace_back(ms_to(p, e, volume_l), p.w);
+  std::sort(ms.begin(), ms.end());
+  double acc = 0;
+  for (const auto& [m, w] : ms)
+    if ((acc += w) >= q) return m;
+  return ms.back().first;
+}
+
+double PumpResponse::quantile_after(double from, double pulse_ms, double volume_l,
+                                    double q) const {
+  // P(after <= y) (in the pump's direction) is the weight of the points that
+  // need at least pulse_ms to reach y: monotone in y, so bisect.
+  const double dir = sign_of(pump_);
+  const double span = is_ph(pump_) ? (dir > 0 ? 14.0 - from : from) : 5000.0;
+  auto reached = [&](double u) {
+    const Ends e = ends(from, from + dir * u);
+    double f = 0;
+    for (const auto& p : points_)
+      if (ms_to(p, e, volume_l) >= pulse_ms) f += p.w;
+    return f;
+  };
+  if (span <= 0 || reached(span) < q) return from + dir * std::max(0.0, span);
+  double lo = 0, hi = span;
+  for (int i = 0; i < 40; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (reached(mid) >= q ? hi : lo) = mid;
+  }
+  return from + dir * hi;
+}
+
+ShapedDose PumpResponse::predict(double now, double pulse_ms, double volume_l) const {
+  ShapedDose d;
+  d.pulse_ms = pulse_ms;
+  d.predicted = quantile_after(now, pulse_ms, volume_l, 0.5);
+  const double lo = quantile_after(now, pulse_ms, volume_l, 0.025);
+  const double hi = quantile_after(now, pulse_ms, volume_l, 0.975);
+  d.low = std::min(lo, hi);
+  d.high = std::max(lo, hi);
+  return d;
+}
+
+ShapedDose PumpResponse::shape(double now, double target, double far, double volume_l) const {
+  const double centre = quantile_ms(now, target, volume_l, 0.5);
+  const double safe = quantile_ms(now, far, volume_l, kFarEdgeRisk);
+  ShapedDose d = predict(now, std::min(centre, safe), volume_l);
+  d.far_edge_limited = safe < centre;
+  return d;
+}
+
+ResponseSummary PumpResponse::summary(double at, double volume_l) const {
+  std::vector<std::pair<double, double>> gains;
+  const Basis b = is_ph(pump_) ? basis(at) : Basis{};
+  for (const auto& p : points_) {
+    const double ms_per_unit = volume_l * p.inv_q * (is_ph(pump_) ? b.wd + p.c * b.bd : 1.0);
+    gains.emplace_back(1.0 / ms_per_unit, p.w);
+  }
+  std::sort(gains.begin(), gains.end());
+  auto quantile = [&](double q) {
+    double acc = 0;
+    for (const auto& [g, w] : gains)
+      if ((acc += w) >= q) return g;
+    return gains.back().first;
+  };
+  ResponseSummary s;
+  s.doses = doses_;
+  s.per_ms = quantile(0.5);
+  s.uncertainty_pct = s.per_ms > 0 ? 50.0 * (quantile(0.84) - quantile(0.16)) / s.per_ms : 0.0;
+  s.at = at;
+  s.volume_l = volume_l;
+  return s;
+}
+
+}  // namespace hydro::core
