@@ -10,3 +10,12 @@ if(TARGET hydro::fis)
   hydro_warnings(test_core_paper_fis)
   gtest_discover_tests(test_core_paper_fis)
 endif()
+
+# Adaptive dosing in closed loop on the calibrated reservoir model.
+if(TARGET hydro::fis AND TARGET hydro::reservoir)
+  add_executable(test_core_adaptive adaptive_test.cpp)
+  target_link_libraries(test_core_adaptive PRIVATE hydro::core hydro::fis hydro::reservoir
+                                                   GTest::gtest_main)
+  hydro_warnings(test_core_adaptive)
+  gtest_discover_tests(test_core_adaptive)
+endif()

@@ -2,10 +2,7 @@
 // rule base) on the paper's experiments (Table II): every start reaches the
 // band in a few steps, never doses pH Up and pH Down in one cycle, and the
 // first doses match the paper's simulated active times.
-#include <hydro/fis/fis.hpp>
-
-#include <memory>
-
+#include "real_fis.hpp"
 #include "rig.hpp"
 
 namespace hydro::core {
@@ -13,16 +10,7 @@ namespace {
 
 using namespace hydro::core::testing;
 
-FisFunction paper_fis() {
-  hydro::config::Issues issues;
-  auto fis = hydro::fis::parse_dosing_fis(nullptr, "fis", issues);
-  EXPECT_TRUE(fis) << issues.str();
-  return [f = std::make_shared<hydro::fis::DosingFis>(std::move(*fis))](double ph, double tds) {
-    const auto d = (*f)(ph, tds);
-    return FisOutput{d.ph_up_ms,    d.ph_down_ms,    d.ab_mix_ms,
-                     d.ph_up_fired, d.ph_down_fired, d.ab_mix_fired};
-  };
-}
+FisFunction paper_fis() { return real_fis(); }
 
 // Pump effects fitted to Table II: pH Down 1786 ms moved 10.55 -> 8.67, pH Up
 // 663 ms moved 4.02 -> 4.96 against 4310 ms of AB mix, AB 4274 ms gave +1014 ppm.

@@ -100,13 +100,15 @@ inline ControllerConfig test_config() {
   return c;
 }
 
-class Rig {
+// The plant is any type with run(Pump, ms), mix(dt_s) and sample().
+template <class PlantT>
+class BasicRig {
  public:
-  explicit Rig(ControllerConfig cfg = test_config(), PersistentState ps = {},
-               FisFunction fis = paper_like_fis)
+  explicit BasicRig(ControllerConfig cfg = test_config(), PersistentState ps = {},
+                    FisFunction fis = paper_like_fis)
       : cfg_(cfg), c(std::move(cfg), std::move(fis), std::move(ps)) {}
 
-  ~Rig() {
+  ~BasicRig() {
     if (::testing::Test::HasFailure())
       for (const auto& e : events) std::cerr << e.from_state << " -> " << e.to_state << ": " << e.detail << "\n";
   }
@@ -182,7 +184,7 @@ class Rig {
 
   ControllerConfig cfg_;
   Controller c;
-  Plant plant;
+  PlantT plant;
   Now now{0, kStartWall, 0};
   bool link = true;
   bool sampling = true;
@@ -216,12 +218,14 @@ class Rig {
   std::vector<std::vector<Pump>> cycles_;
   std::size_t last_dosing_event_ = static_cast<std::size_t>(-1);
 };
+using Rig = BasicRig<Plant>;
 
 inline bool in_band(const Plant& p) {
   return p.ph >= 5.5 && p.ph <= 6.5 && p.tds_ppm >= 1050 && p.tds_ppm <= 1400;
 }
 
-inline void expect_no_up_and_down_in_one_cycle(const Rig& r) {
+template <class R>
+void expect_no_up_and_down_in_one_cycle(const R& r) {
   for (const auto& cycle : r.cycles()) {
     const bool up = std::count(cycle.begin(), cycle.end(), Pump::ph_up) > 0;
     const bool down = std::count(cycle.begin(), cycle.end(), Pump::ph_down) > 0;

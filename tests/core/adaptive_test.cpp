@@ -1,0 +1,109 @@
+// Adaptive dosing in closed loop: the real Controller with the real FIS on the
+// calibrated titration reservoir (hydro::reservoir) and variations of it, on
+// a virtual clock. Each run counts what a grower would judge: dose cycles to
+// the band, pH Up/Down reversals, the worst excursion past the band's far
+// edge, and the end state; not only the end state.
+#include <cstdlib>
+#include <sstream>
+
+#include "real_fis.hpp"
+#include "reservoir_plant.hpp"
+
+namespace hydro::core {
+namespace {
+
+using namespace hydro::core::testing;
+
+ControllerConfig adaptive_config() {
+  ControllerConfig c;  // the shipped defaults: adaptive on, 60 s mixing
+  c.control.adaptive = true;
+  return c;
+}
+
+struct RunResult {
+  bool in_band = false;
+  int cycles = 0;     // dosing cycles until the bulk was in band
+  int reversals = 0;  // pH Up <-> pH Down direction changes
+  double overshoot_ph = 0;  // worst bulk excursion past the far edge of the last pH dose
+  double ph = 0, tds_ppm = 0;
+  std::string doses;  // for the failure message
+};
+
+bool bulk_in_band(const reservoir::Reservoir& r, const Band& b) {
+  return r.ph() >= b.ph_min && r.ph() <= b.ph_max && r.tds_ppm() >= b.tds_min_ppm &&
+         r.tds_ppm() <= b.tds_max_ppm;
+}
+
+RunResult run(const PlantVariation& v, double ph, double tds, const ControllerConfig& cfg,
+              double max_s = 7200) {
+  BasicRig<ReservoirPlant> rig(cfg, {}, real_fis());
+  rig.plant = ReservoirPlant(v, ph, tds);
+  rig.start();
+  const Band& b = cfg.control.band;
+  RunResult res;
+  std::optional<Pump> last_ph;
+  std::size_t seen = 0;
+  const int steps = static_cast<int>(max_s * 10);
+  for (int i = 0; i < steps; ++i) {
+    rig.step();
+    for (; seen < rig.pulses.size(); ++seen) {
+      const auto& p = rig.pulses[seen];
+      std::ostringstream o;
+      o << to_string(p.pump) << " " << p.pulse_ms << " ms at pH " << rig.plant.r.ph() << "; ";
+      res.doses += o.str();
+      if (p.pump != Pump::ph_up && p.pump != Pump::ph_down) continue;
+      if (last_ph && *last_ph != p.pump) ++res.reversals;
+      last_ph = p.pump;
+    }
+    const double now_ph = rig.plant.r.ph();
+    if (last_ph == Pump::ph_up) res.overshoot_ph = std::max(res.overshoot_ph, now_ph - b.ph_max);
+    if (last_ph == Pump::ph_down) res.overshoot_ph = std::max(res.overshoot_ph, b.ph_min - now_ph);
+    if (!res.in_band && bulk_in_band(rig.plant.r, b) && rig.c.state() == CycleState::idle) {
+      res.in_band = true;
+      res.cycles = static_cast<int>(rig.cycles().size());
+    }
+    if (res.in_band && !bulk_in_band(rig.plant.r, b)) res.in_band = false;  // must stay there
+    if (res.in_band && i % 6000 == 0) break;  // settled in band: stop at the next 10 min mark
+  }
+  res.ph = rig.plant.r.ph();
+  res.tds_ppm = rig.plant.r.tds_ppm();
+  return res;
+}
+
+std::string describe(const PlantVariation& v, double ph, double tds, const RunResult& r) {
+  std::ostringstream o;
+  o << "plant buffer x" << v.buffer << " pH Up x" << v.ph_up << " pH Down x" << v.ph_down
+    << " AB x" << v.ab << " " << v.volume_l << " L tau " << v.mix_tau_s << " s; start pH " << ph
+    << " TDS " << tds << ": end pH " << r.ph << " TDS " << r.tds_ppm << ", " << r.cycles
+    << " cycles, " << r.reversals << " reversals, overshoot " << r.overshoot_ph << "; doses: "
+    << r.doses;
+  return o.str();
+}
+
+TEST(AdaptiveClosedLoop, PlantsAndStartsReachTheBandWithoutReversalOrOvershoot) {
+  const PlantVariation plants[] = {
+      {},                                            // the Table II calibration
+      {.buffer = 0.5},                               // soft supply water
+      {.buffer = 2.5},                               // hard supply water
+      {.ph_up = 2, .ph_down = 2},                    // stronger bottles
+      {.ph_up = 0.5, .ph_down = 0.6, .ab = 0.6},     // weaker bottles
+      {.volume_l = 12},                              // a small tank
+      {.mix_tau_s = 40},                             // slow mixing
+      {.buffer = 0.7, .adc_noise_mv = 3, .ph_offset = 0.05},  // a noisy, offset probe
+  };
+  const double starts[][2] = {{3.5, 1200}, {4.54, 272}, {5.3, 1200}, {7.3, 900}, {9.46, 531},
+                              {10.55, 1200}};
+  for (const auto& v : plants) {
+    for (const auto& s : starts) {
+      const auto r = run(v, s[0], s[1], adaptive_config());
+      const auto what = describe(v, s[0], s[1], r);
+      if (std::getenv("HYDRO_TRACE") != nullptr) std::cout << what << "\n";
+      EXPECT_TRUE(r.in_band) << what;
+      EXPECT_EQ(r.reversals, 0) << what;
+      EXPECT_LE(r.overshoot_ph, 0.0) << what;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace hydro::core

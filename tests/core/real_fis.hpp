@@ -1,0 +1,25 @@
+#pragma once
+// The real FIS (hydro::fis) bound as the controller's FisFunction, as hydrod
+// binds it: the shipped default (config/hydroctl.json), or any fis section.
+#include <hydro/fis/fis.hpp>
+
+#include <gtest/gtest.h>
+
+#include <memory>
+
+#include "hydro/core/controller.hpp"
+
+namespace hydro::core::testing {
+
+inline FisFunction real_fis(const nlohmann::json* section = nullptr) {
+  hydro::config::Issues issues;
+  auto fis = hydro::fis::parse_dosing_fis(section, "fis", issues);
+  EXPECT_TRUE(fis) << issues.str();
+  return [f = std::make_shared<hydro::fis::DosingFis>(std::move(*fis))](double ph, double tds) {
+    const auto d = (*f)(ph, tds);
+    return FisOutput{d.ph_up_ms,    d.ph_down_ms,    d.ab_mix_ms,
+                     d.ph_up_fired, d.ph_down_fired, d.ab_mix_fired};
+  };
+}
+
+}  // namespace hydro::core::testing
