@@ -105,5 +105,84 @@ TEST(AdaptiveClosedLoop, PlantsAndStartsReachTheBandWithoutReversalOrOvershoot) 
   }
 }
 
+TEST(AdaptiveClosedLoop, TableTwoStartsOnTheCalibratedPlant) {
+  // The paper's six experiments (Table II): in band, no reversal, no overshoot,
+  // in at most one cycle more than the paper's steps (the first dose of a
+  // pump, with nothing learned, is held back from the far edge).
+  struct Case { double ph, tds; int paper_steps; };
+  const Case cases[] = {{6.35, 110, 1}, {6.09, 946, 1}, {4.02, 272, 2},
+                        {4.54, 117, 1}, {10.55, 324, 3}, {9.46, 531, 2}};
+  for (const auto& c : cases) {
+    const auto r = run({}, c.ph, c.tds, adaptive_config());
+    const auto what = describe({}, c.ph, c.tds, r);
+    if (std::getenv("HYDRO_TRACE") != nullptr) std::cout << what << "\n";
+    EXPECT_TRUE(r.in_band) << what;
+    EXPECT_EQ(r.reversals, 0) << what;
+    EXPECT_LE(r.overshoot_ph, 0.0) << what;
+    EXPECT_LE(r.cycles, c.paper_steps + 1) << what;
+  }
+}
+
+TEST(AdaptiveClosedLoop, ReversalAfterTheHoldTimeStaysInTheBand) {
+  // Left 0.2 below the band by a pH Down dose: the paper's rule holds pH Up
+  // back for ever (within the 0.3 margin); adaptive allows it after
+  // reversal_hold_s, with a dose the model keeps inside the band.
+  PersistentState ps;
+  ps.last_ph_direction = PhDirection::down;
+  ps.last_ph_dose_ms = kStartWall;
+  auto cfg = adaptive_config();
+  cfg.control.reversal_hold_s = 1800;
+  BasicRig<ReservoirPlant> rig(cfg, ps, real_fis());
+  rig.plant = ReservoirPlant({.buffer = 0.5, .adc_noise_mv = 3}, 5.3, 1200);  // noise: a still probe reads stuck
+  rig.start();
+  rig.run_s(1700);
+  EXPECT_TRUE(rig.pulses.empty()) << "held back inside the hold time";
+  EXPECT_NE(rig.c.status(rig.now).cycle_detail.find("held back"), std::string::npos);
+  ASSERT_TRUE(rig.run_until([&] { return !rig.pulses.empty(); }, 300));
+  EXPECT_EQ(rig.pulses.front().pump, Pump::ph_up);
+  EXPECT_NE(rig.pulses.front().reason.find("FIS said"), std::string::npos) << rig.pulses.front().reason;
+  double worst = 0;
+  for (int i = 0; i < 6000; ++i) {
+    rig.step();
+    worst = std::max(worst, rig.plant.r.ph() - 6.5);
+  }
+  EXPECT_LE(worst, 0.0);
+  EXPECT_GE(rig.plant.r.ph(), 5.5);
+  // The paper's policy: still held back.
+  auto paper = cfg;
+  paper.control.adaptive = false;
+  BasicRig<ReservoirPlant> held(paper, ps, real_fis());
+  held.plant = ReservoirPlant({.buffer = 0.5, .adc_noise_mv = 3}, 5.3, 1200);  // noise: a still probe reads stuck
+  held.start();
+  held.run_s(3600);
+  EXPECT_TRUE(held.pulses.empty());
+}
+
+TEST(AdaptiveClosedLoop, OffSwitchIsThePapersDose) {
+  // control.adaptive false: the FIS's answer is sent as is (689 ms at pH
+  // 4.54, the paper's simulation); on: shaped, and the reason says why.
+  for (const bool adaptive : {false, true}) {
+    auto cfg = adaptive_config();
+    cfg.control.adaptive = adaptive;
+    BasicRig<ReservoirPlant> rig(cfg, {}, real_fis());
+    rig.plant = ReservoirPlant({}, 4.54, 1200);
+    rig.start();
+    ASSERT_TRUE(rig.run_until([&] { return !rig.pulses.empty(); }, 60));
+    const auto& p = rig.pulses.front();
+    const bool shaped = p.reason.find("FIS said") != std::string::npos;
+    EXPECT_EQ(shaped, adaptive) << p.reason;
+    if (!adaptive) {
+      EXPECT_NEAR(p.pulse_ms, 689, 40) << p.reason;
+    } else {
+      EXPECT_LT(p.pulse_ms, 689) << p.reason;
+      const auto s = rig.c.status(rig.now);
+      ASSERT_TRUE(s.last_shaping);
+      EXPECT_EQ(s.last_shaping->sent_ms, p.pulse_ms);
+      EXPECT_NEAR(s.last_shaping->fis_ms, 689, 40);
+      EXPECT_LE(s.last_shaping->high, 6.5);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace hydro::core
