@@ -110,10 +110,17 @@ TEST(EndToEnd, AcidLowTdsReservoirReachesTheBand) {
   const auto h = history(d, {"doses", "readings", "cycles"});
   ASSERT_FALSE(h["doses"].empty());
   double ph_up_ms = 0;
+  // No pH Up/Down oscillation on the way (issue 8): count direction changes.
+  int reversals = 0;
+  std::string last_ph_pump;
   for (const auto& dose : h["doses"]) {
     EXPECT_EQ(dose["state"], "done") << dose;
     if (dose["pump"] == "ph_up") ph_up_ms += dose["pulse_ms"].get<double>();
+    if (dose["pump"] != "ph_up" && dose["pump"] != "ph_down") continue;
+    if (!last_ph_pump.empty() && dose["pump"] != last_ph_pump) ++reversals;
+    last_ph_pump = dose["pump"].get<std::string>();
   }
+  EXPECT_EQ(reversals, 0) << h["doses"].dump(2);
   // The firmware's own timing of the relay matches what the daemon recorded.
   EXPECT_NEAR(plant["on_time_ms"]["ph_up"].get<double>(), ph_up_ms, 5.0 * static_cast<double>(h["doses"].size()));
   EXPECT_FALSE(h["readings"].empty());

@@ -630,6 +630,15 @@ json Daemon::execute(const json& id, const Command& command) {
                                  {"tds_max_ppm", band.tds_max_ppm}});
         } else if constexpr (std::is_same_v<T, CalibrateCmd>) {
           return calibrate(id, cmd);
+        } else if constexpr (std::is_same_v<T, TuneResetCmd>) {
+          const char* why = cmd.reason == TuneResetReason::refill        ? "tank refilled"
+                            : cmd.reason == TuneResetReason::bottle_swap ? "bottle swapped"
+                                                                         : "operator request";
+          json pumps = json::array();
+          for (core::Pump p : {core::Pump::ph_up, core::Pump::ph_down, core::Pump::ab_mix})
+            if (!cmd.pump || *cmd.pump == p) pumps.push_back(core::to_string(p));
+          return command_result(id, controller_->reset_response(n, cmd.pump, why),
+                                {{"reset", pumps}, {"reason", why}});
         } else {
           static_assert(std::is_same_v<T, ReloadCmd>);
           auto errors = reload();

@@ -129,10 +129,32 @@ ParsedRequest parse_request(const json& request, std::int64_t now_ms) {
       return cal;
     });
   }
+  if (cmd == "tune_reset") {
+    return with_args(id, request, [](config::ObjectReader& r) -> Command {
+      TuneResetCmd t;
+      const auto reason = r.choice("reason", "operator", {"operator", "refill", "bottle_swap"});
+      t.reason = reason == "refill"        ? TuneResetReason::refill
+                 : reason == "bottle_swap" ? TuneResetReason::bottle_swap
+                                           : TuneResetReason::operator_request;
+      if (r.has("pump")) {
+        const auto pump = r.required_string("pump");
+        const auto p = core::pump_from_string(pump);
+        if (!p || !core::is_dosing_pump(*p))
+          r.error("pump", "must be one of ph_up, ph_down, ab_mix, got \"" + pump + "\"");
+        else
+          t.pump = p;
+      }
+      if (t.reason == TuneResetReason::bottle_swap && !r.has("pump"))
+        r.error("pump", "is required for reason bottle_swap (which bottle?)");
+      if (t.reason == TuneResetReason::refill && r.has("pump"))
+        r.error("pump", "is not used with reason refill (a refill resets every pump)");
+      return t;
+    });
+  }
   return failure(id, "unknown_command",
                  "unknown command \"" + cmd +
                      "\" (expected status, history, dose, pause, resume, alarms, ack, set_band, "
-                     "calibrate or reload)");
+                     "calibrate, reload or tune_reset)");
 }
 
 }  // namespace hydro::app

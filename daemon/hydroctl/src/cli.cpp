@@ -215,6 +215,7 @@ constexpr const char* kMainHelp =
     "  alarms [ack ID]                 list alarms, acknowledge one\n"
     "  calibrate ph|tds [--point V | --save | --clear]   probe calibration\n"
     "  reload                          re-read hydrod's config file (like SIGHUP)\n"
+    "  tune reset [PUMP] [--refill|--bottle]   forget the learned reservoir response\n"
     "  config check FILE               validate a hydrod config file (offline)\n"
     "  ports [--json]                  serial ports with their USB ids (offline)\n"
     "  fis eval|surface|terms          evaluate and plot the fuzzy controller (offline)\n"
@@ -377,6 +378,8 @@ void print_status(const json& s, std::ostream& o) {
       << num(field(t, "ms"), 0) << " ms)";
   }
   o << '\n';
+
+  print_adaptive(s, o);
 
   const json& alarms = field(s, "alarms");
   o << "\nAlarms";
@@ -734,6 +737,13 @@ int run(const std::vector<std::string>& argv, Context& ctx) {
     if (cmd == "alarms") return cmd_alarms(a, ctx);
     if (cmd == "calibrate") return cmd_calibrate(a, ctx);
     if (cmd == "reload") return cmd_reload(a, ctx);
+    if (cmd == "tune") {
+      if (wants_help(a)) {
+        ctx.out << kTuneHelp;
+        return kOk;
+      }
+      return cmd_tune(a, ctx);
+    }
     if (cmd == "config") return cmd_config(a, ctx);
     if (cmd == "ports") return cmd_ports(a, ctx);
     throw UsageError("unknown command '" + cmd + "'");

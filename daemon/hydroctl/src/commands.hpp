@@ -2,6 +2,7 @@
 // Internals of hydroctl shared by its command files.
 #include <cstdint>
 #include <optional>
+#include <ostream>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -67,5 +68,9 @@ std::string seconds_text(double s);  // "42 s", "3 min 20 s", "2 h 5 min"
 
 int cmd_history(ArgList& args, Context& ctx);
 extern const char* const kHistoryHelp;
+int cmd_tune(ArgList& args, Context& ctx);
+extern const char* const kTuneHelp;
+// The learned response and the last shaped dose, for `status`.
+void print_adaptive(const nlohmann::json& state, std::ostream& o);
 
 }  // namespace hydro::cli

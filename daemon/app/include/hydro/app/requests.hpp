@@ -41,8 +41,15 @@ struct CalibrateCmd {
   CalAction action = CalAction::show;
   double value = 0;  // the reference solution (pH, or ppm): `point` only
 };
+// Forget the learned response (adaptive dosing): one pump (a new bottle) or
+// all of them (the tank was refilled).
+enum class TuneResetReason : std::uint8_t { operator_request, refill, bottle_swap };
+struct TuneResetCmd {
+  std::optional<core::Pump> pump;  // nullopt: every dosing pump
+  TuneResetReason reason = TuneResetReason::operator_request;
+};
 using Command = std::variant<StatusCmd, HistoryCmd, DoseCmd, PauseCmd, ResumeCmd, AlarmsCmd,
-                             AckCmd, SetBandCmd, CalibrateCmd, ReloadCmd>;
+                             AckCmd, SetBandCmd, CalibrateCmd, ReloadCmd, TuneResetCmd>;
 
 struct ParsedRequest {
   nlohmann::json id;               // echoed in the reply (null when absent)

@@ -1,0 +1,90 @@
+// hydroctl tune: what adaptive dosing has learned, and forgetting it.
+#include <algorithm>
+#include <iomanip>
+#include <sstream>
+
+#include "commands.hpp"
+
+namespace hydro::cli {
+
+using nlohmann::json;
+
+const char* const kTuneHelp =
+    "usage: hydroctl tune reset [PUMP] [--refill | --bottle]\n"
+    "\n"
+    "hydrod learns from every automatic dose how this reservoir responds (pH per\n"
+    "ms of pH Up / pH Down, ppm per ms of AB mix) and shapes the next doses with\n"
+    "it (docs/control.md, \"Adaptive dosing\"). Tell it when that knowledge is\n"
+    "stale, so the next dose of that pump is planned carefully again:\n"
+    "  tune reset --refill          the tank was emptied and refilled: every pump\n"
+    "  tune reset PUMP --bottle     PUMP's bottle was swapped (ph_up, ph_down, ab_mix)\n"
+    "  tune reset [PUMP]            forget it anyway (all pumps without PUMP)\n"
+    "'hydroctl status' shows what has been learned.\n";
+
+int cmd_tune(ArgList& a, Context& ctx) {
+  const bool refill = a.flag("--refill");
+  const bool bottle = a.flag("--bottle");
+  const auto pos = a.positionals(1, 2);
+  if (pos[0] != "reset") throw UsageError("expected 'tune reset [PUMP]', not 'tune " + pos[0] + "'");
+  if (refill && bottle) throw UsageError("--refill and --bottle exclude each other");
+  json req = {{"cmd", "tune_reset"}};
+  if (pos.size() == 2) {
+    constexpr const char* kDosing[] = {"ph_up", "ph_down", "ab_mix"};
+    if (std::find(std::begin(kDosing), std::end(kDosing), pos[1]) == std::end(kDosing))
+      throw UsageError("unknown pump '" + pos[1] + "' (expected ph_up, ph_down or ab_mix)");
+    if (refill) throw UsageError("--refill resets every pump: leave out PUMP");
+    req["pump"] = pos[1];
+  } else if (bottle) {
+    throw UsageError("--bottle needs the PUMP whose bottle was swapped");
+  }
+  if (refill) req["reason"] = "refill";
+  if (bottle) req["reason"] = "bottle_swap";
+  const json r = call(ctx, req);
+  std::string pumps;
+  for (const auto& p : r.value("reset", json::array()))
+    pumps += (pumps.empty() ? "" : ", ") + p.get<std::string>();
+  ctx.out << "learned response reset (" << r.value("reason", "operator request") << "): " << pumps
+          << "\n";
+  return kOk;
+}
+
+namespace {
+
+std::string fixed(const json& v, int decimals) {
+  if (!v.is_number()) return "-";
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(decimals) << v.get<double>();
+  return o.str();
+}
+
+}  // namespace
+
+void print_adaptive(const json& s, std::ostream& o) {
+  const json& ad = s.contains("adaptive") ? s["adaptive"] : json();
+  if (!ad.is_object()) return;
+  o << "\nAdaptive  " << (ad.value("enabled", false) ? "on" : "off (the paper's doses)") << '\n';
+  const json& resp = ad.contains("response") ? ad["response"] : json();
+  for (const char* p : {"ph_up", "ph_down", "ab_mix"}) {
+    if (!resp.contains(p)) continue;
+    const json& r = resp[p];
+    const bool ab = std::string(p) == "ab_mix";
+    o << "  " << std::left << std::setw(8) << p << std::right << ' '
+      << fixed(r.value(ab ? "ppm_per_ms" : "ph_per_ms", json()), ab ? 3 : 5)
+      << (ab ? " ppm/ms" : " pH/ms") << " +-" << fixed(r.value("uncertainty_pct", json()), 0)
+      << " % at " << (ab ? "" : "pH ") << fixed(r.value("at", json()), ab ? 0 : 2)
+      << (ab ? " ppm" : "") << ", " << fixed(r.value("volume_l", json()), 1) << " L ("
+      << r.value("doses", 0) << " doses learned)\n";
+  }
+  const json& l = ad.contains("last_dose") ? ad["last_dose"] : json();
+  if (l.is_object()) {
+    const bool ab = l.value("pump", "") == "ab_mix";
+    const int d = ab ? 0 : 2;
+    o << "  last dose " << l.value("pump", "?") << ": FIS said " << fixed(l.value("fis_ms", json()), 0)
+      << " ms, model predicts " << (ab ? "TDS " : "pH ") << fixed(l.value("predicted", json()), d)
+      << " (" << fixed(l.value("low", json()), d) << "-" << fixed(l.value("high", json()), d)
+      << "), sent " << l.value("sent_ms", 0) << " ms"
+      << (l.value("far_edge_limited", false) ? " (held back from the far edge)" : "") << '\n';
+  }
+}
+
+}  // namespace hydro::cli
