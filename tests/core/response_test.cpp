@@ -20,10 +20,18 @@ DoseObservation synthetic(Pump pump, double before, double after, double times_p
   return {before, after, static_cast<int>(std::lround(median * times_prior)), 20, kStartWall};
 }
 
+// The dose the model plans and its prediction.
+ShapedDose plan(const PumpResponse& m, double from, double target, double far, double volume_l) {
+  const auto s = m.shape(from, target, far, volume_l);
+  auto d = m.predict(from, s.pulse_ms, volume_l);
+  d.far_edge_limited = s.far_edge_limited;
+  return d;
+}
+
 TEST(Response, NothingLearnedIsConservativeAndWide) {
   const PumpResponse up(Pump::ph_up, {}, ResponsePrior{});
   EXPECT_EQ(up.doses(), 0);
-  const auto d = up.shape(4.54, 6.0, 6.45, 20);
+  const auto d = plan(up, 4.54, 6.0, 6.45, 20);
   EXPECT_TRUE(d.far_edge_limited) << "the first dose is held back from the far edge";
   EXPECT_LT(d.predicted, 6.0) << "and does not aim at the centre";
   EXPECT_LE(d.high, 6.5) << "its 97.5 % prediction stays inside the band";
@@ -48,7 +56,7 @@ TEST(Response, LearnsFromSyntheticDosesAndGetsSure) {
   EXPECT_LT(three.summary(5.0, 20).uncertainty_pct, one.summary(5.0, 20).uncertainty_pct);
   EXPECT_LT(three.summary(5.0, 20).uncertainty_pct, 15);
   // Learned: the dose aims at the centre and lands there.
-  const auto d = three.shape(5.0, 6.0, 6.45, 20);
+  const auto d = plan(three, 5.0, 6.0, 6.45, 20);
   EXPECT_NEAR(d.predicted, 6.0, 0.05);
   EXPECT_LT(d.high - d.low, 0.6);
   // The same pH Up reservoir in twice the volume needs twice the dose.
@@ -60,8 +68,8 @@ TEST(Response, PhPumpsShareWhatTheyShowAboutTheBuffer) {
   // used, is planned more carefully than from the prior alone.
   ResponseState st;
   st.doses[index(Pump::ph_up)].push_back(synthetic(Pump::ph_up, 4.5, 6.2, 0.25));
-  const auto fresh = PumpResponse(Pump::ph_down, {}, {}).shape(7.5, 6.0, 5.55, 20);
-  const auto informed = PumpResponse(Pump::ph_down, st, {}).shape(7.5, 6.0, 5.55, 20);
+  const auto fresh = plan(PumpResponse(Pump::ph_down, {}, {}), 7.5, 6.0, 5.55, 20);
+  const auto informed = plan(PumpResponse(Pump::ph_down, st, {}), 7.5, 6.0, 5.55, 20);
   EXPECT_LT(informed.pulse_ms, fresh.pulse_ms * 0.7);
 }
 
@@ -72,15 +80,15 @@ TEST(Response, NeverPlansADoseThatCouldCrossTheBand) {
     ResponseState st;
     st.doses[index(Pump::ph_up)].push_back(synthetic(Pump::ph_up, 4.2, 5.0, hard));
     for (const double from : {3.0, 4.5, 5.3, 5.45}) {
-      const auto d = PumpResponse(Pump::ph_up, st, {}).shape(from, 6.0, 6.45, 20);
+      const auto d = plan(PumpResponse(Pump::ph_up, st, {}), from, 6.0, 6.45, 20);
       EXPECT_LE(d.high, 6.5) << "from " << from << " hard " << hard;
       EXPECT_GE(d.low, from) << "from " << from << " hard " << hard;
     }
-    const auto down = PumpResponse(Pump::ph_down, st, {}).shape(6.8, 6.0, 5.55, 20);
+    const auto down = plan(PumpResponse(Pump::ph_down, st, {}), 6.8, 6.0, 5.55, 20);
     EXPECT_GE(down.low, 5.5) << "hard " << hard;
   }
   // TDS: the far edge is the top of the band.
-  const auto ab = PumpResponse(Pump::ab_mix, {}, {}).shape(110, 1225, 1390, 20);
+  const auto ab = plan(PumpResponse(Pump::ab_mix, {}, {}), 110, 1225, 1390, 20);
   EXPECT_LE(ab.high, 1400);
   EXPECT_GT(ab.predicted, 110);
 }

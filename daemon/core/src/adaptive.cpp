@@ -39,10 +39,13 @@ void Controller::learn(const Now& now, Pump pump, double before, double after, c
   touch();
 }
 
-std::optional<ShapedDose> Controller::shape_dose(Pump pump) const {
+std::optional<PumpResponse> Controller::response_model(Pump pump) const {
   if (!cfg_.control.adaptive || !decision_ || !is_dosing_pump(pump)) return std::nullopt;
+  return PumpResponse(pump, ps_.response, response_prior());
+}
+
+ShapedDose Controller::shape_dose(const PumpResponse& model, Pump pump) const {
   const Band& b = band();
-  const PumpResponse model(pump, ps_.response, response_prior());
   const double v = decision_->volume_l;
   if (pump == Pump::ab_mix)
     return model.shape(decision_->tds_ppm, (b.tds_min_ppm + b.tds_max_ppm) / 2,
@@ -51,11 +54,10 @@ std::optional<ShapedDose> Controller::shape_dose(Pump pump) const {
   return model.shape(decision_->ph, (b.ph_min + b.ph_max) / 2, far, v);
 }
 
-std::string Controller::record_shaping(const Now& now, Pump pump, double fis_ms, int sent_ms,
-                                       const ShapedDose& shaped) {
+std::string Controller::record_shaping(const Now& now, const PumpResponse& model, Pump pump,
+                                       double fis_ms, int sent_ms, const ShapedDose& shaped) {
   const Band& b = band();
   const bool ab = pump == Pump::ab_mix;
-  const PumpResponse model(pump, ps_.response, response_prior());
   const double from = ab ? decision_->tds_ppm : decision_->ph;
   const ShapedDose p = model.predict(from, sent_ms, decision_->volume_l);
   DoseShaping s;

@@ -543,7 +543,8 @@ void Controller::plan(const Now& now, Pump pump, double fis_ms, const std::strin
     blocked = true;
     return;
   }
-  const auto shaped = shape_dose(pump);
+  const auto model = response_model(pump);
+  const auto shaped = model ? std::optional(shape_dose(*model, pump)) : std::nullopt;
   auto ms = static_cast<std::int64_t>(std::llround(std::min(shaped ? shaped->pulse_ms : fis_ms, 1e9)));
   std::string reason = why + " -> " + name + " " + std::to_string(ms) + " ms";
   // The FIS may ask for more than a pump may give at once; the firmware would
@@ -567,7 +568,8 @@ void Controller::plan(const Now& now, Pump pump, double fis_ms, const std::strin
                               std::to_string(pc.min_pulse_ms) + " ms");
     return;
   }
-  if (shaped) reason += " (" + record_shaping(now, pump, fis_ms, static_cast<int>(ms), *shaped) + ")";
+  if (shaped)
+    reason += " (" + record_shaping(now, *model, pump, fis_ms, static_cast<int>(ms), *shaped) + ")";
   queue_.push_back({pump, static_cast<int>(ms), reason});
 }
 

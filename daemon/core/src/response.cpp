@@ -227,7 +227,7 @@ double PumpResponse::quantile_after(double from, double pulse_ms, double volume_
   };
   if (span <= 0 || reached(span) < q) return from + dir * std::max(0.0, span);
   double lo = 0, hi = span;
-  for (int i = 0; i < 40; ++i) {
+  for (int i = 0; i < 30; ++i) {  // 14 pH / 2^30: far below a probe's resolution
     const double mid = 0.5 * (lo + hi);
     (reached(mid) >= q ? hi : lo) = mid;
   }
@@ -248,7 +248,8 @@ ShapedDose PumpResponse::predict(double now, double pulse_ms, double volume_l) c
 ShapedDose PumpResponse::shape(double now, double target, double far, double volume_l) const {
   const double centre = quantile_ms(now, target, volume_l, 0.5);
   const double safe = quantile_ms(now, far, volume_l, kFarEdgeRisk);
-  ShapedDose d = predict(now, std::min(centre, safe), volume_l);
+  ShapedDose d;
+  d.pulse_ms = std::min(centre, safe);
   d.far_edge_limited = safe < centre;
   return d;
 }

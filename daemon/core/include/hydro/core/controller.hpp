@@ -247,8 +247,11 @@ class Controller {
   // adaptive.cpp: learning, shaping, the reversal hold, the drift wait.
   void learn(const Now&, Pump, double before, double after, const Effect&);
   [[nodiscard]] ResponsePrior response_prior() const;
-  [[nodiscard]] std::optional<ShapedDose> shape_dose(Pump) const;
-  std::string record_shaping(const Now&, Pump, double fis_ms, int sent_ms, const ShapedDose&);
+  // The model of a dosing pump when adaptive dosing plans this decision.
+  [[nodiscard]] std::optional<PumpResponse> response_model(Pump) const;
+  [[nodiscard]] ShapedDose shape_dose(const PumpResponse&, Pump) const;
+  std::string record_shaping(const Now&, const PumpResponse&, Pump, double fis_ms, int sent_ms,
+                             const ShapedDose&);
   [[nodiscard]] bool reversal_hold_over(const Now&) const;
   [[nodiscard]] bool still_moving(const Now&, MonoMs since) const;
   void fill_response_status(Status&) const;

@@ -79,7 +79,8 @@ class PumpResponse {
   PumpResponse(Pump pump, const ResponseState& state, const ResponsePrior& prior);
 
   // The dose from `now` (pH or ppm) that puts the median prediction on
-  // `target` and keeps `far` uncrossed with probability 1 - kFarEdgeRisk.
+  // `target` and keeps `far` uncrossed with probability 1 - kFarEdgeRisk
+  // (pulse_ms and far_edge_limited only: predict() gives the rest).
   [[nodiscard]] ShapedDose shape(double now, double target, double far, double volume_l) const;
   // The prediction (median, 95 %) for a given dose.
   [[nodiscard]] ShapedDose predict(double now, double pulse_ms, double volume_l) const;
