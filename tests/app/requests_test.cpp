@@ -74,7 +74,26 @@ INSTANTIATE_TEST_SUITE_P(
                    "bad_request", "value: must be within"},
         BadRequest{R"({"cmd":"history","limit":0})", "bad_request", "limit"},
         BadRequest{R"({"cmd":"history","kinds":["gossip"]})", "bad_request", "unknown kind"},
-        BadRequest{R"({"cmd":"history","since":5})", "bad_request", "unknown argument 'since'"}));
+        BadRequest{R"({"cmd":"history","since":5})", "bad_request", "unknown argument 'since'"},
+        BadRequest{R"({"cmd":"tune_reset","pump":"water"})", "bad_request",
+                   "pump: must be one of ph_up, ph_down, ab_mix"},
+        BadRequest{R"({"cmd":"tune_reset","reason":"bottle_swap"})", "bad_request",
+                   "pump: is required for reason bottle_swap"},
+        BadRequest{R"({"cmd":"tune_reset","pump":"ph_up","reason":"refill"})", "bad_request",
+                   "pump: is not used with reason refill"},
+        BadRequest{R"({"cmd":"tune_reset","reason":"whim"})", "bad_request", "reason: must be one of"},
+        BadRequest{R"({"cmd":"tune_reset","pumps":"ph_up"})", "bad_request", "pumps: unknown key"}));
+
+TEST(Requests, TuneResetIsTyped) {
+  auto r = parse_request(json::parse(R"({"cmd":"tune_reset","pump":"ab_mix","reason":"bottle_swap"})"), kNow);
+  ASSERT_TRUE(r.command) << r.error_message;
+  const auto& t = std::get<hydro::app::TuneResetCmd>(*r.command);
+  EXPECT_EQ(t.pump, hydro::core::Pump::ab_mix);
+  EXPECT_EQ(t.reason, hydro::app::TuneResetReason::bottle_swap);
+  r = parse_request(json::parse(R"({"cmd":"tune_reset"})"), kNow);
+  ASSERT_TRUE(r.command) << r.error_message;
+  EXPECT_FALSE(std::get<hydro::app::TuneResetCmd>(*r.command).pump);
+}
 
 TEST(Requests, IdIsEchoedEvenOnErrors) {
   auto r = parse_request(json::parse(R"({"id":{"x":[1]},"cmd":"nope"})"), kNow);

@@ -23,6 +23,13 @@ const json kState = json::parse(R"({
   "alarms": [{"id": 12, "code": "sonar_fault", "message": "no echo for 60 s",
               "raised_at": "2024-05-01T11:58:10.000Z", "acked": false}],
   "alarm_active": true,
+  "adaptive": {"enabled": true,
+    "response": {"ph_up": {"doses": 2, "ph_per_ms": 0.00152, "uncertainty_pct": 9, "at": 5.92, "volume_l": 19.6},
+                 "ph_down": {"doses": 0, "ph_per_ms": 0.0016, "uncertainty_pct": 41, "at": 5.92, "volume_l": 19.6},
+                 "ab_mix": {"doses": 1, "ppm_per_ms": 0.24, "uncertainty_pct": 10, "at": 812, "volume_l": 19.6}},
+    "last_dose": {"pump": "ph_up", "fis_ms": 689, "sent_ms": 646, "from": 4.98, "predicted": 6.0,
+                  "low": 5.82, "high": 6.17, "target": 6.0, "far_edge_limited": false,
+                  "learned_doses": 1, "at": "2024-05-01T11:57:00.000Z"}},
   "link": {"up": true, "port": "/dev/ttyACM0", "crc_errors": 3, "naks": 1, "retransmits": 4,
            "timeouts": 0, "reconnects": 2}
 })");
@@ -48,6 +55,13 @@ std::optional<std::string> daemon_like(const json& req) {
                           {"raw", {{"adc", 512}, {"volts", 2.5}}},
                           {"pending", json::array({{{"value", 7.0}, {"adc", 512}, {"volts", 2.5}}})},
                           {"active", {{"source", "config"}, {"points", json::array()}}}});
+  }
+  if (cmd == "tune_reset") {
+    json pumps = req.contains("pump") ? json::array({req["pump"]})
+                                      : json::array({"ph_up", "ph_down", "ab_mix"});
+    return ok_reply(req, {{"reset", pumps}, {"reason", req.value("reason", "operator") == "refill"
+                                                          ? "tank refilled"
+                                                          : "operator request"}});
   }
   if (cmd == "reload") {
     return error_reply(req, "refused", "config file is invalid; keeping the running one",
@@ -84,6 +98,10 @@ TEST_F(Fixture, CommandsSendTheDocumentedRequests) {
       {{"calibrate", "tds", "--save"}, R"({"cmd":"calibrate","sensor":"tds","action":"save"})",
        "live adc 512"},
       {{"calibrate", "ph"}, R"({"cmd":"calibrate","sensor":"ph","action":"show"})", "in force (config)"},
+      {{"tune", "reset"}, R"({"cmd":"tune_reset"})", "reset (operator request): ph_up, ph_down, ab_mix"},
+      {{"tune", "reset", "--refill"}, R"({"cmd":"tune_reset","reason":"refill"})", "tank refilled"},
+      {{"tune", "reset", "ph_down", "--bottle"},
+       R"({"cmd":"tune_reset","pump":"ph_down","reason":"bottle_swap"})", "ph_down"},
       {{"history", "--since", "2h", "--kinds", "doses,alarms", "--limit", "5", "--json"},
        R"({"cmd":"history","since_s":1714557600.0,"until_s":1714564800.0,"kinds":["doses","alarms"],"limit":5})",
        ""},
@@ -119,6 +137,10 @@ TEST_F(Fixture, StatusIsReadable) {
            "#12 sonar_fault: no echo for 60 s (raised 2024-05-01 11:58:10, not acknowledged)",
            "Link      up on /dev/ttyACM0",
            "crc_errors 3 naks 1 retransmits 4 timeouts 0 reconnects 2",
+           "Adaptive  on",
+           "ph_up    0.00152 pH/ms +-9 % at pH 5.92, 19.6 L (2 doses learned)",
+           "ab_mix   0.240 ppm/ms +-10 % at 812 ppm, 19.6 L (1 doses learned)",
+           "last dose ph_up: FIS said 689 ms, model predicts pH 6.00 (5.82-6.17), sent 646 ms",
        }) {
     EXPECT_NE(r.out.find(expected), std::string::npos) << "missing: " << expected << "\n" << r.out;
   }
@@ -189,6 +211,11 @@ TEST(CliTest, UsageErrorsAreExitTwoAndNameTheProblem) {
       {{"history", "--csv", "--json"}, kUsage, "at most one of"},
       {{"config", "lint", "x"}, kUsage, "unknown config command 'lint'"},
       {{"config", "check"}, kUsage, "missing argument"},
+      {{"tune"}, kUsage, "missing argument"},
+      {{"tune", "forget"}, kUsage, "expected 'tune reset [PUMP]'"},
+      {{"tune", "reset", "water"}, kUsage, "unknown pump 'water'"},
+      {{"tune", "reset", "--bottle"}, kUsage, "--bottle needs the PUMP"},
+      {{"tune", "reset", "ph_up", "--refill"}, kUsage, "--refill resets every pump"},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(testing::PrintToString(c.args));
@@ -201,7 +228,7 @@ TEST(CliTest, UsageErrorsAreExitTwoAndNameTheProblem) {
 
 TEST(CliTest, EveryCommandHasHelp) {
   for (const char* cmd : {"status", "history", "dose", "pause", "resume", "alarms", "calibrate",
-                          "reload", "config", "ports"}) {
+                          "reload", "config", "ports", "tune"}) {
     SCOPED_TRACE(cmd);
     const auto r = run_cli({cmd, "--help"}, "/nonexistent/hydrod.sock");
     EXPECT_EQ(r.code, kOk) << r.err;
