@@ -92,18 +92,21 @@ bool Controller::reversal_hold_over(const Now& now) const {
 
 bool Controller::still_moving(const Now& now, MonoMs since) const {
   // A slow mix (a large tank, a weak stirrer) is still moving at the end of
-  // the mixing wait; learning from it would under-read the dose. Wait for the
-  // probe to stop, at most another mixing time.
+  // the mixing wait; learning from it, and deciding from it, would under-read
+  // the dose and overdose the next one. Wait until the median of the newest
+  // 2 x settle_samples readings is within settle/8 of the one before them,
+  // at most two more mixing times.
   const auto& c = cfg_.control;
-  if (!c.adaptive || !effect_ || now.mono_ms - since >= seconds_ms(c.mix_s)) return false;
+  if (!c.adaptive || !effect_ || now.mono_ms - since >= 2 * seconds_ms(c.mix_s)) return false;
+  const int n = std::min(2 * c.settle_samples, 15);
   auto moving = [&](const SensorChannel& ch, double limit) {
     if (!ch.healthy()) return false;
-    const auto d = ch.drift(since, c.settle_samples);
+    const auto d = ch.drift(since, n);
     return !d || std::fabs(*d) > limit;
   };
   const bool ph_dosed = effect_->dosed[index(Pump::ph_up)] || effect_->dosed[index(Pump::ph_down)];
-  return (ph_dosed && moving(ph_, c.settle_ph / 4)) ||
-         (effect_->dosed[index(Pump::ab_mix)] && moving(tds_, c.settle_tds_ppm / 4));
+  return (ph_dosed && moving(ph_, c.settle_ph / 8)) ||
+         (effect_->dosed[index(Pump::ab_mix)] && moving(tds_, c.settle_tds_ppm / 8));
 }
 
 Controller::CommandResult Controller::reset_response(const Now& now, std::optional<Pump> pump,
