@@ -153,7 +153,11 @@ TEST(EndToEnd, DailyCapHoldsAcrossARestart) {
   // wanting pH Up until the daily cap stops it.
   Rig rig(start_sim({"--ph", "4.5", "--tds-ppm", "1200"}));
   rig.sim().control({{"cmd", "fault"}, {"bottle", "ph_up"}, {"bottle_state", "empty"}});
+  // The paper's doses (the FIS's ~680 ms, clamped to 400) fill the day to
+  // exactly 1000 ms; adaptive ones would be shaped smaller and stop within a
+  // minimum pulse of it.
   const json caps = {
+      {"control", {{"adaptive", false}}},
       {"dosing",
        {{"no_effect_doses", 100},
         {"pumps", {{"ph_up", {{"max_dose_ms", 400}, {"max_day_ms", 1000}, {"min_pulse_ms", 50}}}}}}}};
