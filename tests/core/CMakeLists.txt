@@ -1,5 +1,5 @@
 add_executable(test_core sensors_test.cpp config_test.cpp controller_test.cpp cycle_rules_test.cpp
-                         done_test.cpp level_test.cpp state_test.cpp)
+                         done_test.cpp level_test.cpp response_test.cpp state_test.cpp)
 target_link_libraries(test_core PRIVATE hydro::core GTest::gtest_main)
 hydro_warnings(test_core)
 gtest_discover_tests(test_core)
@@ -10,4 +10,13 @@ if(TARGET hydro::fis)
   target_link_libraries(test_core_paper_fis PRIVATE hydro::core hydro::fis GTest::gtest_main)
   hydro_warnings(test_core_paper_fis)
   gtest_discover_tests(test_core_paper_fis)
+endif()
+
+# Adaptive dosing in closed loop on the calibrated reservoir model.
+if(TARGET hydro::fis AND TARGET hydro::reservoir)
+  add_executable(test_core_adaptive adaptive_test.cpp)
+  target_link_libraries(test_core_adaptive PRIVATE hydro::core hydro::fis hydro::reservoir
+                                                   GTest::gtest_main)
+  hydro_warnings(test_core_adaptive)
+  gtest_discover_tests(test_core_adaptive)
 endif()

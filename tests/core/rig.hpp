@@ -93,7 +93,14 @@ struct Plant {
   }
 };
 
-inline ControllerConfig test_config() { return ControllerConfig{}; }
+// The paper's policy: these scenarios test the cycle and its safety rules on
+// the toy plant above. Adaptive dosing is tested on the reservoir model
+// (adaptive_test.cpp).
+inline ControllerConfig test_config() {
+  ControllerConfig c;
+  c.control.adaptive = false;
+  return c;
+}
 
 // pH Up may run 3 s a day, and a pump without effect is never locked out: the
 // FIS keeps asking until the daily cap stops it.
@@ -104,13 +111,15 @@ inline ControllerConfig small_day_cap() {
   return cfg;
 }
 
-class Rig {
+// The plant is any type with run(Pump, ms), mix(dt_s) and sample().
+template <class PlantT>
+class BasicRig {
  public:
-  explicit Rig(ControllerConfig cfg = test_config(), PersistentState ps = {},
-               FisFunction fis = paper_like_fis)
+  explicit BasicRig(ControllerConfig cfg = test_config(), PersistentState ps = {},
+                    FisFunction fis = paper_like_fis)
       : cfg_(cfg), c(std::move(cfg), std::move(fis), std::move(ps)) {}
 
-  ~Rig() {
+  ~BasicRig() {
     if (::testing::Test::HasFailure())
       for (const auto& e : events) std::cerr << e.from_state << " -> " << e.to_state << ": " << e.detail << "\n";
   }
@@ -186,7 +195,7 @@ class Rig {
 
   ControllerConfig cfg_;
   Controller c;
-  Plant plant;
+  PlantT plant;
   Now now{0, kStartWall, 0};
   bool link = true;
   bool sampling = true;
@@ -220,12 +229,14 @@ class Rig {
   std::vector<std::vector<Pump>> cycles_;
   std::size_t last_dosing_event_ = static_cast<std::size_t>(-1);
 };
+using Rig = BasicRig<Plant>;
 
 inline bool in_band(const Plant& p) {
   return p.ph >= 5.5 && p.ph <= 6.5 && p.tds_ppm >= 1050 && p.tds_ppm <= 1400;
 }
 
-inline void expect_no_up_and_down_in_one_cycle(const Rig& r) {
+template <class R>
+void expect_no_up_and_down_in_one_cycle(const R& r) {
   for (const auto& cycle : r.cycles()) {
     const bool up = std::count(cycle.begin(), cycle.end(), Pump::ph_up) > 0;
     const bool down = std::count(cycle.begin(), cycle.end(), Pump::ph_down) > 0;
