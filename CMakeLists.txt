@@ -8,6 +8,11 @@ set(HYDRO_COMPONENTS "all" CACHE STRING "Semicolon list of components to build, 
 option(HYDRO_BUILD_FIRMWARE "Build the Mega 2560 firmware (needs gcc-avr, avr-libc, arduino-core-avr)" ON)
 option(HYDRO_BUILD_TESTS "Build tests and benchmarks" ON)
 option(HYDRO_WERROR "Treat warnings as errors" OFF)
+# Coverage-guided fuzzing (tests/fuzz, docs/fuzzing.md): every library is
+# compiled with ASan, UBSan and libFuzzer's coverage instrumentation, and the
+# fuzz targets are linked with libFuzzer. Needs clang; use the "fuzz" preset
+# (scripts/fuzz.sh does).
+option(HYDRO_FUZZ "Build the libFuzzer targets (clang, ASan + UBSan)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -23,6 +28,17 @@ include(GNUInstallDirs)
 # Imported targets are directory-scoped: find the ones every folder uses here.
 find_package(nlohmann_json 3.9 REQUIRED)
 find_package(Threads REQUIRED)
+
+if(HYDRO_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "HYDRO_FUZZ needs clang (libFuzzer): cmake --preset fuzz")
+  endif()
+  # Instrument our code and everything it inlines; only the fuzz targets link
+  # libFuzzer itself (-fsanitize=fuzzer, in tests/fuzz).
+  set(HYDRO_SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_compile_options(${HYDRO_SANITIZE} -fsanitize=fuzzer-no-link)
+  add_link_options(${HYDRO_SANITIZE})
+endif()
 
 if(HYDRO_COMPONENTS STREQUAL "all")
   set(HYDRO_COMPONENTS ${HYDRO_ALL_COMPONENTS})
@@ -53,4 +69,6 @@ hydro_component(cli       daemon/hydroctl)
 
 if(HYDRO_BUILD_TESTS)
   add_subdirectory(tests)
+elseif(HYDRO_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

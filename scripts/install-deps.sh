@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Installs, with apt-get, whatever this project needs that the machine lacks.
 # Idempotent: a second run installs nothing and takes about a second.
+# --fuzz also installs what scripts/fuzz.sh needs (clang, its sanitizer
+# runtimes, libFuzzer), which the normal build and CI do not.
 set -euo pipefail
 
 PKGS=(
@@ -19,6 +21,9 @@ PKGS=(
   mosquitto mosquitto-clients openssl
   librsvg2-bin
 )
+if [[ ${1:-} == --fuzz ]]; then
+  PKGS+=(clang-14 libclang-rt-14-dev libfuzzer-14-dev llvm-14)
+fi
 
 missing=()
 for p in "${PKGS[@]}"; do

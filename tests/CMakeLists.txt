@@ -17,3 +17,5 @@ hydro_test_dir(telemetry telemetry)
 hydro_test_dir(app       app)
 hydro_test_dir(cli       hydroctl)
 hydro_test_dir(fis       bench)
+# The fuzz harnesses' corpora and regression inputs, replayed once (docs/fuzzing.md).
+add_subdirectory(fuzz)

@@ -5,6 +5,7 @@
 #include "hydro/link/session.hpp"
 
 #include "frames.hpp"
+#include "virtual_time.hpp"
 
 #include <gtest/gtest.h>
 
@@ -37,16 +38,8 @@ struct Harness {
       if (auto* c = std::get_if<effect::Call>(&e)) c->fn();
     }
   }
-  // Moves virtual time, firing every deadline on the way as the edge's timer would.
   void advance(std::chrono::milliseconds d) {
-    const Time end = now + d;
-    while (auto next = session.next_deadline()) {
-      if (*next > end) break;
-      now = std::max(now, *next);
-      session.tick(now);
-      run();
-    }
-    now = end;
+    test::advance(session, now, d, [this] { run(); });
   }
   void feed(const std::string& bytes) {
     session.received(now, bytes);

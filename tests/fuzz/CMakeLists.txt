@@ -1,0 +1,73 @@
+# Fuzz targets (docs/fuzzing.md). One harness per parser that takes outside
+# input, in a tree mirroring the source; scripts/fuzz.sh lists them from the
+# hydro_fuzz_target() lines below.
+#
+# Two builds of the same harnesses:
+#  - HYDRO_FUZZ=ON (clang, preset "fuzz"): fuzz_<name>, a libFuzzer binary
+#    under ASan + UBSan, plus a ctest "fuzz.<name>" (label "fuzz") that fuzzes
+#    it for HYDRO_FUZZ_SECONDS on its committed corpus (scripts/fuzz.sh);
+#  - the normal test build (gcc): fuzz_replay_<name>, the harness with a main
+#    that runs every committed corpus and regression input once, as the ctest
+#    "fuzz_replay.<name>", so the inputs that once crashed stay fixed.
+set(HYDRO_FUZZ_SECONDS 10 CACHE STRING "Seconds each fuzz.<name> ctest fuzzes its target")
+# Issue 11's findings 1 (JSON number overflow escaping `catch (parse_error)`)
+# and 2 (unbounded recursion in the FIS rule parser) are being fixed in main.
+# Until then the harnesses skip the inputs that reach them (known.hpp), so a
+# run can find anything else. Turn this OFF once main has the fixes.
+option(HYDRO_FUZZ_SKIP_KNOWN "Skip inputs that hit the known issue 11 crashes 1 and 2" ON)
+
+set(corpus_root ${CMAKE_CURRENT_SOURCE_DIR}/corpus)
+set(regression_root ${CMAKE_CURRENT_SOURCE_DIR}/regressions)
+
+if(NOT HYDRO_FUZZ)
+  add_library(hydro_fuzz_replay OBJECT replay_main.cpp)
+  hydro_warnings(hydro_fuzz_replay)
+endif()
+
+function(hydro_fuzz_target name source)
+  cmake_parse_arguments(F "" "" "LIBS;INCLUDES" ${ARGN})
+  foreach(lib IN LISTS F_LIBS)
+    if(NOT TARGET ${lib})
+      return()  # a component left out of HYDRO_COMPONENTS
+    endif()
+  endforeach()
+  if(HYDRO_FUZZ)
+    set(exe fuzz_${name})
+    add_executable(${exe} ${source})
+    target_link_options(${exe} PRIVATE -fsanitize=fuzzer)
+  else()
+    set(exe fuzz_replay_${name})
+    add_executable(${exe} ${source} $<TARGET_OBJECTS:hydro_fuzz_replay>)
+  endif()
+  target_link_libraries(${exe} PRIVATE ${F_LIBS})
+  target_include_directories(${exe} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${F_INCLUDES})
+  target_compile_definitions(${exe} PRIVATE
+    HYDRO_FUZZ_SKIP_KNOWN=$<BOOL:${HYDRO_FUZZ_SKIP_KNOWN}>)
+  hydro_warnings(${exe})
+  if(HYDRO_FUZZ)
+    # scripts/fuzz.sh owns how a target runs (corpora, dictionary, options).
+    add_test(NAME fuzz.${name}
+             COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz.sh ${name} ${HYDRO_FUZZ_SECONDS} --no-build)
+    set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz TIMEOUT 600)
+  else()
+    set(inputs ${corpus_root}/${name})
+    if(EXISTS ${regression_root}/${name})
+      list(APPEND inputs ${regression_root}/${name})
+    endif()
+    add_test(NAME fuzz_replay.${name} COMMAND ${exe} ${inputs})
+  endif()
+endfunction()
+
+# name                       harness                              libraries
+hydro_fuzz_target(protocol_codec  protocol/codec_fuzz.cpp         LIBS hydro::protocol)
+hydro_fuzz_target(firmware_bridge firmware/bridge_fuzz.cpp        LIBS hydro::bridge)
+hydro_fuzz_target(link_reply      link/reply_fuzz.cpp             LIBS hydro::link)
+hydro_fuzz_target(link_session    link/session_fuzz.cpp           LIBS hydro::link
+                  INCLUDES ${PROJECT_SOURCE_DIR}/tests/link)
+hydro_fuzz_target(app_config      app/config_fuzz.cpp             LIBS hydro::app)
+hydro_fuzz_target(app_request     app/request_fuzz.cpp            LIBS hydro::app)
+hydro_fuzz_target(telemetry_mqtt  telemetry/mqtt_command_fuzz.cpp LIBS hydro::telemetry)
+hydro_fuzz_target(telemetry_blynk telemetry/blynk_command_fuzz.cpp LIBS hydro::telemetry)
+hydro_fuzz_target(core_state      core/state_fuzz.cpp             LIBS hydro::core hydro::app)
+hydro_fuzz_target(history_time    history/time_fuzz.cpp           LIBS hydro::history hydro::cli)
+hydro_fuzz_target(hydroctl_history hydroctl/history_args_fuzz.cpp LIBS hydro::cli)
