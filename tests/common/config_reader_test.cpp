@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 using hydro::config::Issues;
 using hydro::config::ObjectReader;
 using nlohmann::json;
@@ -41,4 +43,26 @@ TEST(ConfigReader, AbsentSectionGivesDefaults) {
   EXPECT_EQ(r.integer("port", 1883, 1, 65535), 1883);
   r.finish();
   EXPECT_TRUE(issues.ok());
+}
+
+// Found with the app_request fuzz target (tests/fuzz): converting 1e308 to int64 was
+// undefined behaviour (UBSan: float-cast-overflow) and reported
+// "got -9223372036854775808"; an unsigned beyond int64 wrapped to -1.
+TEST(ConfigReader, IntegerBeyondInt64IsReportedAsGiven) {
+  json j = json::parse(
+      R"({"a": 1e308, "b": -1e308, "c": 18446744073709551615, "d": 9223372036854775807, "e": 5.0})");
+  Issues issues;
+  ObjectReader r(&j, "dosing", issues);
+  EXPECT_EQ(r.integer("a", 7, 1, 600000), 7);
+  EXPECT_EQ(r.integer("b", 7, 1, 600000), 7);
+  EXPECT_EQ(r.integer("c", 7, 1, 600000), 7);
+  EXPECT_EQ(r.integer("d", 7, 1, std::numeric_limits<std::int64_t>::max()),
+            std::numeric_limits<std::int64_t>::max());
+  EXPECT_EQ(r.integer("e", 7, 1, 10), 5);
+  r.finish();
+  ASSERT_EQ(issues.errors().size(), 3u) << issues.str();
+  EXPECT_EQ(issues.errors()[0].str(), "dosing.a: must be within [1, 600000], got 1e+308");
+  EXPECT_EQ(issues.errors()[1].str(), "dosing.b: must be within [1, 600000], got -1e+308");
+  EXPECT_EQ(issues.errors()[2].str(),
+            "dosing.c: must be within [1, 600000], got 18446744073709551615");
 }

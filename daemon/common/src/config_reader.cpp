@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -153,14 +155,24 @@ std::int64_t ObjectReader::integer(std::string_view key, std::int64_t fallback, 
                                    std::int64_t hi) {
   const json* v = member(key, "integer", false);
   if (v == nullptr) return fallback;
-  const auto d = v->is_number_integer() ? v->get<std::int64_t>()
-                                        : static_cast<std::int64_t>(v->get<double>());
-  if (d < lo || d > hi) {
+  // Only numbers that fit int64 are converted: converting a larger double
+  // (1e308) is undefined behaviour, and a larger unsigned
+  // (18446744073709551615) would wrap to -1. Those are reported as given.
+  std::optional<std::int64_t> d;
+  if (v->is_number_unsigned()) {
+    if (v->get<std::uint64_t>() <= static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
+      d = v->get<std::int64_t>();
+  } else if (v->is_number_integer()) {
+    d = v->get<std::int64_t>();
+  } else if (const double x = v->get<double>(); x >= -0x1p63 && x < 0x1p63) {
+    d = static_cast<std::int64_t>(x);
+  }
+  if (!d || *d < lo || *d > hi) {
     error(key, "must be within [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-                   std::to_string(d));
+                   (d ? std::to_string(*d) : v->dump()));
     return fallback;
   }
-  return d;
+  return *d;
 }
 
 bool ObjectReader::boolean(std::string_view key, bool fallback) {
