@@ -53,6 +53,9 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(
         BadConfig{{{"mqtt", {{"url", "http://x:1"}}}}, "mqtt.url: must look like"},
         BadConfig{{{"mqtt", {{"url", "mqtt://x:70000"}}}}, "mqtt.url"},
+        // The same std::regex recursion (tests/fuzz telemetry_blynk) in `config check`.
+        BadConfig{{{"mqtt", {{"url", "mqtt://" + std::string(200'000, 'h') + ":1883"}}}},
+                  "mqtt.url: is 200012 characters long; a broker URL has at most 300"},
         BadConfig{{{"mqtt", {{"device_id", "a/b"}}}}, "mqtt.device_id"},
         BadConfig{{{"mqtt", {{"topic_prefix", "a/#"}}}}, "mqtt.topic_prefix"},
         BadConfig{{{"mqtt", {{"passwrd", "x"}}}}, "mqtt.passwrd: unknown key"},
@@ -226,6 +229,15 @@ TEST(BlynkPayloads, Redirect) {
   EXPECT_FALSE(parse_redirect("", true, 8883));
   EXPECT_FALSE(parse_redirect("mqtts://h:99999", true, 8883));
   EXPECT_FALSE(parse_redirect("http://h:1", true, 8883));
+}
+
+// Found with the telemetry_blynk fuzz target (tests/fuzz): std::regex recursed once per
+// character, so a 100 KB downlink/redirect crashed hydrod (stack overflow).
+TEST(BlynkPayloads, LongRedirectIsRefusedNotACrash) {
+  EXPECT_FALSE(parse_redirect(std::string(200'000, 'a'), true, 8883));
+  const std::string longest(kMaxBrokerUrlLength - 5, 'h');
+  EXPECT_EQ(parse_redirect(longest + ":1883", false, 8883), "tcp://" + longest + ":1883");
+  EXPECT_FALSE(parse_redirect(longest + ":18830", false, 8883));
 }
 
 }  // namespace

@@ -18,6 +18,11 @@ using hydro::config::ObjectReader;
 std::string parse_url(ObjectReader& r, std::string_view key, std::string fallback,
                       bool& tls) {
   std::string url = r.string(key, fallback, false);
+  if (url.size() > kMaxBrokerUrlLength) {
+    r.error(key, "is " + std::to_string(url.size()) + " characters long; a broker URL has at most " +
+                     std::to_string(kMaxBrokerUrlLength));
+    return fallback;
+  }
   static const std::regex re(R"(^(tcp|mqtt|ssl|mqtts)://([A-Za-z0-9.\-]+|\[[0-9A-Fa-f:]+\]):([0-9]{1,5})$)");
   std::smatch m;
   if (!std::regex_match(url, m, re) || std::stoi(m[3].str()) == 0 ||

@@ -219,7 +219,9 @@ std::optional<std::string> parse_redirect(std::string_view payload, bool current
                                           int default_port) {
   static const std::regex re(R"(^(?:(tcp|mqtt|ssl|mqtts)://)?([A-Za-z0-9.\-]+)(?::([0-9]{1,5}))?/?$)");
   std::cmatch m;
-  if (!std::regex_match(payload.begin(), payload.end(), m, re)) return std::nullopt;
+  if (payload.size() > kMaxBrokerUrlLength ||
+      !std::regex_match(payload.begin(), payload.end(), m, re))
+    return std::nullopt;
   bool tls = current_tls;
   if (m[1].matched) tls = m[1] == "ssl" || m[1] == "mqtts";
   const int port = m[3].matched ? std::stoi(m[3].str()) : default_port;

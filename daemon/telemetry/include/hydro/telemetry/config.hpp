@@ -5,6 +5,7 @@
 #include "hydro/common/config_reader.hpp"
 
 #include <cstdint>
+#include <cstddef>
 #include <map>
 #include <optional>
 #include <string>
@@ -18,6 +19,12 @@ struct TlsConfig {
   std::string key_file;        // its private key (PEM); required with cert_file
   bool insecure = false;       // skip the server hostname/certificate check (never by default)
 };
+
+// Longest broker URL accepted (config url, Blynk downlink/redirect): a host
+// name has at most 253 characters. Checked before the URL regex, because
+// libstdc++'s std::regex recurses once per character and a long string
+// (100 KB) overflows the stack.
+inline constexpr std::size_t kMaxBrokerUrlLength = 300;
 
 // Broker connection shared by the MQTT and the Blynk side.
 struct ConnectionConfig {
