@@ -299,6 +299,13 @@ TEST(CliTest, TimeArguments) {
       {"2024-05-01T25:00", std::nullopt},
       {"2024-05-01T10:00+2", std::nullopt},
       {"-2h", std::nullopt},
+      // Found with the history_time fuzz target (tests/fuzz): beyond int64 ms,
+      // "1e300s" overflowed now - ms (UBSan) and "@1e300" gave a garbage time.
+      {"1e300s", std::nullopt},
+      {"1e300w", std::nullopt},
+      {"@1e300", std::nullopt},
+      {"@-1e300", std::nullopt},
+      {"@253402300800", 253'402'300'800'000},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.text);

@@ -138,11 +138,15 @@ std::string seconds_text(double s) {
 }
 
 std::optional<std::int64_t> parse_time_arg(const std::string& text, std::int64_t now_ms) {
+  // No history reaches beyond year 10000 either way; larger numbers ("1e300s")
+  // would not fit the int64 milliseconds (llround is unspecified there, and
+  // now - that overflows).
+  constexpr double kMaxSeconds = 253'402'300'800.0;
   if (text == "now") return now_ms;
   if (text.size() > 1 && text[0] == '@') {
     char* end = nullptr;
     const double s = std::strtod(text.c_str() + 1, &end);
-    if (*end != '\0' || !std::isfinite(s)) return std::nullopt;
+    if (*end != '\0' || !std::isfinite(s) || std::fabs(s) > kMaxSeconds) return std::nullopt;
     return std::llround(s * 1000);
   }
   // Relative: NUMBER UNIT.
@@ -153,7 +157,8 @@ std::optional<std::int64_t> parse_time_arg(const std::string& text, std::int64_t
         {"s", 1}, {"m", 60}, {"min", 60}, {"h", 3600}, {"d", 86400}, {"w", 604800}};
     if (end != text.c_str() && std::isfinite(n) && n >= 0) {
       const auto u = kUnits.find(end);
-      if (u != kUnits.end()) return now_ms - std::llround(n * u->second * 1000);
+      if (u != kUnits.end() && n * u->second <= kMaxSeconds)
+        return now_ms - std::llround(n * u->second * 1000);
     }
   }
   // ISO-8601: date, optional time, optional zone.
