@@ -102,4 +102,21 @@ TEST(Calibration, RoundTripsAndOverridesTheConfig) {
                std::runtime_error);
 }
 
+// Found by the core_state fuzz target (tests/fuzz): a saved time beyond
+// int64 (parsed as a float) was converted with undefined behaviour (UBSan).
+TEST(Calibration, SavedTimeMustBeAnInteger) {
+  for (const char* text :
+       {R"({"ph_points":[],"ph_saved_ms":111714543714543200000,"tds_k":null,"tds_saved_ms":null})",
+        R"({"ph_points":[],"ph_saved_ms":null,"tds_k":null,"tds_saved_ms":1.5})"}) {
+    SCOPED_TRACE(text);
+    try {
+      (void)hydro::app::calibration_from_json(nlohmann::json::parse(text));
+      FAIL() << "accepted";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("_saved_ms must be an integer"), std::string::npos)
+          << e.what();
+    }
+  }
+}
+
 }  // namespace

@@ -26,13 +26,22 @@ json to_json(const Calibration& c) {
 }
 
 Calibration calibration_from_json(const json& j) {
+  // nlohmann converts a float to int64 with a plain cast, which is undefined
+  // beyond int64's range (1e20): only integers are times.
+  const auto time_ms = [&j](const char* key) -> std::optional<std::int64_t> {
+    const json& v = j.at(key);
+    if (v.is_null()) return std::nullopt;
+    if (!v.is_number_integer())
+      throw std::runtime_error(std::string("saved calibration: ") + key + " must be an integer");
+    return v.get<std::int64_t>();
+  };
   Calibration c;
   try {
     for (const auto& p : j.at("ph_points"))
       c.ph_points.push_back({p.at("volts").get<double>(), p.at("ph").get<double>()});
-    if (!j.at("ph_saved_ms").is_null()) c.ph_saved_ms = j.at("ph_saved_ms").get<std::int64_t>();
+    c.ph_saved_ms = time_ms("ph_saved_ms");
     if (!j.at("tds_k").is_null()) c.tds_k = j.at("tds_k").get<double>();
-    if (!j.at("tds_saved_ms").is_null()) c.tds_saved_ms = j.at("tds_saved_ms").get<std::int64_t>();
+    c.tds_saved_ms = time_ms("tds_saved_ms");
   } catch (const json::exception& e) {
     throw std::runtime_error(std::string("saved calibration: ") + e.what());
   }
