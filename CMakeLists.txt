@@ -70,5 +70,6 @@ hydro_component(cli       daemon/hydroctl)
 if(HYDRO_BUILD_TESTS)
   add_subdirectory(tests)
 elseif(HYDRO_FUZZ)
+  enable_testing()  # ctest -L fuzz in build/fuzz
   add_subdirectory(tests/fuzz)
 endif()
