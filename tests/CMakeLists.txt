@@ -18,6 +18,8 @@ hydro_test_dir(app       app)
 hydro_test_dir(cli       hydroctl)
 hydro_test_dir(fis       bench)
 hydro_test_dir(bench     control-bench)
+# The fuzz harnesses' corpora and regression inputs, replayed once (docs/fuzzing.md).
+add_subdirectory(fuzz)
 
 # The registered tests may not fall below the count in test-floor.txt (raise it
 # with every test added). Only a deliberately partial build skips the check.

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -142,30 +144,25 @@ std::int64_t ObjectReader::integer(std::string_view key, std::int64_t fallback, 
                                    std::int64_t hi) {
   const json* v = member(key, "integer", false);
   if (v == nullptr) return fallback;
-  // Range-check in the value's own representation before any conversion: an
-  // unsigned 2^64-1 or a float 1e308 must be reported as given, not as the
-  // int64 it wraps or saturates to.
-  const auto out_of_range = [&](const std::string& given) {
-    error(key, "must be within [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
-                   given);
-    return fallback;
-  };
+  // Only numbers that fit int64 are converted: converting a larger double
+  // (1e308) is undefined behaviour, and a larger unsigned
+  // (18446744073709551615) would wrap to -1. Those are reported as given.
+  std::optional<std::int64_t> d;
   if (v->is_number_unsigned()) {
-    const auto u = v->get<std::uint64_t>();
-    if (hi < 0 || u > static_cast<std::uint64_t>(hi) || static_cast<std::int64_t>(u) < lo)
-      return out_of_range(std::to_string(u));
-    return static_cast<std::int64_t>(u);
+    if (v->get<std::uint64_t>() <=
+        static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
+      d = v->get<std::int64_t>();
+  } else if (v->is_number_integer()) {
+    d = v->get<std::int64_t>();
+  } else if (const double x = v->get<double>(); x >= -0x1p63 && x < 0x1p63) {
+    d = static_cast<std::int64_t>(x);
   }
-  if (v->is_number_float()) {
-    const double d = v->get<double>();
-    // 0x1p63 guards the cast: (double)INT64_MAX rounds up to 2^63.
-    if (!(d >= static_cast<double>(lo) && d <= static_cast<double>(hi) && d < 0x1p63))
-      return out_of_range(fmt_num(d));
-    return static_cast<std::int64_t>(d);
+  if (!d || *d < lo || *d > hi) {
+    error(key, "must be within [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                   (d ? std::to_string(*d) : v->dump()));
+    return fallback;
   }
-  const auto i = v->get<std::int64_t>();
-  if (i < lo || i > hi) return out_of_range(std::to_string(i));
-  return i;
+  return *d;
 }
 
 bool ObjectReader::boolean(std::string_view key, bool fallback) {
