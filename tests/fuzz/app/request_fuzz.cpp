@@ -7,6 +7,7 @@
 #include "fuzz_input.hpp"
 #include "hydro/app/requests.hpp"
 #include "hydro/common/json_text.hpp"
+#include "hydro/common/limits.hpp"
 
 using nlohmann::json;
 
@@ -28,7 +29,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (const auto* dose = std::get_if<hydro::app::DoseCmd>(&*parsed.command)) {
       HYDRO_FUZZ_CHECK(dose->pulse_ms.has_value() != dose->volume_ml.has_value(), "ms and ml");
       HYDRO_FUZZ_CHECK(!dose->pulse_ms || (*dose->pulse_ms >= 1 &&
-                                           *dose->pulse_ms <= hydro::app::kMaxManualDoseMs),
+                                           *dose->pulse_ms <= hydro::limits::kMaxManualDoseMs),
                        "ms=%d", *dose->pulse_ms);
       HYDRO_FUZZ_CHECK(!dose->volume_ml || (*dose->volume_ml > 0 && *dose->volume_ml <= 1e6),
                        "ml=%g", *dose->volume_ml);
