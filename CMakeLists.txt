@@ -66,7 +66,7 @@ hydro_component(history   daemon/history)
 hydro_component(telemetry daemon/telemetry)
 hydro_component(app       daemon/app)
 hydro_component(cli       daemon/hydroctl)
-hydro_component(bench     tools/control-bench)
+hydro_component(bench     tests/bench/control-bench)
 
 if(HYDRO_BUILD_TESTS)
   add_subdirectory(tests)

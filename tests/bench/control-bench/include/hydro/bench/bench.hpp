@@ -5,7 +5,7 @@
 // (hydro::sim_plant, mega-sim's plant without simavr) through readings taken
 // the way the firmware takes them. No simavr, no sockets, no wall clock:
 // every run is a pure function of its plant, its start and its policy.
-// docs/performance.md shows the figures; tools/control-bench/README.md how.
+// docs/performance.md shows the figures; tests/bench/control-bench/README.md how.
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -85,7 +85,7 @@ struct PolicySpec {
   nlohmann::json overrides;  // JSON merge patch on that file (e.g. {"control":{"adaptive":true}})
   nlohmann::json rule;       // null: the config's FIS; else a baseline rule {"kind": ...}
 };
-// Reads the policy list (tools/control-bench/policies.json). Throws
+// Reads the policy list (tests/bench/control-bench/policies.json). Throws
 // std::runtime_error naming the bad entry.
 std::vector<PolicySpec> load_policies(const std::string& file);
 

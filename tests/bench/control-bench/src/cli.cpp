@@ -1,4 +1,4 @@
-// control-bench's command line (tools/control-bench/README.md).
+// control-bench's command line (tests/bench/control-bench/README.md).
 #include "hydro/bench/cli.hpp"
 
 #include <charconv>
@@ -30,7 +30,7 @@ policy list, and prints the figures per policy (docs/performance.md).
   --volume-l V  --mix-tau-s S  --noise-mv M  --noise-echo-us U  --ph-offset O
                             the plant of --start (default: the calibrated one,
                             20 L, tau 10 s, noise 3 mV / 10 us, offset 0)
-  --policies FILE           policy list (default tools/control-bench/policies.json)
+  --policies FILE           policy list (default tests/bench/control-bench/policies.json)
   --policy NAME             run only this policy (repeatable)
   --override JSON           merge patch applied to every policy's config
   --hours H                 length of each run (default 2)
@@ -135,7 +135,7 @@ Args parse(const std::vector<std::string>& argv, const std::string& default_root
     it->second(argv[i], argv[i + 1]);
     ++i;
   }
-  if (a.policies_file.empty()) a.policies_file = a.root + "/tools/control-bench/policies.json";
+  if (a.policies_file.empty()) a.policies_file = a.root + "/tests/bench/control-bench/policies.json";
   return a;
 }
 
