@@ -169,6 +169,11 @@ TEST(DaemonOutage, BrokerDownSixtySecondsWhileDosingLosesNoEvent) {
   ASSERT_TRUE(first);
   received.push_back(json::parse((*first)->to_string()));
   auto seq = [](const json& e) { return e["seq"].get<std::int64_t>(); };
+  // Take what is in flight and let its acknowledgements reach the broker:
+  // a message delivered but not yet acknowledged when the broker stops is
+  // delivered again after its restart (QoS 1), which is the broker's doing,
+  // not hydrod's.
+  for (const auto& m : sub.drain(kEventTopic, 1s)) received.push_back(json::parse(m));
 
   broker.stop();
   const auto seqs_at_stop = history_seqs(d);
@@ -198,12 +203,11 @@ TEST(DaemonOutage, BrokerDownSixtySecondsWhileDosingLosesNoEvent) {
 
   // What arrived is exactly the daemon's history from its start: ascending,
   // no gap, nothing twice, every payload as recorded, and it reaches past the
-  // outage. hydrod emits its very first event (starting -> link_down) before
-  // its MQTT client exists, so MQTT never carries that one (a gap in the
-  // product, left as is here); from the second event on, nothing may be missing.
+  // outage. The very first event (starting -> link_down) comes before the
+  // MQTT client exists; hydrod publishes it from the history once MQTT runs.
   const auto all = history_events(d);
   ASSERT_GE(all.size(), 2u);
-  EXPECT_LE(seq(received.front()), seq(all[1])) << "events at the start were never published";
+  EXPECT_EQ(seq(received.front()), seq(all[0])) << "events at the start were never published";
   std::vector<json> expected;
   for (const auto& e : all)
     if (seq(e) >= seq(received.front()) && seq(e) <= seq(received.back())) expected.push_back(e);
