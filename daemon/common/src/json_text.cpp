@@ -63,14 +63,12 @@ class Builder : public nlohmann::detail::json_sax_dom_parser<json> {
     return false;
   }
 
-  [[nodiscard]] bool too_deep() const { return too_deep_; }
   [[nodiscard]] std::optional<std::size_t> byte() const { return byte_; }
   [[nodiscard]] const std::string& message() const { return message_; }
 
  private:
   bool enter() {
     if (++depth_ <= max_depth_) return true;
-    too_deep_ = true;
     message_ = "nested deeper than " + std::to_string(max_depth_) + " levels";
     return false;
   }
@@ -91,7 +89,6 @@ class Builder : public nlohmann::detail::json_sax_dom_parser<json> {
 
   std::size_t max_depth_;
   std::size_t depth_ = 0;
-  bool too_deep_ = false;
   std::optional<std::size_t> byte_;
   std::string message_;
 };

@@ -430,10 +430,8 @@ bool Controller::fill_needed() const {
   const auto& water = cfg_.dosing.pumps[index(Pump::water)];
   // An implausible drop waits for the sonar or the grower's acknowledgement,
   // not for another measurement every few seconds.
-  const bool implausible = std::any_of(ps_.alarms.begin(), ps_.alarms.end(), [](const Alarm& a) {
-    return a.code == "level_implausible" && !a.acked;
-  });
-  return cfg_.level.enabled && v && *v < cfg_.level.low_l && !implausible &&
+  const Alarm* implausible = open_alarm("level_implausible");
+  return cfg_.level.enabled && v && *v < cfg_.level.low_l && !(implausible && !implausible->acked) &&
          !locked(Pump::water) && day_remaining_ms(Pump::water) >= water.min_pulse_ms;
 }
 
@@ -743,11 +741,8 @@ std::optional<double> Controller::plausible_volume(const Now& now, Actions& out,
                                                    std::optional<double> vol) {
   if (!vol) return vol;
   const auto& l = cfg_.level;
-  const auto acked = std::find_if(ps_.alarms.begin(), ps_.alarms.end(), [](const Alarm& a) {
-    return a.code == "level_implausible" && a.acked;
-  });
   // The grower acknowledged it: the low reading is real (a leak), trust it.
-  if (acked != ps_.alarms.end()) trusted_volume_.reset();
+  if (const Alarm* a = open_alarm("level_implausible"); a && a->acked) trusted_volume_.reset();
   if (trusted_volume_) {
     const double hours = static_cast<double>(now.mono_ms - trusted_volume_->at_ms) / 3'600'000.0;
     const double allowed = l.drop_tolerance_l + l.max_drop_l_per_h * hours;
@@ -820,6 +815,12 @@ std::int64_t Controller::fill_ms_last_hour(const Now& now) const {
   for (const auto& r : ps_.fills)
     if (r.wall_ms > now.wall_ms - kHourMs) sum += r.ms;
   return sum;
+}
+
+const Alarm* Controller::open_alarm(std::string_view code) const {
+  const auto it = std::find_if(ps_.alarms.begin(), ps_.alarms.end(),
+                               [&](const Alarm& a) { return a.code == code; });
+  return it == ps_.alarms.end() ? nullptr : &*it;
 }
 
 bool Controller::locked(Pump p) const {

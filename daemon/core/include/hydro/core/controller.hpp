@@ -248,6 +248,7 @@ class Controller {
   // nullopt (and alarm level_implausible) when `vol` fell faster than
   // physics allows since the last trusted volume.
   std::optional<double> plausible_volume(const Now&, Actions&, std::optional<double> vol);
+  const Alarm* open_alarm(std::string_view code) const;  // nullptr when none is open
 
   void advance(const Now&, Actions&);
   bool step(const Now&, Actions&);
