@@ -203,7 +203,7 @@ TEST(Level, FillsToTargetThenMixesBeforeDosing) {
   ASSERT_TRUE(r.run_until([&] { return !r.pulses_of(Pump::ph_up).empty(); }, 300));
   EXPECT_GE(r.now.mono_ms - fill_end, 60000) << "dosed before the mixing wait after the fill";
   EXPECT_TRUE(std::any_of(r.events.begin(), r.events.end(), [](const CycleEvent& e) {
-    return e.from_state == "filling" && e.detail.find("fill finished") != std::string::npos;
+    return e.from == CycleState::filling && e.detail.find("fill finished") != std::string::npos;
   }));
 }
 
@@ -358,7 +358,7 @@ TEST(Sensors, NoSamplesAtAllGoStale) {
   r.run_s(15);
   EXPECT_TRUE(r.alarm_raised("sensor_ph"));
   EXPECT_TRUE(r.alarm_raised("sensor_volume"));
-  EXPECT_EQ(r.c.status(r.now).sensors[0].fault, "stale");
+  EXPECT_EQ(r.c.status(r.now).sensors[index(Sensor::ph)].fault, SensorFault::stale);
   EXPECT_TRUE(r.pulses.empty());
 }
 

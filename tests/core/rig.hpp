@@ -121,7 +121,7 @@ class BasicRig {
 
   ~BasicRig() {
     if (::testing::Test::HasFailure())
-      for (const auto& e : events) std::cerr << e.from_state << " -> " << e.to_state << ": " << e.detail << "\n";
+      for (const auto& e : events) std::cerr << to_string(e.from) << " -> " << to_string(e.to) << ": " << e.detail << "\n";
   }
   void start(const std::vector<PendingDose>& pending = {}) {
     handle(c.on_start(now, pending));
@@ -141,7 +141,15 @@ class BasicRig {
       }
       if (const auto* r = std::get_if<AlarmRaised>(&a)) raised.push_back(*r);
       if (const auto* r = std::get_if<AlarmCleared>(&a)) cleared.push_back(*r);
-      if (const auto* e = std::get_if<CycleEvent>(&a)) events.push_back(*e);
+      if (const auto* e = std::get_if<CycleEvent>(&a)) {
+        events.push_back(*e);
+        log.push_back(std::string("cycle ") + to_string(e->from) + " -> " + to_string(e->to));
+      }
+      if (std::holds_alternative<FillStarted>(a)) log.emplace_back("fill_started");
+      if (const auto* f = std::get_if<FillFinished>(&a)) {
+        fills.push_back(*f);
+        log.push_back(std::string("fill_finished ") + to_string(f->outcome));
+      }
     }
   }
   void step() {
@@ -204,6 +212,8 @@ class BasicRig {
   std::vector<AlarmRaised> raised;
   std::vector<AlarmCleared> cleared;
   std::vector<CycleEvent> events;
+  std::vector<FillFinished> fills;
+  std::vector<std::string> log;  // cycle transitions and fill actions, in order
   struct Running { Pump pump; int pulse_ms; int left_ms; };
   std::optional<Running> running;
 

@@ -51,16 +51,6 @@ json dose_json(const core::SendPulse& p) {
           {"reason", p.reason}};
 }
 
-// The core ends a fill with a CycleEvent out of "filling"; its detail says
-// why (controller.cpp finish_fill): "fill finished ..." on reaching the
-// target, "fill stopped: <alarm code>" on a fill lockout.
-std::string fill_outcome(const core::CycleEvent& e) {
-  if (e.detail.rfind("fill finished", 0) == 0) return "target_reached";
-  for (const char* code : {"fill_timeout", "fill_no_rise", "fill_hourly_limit"})
-    if (e.detail.find(code) != std::string::npos) return "timeout";
-  return "stopped";
-}
-
 bool same_section(const json& a, const json& b, const char* key) {
   const auto ia = a.find(key), ib = b.find(key);
   if (ia == a.end() || ib == b.end()) return (ia == a.end()) == (ib == b.end());
@@ -297,10 +287,10 @@ void Daemon::record_reading(const link::ReadResult& raw) {
   reading.tds_adc = raw.tds_raw;
   reading.temp_adc = raw.temp_raw;
   if (raw.echo_us) reading.echo_us = static_cast<int>(*raw.echo_us);
-  static constexpr const char* kSensorNames[] = {"ph", "tds", "temperature", "volume"};
-  for (std::size_t i = 0; i < st.sensors.size(); ++i) {
-    if (st.sensors[i].fault != "none")
-      reading.faults.push_back(std::string(kSensorNames[i]) + "_" + st.sensors[i].fault);
+  for (core::Sensor sensor : core::kSensors) {
+    const auto& s = st.sensors[core::index(sensor)];
+    if (s.used && s.fault != core::SensorFault::none)
+      reading.faults.push_back(std::string(core::to_string(sensor)) + "_" + core::to_string(s.fault));
   }
   record("reading", [&] { history_->add_reading(reading); });
 }
@@ -389,24 +379,23 @@ void Daemon::apply(const core::Actions& actions) {
       emit({{"type", "alarm_cleared"}, {"alarm_id", c->alarm_id}, {"code", c->code}});
       status_changed = true;
     } else if (const auto* e = std::get_if<core::CycleEvent>(&action)) {
-      spdlog::info("cycle: {} -> {} ({})", e->from_state, e->to_state, e->detail);
-      const auto wall = now().wall_ms;
-      record("cycle", [&] { history_->cycle_event(wall, e->from_state, e->to_state, e->detail); });
-      emit({{"type", "cycle"}, {"from", e->from_state}, {"to", e->to_state}, {"detail", e->detail}});
-      if (e->to_state == "filling" && !fill_id_) {
-        const auto volume = controller_->status(now()).volume_l;
-        record("fill", [&] { fill_id_ = history_->fill_started(wall, volume, e->detail); });
-        emit({{"type", "fill_started"}, {"volume_l", volume ? json(*volume) : json()},
-              {"reason", e->detail}});
-      } else if (e->from_state == "filling" && fill_id_) {
-        const auto volume = controller_->status(now()).volume_l;
-        const std::string outcome = fill_outcome(*e);
-        record("fill", [&] { history_->fill_finished(*fill_id_, wall, volume, outcome); });
-        fill_id_.reset();
-        emit({{"type", "fill_finished"}, {"volume_l", volume ? json(*volume) : json()},
-              {"outcome", outcome}, {"detail", e->detail}});
-      }
+      const char* from = core::to_string(e->from);
+      const char* to = core::to_string(e->to);
+      spdlog::info("cycle: {} -> {} ({})", from, to, e->detail);
+      record("cycle", [&] { history_->cycle_event(now().wall_ms, from, to, e->detail); });
+      emit({{"type", "cycle"}, {"from", from}, {"to", to}, {"detail", e->detail}});
       status_changed = true;
+    } else if (const auto* f = std::get_if<core::FillStarted>(&action)) {
+      record("fill", [&] { fill_id_ = history_->fill_started(now().wall_ms, f->volume_l, f->reason); });
+      emit({{"type", "fill_started"}, {"volume_l", f->volume_l ? json(*f->volume_l) : json()},
+            {"reason", f->reason}});
+    } else if (const auto* ff = std::get_if<core::FillFinished>(&action)) {
+      const char* outcome = core::to_string(ff->outcome);
+      if (fill_id_)
+        record("fill", [&] { history_->fill_finished(*fill_id_, now().wall_ms, ff->volume_l, outcome); });
+      fill_id_.reset();
+      emit({{"type", "fill_finished"}, {"volume_l", ff->volume_l ? json(*ff->volume_l) : json()},
+            {"outcome", outcome}, {"detail", ff->detail}});
     }
   }
   save_state_if_changed();

@@ -117,7 +117,7 @@ Controller::CommandResult Controller::reset_response(const Now& now, std::option
     if (!pump || *pump == p) ps_.response.doses[index(p)].clear();
   touch();
   Actions out;
-  out.push_back(CycleEvent{to_string(state_), to_string(state_),
+  out.push_back(CycleEvent{state_, state_,
                            std::string("learned response of ") +
                                (pump ? to_string(*pump) : "every pump") + " reset: " + why});
   advance(now, out);

@@ -63,6 +63,18 @@ const char* to_string(CycleState s) {
   return "?";
 }
 
+const char* to_string(FillOutcome o) {
+  switch (o) {
+    case FillOutcome::target_reached: return "target_reached";
+    case FillOutcome::timeout: return "timeout";
+    case FillOutcome::no_rise: return "no_rise";
+    case FillOutcome::hourly_limit: return "hourly_limit";
+    case FillOutcome::capacity: return "capacity";
+    case FillOutcome::stopped: return "stopped";
+  }
+  return "?";
+}
+
 std::int64_t local_day(const Now& now) {
   return floor_div(floor_div(now.wall_ms, 1000) + now.utc_offset_s, 86400);
 }
@@ -178,7 +190,7 @@ Actions Controller::on_pulse_rejected(const Now& now, std::int64_t dose_id,
           std::string("firmware refused PULSE ") + to_string(f.pump) + " " +
               std::to_string(f.pulse_ms) + " ms: " + reason,
           true);
-    if (state_ == CycleState::filling) finish_fill(now, out, "water pulse refused: " + reason);
+    if (state_ == CycleState::filling) finish_fill(now, out, FillOutcome::stopped, "water pulse refused: " + reason);
   }
   advance(now, out);
   return out;
@@ -207,7 +219,7 @@ Actions Controller::on_pulse_done(const Now& now, Pump pump, int pulse_ms, DoneE
                                           to_string(inflight_->pump) + " pulse in flight"
                                     : std::string("no pulse in flight"));
       if (more > 0) what += " (" + std::to_string(more) + " more ignored in the last minute)";
-      out.push_back(CycleEvent{to_string(state_), to_string(state_), std::move(what)});
+      out.push_back(CycleEvent{state_, state_, std::move(what)});
       unmatched_done_reported_ = unmatched_done_;
       unmatched_done_reported_ms_ = now.mono_ms;
     }
@@ -324,7 +336,7 @@ Controller::CommandResult Controller::set_band(const Now& now, const BandChange&
   ps_.band = b;
   touch();
   Actions out;
-  out.push_back(CycleEvent{to_string(state_), to_string(state_),
+  out.push_back(CycleEvent{state_, state_,
                            "band set to pH " + num(b.ph_min) + "-" + num(b.ph_max) + ", TDS " +
                                num(b.tds_min_ppm) + "-" + num(b.tds_max_ppm) + " ppm"});
   advance(now, out);
@@ -364,11 +376,20 @@ void Controller::advance(const Now& now, Actions& out) {
 
 void Controller::enter(const Now& now, Actions& out, CycleState to, std::string detail,
                        std::optional<MonoMs> deadline) {
-  out.push_back(CycleEvent{to_string(state_), to_string(to), detail});
+  const CycleState from = state_;
+  out.push_back(CycleEvent{from, to, detail});
   state_ = to;
   detail_ = std::move(detail);
   state_since_ = now.mono_ms;
   deadline_ = deadline;
+  // Every way out of `filling` closes the fill (a pause or a lost link too),
+  // so the app's fill record can never be left open.
+  if (to == CycleState::filling && from != CycleState::filling) {
+    out.push_back(FillStarted{fill_ ? std::optional(fill_->start_l) : vol_.value(), detail_});
+  } else if (from == CycleState::filling && to != CycleState::filling) {
+    out.push_back(FillFinished{fill_outcome_, vol_.value(), detail_});
+    fill_outcome_ = FillOutcome::stopped;
+  }
 }
 
 void Controller::abort_cycle() {
@@ -390,7 +411,7 @@ bool Controller::step(const Now& now, Actions& out) {
   }
   if (inflight_ &&
       now.mono_ms >= inflight_->sent_ms + inflight_->pulse_ms + cfg_.dosing.done_grace_ms) {
-    out.push_back(CycleEvent{to_string(state_), to_string(state_),
+    out.push_back(CycleEvent{state_, state_,
                              std::string("no DONE for ") + to_string(inflight_->pump) + " " +
                                  std::to_string(inflight_->pulse_ms) +
                                  " ms; assuming the firmware finished it"});
@@ -606,7 +627,7 @@ bool Controller::step_dosing(const Now& now, Actions& out) {
                        : ms < pc.min_pulse_ms        ? "daily cap reached"
                                                      : nullptr;
     if (skip != nullptr) {
-      out.push_back(CycleEvent{to_string(state_), to_string(state_),
+      out.push_back(CycleEvent{state_, state_,
                                std::string(to_string(p.pump)) + " skipped: " + skip});
       continue;
     }
@@ -643,7 +664,7 @@ void Controller::evaluate_effect(const Now& now, Actions& out, std::optional<dou
     }
     ++n;
     const std::string name = to_string(p);
-    out.push_back(CycleEvent{to_string(state_), to_string(state_),
+    out.push_back(CycleEvent{state_, state_,
                              name + " dose without effect (" + std::to_string(n) + " of " +
                                  std::to_string(d.no_effect_doses) + ")"});
     if (n >= d.no_effect_doses)
@@ -672,7 +693,7 @@ bool Controller::step_filling(const Now& now, Actions& out) {
   const auto& l = cfg_.level;
   const auto& wp = cfg_.dosing.pumps[index(Pump::water)];
   if (!l.enabled || !vol_.healthy()) {
-    finish_fill(now, out, "fill stopped: level sensor faulty");
+    finish_fill(now, out, FillOutcome::stopped, "fill stopped: level sensor faulty");
     return true;
   }
   Fill& f = *fill_;
@@ -685,39 +706,44 @@ bool Controller::step_filling(const Now& now, Actions& out) {
     raise(now, out, "readings_unsettled",
           "level readings did not settle within " + num(cfg_.control.measure_timeout_s) +
               " s while filling (noisy sonar?): fill stopped, no decision");
-    finish_fill(now, out, "fill stopped: level readings did not settle");
+    finish_fill(now, out, FillOutcome::stopped, "fill stopped: level readings did not settle");
     return true;
   }
   clear(out, "readings_unsettled");
   const std::string at = fixed(*v, 1) + " L after " +
                          fixed(static_cast<double>(f.pumped_ms) / 1000.0, 0) + " s of pumping";
   if (*v >= l.target_l) {
-    finish_fill(now, out, "fill finished at " + at);
+    finish_fill(now, out, FillOutcome::target_reached, "fill finished at " + at);
     return true;
   }
   const double risen = *v - f.start_l;
-  std::optional<std::pair<const char*, std::string>> lockout;
+  struct Lockout {
+    FillOutcome outcome;
+    const char* alarm;
+    std::string why;
+  };
+  std::optional<Lockout> lockout;
   const std::int64_t attempt_left = seconds_ms(l.max_fill_s) - f.pumped_ms;
   const std::int64_t hour_left = seconds_ms(l.max_fill_per_hour_s) - fill_ms_last_hour(now);
   if (f.pumped_ms >= seconds_ms(l.no_rise_s) && risen < l.min_rise_l)
-    lockout = {"fill_no_rise", "volume rose only " + fixed(risen, 2) + " L to " + at +
+    lockout = {FillOutcome::no_rise, "fill_no_rise", "volume rose only " + fixed(risen, 2) + " L to " + at +
                                    ": empty supply, leak or stuck level sensor?"};
   else if (attempt_left < wp.min_pulse_ms)
-    lockout = {"fill_timeout", "target " + num(l.target_l) + " L not reached: " + at +
+    lockout = {FillOutcome::timeout, "fill_timeout", "target " + num(l.target_l) + " L not reached: " + at +
                                    " (limit " + num(l.max_fill_s) + " s): empty supply or leak?"};
   else if (hour_left < wp.min_pulse_ms)
-    lockout = {"fill_hourly_limit", "water pump ran " + num(l.max_fill_per_hour_s) +
+    lockout = {FillOutcome::hourly_limit, "fill_hourly_limit", "water pump ran " + num(l.max_fill_per_hour_s) +
                                         " s within an hour; at " + at + ": leak?"};
   else if (f.room_ms - f.pumped_ms < wp.min_pulse_ms)
-    lockout = {"fill_capacity",
+    lockout = {FillOutcome::capacity, "fill_capacity",
                "pumped what the " + num(l.reservoir.capacity_l) + " L bucket holds above the " +
                    fixed(f.start_l, 1) + " L the fill started from, at water.ml_per_s, yet the "
                    "level reads " + at + ": a slow supply (calibrate ml_per_s) or a sonar "
                    "reading low; pumping on could overflow"};
   if (lockout) {
-    raise(now, out, lockout->first, lockout->second + "; water pump locked out until acknowledged",
+    raise(now, out, lockout->alarm, lockout->why + "; water pump locked out until acknowledged",
           true, Pump::water);
-    finish_fill(now, out, std::string("fill stopped: ") + lockout->first);
+    finish_fill(now, out, lockout->outcome, std::string("fill stopped: ") + lockout->alarm);
     return true;
   }
   const auto estimate = static_cast<std::int64_t>(
@@ -726,9 +752,11 @@ bool Controller::step_filling(const Now& now, Actions& out) {
       std::min({estimate, static_cast<std::int64_t>(wp.max_dose_ms), attempt_left, hour_left,
                 day_remaining_ms(Pump::water), f.room_ms - f.pumped_ms});
   if (ms < wp.min_pulse_ms) {
-    finish_fill(now, out,
-                estimate < wp.min_pulse_ms ? "fill finished at " + at + " (within one minimum pulse)"
-                                           : "fill stopped at " + at + ": water daily cap reached");
+    if (estimate < wp.min_pulse_ms)
+      finish_fill(now, out, FillOutcome::target_reached,
+                  "fill finished at " + at + " (within one minimum pulse)");
+    else
+      finish_fill(now, out, FillOutcome::stopped, "fill stopped at " + at + ": water daily cap reached");
     return true;
   }
   send_pulse(now, out, Pump::water, static_cast<int>(ms),
@@ -760,9 +788,11 @@ std::optional<double> Controller::plausible_volume(const Now& now, Actions& out,
   return vol;
 }
 
-void Controller::finish_fill(const Now& now, Actions& out, std::string detail) {
+void Controller::finish_fill(const Now& now, Actions& out, FillOutcome outcome,
+                             std::string detail) {
   const bool pumped = fill_ && fill_->pumped_ms > 0;
   fill_.reset();
+  fill_outcome_ = outcome;
   // Fresh water changes pH and TDS: let it mix before the next decision.
   if (pumped)
     enter(now, out, CycleState::mixing, std::move(detail),

@@ -100,6 +100,16 @@ const char* to_string(SensorFault f) {
   return "?";
 }
 
+const char* to_string(Sensor s) {
+  switch (s) {
+    case Sensor::ph: return "ph";
+    case Sensor::tds: return "tds";
+    case Sensor::temperature: return "temperature";
+    case Sensor::volume: return "volume";
+  }
+  return "?";
+}
+
 SensorChannel::SensorChannel(Plausibility limits, FilterConfig filter, std::string unit)
     : limits_(limits), filter_(filter), unit_(std::move(unit)) {}
 

@@ -261,12 +261,16 @@ Status Controller::status(const Now& now) const {
   s.paused = ps_.paused;
   s.band = band();
   s.band_source = ps_.band ? "operator" : "config";
-  const SensorChannel* channels[] = {&ph_, &tds_, &temp_, &vol_};
-  const bool used[] = {true, true, temp_sensor, cfg_.level.enabled};
-  for (std::size_t i = 0; i < 4; ++i) {
-    s.sensors[i].value = used[i] ? channels[i]->value() : std::nullopt;
-    s.sensors[i].fault = used[i] ? to_string(channels[i]->fault()) : "unused";
-    s.sensors[i].detail = used[i] ? channels[i]->fault_detail() : std::string();
+  const std::array<const SensorChannel*, kSensorCount> channels{&ph_, &tds_, &temp_, &vol_};
+  const std::array<bool, kSensorCount> used{true, true, temp_sensor, cfg_.level.enabled};
+  for (Sensor sensor : kSensors) {
+    const auto i = index(sensor);
+    auto& out = s.sensors[i];
+    out.used = used[i];
+    if (!out.used) continue;
+    out.value = channels[i]->value();
+    out.fault = channels[i]->fault();
+    out.detail = channels[i]->fault_detail();
   }
   s.alarms = ps_.alarms;
   s.alarm_active = std::any_of(s.alarms.begin(), s.alarms.end(),
@@ -292,12 +296,13 @@ json to_json(const Status& s) {
                       {"acked", a.acked},
                       {"latched", a.latched},
                       {"lockout", a.lockout ? json(to_string(*a.lockout)) : json(nullptr)}});
-  static constexpr const char* kSensorNames[] = {"ph", "tds", "temperature", "volume"};
   json sensors = json::object();
-  for (std::size_t i = 0; i < 4; ++i)
-    sensors[kSensorNames[i]] = {{"value", opt(s.sensors[i].value)},
-                                {"fault", s.sensors[i].fault},
-                                {"detail", s.sensors[i].detail}};
+  for (Sensor sensor : kSensors) {
+    const auto& st = s.sensors[index(sensor)];
+    sensors[to_string(sensor)] = {{"value", opt(st.value)},
+                                  {"fault", st.used ? to_string(st.fault) : "unused"},
+                                  {"detail", st.detail}};
+  }
   sensors["ph"]["volts"] = opt(s.ph_v);
   sensors["tds"]["volts"] = opt(s.tds_v);
   json band = band_json(s.band);

@@ -349,7 +349,10 @@ std::int64_t History::fill_started(std::int64_t wall_ms, std::optional<double> s
 
 void History::fill_finished(std::int64_t fill_id, std::int64_t wall_ms,
                             std::optional<double> end_volume_l, std::string_view outcome) {
-  static constexpr std::string_view kOutcomes[] = {"target_reached", "timeout", "stopped",
+  // core::FillOutcome's names (history does not link the core; FillOutcomes
+  // test in tests/app keeps them in step) and "interrupted".
+  static constexpr std::string_view kOutcomes[] = {"target_reached", "timeout", "no_rise",
+                                                   "hourly_limit",   "capacity", "stopped",
                                                    "interrupted"};
   if (std::find(std::begin(kOutcomes), std::end(kOutcomes), outcome) == std::end(kOutcomes)) {
     throw HistoryError("fill " + std::to_string(fill_id) + ": unknown outcome '" +

@@ -212,11 +212,11 @@ class Run {
   }
   void on_cycle(const core::CycleEvent& e) {
     // A decision: judge the bulk before the doses it starts.
-    if (e.from_state == "measuring" && !res_.cycles_to_band) {
+    if (e.from == core::CycleState::measuring && !res_.cycles_to_band) {
       plant_.advance(t_s());
       if (judge_.in_band(plant_.reservoir())) res_.cycles_to_band = res_.cycles;
     }
-    if (e.to_state == "dosing") ++res_.cycles;
+    if (e.to == core::CycleState::dosing) ++res_.cycles;
   }
 
   const app::HydrodConfig& cfg_;

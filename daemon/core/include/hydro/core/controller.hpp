@@ -53,8 +53,12 @@ using FisFunction = std::function<FisOutput(double ph, double tds_ppm)>;
 //  AlarmRaised  history/telemetry event alarm_raised.
 //  AlarmCleared history/telemetry event alarm_cleared (also after an ack of a
 //               latched alarm).
-//  CycleEvent   history/telemetry event "cycle"; to_state "filling" is
-//               fill_started, from_state "filling" is fill_finished.
+//  CycleEvent   history/telemetry event "cycle" (a transition, or from == to
+//               for news within a state).
+//  FillStarted  history fill record and event fill_started; always right
+//               after the CycleEvent into `filling`.
+//  FillFinished closes that record (event fill_finished); always right after
+//               the CycleEvent out of `filling`, whatever ended it.
 struct SendPulse {          // app: record dose (pending) in history, then send PULSE
   std::int64_t dose_id;     // unique, monotonically increasing across restarts
   Pump pump;
@@ -65,8 +69,35 @@ struct SendPulse {          // app: record dose (pending) in history, then send 
 struct SendStop { std::string reason; };  // app: send STOP (all relays off)
 struct AlarmRaised { std::int64_t alarm_id; std::string code; std::string message; };
 struct AlarmCleared { std::int64_t alarm_id; std::string code; };
-struct CycleEvent { std::string from_state, to_state, detail; };  // for history and telemetry
-using Action = std::variant<SendPulse, SendStop, AlarmRaised, AlarmCleared, CycleEvent>;
+enum class CycleState : std::uint8_t {
+  starting, idle, measuring, dosing, mixing, filling, paused, link_down, sensor_fault, lockout
+};
+const char* to_string(CycleState s);
+struct CycleEvent {
+  CycleState from, to;
+  std::string detail;
+};
+// How a fill ended. The lockouts name their alarm (fill_<outcome>).
+enum class FillOutcome : std::uint8_t {
+  target_reached,  // the level reached level.target_l
+  timeout,         // level.max_fill_s of pumping without reaching it
+  no_rise,         // the level did not rise by min_rise_l within no_rise_s
+  hourly_limit,    // level.max_fill_per_hour_s used up
+  capacity,        // pumped what the bucket holds above the start volume
+  stopped,         // anything else: sensor fault, pause, link down, reload, daily cap
+};
+const char* to_string(FillOutcome o);
+struct FillStarted {
+  std::optional<double> volume_l;  // the trusted level it starts from
+  std::string reason;
+};
+struct FillFinished {
+  FillOutcome outcome = FillOutcome::stopped;
+  std::optional<double> volume_l;  // the filtered level when it ended
+  std::string detail;
+};
+using Action = std::variant<SendPulse, SendStop, AlarmRaised, AlarmCleared, CycleEvent,
+                            FillStarted, FillFinished>;
 using Actions = std::vector<Action>;
 
 // ---- state that survives a restart ----
@@ -119,10 +150,6 @@ struct PendingDose {
 };
 
 // ---- status ----
-enum class CycleState : std::uint8_t {
-  starting, idle, measuring, dosing, mixing, filling, paused, link_down, sensor_fault, lockout
-};
-const char* to_string(CycleState s);
 
 struct PumpStatus {
   bool on = false;
@@ -132,8 +159,9 @@ struct PumpStatus {
   std::int64_t max_day_ms = 0;
 };
 struct SensorStatus {
-  std::optional<double> value;  // filtered, nullopt when unknown or faulty
-  std::string fault;            // "none", "na", "range", "spike", "stuck", "stale"
+  std::optional<double> value;  // filtered, nullopt when unknown, faulty or unused
+  bool used = true;             // false: temperature `fixed`, or level control disabled
+  SensorFault fault = SensorFault::none;
   std::string detail;
 };
 // Why the last automatic dose was what it was (adaptive dosing).
@@ -160,7 +188,7 @@ struct Status {
   bool paused = false;
   Band band;
   std::string band_source;  // "config" or "operator"
-  std::array<SensorStatus, 4> sensors{};  // ph, tds, temperature, volume
+  std::array<SensorStatus, kSensorCount> sensors{};  // by index(Sensor)
   std::vector<Alarm> alarms;
   bool alarm_active = false;  // an open alarm nobody has acknowledged yet
   bool adaptive = false;
@@ -274,7 +302,7 @@ class Controller {
   [[nodiscard]] bool still_moving(const Now&, MonoMs since) const;
   void fill_response_status(Status&) const;
   bool fill_needed() const;
-  void finish_fill(const Now&, Actions&, std::string detail);
+  void finish_fill(const Now&, Actions&, FillOutcome, std::string detail);
   void send_pulse(const Now&, Actions&, Pump, int pulse_ms, std::string reason, bool manual);
   void roll_day(const Now&);
   void update_condition_alarms(const Now&, Actions&);
@@ -314,6 +342,7 @@ class Controller {
   std::optional<MonoMs> unmatched_done_reported_ms_;
   std::optional<Effect> effect_;
   std::optional<Fill> fill_;
+  FillOutcome fill_outcome_ = FillOutcome::stopped;  // set by finish_fill for enter()
   std::optional<TrustedVolume> trusted_volume_;
   std::optional<Decision> decision_;        // the reading the present plan is made for
   std::optional<DoseShaping> last_shaping_;

@@ -2,6 +2,8 @@
 // Sensor conversion and plausibility: raw ADC counts and sonar echo times in,
 // engineering units and a health verdict out. Pure functions plus one small
 // stateful filter per channel; time comes in as an argument.
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <deque>
 #include <optional>
@@ -84,6 +86,16 @@ struct FilterConfig {
 
 enum class SensorFault : std::uint8_t { none, na, range, spike, stuck, stale };
 const char* to_string(SensorFault f);
+
+// The four measured quantities, in the order of every per-sensor array. Their
+// names are the status keys and the prefixes of history's fault names
+// ("ph_stuck", "volume_stale").
+enum class Sensor : std::uint8_t { ph, tds, temperature, volume };
+inline constexpr std::size_t kSensorCount = 4;
+inline constexpr std::array<Sensor, kSensorCount> kSensors{Sensor::ph, Sensor::tds,
+                                                           Sensor::temperature, Sensor::volume};
+inline constexpr std::size_t index(Sensor s) { return static_cast<std::size_t>(s); }
+const char* to_string(Sensor s);
 
 // One sensor channel: median filter plus plausibility. Bad samples never enter
 // the median, so a single glitch cannot move a dose.

@@ -31,7 +31,7 @@ struct Reading {
   // nullopt = unknown or faulty.
   std::optional<double> ph, tds_ppm, temperature_c, volume_l;
   std::optional<int> ph_adc, tds_adc, temp_adc, echo_us;
-  std::vector<std::string> faults;  // e.g. "ph_probe_stuck"; names must not contain ','
+  std::vector<std::string> faults;  // <sensor>_<fault>, e.g. "ph_stuck" (core::Sensor, core::SensorFault)
 };
 
 enum class DoseState { pending, sent, done, rejected, interrupted };
@@ -129,7 +129,7 @@ class History {
                    std::string_view detail);
   std::int64_t fill_started(std::int64_t wall_ms, std::optional<double> start_volume_l,
                             std::string_view reason);  // returns the fill id
-  // outcome: "target_reached", "timeout", "stopped" or "interrupted".
+  // outcome: core::FillOutcome's names, or "interrupted" (a restart cut it).
   void fill_finished(std::int64_t fill_id, std::int64_t wall_ms,
                      std::optional<double> end_volume_l, std::string_view outcome);
 
