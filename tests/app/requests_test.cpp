@@ -4,6 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <ostream>
+#include <string>
+
 namespace {
 
 using hydro::app::parse_request;
@@ -15,6 +18,7 @@ struct BadRequest {
   const char* request;
   const char* code;
   const char* message_part;
+  friend void PrintTo(const BadRequest& b, std::ostream* os) { *os << b.request; }
 };
 
 class RequestErrors : public ::testing::TestWithParam<BadRequest> {};
@@ -52,7 +56,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadRequest{R"({"cmd":"dose","pump":"ph_up","ms":600001})", "bad_request",
                    "ms: must be within"},
         BadRequest{R"({"cmd":"dose","pump":"ph_up","ml":0})", "bad_request",
-                   "ml: must be greater than 0"},
+                   "ml: must be within [0.001, 1e+06], got 0"},
         BadRequest{R"({"cmd":"dose","pump":"ph_up","ml":-3})", "bad_request", "ml: must be within"},
         BadRequest{R"({"cmd":"dose","pump":"ph_up","mss":500})", "bad_request", "mss: unknown key"},
         BadRequest{R"({"cmd":"ack"})", "bad_request", "alarm_id: is required"},
@@ -82,7 +86,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadRequest{R"({"cmd":"tune_reset","pump":"ph_up","reason":"refill"})", "bad_request",
                    "pump: is not used with reason refill"},
         BadRequest{R"({"cmd":"tune_reset","reason":"whim"})", "bad_request", "reason: must be one of"},
-        BadRequest{R"({"cmd":"tune_reset","pumps":"ph_up"})", "bad_request", "pumps: unknown key"}));
+        BadRequest{R"({"cmd":"tune_reset","pumps":"ph_up"})", "bad_request", "pumps: unknown key"}),
+    [](const ::testing::TestParamInfo<BadRequest>& i) { return "Case" + std::to_string(i.index); });
 
 TEST(Requests, TuneResetIsTyped) {
   auto r = parse_request(json::parse(R"({"cmd":"tune_reset","pump":"ab_mix","reason":"bottle_swap"})"), kNow);

@@ -17,6 +17,7 @@
 #include <boost/asio/post.hpp>
 
 #include "hydro/app/control_server.hpp"
+#include "hydro/app/requests.hpp"
 #include "hydro/fis/fis.hpp"
 #include "test_server.hpp"
 
@@ -211,11 +212,9 @@ TEST(CliTest, UsageErrorsAreExitTwoAndNameTheProblem) {
       {{"dose", "ph_up", "5"}, kUsage, "AMOUNT needs a unit"},
       {{"dose", "ph_up", "-5ml"}, kUsage, "AMOUNT must be a positive number"},
       {{"dose", "ph_up", "20min"}, kUsage, "AMOUNT needs a unit"},
-      {{"dose", "ph_up", "700s"}, kUsage, "a dose is 1 ms to 600 s"},
       {{"alarms", "ack"}, kUsage, "expected 'alarms ack ID'"},
       {{"alarms", "ack", "x"}, kUsage, "alarm ID must be a number"},
       {{"calibrate", "ec"}, kUsage, "sensor must be ph or tds"},
-      {{"calibrate", "ph", "--point", "15"}, kUsage, "a pH point is 0..14"},
       {{"calibrate", "ph", "--point", "7", "--save"}, kUsage, "give one of"},
       {{"history", "--since", "yesterday"}, kUsage, "--since 'yesterday' is not a time"},
       {{"history", "--since", "1h", "--until", "2h"}, kUsage, "--since is after --until"},
@@ -332,6 +331,31 @@ TEST(CliTest, AFullServersReasonIsShown) {
   boost::asio::post(io, [&] { server.stop(); });
   work.reset();
   loop.join();
+}
+
+// hydroctl checks no ranges of its own: the daemon's parser (the one
+// command table) refuses and says why, and hydroctl prints it (exit 1).
+TEST(CliTest, RangesAreTheDaemonsAndItsReasonIsPrinted) {
+  TempDir dir;
+  TestServer server(dir.file("parse.sock"), [](const json& req) -> std::optional<std::string> {
+    const auto parsed = app::parse_request(req, 1'714'557'600'000);
+    if (!parsed.command) return error_reply(req, parsed.error_code, parsed.error_message);
+    return ok_reply(req, json::object());
+  });
+  const struct {
+    std::vector<std::string> args;
+    const char* reason;
+  } cases[] = {
+      {{"dose", "ph_up", "700s"}, "ms: must be within [1, 600000], got 700000"},
+      {{"calibrate", "ph", "--point", "15"}, "value: must be within [0, 14] for a pH reference, got 15"},
+      {{"calibrate", "tds", "--point", "12000"}, "must be within [0, 5000], got 12000"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(testing::PrintToString(c.args));
+    const auto r = run_cli(c.args, server.path());
+    EXPECT_EQ(r.code, kFailed) << r.err;
+    EXPECT_NE(r.err.find(c.reason), std::string::npos) << r.err;
+  }
 }
 
 TEST(CliTest, SocketComesFromTheOption) {

@@ -18,7 +18,7 @@ gtest_discover_tests(test_telemetry_unit)
 
 # Against a real mosquitto started by the tests.
 add_executable(test_telemetry_mqtt mqtt_test.cpp blynk_test.cpp outage_test.cpp)
-target_link_libraries(test_telemetry_mqtt PRIVATE telemetry_test_support GTest::gtest_main)
+target_link_libraries(test_telemetry_mqtt PRIVATE telemetry_test_support hydro::app GTest::gtest_main)
 add_dependencies(test_telemetry_mqtt telemetry_probe)
 target_compile_definitions(test_telemetry_mqtt PRIVATE HYDRO_VERSION="${PROJECT_VERSION}")
 hydro_warnings(test_telemetry_mqtt)

@@ -1,5 +1,7 @@
 // Blynk against local mosquittos set up like Blynk's endpoint: TLS, user
 // "device", the auth token as password.
+#include "hydro/app/requests.hpp"
+#include "hydro/common/reply.hpp"
 #include "hydro/telemetry/telemetry.hpp"
 #include "support.hpp"
 
@@ -27,7 +29,10 @@ TEST(TelemetryBlynk, InfoValuesControlsAndRedirect) {
 
   std::mutex mu;
   std::vector<json> calls;
+  // The dispatcher's parse as hydrod runs it for a remote command.
   CommandHandler handler = [&](const json& req) {
+    const auto parsed = app::parse_request(req, 0, app::Origin{true, 60000, 100});
+    if (!parsed.command) return error_reply(parsed.id, parsed.error_code, parsed.error_message);
     std::lock_guard lk(mu);
     calls.push_back(req);
     return json{{"id", req["id"]}, {"ok", true}, {"result", json::object()}};

@@ -1,5 +1,7 @@
 // Telemetry against a real mosquitto: state, events, availability and last
 // will, Home Assistant discovery, remote commands, TLS and authentication.
+#include "hydro/app/requests.hpp"
+#include "hydro/common/reply.hpp"
 #include "hydro/telemetry/telemetry.hpp"
 #include "support.hpp"
 
@@ -38,11 +40,16 @@ json event(int seq) {
 }
 
 // Records every request the "dispatcher" sees.
+// The dispatcher's first step as hydrod runs it (a remote origin, limits
+// 60000 ms / 100 mL): what it parses is recorded and answered ok, the rest
+// gets its error, as from hydrod.
 struct Handler {
   std::mutex mu;
   std::vector<json> calls;
   CommandHandler fn() {
     return [this](const json& req) {
+      const auto parsed = app::parse_request(req, 0, app::Origin{true, 60000, 100});
+      if (!parsed.command) return error_reply(parsed.id, parsed.error_code, parsed.error_message);
       std::lock_guard lk(mu);
       calls.push_back(req);
       return json{{"id", req["id"]}, {"ok", true}, {"result", {{"done", req["cmd"]}}}};
@@ -290,7 +297,7 @@ TEST_F(MqttCommands, AreValidatedAndAnswered) {
   const std::vector<CommandCase> cases = {
       {"valid dose", R"({"id":1,"cmd":"dose","pump":"ph_up","ms":500})", "", ""},
       {"malformed", R"({"id":2,"cmd":"dose",)", "bad_request", "not valid JSON"},
-      {"wrong type", R"({"id":3,"cmd":"dose","pump":"ph_up","ms":"500"})", "bad_request", "ms must be an integer"},
+      {"wrong type", R"({"id":3,"cmd":"dose","pump":"ph_up","ms":"500"})", "bad_request", "ms: must be an integer"},
       {"out of range", R"({"id":4,"cmd":"dose","pump":"ph_up","ms":999999})", "bad_request", "within [1, 60000]"},
       {"oversized", R"({"id":5,"cmd":"pause","x":")" + std::string(1500, 'a') + "\"}", "bad_request", "limit is 1024"},
       {"unknown", R"({"id":6,"cmd":"self_destruct"})", "unknown_command", "self_destruct"},

@@ -1,4 +1,5 @@
 // Pure parts of telemetry: config parsing, command validation, payloads.
+#include "hydro/common/reply.hpp"
 #include "hydro/telemetry/command.hpp"
 #include "hydro/telemetry/payloads.hpp"
 #include "support.hpp"
@@ -93,66 +94,44 @@ TEST(TelemetryConfig, PasswordFileMustNotBeWorldReadable) {
 
 // ---- commands ----
 
+// The envelope only: what a command may be and its fields are the
+// dispatcher's, from the one command table (tests/app/remote_commands_test.cpp
+// runs both stages together).
 struct CommandCase {
   std::string payload;
-  std::string code;     // "" = valid
-  std::string message;  // part of the error
+  std::string message;  // part of the error; "" = valid
 };
 
-class CommandValidation : public ::testing::TestWithParam<CommandCase> {};
+class CommandEnvelope : public ::testing::TestWithParam<CommandCase> {};
 
-TEST_P(CommandValidation, Table) {
+TEST_P(CommandEnvelope, Table) {
   const auto& c = GetParam();
-  const auto v = validate_command_text(c.payload, CommandLimits{60000, 100});
-  if (c.code.empty()) {
+  const auto v = validate_command_text(c.payload);
+  if (c.message.empty()) {
     ASSERT_TRUE(v.ok()) << v.error_message;
+    EXPECT_FALSE(v.request->contains("ts"));
+    EXPECT_TRUE(v.request->contains("id"));
     return;
   }
   ASSERT_FALSE(v.ok());
-  EXPECT_EQ(v.error_code, c.code);
+  EXPECT_EQ(v.error_code, "bad_request");
   EXPECT_NE(v.error_message.find(c.message), std::string::npos) << v.error_message;
 }
 
 INSTANTIATE_TEST_SUITE_P(
-    Table, CommandValidation,
+    Table, CommandEnvelope,
     ::testing::Values(
-        CommandCase{R"({"id":1,"cmd":"dose","pump":"ph_up","ms":500})", "", ""},
-        CommandCase{R"({"id":"a","cmd":"dose","pump":"ab_mix","ml":2.5})", "", ""},
-        CommandCase{R"({"cmd":"pause"})", "", ""},
-        CommandCase{R"({"cmd":"resume","id":7})", "", ""},
-        CommandCase{R"({"cmd":"ack","alarm_id":3})", "", ""},
-        CommandCase{R"({"cmd":"set_band","ph_min":5.5,"ph_max":6.5})", "", ""},
-        CommandCase{R"({"cmd":"dose","pump":"ph_up","ms":500.0})", "", ""},
-        CommandCase{R"({"cmd":"dose",)", "bad_request", "not valid JSON"},
-        CommandCase{R"([1,2])", "bad_request", "must be a JSON object"},
-        CommandCase{R"({"pump":"ph_up"})", "bad_request", "cmd is required"},
-        CommandCase{R"({"cmd":5})", "bad_request", "cmd is required"},
-        CommandCase{R"({"cmd":"reboot"})", "unknown_command", "unknown command \"reboot\""},
-        CommandCase{R"({"cmd":"calibrate"})", "unknown_command", "remote commands are"},
-        CommandCase{R"({"cmd":"dose","pump":"ph_up","ms":"500"})", "bad_request", "ms must be an integer"},
-        CommandCase{R"({"cmd":"dose","pump":"ph_up","ms":500.5})", "bad_request", "ms must be an integer"},
-        CommandCase{R"({"cmd":"dose","pump":"ph_up","ms":0})", "bad_request", "ms must be within [1, 60000]"},
-        CommandCase{R"({"cmd":"dose","pump":"ph_up","ms":60001})", "bad_request", "within [1, 60000]"},
-        CommandCase{R"({"cmd":"dose","pump":"ph_up","ml":-1})", "bad_request", "ml must be within"},
-        CommandCase{R"({"cmd":"dose","pump":"ph_up","ml":1e400})", "bad_request", "not valid JSON"},
-        CommandCase{R"({"cmd":"dose","pump":"water","ms":500})", "bad_request", "pump must be one of"},
-        CommandCase{R"({"cmd":"dose","pump":"ph_up"})", "bad_request", "exactly one of ms or ml"},
-        CommandCase{R"({"cmd":"dose","pump":"ph_up","ms":5,"ml":1})", "bad_request", "exactly one"},
-        CommandCase{R"({"cmd":"dose","ms":5})", "bad_request", "dose needs pump"},
-        CommandCase{R"({"cmd":"pause","force":true})", "bad_request", "unknown field \"force\""},
-        CommandCase{R"({"cmd":"ack","alarm_id":true})", "bad_request", "alarm_id must be an integer"},
-        CommandCase{R"({"cmd":"ack"})", "bad_request", "ack needs alarm_id"},
-        CommandCase{R"({"cmd":"set_band"})", "bad_request", "at least one"},
-        CommandCase{R"({"cmd":"set_band","ph_min":7,"ph_max":6})", "bad_request", "ph_min must be less than ph_max"},
-        CommandCase{R"({"cmd":"set_band","tds_max_ppm":20000})", "bad_request", "tds_max_ppm must be within"},
-        CommandCase{R"({"cmd":"pause","id":{"x":1}})", "bad_request", "id must be"},
-        CommandCase{R"({"cmd":"pause","ts":1765760000.5})", "", ""},
-        CommandCase{R"({"cmd":"pause","ts":"now"})", "bad_request", "ts must be a number"},
-        CommandCase{R"({"cmd":"set_band","ts":1765760000})", "bad_request", "at least one"},
-        CommandCase{R"({"cmd":"set_band","tds_max_ppm":5001})", "bad_request",
-                    "tds_max_ppm must be within [0, 5000]"},
-        CommandCase{R"({"cmd":"dose","pump":"ph_up","ms":1e999})", "bad_request",
-                    "number overflow parsing '1e999'"}));
+        CommandCase{R"({"id":1,"cmd":"dose","pump":"ph_up","ms":500})", ""},
+        CommandCase{R"({"cmd":"resume","id":7})", ""},
+        CommandCase{R"({"cmd":"dose",)", "not valid JSON"},
+        CommandCase{R"([1,2])", "must be a JSON object"},
+        CommandCase{R"({"cmd":"dose","pump":"ph_up","ml":1e400})", "not valid JSON"},
+        CommandCase{R"({"cmd":"pause","id":{"x":1}})", "id must be"},
+        CommandCase{R"({"cmd":"pause","id":")" + std::string(65, 'x') + R"("})", "id must be"},
+        CommandCase{R"({"cmd":"pause","ts":1765760000.5})", ""},
+        CommandCase{R"({"cmd":"pause","ts":"now"})", "ts must be a number"},
+        CommandCase{R"({"cmd":"dose","pump":"ph_up","ms":1e999})", "number overflow parsing '1e999'"}),
+    [](const ::testing::TestParamInfo<CommandCase>& i) { return "Case" + std::to_string(i.index); });
 
 TEST(CommandValidation, StalenessNeedsRetainOrAnOldStamp) {
   EXPECT_EQ(command_staleness(false, std::nullopt, 1000, 10), std::nullopt);
@@ -168,14 +147,14 @@ TEST(CommandValidation, StalenessNeedsRetainOrAnOldStamp) {
 
 TEST(CommandValidation, OversizedPayloadIsRejectedBeforeParsing) {
   const std::string big = R"({"cmd":"pause","pad":")" + std::string(2000, 'x') + "\"}";
-  const auto v = validate_command_text(big, {});
+  const auto v = validate_command_text(big);
   ASSERT_FALSE(v.ok());
   EXPECT_EQ(v.error_code, "bad_request");
   EXPECT_NE(v.error_message.find("the limit is 1024"), std::string::npos);
 }
 
 TEST(CommandValidation, KeepsTheIdForTheReply) {
-  const auto v = validate_command_text(R"({"id":"r-9","cmd":"dose","pump":"x","ms":1})", {});
+  const auto v = validate_command_text(R"({"id":"r-9","cmd":"dose","ts":"x"})");
   EXPECT_EQ(v.id, "r-9");
   const auto r = error_reply(v.id, v.error_code, v.error_message);
   EXPECT_EQ(r["id"], "r-9");
@@ -234,10 +213,11 @@ TEST(BlynkPayloads, DownlinkWritesBecomeCommands) {
   EXPECT_FALSE(blynk_downlink_command({K::dose_ms, "ph_up"}, "d", "abc").request);
   EXPECT_FALSE(blynk_downlink_command({K::dose_ms, "ph_up"}, "d", "").request);
   EXPECT_FALSE(blynk_downlink_command({K::dose_ms, "ph_up"}, "d", "5 0").request);
-  // A fraction reaches the validator, which rejects it for ms.
+  // A fraction passes the envelope and reaches the dispatcher, which
+  // rejects it for ms (tests/app/remote_commands_test.cpp, "ms":500.5).
   auto frac = blynk_downlink_command({K::dose_ms, "ph_up"}, "d", "500.5");
   ASSERT_TRUE(frac.request);
-  EXPECT_FALSE(validate_command(*frac.request, {}).ok());
+  EXPECT_EQ((*validate_command(*frac.request).request)["ms"], 500.5);
 }
 
 TEST(BlynkPayloads, Redirect) {

@@ -21,7 +21,7 @@
 #include <string>
 #include <vector>
 
-#include "hydro/app/reply.hpp"
+#include "hydro/common/reply.hpp"
 
 namespace hydro::app {
 

@@ -12,7 +12,7 @@
 #include <filesystem>
 #include <stdexcept>
 
-#include "hydro/app/reply.hpp"
+#include "hydro/common/reply.hpp"
 #include "hydro/history/time.hpp"
 
 namespace hydro::app {
@@ -188,7 +188,11 @@ void Daemon::start() {
 
   if (config_.telemetry.mqtt.enabled || config_.telemetry.blynk.enabled) {
     telemetry_ = std::make_unique<telemetry::Telemetry>(
-        io_, config_.telemetry, dir, [this](const json& r) { return handle(r); });
+        io_, config_.telemetry, dir, [this](const json& r) {
+          // Read at each command: a reload may change the remote limits.
+          const auto& mqtt = config_.telemetry.mqtt;
+          return handle(r, Origin{true, mqtt.max_dose_ms, mqtt.max_dose_ml});
+        });
     telemetry_->start();
     publish_unhanded_events(handed);
   }
@@ -602,7 +606,9 @@ std::vector<std::string> Daemon::reload() {
 
 // ---- commands ----
 
-json Daemon::handle(const json& request) { return dispatch(parse_request(request, now().wall_ms)); }
+json Daemon::handle(const json& request, const Origin& origin) {
+  return dispatch(parse_request(request, now().wall_ms, origin));
+}
 
 json Daemon::dispatch(const ParsedRequest& parsed) {
   if (!parsed.command) return error_reply(parsed.id, parsed.error_code, parsed.error_message);

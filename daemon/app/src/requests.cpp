@@ -1,9 +1,11 @@
 #include "hydro/app/requests.hpp"
 
-#include "hydro/common/limits.hpp"
-
-#include <limits>
+#include <array>
+#include <sstream>
 #include <stdexcept>
+#include <variant>
+
+#include "hydro/common/limits.hpp"
 
 namespace hydro::app {
 
@@ -15,34 +17,200 @@ ParsedRequest failure(json id, std::string code, std::string message) {
   return {std::move(id), std::nullopt, std::move(code), std::move(message)};
 }
 
-// The command's own arguments, read with the config reader so errors name
-// the field ("ms: must be an integer, not string") and unknown members are
-// refused: a misspelt "ms" must never fall back to some default dose.
-template <class Parse>
-ParsedRequest with_args(const json& id, const json& request, Parse parse) {
-  json args = request;
-  args.erase("id");
-  args.erase("cmd");
-  config::Issues issues;
-  config::ObjectReader reader(&args, "", issues);
-  Command command = parse(reader);
-  reader.finish();
-  if (!issues.ok()) {
-    std::string message;
-    for (const auto& e : issues.errors()) message += (message.empty() ? "" : "; ") + e.str();
-    return failure(id, "bad_request", message);
-  }
-  return {id, std::move(command), {}, {}};
+std::string fmt(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
 }
 
+std::string pump_list(bool dosing_only) {
+  std::string list;
+  for (core::Pump p : core::kPumps)
+    if (!dosing_only || core::is_dosing_pump(p))
+      list += (list.empty() ? "" : ", ") + std::string(core::to_string(p));
+  return list;
+}
+
+// The fields of one request, read and range-checked as the table says.
+class Args {
+ public:
+  using Value = std::variant<std::int64_t, double, core::Pump, std::size_t>;
+  explicit Args(const ops::Command& row) : row_(row) {}
+  void set(const ops::Field& f, Value v) { values_[slot(f.name)] = v; }
+  [[nodiscard]] bool has(std::string_view name) const { return values_[slot(name)].has_value(); }
+  template <class T>
+  [[nodiscard]] std::optional<T> get(std::string_view name) const {
+    const auto& v = values_[slot(name)];
+    if (!v) return std::nullopt;
+    return std::get<T>(*v);
+  }
+
+ private:
+  [[nodiscard]] std::size_t slot(std::string_view name) const {
+    for (std::size_t i = 0; i < row_.fields.size(); ++i)
+      if (row_.fields[i].name == name) return i;
+    throw std::logic_error("no field " + std::string(name) + " in " + std::string(row_.name));
+  }
+  const ops::Command& row_;
+  std::array<std::optional<Value>, 8> values_{};
+};
+
+double upper_limit(const ops::Field& f, const Origin& origin) {
+  if (!origin.remote) return f.max;
+  switch (f.remote_limit) {
+    case ops::RemoteLimit::dose_ms: return std::min<double>(f.max, origin.max_dose_ms);
+    case ops::RemoteLimit::dose_ml: return std::min(f.max, origin.max_dose_ml);
+    case ops::RemoteLimit::none: break;
+  }
+  return f.max;
+}
+
+void read_field(const ops::Field& f, config::ObjectReader& r, const Origin& origin, Args& args) {
+  const std::size_t errors_before = r.issue_count();
+  auto ok = [&] { return r.issue_count() == errors_before; };
+  switch (f.type) {
+    case ops::Type::integer: {
+      const auto v = r.integer(f.name, 0, static_cast<std::int64_t>(f.min),
+                               static_cast<std::int64_t>(upper_limit(f, origin)));
+      if (ok()) args.set(f, v);
+      return;
+    }
+    case ops::Type::number:
+      if (auto v = r.optional_number(f.name, f.min, upper_limit(f, origin))) args.set(f, *v);
+      return;
+    case ops::Type::pump:
+    case ops::Type::dosing_pump: {
+      const auto name = r.required_string(f.name);
+      if (!ok()) return;
+      const bool dosing_only = f.type == ops::Type::dosing_pump || origin.remote;
+      const auto p = core::pump_from_string(name);
+      if (p && (!dosing_only || core::is_dosing_pump(*p)))
+        args.set(f, *p);
+      else
+        r.error(f.name, "must be one of " + pump_list(dosing_only) + ", got \"" + name.substr(0, 32) +
+                            "\"" + (p && origin.remote ? " (water is never pumped remotely)" : ""));
+      return;
+    }
+    case ops::Type::choice: {
+      const auto s = r.choice(f.name, std::string(f.choices.front()), f.choices);
+      if (ok()) args.set(f, *ops::choice_index(f, s));
+      return;
+    }
+    case ops::Type::history:
+      return;  // the builder hands the request to history::parse_history_query
+  }
+}
+
+// ---- one builder per table row: cross-field rules, then the typed command ----
+
+using Builder = Command (*)(const Args&, config::ObjectReader&);
+struct Row {
+  std::string_view name;
+  Builder build;
+};
+
 template <class C>
-ParsedRequest no_args(const json& id, const json& request) {
-  return with_args(id, request, [](config::ObjectReader&) -> Command { return C{}; });
+Command plain(const Args&, config::ObjectReader&) {
+  return C{};
+}
+
+Command build_dose(const Args& a, config::ObjectReader& r) {
+  DoseCmd dose;
+  dose.pump = a.get<core::Pump>("pump").value_or(core::Pump::ph_up);
+  if (r.has("ms") == r.has("ml")) r.error("ms", "exactly one of ms and ml is required");
+  if (auto ms = a.get<std::int64_t>("ms")) dose.pulse_ms = static_cast<int>(*ms);
+  dose.volume_ml = a.get<double>("ml");
+  return dose;
+}
+
+Command build_ack(const Args& a, config::ObjectReader&) {
+  return AckCmd{a.get<std::int64_t>("alarm_id").value_or(0)};
+}
+
+Command build_set_band(const Args& a, config::ObjectReader& r) {
+  SetBandCmd band;
+  band.change.ph_min = a.get<double>("ph_min");
+  band.change.ph_max = a.get<double>("ph_max");
+  band.change.tds_min_ppm = a.get<double>("tds_min_ppm");
+  band.change.tds_max_ppm = a.get<double>("tds_max_ppm");
+  if (!r.has("ph_min") && !r.has("ph_max") && !r.has("tds_min_ppm") && !r.has("tds_max_ppm"))
+    r.error("ph_min", "at least one of ph_min, ph_max, tds_min_ppm, tds_max_ppm is required");
+  // One bound alone is checked against the band in force, by the core.
+  const auto& c = band.change;
+  if (c.ph_min && c.ph_max && *c.ph_min >= *c.ph_max)
+    r.error("ph_min", "must be less than ph_max");
+  if (c.tds_min_ppm && c.tds_max_ppm && *c.tds_min_ppm >= *c.tds_max_ppm)
+    r.error("tds_min_ppm", "must be less than tds_max_ppm");
+  return band;
+}
+
+Command build_calibrate(const Args& a, config::ObjectReader& r) {
+  CalibrateCmd cal;
+  cal.sensor = static_cast<CalSensor>(a.get<std::size_t>("sensor").value_or(0));
+  cal.action = static_cast<CalAction>(a.get<std::size_t>("action").value_or(0));
+  const auto value = a.get<double>("value");
+  if (cal.action != CalAction::point) {
+    if (r.has("value")) r.error("value", "is only used by action point");
+  } else if (!r.has("value")) {
+    r.error("value", "is required for action point");
+  } else if (value) {
+    const bool ph = cal.sensor == CalSensor::ph;
+    const double lo = ph ? 0 : 1, hi = ph ? limits::kCalPhMax : limits::kCalTdsMaxPpm;
+    if (*value < lo || *value > hi)
+      r.error("value", "must be within [" + fmt(lo) + ", " + fmt(hi) + "] for a " +
+                           (ph ? "pH" : "TDS (ppm)") + " reference, got " + fmt(*value));
+    cal.value = *value;
+  }
+  return cal;
+}
+
+Command build_tune_reset(const Args& a, config::ObjectReader& r) {
+  TuneResetCmd t;
+  t.reason = static_cast<TuneResetReason>(a.get<std::size_t>("reason").value_or(0));
+  t.pump = a.get<core::Pump>("pump");
+  if (t.reason == TuneResetReason::bottle_swap && !r.has("pump"))
+    r.error("pump", "is required for reason bottle_swap (which bottle?)");
+  if (t.reason == TuneResetReason::refill && r.has("pump"))
+    r.error("pump", "is not used with reason refill (a refill resets every pump)");
+  return t;
+}
+
+// In the table's order (checked below); history is built from the request.
+constexpr std::array<Row, ops::kCommands.size()> kRows{{
+    {"status", plain<StatusCmd>},
+    {"history", nullptr},
+    {"dose", build_dose},
+    {"pause", plain<PauseCmd>},
+    {"resume", plain<ResumeCmd>},
+    {"alarms", plain<AlarmsCmd>},
+    {"ack", build_ack},
+    {"set_band", build_set_band},
+    {"calibrate", build_calibrate},
+    {"reload", plain<ReloadCmd>},
+    {"tune_reset", build_tune_reset},
+}};
+constexpr bool rows_follow_the_table() {
+  for (std::size_t i = 0; i < kRows.size(); ++i)
+    if (kRows[i].name != ops::kCommands[i].name) return false;
+  return true;
+}
+static_assert(rows_follow_the_table(), "kRows must list ops::kCommands in order");
+// The choice lists stand for these enums, in order.
+static_assert(ops::detail::kSensors[static_cast<int>(CalSensor::tds)] == "tds");
+static_assert(ops::detail::kCalActions[static_cast<int>(CalAction::clear)] == "clear");
+static_assert(ops::detail::kTuneReasons[static_cast<int>(TuneResetReason::bottle_swap)] ==
+              "bottle_swap");
+
+std::string command_list(bool remote) {
+  std::string list;
+  for (const auto& c : ops::kCommands)
+    if (!remote || c.remote) list += (list.empty() ? "" : ", ") + std::string(c.name);
+  return list;
 }
 
 }  // namespace
 
-ParsedRequest parse_request(const json& request, std::int64_t now_ms) {
+ParsedRequest parse_request(const json& request, std::int64_t now_ms, const Origin& origin) {
   if (!request.is_object()) return failure(nullptr, "bad_request", "request must be a JSON object");
   const json id = request.contains("id") ? request["id"] : json();
   const auto cmd_it = request.find("cmd");
@@ -50,113 +218,45 @@ ParsedRequest parse_request(const json& request, std::int64_t now_ms) {
   if (!cmd_it->is_string())
     return failure(id, "bad_request",
                    std::string("cmd: must be a string, not ") + cmd_it->type_name());
-  const auto cmd = cmd_it->get<std::string>();
-
-  if (cmd == "status") return no_args<StatusCmd>(id, request);
-  if (cmd == "pause") return no_args<PauseCmd>(id, request);
-  if (cmd == "resume") return no_args<ResumeCmd>(id, request);
-  if (cmd == "alarms") return no_args<AlarmsCmd>(id, request);
-  if (cmd == "reload") return no_args<ReloadCmd>(id, request);
-  if (cmd == "history") {
+  const auto& cmd = cmd_it->get_ref<const std::string&>();
+  const ops::Command* row = ops::find(cmd);
+  if (row == nullptr || (origin.remote && !row->remote))
+    return failure(id, "unknown_command",
+                   "unknown command \"" + cmd.substr(0, 32) + "\"" +
+                       (row != nullptr ? " for a remote request" : "") + " (expected " +
+                       command_list(origin.remote) + ")");
+  const Builder build = kRows[static_cast<std::size_t>(row - ops::kCommands.data())].build;
+  if (build == nullptr) {
     try {
       return {id, HistoryCmd{history::parse_history_query(request, now_ms)}, {}, {}};
     } catch (const std::invalid_argument& e) {
       return failure(id, "bad_request", e.what());
     }
   }
-  if (cmd == "dose") {
-    return with_args(id, request, [](config::ObjectReader& r) -> Command {
-      DoseCmd dose;
-      const auto pump = r.required_string("pump");
-      if (auto p = core::pump_from_string(pump)) {
-        dose.pump = *p;
-      } else if (!pump.empty()) {
-        r.error("pump", "must be one of ph_up, ph_down, ab_mix, water, got \"" + pump + "\"");
-      }
-      if (r.has("ms") == r.has("ml")) {
-        r.error("ms", "exactly one of ms and ml is required");
-        r.integer("ms", 0, 1, limits::kMaxManualDoseMs);  // marks the keys read
-        r.number("ml", 0, 0, 1e6);
-        return dose;
-      }
-      if (r.has("ms")) {
-        if (auto ms = r.integer("ms", -1, 1, limits::kMaxManualDoseMs); ms > 0)
-          dose.pulse_ms = static_cast<int>(ms);
-      } else if (auto ml = r.optional_number("ml", 0, 1e6)) {
-        if (*ml <= 0) r.error("ml", "must be greater than 0");
-        dose.volume_ml = *ml;
-      }
-      return dose;
-    });
+
+  // Read with the config reader so errors name the field ("ms: must be an
+  // integer, not string") and unknown members are refused: a misspelt "ms"
+  // must never fall back to some default dose.
+  json args = request;
+  args.erase("id");
+  args.erase("cmd");
+  config::Issues issues;
+  config::ObjectReader reader(&args, "", issues);
+  Args values(*row);
+  for (const auto& f : row->fields) {
+    if (reader.has(f.name))
+      read_field(f, reader, origin, values);
+    else if (f.required)
+      reader.error(f.name, "is required");
   }
-  if (cmd == "ack") {
-    return with_args(id, request, [](config::ObjectReader& r) -> Command {
-      if (!r.has("alarm_id")) r.error("alarm_id", "is required");
-      return AckCmd{r.integer("alarm_id", 0, 1, std::numeric_limits<std::int64_t>::max())};
-    });
+  Command command = build(values, reader);
+  reader.finish();
+  if (!issues.ok()) {
+    std::string message;
+    for (const auto& e : issues.errors()) message += (message.empty() ? "" : "; ") + e.str();
+    return failure(id, "bad_request", message);
   }
-  if (cmd == "set_band") {
-    return with_args(id, request, [](config::ObjectReader& r) -> Command {
-      SetBandCmd band;
-      band.change.ph_min = r.optional_number("ph_min", limits::kBandPhMin, limits::kBandPhMax);
-      band.change.ph_max = r.optional_number("ph_max", limits::kBandPhMin, limits::kBandPhMax);
-      band.change.tds_min_ppm = r.optional_number("tds_min_ppm", 0, limits::kBandTdsMaxPpm);
-      band.change.tds_max_ppm = r.optional_number("tds_max_ppm", 0, limits::kBandTdsMaxPpm);
-      if (!band.change.ph_min && !band.change.ph_max && !band.change.tds_min_ppm &&
-          !band.change.tds_max_ppm && !r.has("ph_min") && !r.has("ph_max") &&
-          !r.has("tds_min_ppm") && !r.has("tds_max_ppm"))
-        r.error("ph_min", "at least one of ph_min, ph_max, tds_min_ppm, tds_max_ppm is required");
-      return band;
-    });
-  }
-  if (cmd == "calibrate") {
-    return with_args(id, request, [](config::ObjectReader& r) -> Command {
-      CalibrateCmd cal;
-      if (!r.has("sensor")) r.error("sensor", "is required");
-      if (!r.has("action")) r.error("action", "is required");
-      cal.sensor = r.choice("sensor", "ph", {"ph", "tds"}) == "tds" ? CalSensor::tds : CalSensor::ph;
-      const auto action = r.choice("action", "show", {"point", "show", "save", "clear"});
-      cal.action = action == "point"  ? CalAction::point
-                   : action == "save" ? CalAction::save
-                   : action == "clear" ? CalAction::clear
-                                       : CalAction::show;
-      if (cal.action == CalAction::point) {
-        if (!r.has("value")) r.error("value", "is required for action point");
-        cal.value = cal.sensor == CalSensor::ph ? r.number("value", 0, 0, 14)
-                                                : r.number("value", 0, 1, 5000);
-      } else if (r.has("value")) {
-        r.number("value", 0, -1e9, 1e9);
-        r.error("value", "is only used by action point");
-      }
-      return cal;
-    });
-  }
-  if (cmd == "tune_reset") {
-    return with_args(id, request, [](config::ObjectReader& r) -> Command {
-      TuneResetCmd t;
-      const auto reason = r.choice("reason", "operator", {"operator", "refill", "bottle_swap"});
-      t.reason = reason == "refill"        ? TuneResetReason::refill
-                 : reason == "bottle_swap" ? TuneResetReason::bottle_swap
-                                           : TuneResetReason::operator_request;
-      if (r.has("pump")) {
-        const auto pump = r.required_string("pump");
-        const auto p = core::pump_from_string(pump);
-        if (!p || !core::is_dosing_pump(*p))
-          r.error("pump", "must be one of ph_up, ph_down, ab_mix, got \"" + pump + "\"");
-        else
-          t.pump = p;
-      }
-      if (t.reason == TuneResetReason::bottle_swap && !r.has("pump"))
-        r.error("pump", "is required for reason bottle_swap (which bottle?)");
-      if (t.reason == TuneResetReason::refill && r.has("pump"))
-        r.error("pump", "is not used with reason refill (a refill resets every pump)");
-      return t;
-    });
-  }
-  return failure(id, "unknown_command",
-                 "unknown command \"" + cmd +
-                     "\" (expected status, history, dose, pause, resume, alarms, ack, set_band, "
-                     "calibrate, reload or tune_reset)");
+  return {id, std::move(command), {}, {}};
 }
 
 }  // namespace hydro::app

@@ -191,6 +191,11 @@ std::string ObjectReader::required_string(std::string_view key) {
 
 std::string ObjectReader::choice(std::string_view key, std::string fallback,
                                  std::initializer_list<std::string_view> choices) {
+  return choice(key, std::move(fallback), std::span(choices.begin(), choices.size()));
+}
+
+std::string ObjectReader::choice(std::string_view key, std::string fallback,
+                                 std::span<const std::string_view> choices) {
   const json* v = member(key, "string", false);
   if (v == nullptr) return fallback;
   auto s = v->get<std::string>();

@@ -482,9 +482,9 @@ int cmd_dose(ArgList& a, Context& ctx) {
   }
   json req = {{"cmd", "dose"}, {"pump", pump}};
   if (unit == "ms" || unit == "s") {
-    const double ms = unit == "s" ? v * 1000 : v;
-    if (ms < 1 || ms > 600'000) throw UsageError("a dose is 1 ms to 600 s, not " + amount);
-    req["ms"] = std::llround(ms);
+    // The range is the daemon's (the one command table): it refuses and
+    // says why.
+    req["ms"] = std::llround(unit == "s" ? v * 1000 : v);
   } else if (unit == "ml" || unit == "mL") {
     req["ml"] = v;
   } else {
@@ -576,11 +576,8 @@ int cmd_calibrate(ArgList& a, Context& ctx) {
   }
   json req = {{"cmd", "calibrate"}, {"sensor", sensor}};
   if (point) {
-    const double v = parse_number(*point, "--point");
-    if (sensor == "ph" && (v < 0 || v > 14)) throw UsageError("a pH point is 0..14");
-    if (sensor == "tds" && (v <= 0 || v > 10'000)) throw UsageError("a TDS point is 1..10000 ppm");
     req["action"] = "point";
-    req["value"] = v;
+    req["value"] = parse_number(*point, "--point");
   } else {
     req["action"] = save ? "save" : clear ? "clear" : "show";
   }

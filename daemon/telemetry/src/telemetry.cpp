@@ -1,5 +1,6 @@
 #include "hydro/telemetry/telemetry.hpp"
 
+#include "hydro/common/reply.hpp"
 #include "hydro/telemetry/command.hpp"
 #include "hydro/telemetry/payloads.hpp"
 #include "link.hpp"
@@ -36,7 +37,6 @@ class Telemetry::Impl : public std::enable_shared_from_this<Impl> {
         state_dir_(std::move(state_dir)),
         topics_(cfg_.mqtt),
         handler_(std::move(handler)),
-        limits_{cfg_.mqtt.max_dose_ms, cfg_.mqtt.max_dose_ml},
         dose_amount_(cfg_.mqtt.homeassistant.dose_default),
         state_timer_(io),
         deferred_timer_(io),
@@ -79,7 +79,6 @@ class Telemetry::Impl : public std::enable_shared_from_this<Impl> {
   std::filesystem::path state_dir_;
   Topics topics_;
   CommandHandler handler_;
-  CommandLimits limits_;
   double dose_amount_;
 
   std::shared_ptr<Link> mqtt_;
@@ -188,7 +187,7 @@ void Telemetry::Impl::mqtt_message(const std::string& topic, const std::string& 
     return;
   }
   if (topic == topics_.cmd) {
-    const CommandVerdict v = validate_command_text(payload, limits_);
+    const CommandVerdict v = validate_command_text(payload);
     if (refuse_stale(v.id, retained, v.sent_at_s)) return;
     if (!cfg_.mqtt.commands_enabled) {
       ++commands_rejected_;
@@ -215,7 +214,7 @@ void Telemetry::Impl::ha_dose(const std::string& pump) {
   json request = {{"id", "ha-dose-" + pump.substr(0, 16)}, {"cmd", "dose"}, {"pump", pump}};
   if (ms) request["ms"] = static_cast<std::int64_t>(std::llround(dose_amount_));
   else request["ml"] = dose_amount_;
-  const CommandVerdict v = validate_command(request, limits_);
+  const CommandVerdict v = validate_command(request);
   if (!cfg_.mqtt.commands_enabled) {
     ++commands_rejected_;
     reply(error_reply(v.id, "refused", "MQTT commands are disabled (set mqtt.commands_enabled to true)"));
@@ -265,7 +264,7 @@ json Telemetry::Impl::execute(const CommandVerdict& v, const char* source) {
   const bool ok = r.value("ok", false);
   (ok ? commands_accepted_ : commands_rejected_)++;
   if (!ok) last_command_error_ = r.contains("error") ? r["error"].dump() : "failed";
-  spdlog::info("{}: command {} -> {}", source, (*v.request)["cmd"].get<std::string>(),
+  spdlog::info("{}: command {} -> {}", source, v.request->value("cmd", json()).dump(),
                ok ? "ok" : r.dump());
   return r;
 }
@@ -346,7 +345,7 @@ void Telemetry::Impl::blynk_message(const std::string& topic, const std::string&
     spdlog::warn("blynk: rejected command: {}", dc.error);
     r = error_reply("blynk-" + name, "bad_request", dc.error);
   } else {
-    r = execute(validate_command(*dc.request, limits_), "blynk");
+    r = execute(validate_command(*dc.request), "blynk");
   }
   blynk_last_command_ = {{"datastream", name}, {"reply", r}};
 }

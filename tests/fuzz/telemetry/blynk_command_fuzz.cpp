@@ -14,13 +14,12 @@ namespace ht = hydro::telemetry;
 namespace {
 
 void control(ht::BlynkControl::Kind kind, const std::string& pump, std::string_view payload) {
-  const ht::CommandLimits limits;
   const auto dc = ht::blynk_downlink_command({kind, pump}, "V1", payload);
   if (!dc.request) {
     HYDRO_FUZZ_CHECK(!dc.error.empty(), "refused without a reason");
     return;
   }
-  hydro::fuzz::check_verdict(ht::validate_command(*dc.request, limits), limits);
+  hydro::fuzz::check_verdict(ht::validate_command(*dc.request));
 }
 
 void redirect(std::string_view payload) {

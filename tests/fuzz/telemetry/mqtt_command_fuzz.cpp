@@ -1,10 +1,9 @@
-// An MQTT payload on <base>/cmd (daemon/telemetry validate_command_text),
+// An MQTT payload on <base>/cmd (telemetry validate_command_text, then the
+// dispatcher's parse with a remote origin),
 // checked as telemetry/verdict.hpp says.
 #include "telemetry/verdict.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  const hydro::telemetry::CommandLimits limits;
-  hydro::fuzz::check_verdict(
-      hydro::telemetry::validate_command_text(hydro::fuzz::as_text(data, size), limits), limits);
+  hydro::fuzz::check_verdict(hydro::telemetry::validate_command_text(hydro::fuzz::as_text(data, size)));
   return 0;
 }

@@ -54,8 +54,8 @@ class Daemon {
   void start();
   // STOP to the firmware, flush history, telemetry offline; then `done`.
   void shutdown(std::function<void()> done);
-  // The dispatcher shared by the control socket and telemetry.
-  nlohmann::json handle(const nlohmann::json& request);
+  // The dispatcher shared by the control socket and telemetry (remote).
+  nlohmann::json handle(const nlohmann::json& request, const Origin& origin = {});
   // The control socket's: the same, but `history` runs on the query worker
   // and replies later, so it never holds up the loop.
   void handle_async(const nlohmann::json& request, ControlServer::Reply reply);

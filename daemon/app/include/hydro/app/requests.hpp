@@ -1,8 +1,9 @@
 #pragma once
-// Control socket requests (docs/socket.md) parsed into typed commands. Pure:
-// this decides whether a request is well-formed, naming the offending field;
-// whether the controller accepts it (caps, lockouts) is decided later by the
-// core's operator commands.
+// Operator requests (docs/socket.md; remotely docs/mqtt.md) parsed into typed
+// commands, as the one command table (hydro/common/operator_commands.hpp)
+// says. Pure: this decides whether a request is well-formed, naming the
+// offending field; whether the controller accepts it (caps, lockouts) is
+// decided later by the core's operator commands.
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
@@ -10,6 +11,8 @@
 #include <string>
 #include <variant>
 
+#include "hydro/common/limits.hpp"
+#include "hydro/common/operator_commands.hpp"
 #include "hydro/core/controller.hpp"
 #include "hydro/history/history.hpp"
 
@@ -58,7 +61,17 @@ struct ParsedRequest {
   std::string error_message;
 };
 
+// Where a request came from. A remote one (MQTT, Blynk) may only be a
+// command the table marks remote, never runs the water pump, and its dose
+// is held to the config's mqtt.max_dose_ms / max_dose_ml.
+struct Origin {
+  bool remote = false;
+  int max_dose_ms = limits::kMaxManualDoseMs;
+  double max_dose_ml = 1e6;
+};
+
 // now_ms: the wall clock, for history's default range.
-ParsedRequest parse_request(const nlohmann::json& request, std::int64_t now_ms);
+ParsedRequest parse_request(const nlohmann::json& request, std::int64_t now_ms,
+                            const Origin& origin = {});
 
 }  // namespace hydro::app

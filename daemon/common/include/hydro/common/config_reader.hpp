@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <initializer_list>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -66,6 +67,8 @@ class ObjectReader {
   // String that must be one of `choices`.
   std::string choice(std::string_view key, std::string fallback,
                      std::initializer_list<std::string_view> choices);
+  std::string choice(std::string_view key, std::string fallback,
+                     std::span<const std::string_view> choices);
 
   ObjectReader object(std::string_view key);  // absent -> reader of an absent object
   // Raw access to an array member (nullptr if absent; error if not an array).
@@ -73,6 +76,7 @@ class ObjectReader {
   const nlohmann::json* raw(std::string_view key) const;
 
   void error(std::string_view key, std::string message);
+  [[nodiscard]] std::size_t issue_count() const { return issues_.errors().size(); }
   // Reports every key not read so far as an error.
   void finish();
 

@@ -14,4 +14,8 @@ inline constexpr double kBandTdsMaxPpm = 5000;
 // per-pump caps then apply.
 inline constexpr int kMaxManualDoseMs = 600000;
 
+// Reference solutions for `calibrate ... point` (hydroctl had its own 10000).
+inline constexpr double kCalPhMax = 14;
+inline constexpr double kCalTdsMaxPpm = kBandTdsMaxPpm;
+
 }  // namespace hydro::limits

@@ -1,9 +1,11 @@
 #pragma once
-// Validation of remote commands (MQTT `cmd` topic, Blynk control writes)
-// before they reach the daemon's dispatcher. Pure: bytes in, verdict out.
-// The dispatcher validates again against the core's caps and lockouts; this
-// layer only guarantees that nothing malformed, oversized, unknown or out of
-// range gets that far.
+// The envelope of a remote command (MQTT `cmd` topic, Blynk control writes),
+// checked before it reaches the daemon's dispatcher. Pure: bytes in, verdict
+// out. Which commands may come remotely, their fields, ranges and the remote
+// dose limits are the dispatcher's, from the one operator-command table
+// (hydro/common/operator_commands.hpp); it then applies the core's caps and
+// lockouts. This layer only guarantees that nothing oversized, unparsable
+// or with an unusable id or ts gets that far.
 #include <nlohmann/json.hpp>
 
 #include <cstddef>
@@ -15,22 +17,17 @@ namespace hydro::telemetry {
 
 inline constexpr std::size_t kMaxCommandBytes = 1024;
 
-struct CommandLimits {
-  int max_dose_ms = 60000;
-  double max_dose_ml = 100;
-};
-
 struct CommandVerdict {
   nlohmann::json id;                      // the request's id, null if absent or unusable
-  std::optional<nlohmann::json> request;  // set when valid: {"id","cmd",...} in the socket schema
+  std::optional<nlohmann::json> request;  // set when valid: the request in the socket schema, ts removed
   std::optional<double> sent_at_s;        // the optional "ts": Unix time the sender stamped
-  std::string error_code;                 // bad_request | unknown_command when invalid
+  std::string error_code;                 // bad_request when invalid
   std::string error_message;
   [[nodiscard]] bool ok() const { return request.has_value(); }
 };
 
-CommandVerdict validate_command_text(std::string_view payload, const CommandLimits& limits);
-CommandVerdict validate_command(const nlohmann::json& request, const CommandLimits& limits);
+CommandVerdict validate_command_text(std::string_view payload);
+CommandVerdict validate_command(const nlohmann::json& request);
 
 // Why a remote command must not run although it is valid, or nullopt: it
 // was retained (the broker replays it at every subscribe), or its "ts" is
@@ -38,9 +35,5 @@ CommandVerdict validate_command(const nlohmann::json& request, const CommandLimi
 // far off). Pure: the caller passes the clock.
 std::optional<std::string> command_staleness(bool retained, const std::optional<double>& sent_at_s,
                                              double now_s, double max_age_s);
-
-// A reply in the control socket's schema.
-nlohmann::json error_reply(const nlohmann::json& id, std::string_view code,
-                           std::string_view message);
 
 }  // namespace hydro::telemetry

@@ -1,12 +1,13 @@
 #pragma once
 // Reply envelopes of the control socket schema (docs/socket.md), shared by the
-// socket transport and the command dispatcher so both speak the same shape.
+// socket transport, the command dispatcher and MQTT/Blynk, so all speak the
+// same shape.
 #include <nlohmann/json.hpp>
 
 #include <string>
 #include <string_view>
 
-namespace hydro::app {
+namespace hydro {
 
 inline nlohmann::json ok_reply(const nlohmann::json& id, nlohmann::json result) {
   return {{"id", id}, {"ok", true}, {"result", std::move(result)}};
@@ -14,10 +15,10 @@ inline nlohmann::json ok_reply(const nlohmann::json& id, nlohmann::json result) 
 
 // code: bad_request | unknown_command | refused | internal
 inline nlohmann::json error_reply(const nlohmann::json& id, std::string_view code,
-                                  std::string message) {
+                                  std::string_view message) {
   return {{"id", id},
           {"ok", false},
-          {"error", {{"code", code}, {"message", std::move(message)}}}};
+          {"error", {{"code", code}, {"message", message}}}};
 }
 
-}  // namespace hydro::app
+}  // namespace hydro
