@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,7 @@
 
 #include "hydro/app/daemon.hpp"
 #include "hydro/app/service.hpp"
+#include "hydro/common/options.hpp"
 
 namespace {
 
@@ -21,20 +23,33 @@ namespace {
 constexpr int kExitConfig = 78;
 constexpr int kExitUsage = 2;
 
-void usage(std::ostream& out) {
-  out << "usage: hydrod --config FILE [--state-dir DIR] [--socket PATH] [--port PATH]\n"
-         "\n"
-         "The hydroctl controller daemon: doses pH Up, pH Down and AB mix by the fuzzy\n"
-         "controller and keeps the reservoir level, through the hydro-bridge firmware.\n"
-         "\n"
-         "  --config FILE     the JSON config (docs/configuration.md)\n"
-         "  --state-dir DIR   overrides state_dir (history database, telemetry buffer)\n"
-         "  --socket PATH     overrides socket.path (the control socket)\n"
-         "  --port PATH       overrides serial.port (the Mega's serial device or pty)\n"
-         "  --help            this text\n"
-         "\n"
-         "Signals: SIGHUP reloads the config (an invalid file is rejected and the\n"
-         "running one kept); SIGTERM/SIGINT stop the pumps and exit.\n";
+// hydrod's options; an exit status when it should not start (--help, or a
+// bad command line, which is named).
+std::optional<int> parse_command_line(int argc, char** argv, std::string& config_file,
+                                      hydro::app::Overrides& overrides) {
+  hydro::options::Parser cli(
+      "hydrod --config FILE [--state-dir DIR] [--socket PATH] [--port PATH]",
+      "\nThe hydroctl controller daemon: doses pH Up, pH Down and AB mix by the fuzzy\n"
+      "controller and keeps the reservoir level, through the hydro-bridge firmware.");
+  cli.value("--config", "FILE", "the JSON config (docs/configuration.md)", config_file).required();
+  cli.value("--state-dir", "DIR", "overrides state_dir (history database, telemetry buffer)",
+            overrides.state_dir);
+  cli.value("--socket", "PATH", "overrides socket.path (the control socket)", overrides.socket_path);
+  cli.value("--port", "PATH", "overrides serial.port (the Mega's serial device or pty)",
+            overrides.port);
+  cli.epilog(
+      "Signals: SIGHUP reloads the config (an invalid file is rejected and the\n"
+      "running one kept); SIGTERM/SIGINT stop the pumps and exit.");
+  try {
+    if (!cli.parse(std::vector<std::string>(argv + 1, argv + argc))) {
+      std::cout << cli.help();
+      return 0;
+    }
+  } catch (const hydro::options::UsageError& e) {
+    std::cerr << "hydrod: " << e.what() << "\n" << cli.help();
+    return kExitUsage;
+  }
+  return std::nullopt;
 }
 
 }  // namespace
@@ -42,43 +57,7 @@ void usage(std::ostream& out) {
 int main(int argc, char** argv) {
   std::string config_file;
   hydro::app::Overrides overrides;
-  const std::vector<std::string> args(argv + 1, argv + argc);
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const auto& a = args[i];
-    auto value = [&](const char* name) -> const std::string* {
-      if (i + 1 >= args.size()) {
-        std::cerr << "hydrod: " << name << " needs a value\n";
-        return nullptr;
-      }
-      return &args[++i];
-    };
-    if (a == "--help" || a == "-h") {
-      usage(std::cout);
-      return 0;
-    }
-    const std::string* v = nullptr;
-    if (a == "--config" && (v = value("--config"))) {
-      config_file = *v;
-    } else if (a == "--state-dir" && (v = value("--state-dir"))) {
-      overrides.state_dir = *v;
-    } else if (a == "--socket" && (v = value("--socket"))) {
-      overrides.socket_path = *v;
-    } else if (a == "--port" && (v = value("--port"))) {
-      overrides.port = *v;
-    } else {
-      if (v == nullptr && (a == "--config" || a == "--state-dir" || a == "--socket" ||
-                           a == "--port"))
-        return kExitUsage;
-      std::cerr << "hydrod: unknown argument '" << a << "'\n";
-      usage(std::cerr);
-      return kExitUsage;
-    }
-  }
-  if (config_file.empty()) {
-    std::cerr << "hydrod: --config FILE is required\n";
-    usage(std::cerr);
-    return kExitUsage;
-  }
+  if (const auto exit = parse_command_line(argc, argv, config_file, overrides)) return *exit;
 
   // Relative paths from the shell mean "from here"; the daemon must not
   // depend on its working directory afterwards.

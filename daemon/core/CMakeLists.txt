@@ -5,5 +5,5 @@ add_library(hydro_core src/sensors.cpp src/config.cpp src/controller.cpp src/sta
             src/response.cpp src/adaptive.cpp)
 add_library(hydro::core ALIAS hydro_core)
 target_include_directories(hydro_core PUBLIC include)
-target_link_libraries(hydro_core PUBLIC hydro::common nlohmann_json::nlohmann_json)
+target_link_libraries(hydro_core PUBLIC hydro::common hydro::protocol nlohmann_json::nlohmann_json)
 hydro_warnings(hydro_core)

@@ -9,6 +9,8 @@ configure_file(src/default_config.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/default_con
 
 add_library(hydro_fis
   src/fis.cpp
+  src/check.cpp
+  src/tables.cpp
   src/rule_parser.cpp
   src/config.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/default_config.cpp)

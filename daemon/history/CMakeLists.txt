@@ -3,7 +3,7 @@
 # and QueryWorker answers queries on a thread of its own.
 find_package(SQLite3 REQUIRED)
 find_package(nlohmann_json 3.9 REQUIRED)
-add_library(hydro_history src/history.cpp src/config.cpp src/time.cpp src/query.cpp
+add_library(hydro_history src/history.cpp src/config.cpp src/query.cpp
                           src/query_worker.cpp src/sqlite.cpp)
 add_library(hydro::history ALIAS hydro_history)
 target_include_directories(hydro_history PUBLIC include PRIVATE src)

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include "../param_name.hpp"
+
 #include "hydro/core/sensors.hpp"
 
 namespace {
@@ -45,7 +47,8 @@ INSTANTIATE_TEST_SUITE_P(
                       // Buffers swapped: the slope has the wrong sign.
                       BadPh{{ph_point(4, 2.0), ph_point(7, 4.0 / 3.5)}, "slope between"},
                       // A dead probe: 3 pH units over 0.3 V is 10 pH/V.
-                      BadPh{{ph_point(4, 1.7), ph_point(7, 2.0)}, "70..130 %"}));
+                      BadPh{{ph_point(4, 1.7), ph_point(7, 2.0)}, "70..130 %"}),
+    [](const auto& i) { return hydro::test::param_name(i.param.message_part, i.index); });
 
 TEST(Calibration, TdsOnePointSetsK) {
   const double v = 1.0;

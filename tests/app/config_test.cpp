@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "../param_name.hpp"
+
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -131,7 +133,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{R"({"socket": {"idle_timeout_s": 1.5}})", "socket.idle_timeout_s: must be an integer"},
         BadCase{R"({"socket": {"pth": "/x"}})", "socket.pth: unknown key"},
         BadCase{R"({"log": {"level": "loud"}})", "log.level: must be one of trace, debug"},
-        BadCase{R"({"log": {"target": "file"}})", "log.target: must be one of console, journal"}));
+        BadCase{R"({"log": {"target": "file"}})", "log.target: must be one of console, journal"}),
+    [](const auto& i) { return hydro::test::param_name(i.param.error, i.index); });
 
 TEST(AppConfig, ReportsEveryErrorTogether) {
   Issues issues;

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "../param_name.hpp"
+
 namespace {
 
 using hydro::app::parse_request;
@@ -82,7 +84,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadRequest{R"({"cmd":"tune_reset","pump":"ph_up","reason":"refill"})", "bad_request",
                    "pump: is not used with reason refill"},
         BadRequest{R"({"cmd":"tune_reset","reason":"whim"})", "bad_request", "reason: must be one of"},
-        BadRequest{R"({"cmd":"tune_reset","pumps":"ph_up"})", "bad_request", "pumps: unknown key"}));
+        BadRequest{R"({"cmd":"tune_reset","pumps":"ph_up"})", "bad_request", "pumps: unknown key"}),
+    [](const auto& i) { return hydro::test::param_name(i.param.message_part, i.index); });
 
 TEST(Requests, TuneResetIsTyped) {
   auto r = parse_request(json::parse(R"({"cmd":"tune_reset","pump":"ab_mix","reason":"bottle_swap"})"), kNow);

@@ -35,7 +35,46 @@ TEST(Config, EmptyFileGivesThePapersDefaults) {
   EXPECT_DOUBLE_EQ(c.sensors.ph.slope_ph_per_v, 3.5);
   EXPECT_DOUBLE_EQ(c.sensors.volume_limits.max, 27.5);
   for (Pump pump : kPumps)
-    EXPECT_LE(c.dosing.pumps[index(pump)].max_dose_ms, kFirmwareMaxMs[index(pump)]);
+    EXPECT_LE(c.dosing.pumps[index(pump)].max_dose_ms, firmware_max_ms(pump));
+}
+
+// The pumps and their firmware maxima are those of the serial protocol's
+// channel table (commands.def), which the firmware compiles and reports in
+// HELLO: a cap up to the table's maximum is accepted, one ms more is refused
+// naming the table's number.
+TEST(Config, PumpCapsAreTheChannelMaximaOfCommandsDef) {
+  struct Channel {
+    int index;
+    std::string name;
+    int max_ms;
+  };
+  const std::vector<Channel> table = {
+#define HYDRO_CHANNEL(index, name, max_ms, dosing) {index, #name, static_cast<int>(max_ms)},
+#include "hydro/protocol/commands.def"
+  };
+  ASSERT_EQ(table.size(), kPumps.size());
+  for (const auto& ch : table) {
+    SCOPED_TRACE(ch.name);
+    const auto pump = pump_from_string(ch.name);
+    ASSERT_TRUE(pump);
+    EXPECT_EQ(static_cast<int>(index(*pump)), ch.index);
+    EXPECT_EQ(to_string(*pump), ch.name);
+    EXPECT_EQ(firmware_max_ms(*pump), ch.max_ms);
+    auto with = [&](const char* key, int ms) {
+      return parse(R"({"dosing": {"pumps": {")" + ch.name + R"(": {")" + key + R"(": )" +
+                   std::to_string(ms) + ", \"max_day_ms\": 86400000}}}}");
+    };
+    const auto at_max = with("max_dose_ms", ch.max_ms);
+    EXPECT_TRUE(at_max.issues.ok()) << at_max.issues.str();
+    EXPECT_EQ(at_max.config.dosing.pumps[index(*pump)].max_dose_ms, ch.max_ms);
+    const std::string path = "dosing.pumps." + ch.name;
+    for (const char* key : {"max_dose_ms", "min_pulse_ms"}) {
+      const auto above = with(key, ch.max_ms + 1);
+      ASSERT_FALSE(above.issues.ok()) << key;
+      EXPECT_NE(above.issues.str().find(path + "." + key), std::string::npos) << above.issues.str();
+      EXPECT_NE(above.issues.str().find(std::to_string(ch.max_ms)), std::string::npos) << above.issues.str();
+    }
+  }
 }
 
 TEST(Config, FullSectionIsRead) {

@@ -40,7 +40,7 @@ struct ReservoirPlant {
   }
 
   void run(Pump p, int ms) {
-    const auto pump = static_cast<reservoir::Pump>(index(p));
+    const auto pump = channel(p);
     r.set_pump(pump, true);
     r.step(ms / 1000.0);
     r.set_pump(pump, false);

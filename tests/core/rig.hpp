@@ -213,7 +213,7 @@ class BasicRig {
     EXPECT_FALSE(running) << "pulse " << to_string(p.pump) << " while another runs";
     EXPECT_GT(p.pulse_ms, 0);
     EXPECT_LE(p.pulse_ms, cfg_.dosing.pumps[index(p.pump)].max_dose_ms);
-    EXPECT_LE(p.pulse_ms, kFirmwareMaxMs[index(p.pump)]);
+    EXPECT_LE(p.pulse_ms, firmware_max_ms(p.pump));
     if (!pulses.empty()) {
       EXPECT_GT(p.dose_id, pulses.back().dose_id);
     }

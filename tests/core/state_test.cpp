@@ -94,12 +94,5 @@ TEST(Status, JsonHasTheStateFields) {
   EXPECT_EQ(j["locked_out"][0], "ph_up");
 }
 
-TEST(Status, Iso8601) {
-  struct Case { std::int64_t ms; const char* iso; };
-  for (const auto& c : {Case{0, "1970-01-01T00:00:00.000Z"}, Case{951782400123, "2000-02-29T00:00:00.123Z"},
-                        Case{-1, "1969-12-31T23:59:59.999Z"}, Case{4102444799000, "2099-12-31T23:59:59.000Z"}})
-    EXPECT_EQ(iso8601_utc(c.ms), c.iso);
-}
-
 }  // namespace
 }  // namespace hydro::core

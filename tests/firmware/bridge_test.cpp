@@ -17,7 +17,7 @@ TEST(Boot, RelaysOffFirstThenBanner) {
     EXPECT_EQ(lines[0].frame.kind, hp::FrameKind::event);
     EXPECT_EQ(lines[0].word(), "BOOT");
     EXPECT_EQ(lines[0].field("fw"), hf::kFirmware);
-    EXPECT_EQ(lines[0].field("proto"), "1");
+    EXPECT_EQ(lines[0].field("proto"), std::to_string(hp::limits::protocol_version));
     EXPECT_EQ(lines[0].field("reset"), "WDT");
   }
 }
@@ -206,7 +206,7 @@ TEST(Status, CountersAndRemainingTime) {
   rig.run_ms(1000);
   const Line status = rig.command_seq(4, "STATUS");
   EXPECT_EQ(status.number("crc_err"), 1U);
-  EXPECT_EQ(status.number("rx_ovf"), 1U);
+  EXPECT_EQ(status.number("long_lines"), 1U);
   EXPECT_EQ(status.number("nak"), 3U);
   EXPECT_EQ(status.number("dup"), 1U);
   EXPECT_NEAR(status.number("ab_mix"), 4000.0, 2.0);

@@ -19,14 +19,17 @@ inline std::string reply(std::uint16_t seq, const std::string& rest) {
 }
 inline std::string event(const std::string& rest) { return framed("! " + rest); }
 
-inline std::string hello_fields(int proto = 1, const std::string& reset = "POWER") {
+// The protocol version this build speaks, unless a test wants another.
+constexpr int kProto = static_cast<int>(protocol::limits::protocol_version);
+
+inline std::string hello_fields(int proto = kProto, const std::string& reset = "POWER") {
   return "OK HELLO fw=hydro-bridge/1.0.0 proto=" + std::to_string(proto) +
          " board=mega2560 max_ph_up=3000 max_ph_down=3000 max_ab_mix=8000 max_water=120000"
          " timeout=5000 reset=" + reset + " relays=high";
 }
 inline std::string status_fields(bool failsafe = false) {
   return std::string("OK STATUS ph_up=0 ph_down=0 ab_mix=0 water=0 failsafe=") +
-         (failsafe ? "1" : "0") + " crc_err=0 nak=0 dup=0 rx_ovf=0 up_ms=1200";
+         (failsafe ? "1" : "0") + " crc_err=0 nak=0 dup=0 long_lines=0 up_ms=1200";
 }
 
 // A frame the host sent, parsed back with the codec.

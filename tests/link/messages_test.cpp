@@ -21,7 +21,7 @@ TEST(Messages, HelloDecodesEveryField) {
   auto h = decode_hello(line(test::reply(3, test::hello_fields())));
   ASSERT_TRUE(h.ok()) << h.error().message;
   EXPECT_EQ(h->fw, "hydro-bridge/1.0.0");
-  EXPECT_EQ(h->proto, 1);
+  EXPECT_EQ(h->proto, test::kProto);
   EXPECT_EQ(h->board, "mega2560");
   EXPECT_EQ(h->max_ms(Channel::ph_up), 3000);
   EXPECT_EQ(h->max_ms(Channel::water), 120000);
@@ -58,12 +58,12 @@ INSTANTIATE_TEST_SUITE_P(
                 "bad READ reply: field ph not an integer in [0, 1023]: '-1'"},
         BadCase{"read_n_na", "OK READ ph=1 tds=2 temp=3 echo_us=5 n=NA",
                 "bad READ reply: field n NA where a number is required"},
-        BadCase{"status_text", "OK STATUS ph_up=x ph_down=0 ab_mix=0 water=0 failsafe=0 crc_err=0 nak=0 dup=0 rx_ovf=0 up_ms=1",
+        BadCase{"status_text", "OK STATUS ph_up=x ph_down=0 ab_mix=0 water=0 failsafe=0 crc_err=0 nak=0 dup=0 long_lines=0 up_ms=1",
                 "bad STATUS reply: field ph_up not an integer in [0, 2147483647]: 'x'"},
-        BadCase{"status_failsafe", "OK STATUS ph_up=0 ph_down=0 ab_mix=0 water=0 failsafe=2 crc_err=0 nak=0 dup=0 rx_ovf=0 up_ms=1",
+        BadCase{"status_failsafe", "OK STATUS ph_up=0 ph_down=0 ab_mix=0 water=0 failsafe=2 crc_err=0 nak=0 dup=0 long_lines=0 up_ms=1",
                 "bad STATUS reply: field failsafe not an integer in [0, 1]: '2'"},
         BadCase{"pulse_channel", "OK PULSE ch=nutrient ms=5", "bad PULSE reply: field ch unknown channel 'nutrient'"},
-        BadCase{"hello_relays", "OK HELLO fw=x proto=1 board=b max_ph_up=1 max_ph_down=1 max_ab_mix=1 max_water=1 timeout=5000 reset=POWER relays=mid",
+        BadCase{"hello_relays", "OK HELLO fw=x proto=2 board=b max_ph_up=1 max_ph_down=1 max_ab_mix=1 max_water=1 timeout=5000 reset=POWER relays=mid",
                 "bad HELLO reply: field relays is 'mid', expected high or low"}),
     [](const auto& p) { return std::string(p.param.name); });
 
@@ -79,12 +79,12 @@ TEST(Messages, ReadKeepsNaAsNoValue) {
 
 TEST(Messages, StatusAndEvents) {
   auto s = decode_status(line(test::reply(
-      3, "OK STATUS ph_up=0 ph_down=0 ab_mix=4200 water=0 failsafe=1 crc_err=2 nak=3 dup=1 rx_ovf=0 up_ms=99")));
+      3, "OK STATUS ph_up=0 ph_down=0 ab_mix=4200 water=0 failsafe=1 crc_err=2 nak=3 dup=1 long_lines=0 up_ms=99")));
   ASSERT_TRUE(s.ok()) << s.error().message;
   EXPECT_EQ(s->remaining(Channel::ab_mix), 4200);
   EXPECT_TRUE(s->failsafe);
   EXPECT_EQ(s->naks, 3);
-  auto boot = decode_event(line(test::event("BOOT fw=hydro-bridge/1.0.0 proto=1 reset=WDT")));
+  auto boot = decode_event(line(test::event("BOOT fw=hydro-bridge/1.0.0 proto=2 reset=WDT")));
   ASSERT_TRUE(boot && std::holds_alternative<BootEvent>(*boot));
   EXPECT_EQ(std::get<BootEvent>(*boot).reset_cause, "WDT");
   EXPECT_FALSE(decode_event(line(test::event("DONE ch=ph_up"))).has_value());

@@ -111,10 +111,10 @@ class PtyPeer {
       last_seq_ = 0;  // HELLO resets the duplicate memory and always executes
       if (options_.boot_on_first_hello && !hello_seen_) {
         hello_seen_ = true;
-        send(event("BOOT fw=hydro-bridge/1.0.0 proto=1 reset=EXT"));
+        send(event("BOOT fw=hydro-bridge/1.0.0 proto=2 reset=EXT"));
         return;
       }
-      send(reply(f.seq, hello_fields(1, options_.boot_on_first_hello ? "EXT" : "POWER")));
+      send(reply(f.seq, hello_fields(kProto, options_.boot_on_first_hello ? "EXT" : "POWER")));
       return;
     }
     if (f.seq == last_seq_) {  // a retransmission: the stored reply, not a second execution

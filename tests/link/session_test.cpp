@@ -96,11 +96,11 @@ TEST(Session, HandshakeWaitsForBootBannerThenRetransmitsHelloAtOnce) {
   // The Mega is in its bootloader: noise, no answer. Noise is not counted.
   h.feed("\x00\xff garbage\n");
   h.advance(100ms);
-  h.feed(event("BOOT fw=hydro-bridge/1.0.0 proto=1 reset=EXT"));
+  h.feed(event("BOOT fw=hydro-bridge/1.0.0 proto=2 reset=EXT"));
   ASSERT_EQ(h.sent.size(), 2u) << "BOOT must trigger an immediate retry";
   EXPECT_EQ(h.last().seq, first.seq);
   EXPECT_EQ(h.sent[1], h.sent[0]);
-  h.answer(test::hello_fields(1, "EXT"));
+  h.answer(test::hello_fields(test::kProto, "EXT"));
   h.answer(test::status_fields());
   ASSERT_EQ(h.ups.size(), 1u);
   EXPECT_EQ(h.ups[0].first.reset_cause, "EXT");
@@ -133,19 +133,20 @@ TEST(Session, FailsafeLatchedIsReportedOnUp) {
 TEST(Session, ProtocolVersionMismatchRefusesTheLink) {
   Harness h;
   h.open();
-  h.answer(test::hello_fields(2));
+  h.answer(test::hello_fields(test::kProto + 1));
   EXPECT_FALSE(h.session.up());
   EXPECT_TRUE(h.ups.empty());
   EXPECT_EQ(h.closes, 1);
   ASSERT_EQ(h.downs.size(), 1u);
   EXPECT_NE(h.downs[0].find("protocol version mismatch"), std::string::npos) << h.downs[0];
-  EXPECT_NE(h.downs[0].find("speaks protocol 2"), std::string::npos) << h.downs[0];
+  EXPECT_NE(h.downs[0].find("speaks protocol " + std::to_string(test::kProto + 1)), std::string::npos)
+      << h.downs[0];
   // It keeps trying (a reflash may fix it) but reports the same reason only once.
   h.advance(500ms);
   EXPECT_EQ(h.opens, 2);
   h.session.opened(h.now);
   h.run();
-  h.answer(test::hello_fields(2));
+  h.answer(test::hello_fields(test::kProto + 1));
   EXPECT_EQ(h.downs.size(), 1u);
 }
 
@@ -442,14 +443,14 @@ TEST(Session, RebootWhileLinkedRehandshakes) {
   Harness h;
   h.link_up();
   auto* r = h.submit(wire::Command::pulse, {"ph_up", "689"});
-  h.feed(event("BOOT fw=hydro-bridge/1.0.0 proto=1 reset=WDT"));
+  h.feed(event("BOOT fw=hydro-bridge/1.0.0 proto=2 reset=WDT"));
   ASSERT_TRUE(r->has_value());
   EXPECT_EQ((*r)->error().kind, Error::Kind::link_lost);
   ASSERT_EQ(h.downs.size(), 1u);
   EXPECT_EQ(h.downs[0], "firmware rebooted (reset=WDT)");
   EXPECT_EQ(h.last().word, "HELLO");
   EXPECT_EQ(h.closes, 0) << "the port stays open";
-  h.answer(test::hello_fields(1, "WDT"));
+  h.answer(test::hello_fields(test::kProto, "WDT"));
   h.answer(test::status_fields());
   EXPECT_TRUE(h.session.up());
   EXPECT_EQ(h.ups.size(), 2u);

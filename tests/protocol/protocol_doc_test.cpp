@@ -2,6 +2,7 @@
 // These tests fail when one lists something the other does not.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -144,6 +145,122 @@ TEST(ProtocolDoc, LimitsMatchTable) {
   std::map<std::string, std::string> documented;
   for (const Row& row : table_after(read_doc(), "## Limits")) documented[row.at(0)] = row.at(1);
   EXPECT_EQ(documented, expected);
+}
+
+// The lines of the section under `heading`, up to the next heading.
+std::vector<std::string> section_lines(const std::string& doc, const std::string& heading) {
+  std::istringstream lines(doc);
+  std::string line;
+  std::vector<std::string> out;
+  bool in_section = false;
+  while (std::getline(lines, line)) {
+    if (!in_section) {
+      in_section = line == heading;
+    } else if (line.rfind("#", 0) == 0) {
+      break;
+    } else {
+      out.push_back(line);
+    }
+  }
+  EXPECT_FALSE(out.empty()) << "no section \"" << heading << "\" in PROTOCOL.md";
+  return out;
+}
+
+// Every `code span` in a text, in order.
+std::vector<std::string> backticked(const std::string& text) {
+  std::vector<std::string> out;
+  for (auto open = text.find('`'); open != std::string::npos; open = text.find('`', open)) {
+    const auto close = text.find('`', open + 1);
+    if (close == std::string::npos) break;
+    out.push_back(text.substr(open + 1, close - open - 1));
+    open = close + 1;
+  }
+  return out;
+}
+
+template <class T>
+bool contains(const std::vector<T>& all, const T& one) {
+  return std::find(all.begin(), all.end(), one) != all.end();
+}
+
+const std::vector<std::string> kFieldKeys = {
+#define HYDRO_FIELD(ident, text) text,
+#include "hydro/protocol/commands.def"
+};
+
+TEST(ProtocolDoc, FieldsMatchTable) {
+  EXPECT_EQ(first_column(table_after(read_doc(), "### Fields")), kFieldKeys);
+}
+
+// What the Commands table says a reply carries are keys of the table: a
+// field, a channel's remaining time (STATUS) or its cap (HELLO), or one of
+// the relay levels the `relays` field takes.
+TEST(ProtocolDoc, ReplyFieldsOfCommandsAreTableKeys) {
+  std::vector<std::string> known = kFieldKeys;
+  for (uint8_t i = 0; i < hp::kChannelCount; ++i) {
+    known.push_back(hp::name(static_cast<hp::Channel>(i)));
+    known.push_back(hp::max_field(static_cast<hp::Channel>(i)));
+  }
+#define HYDRO_RELAYS(name) known.push_back(#name);
+#include "hydro/protocol/commands.def"
+  int checked = 0;
+  for (const std::string& line : section_lines(read_doc(), "## Commands")) {
+    if (line.rfind("| ", 0) != 0) continue;
+    std::vector<std::string> cells;
+    for (auto start = line.find('|') + 1, bar = line.find('|', start); bar != std::string::npos;
+         start = bar + 1, bar = line.find('|', start))
+      cells.push_back(line.substr(start, bar - start));
+    if (cells.size() < 4 || trim(cells[0]) == "id") continue;
+    for (const std::string& key : backticked(cells[3])) {
+      EXPECT_TRUE(contains(known, key)) << "`" << key << "` in the reply of" << cells[1];
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 20);
+}
+
+TEST(ProtocolDoc, RepliesMatchTable) {
+  const std::vector<std::string> expected = {
+#define HYDRO_REPLY(ident, text) text,
+#include "hydro/protocol/commands.def"
+  };
+  std::vector<std::string> documented;  // "- `<seq> OK <CMD> ...` — ..."
+  for (const std::string& line : section_lines(read_doc(), "## Replies")) {
+    if (line.rfind("- `<seq> ", 0) != 0) continue;
+    const auto word = line.find(' ', 3) + 1;
+    documented.push_back(line.substr(word, line.find(' ', word) - word));
+  }
+  EXPECT_EQ(documented, expected);
+}
+
+// The example line of every event, in table order, with only table keys;
+// the values of `end` and `reason` are those of the table.
+TEST(ProtocolDoc, EventsMatchTable) {
+  const std::vector<std::string> expected = {
+#define HYDRO_EVENT(ident, text) text,
+#include "hydro/protocol/commands.def"
+  };
+  const auto lines = section_lines(read_doc(), "## Events (unsolicited)");
+  std::vector<std::string> documented;
+  std::string prose;
+  for (const std::string& line : lines) {
+    if (line.rfind("    ! ", 0) != 0) {
+      prose += line + "\n";
+      continue;
+    }
+    std::istringstream tokens(line.substr(6, line.find('*') - 6));
+    std::string token;
+    tokens >> token;
+    documented.push_back(token);
+    while (tokens >> token)
+      EXPECT_TRUE(contains(kFieldKeys, token.substr(0, token.find('=')))) << token << " in " << line;
+  }
+  EXPECT_EQ(documented, expected);
+  const auto words = backticked(prose);
+#define HYDRO_PULSE_END(name) EXPECT_TRUE(contains(words, std::string(#name))) << #name;
+#include "hydro/protocol/commands.def"
+#define HYDRO_FAILSAFE_REASON(name) EXPECT_TRUE(contains(words, std::string(#name))) << #name;
+#include "hydro/protocol/commands.def"
 }
 
 // Example frames in the document carry real CRCs (XXXX marks a placeholder).

@@ -51,9 +51,9 @@ TEST_P(PlantOption, ReservoirRespondsAsTheScaledModel) {
     p.uptake_l_per_h = 0.0;
     p.evaporation_l_per_h = 0.0;
     reservoir::Reservoir r(p, c.ph, 600.0, 20.0);
-    const auto pump = std::string(c.pump) == "ph_up"     ? reservoir::Pump::ph_up
-                      : std::string(c.pump) == "ph_down" ? reservoir::Pump::ph_down
-                                                         : reservoir::Pump::ab_mix;
+    const auto pump = std::string(c.pump) == "ph_up"     ? protocol::Channel::ph_up
+                      : std::string(c.pump) == "ph_down" ? protocol::Channel::ph_down
+                                                         : protocol::Channel::ab_mix;
     r.set_pump(pump, true);
     r.step(on_ms / 1000.0);
     r.set_pump(pump, false);

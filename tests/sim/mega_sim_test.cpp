@@ -11,6 +11,7 @@
 #include <string>
 #include <thread>
 
+#include "hydro/protocol/codec.h"
 #include "hydro/simtest/mega_sim.hpp"
 
 namespace hydro::simtest {
@@ -62,7 +63,7 @@ TEST_P(Polarity, RelaysNeverOnAtBootAndHelloReportsPolarity) {
     ASSERT_EQ(hello.word(), "OK") << hello.text;
     EXPECT_EQ(hello.field("relays"), low ? "low" : "high");
     EXPECT_EQ(hello.field("reset"), "EXT");
-    EXPECT_EQ(hello.field("proto"), "1");
+    EXPECT_EQ(hello.field("proto"), std::to_string(protocol::limits::protocol_version));
     EXPECT_EQ(hello.number("timeout"), 5000U);
     EXPECT_EQ(hello.number("max_ph_up"), 3000U);
     (void)sim.wait_for(1.0);

@@ -52,9 +52,9 @@ TEST(Reservoir, TitrationIsMonotonicAndBends) {
   double smallest = 1e9;
   double largest = 0.0;
   for (int i = 0; i < 12; ++i) {
-    r.set_pump(Pump::ph_up, true);
+    r.set_pump(Channel::ph_up, true);
     r.step(0.3);
-    r.set_pump(Pump::ph_up, false);
+    r.set_pump(Channel::ph_up, false);
     const double now = r.ph();
     ASSERT_GT(now, prev);
     smallest = std::fmin(smallest, now - prev);
@@ -66,9 +66,9 @@ TEST(Reservoir, TitrationIsMonotonicAndBends) {
 
 TEST(Reservoir, ProbeLagsAndSixtySecondsOfMixingIsEnough) {
   Reservoir r(ReservoirParams{}, 7.5, 1000.0, 20.0);
-  r.set_pump(Pump::ph_down, true);
+  r.set_pump(Channel::ph_down, true);
   r.step(1.0);
-  r.set_pump(Pump::ph_down, false);
+  r.set_pump(Channel::ph_down, false);
   const double bulk = r.ph();
   ASSERT_LT(bulk, 6.9);
   r.step(5.0);
@@ -82,10 +82,10 @@ TEST(Reservoir, WaterPumpFillsAt360LitresPerHour) {
   p.evaporation_l_per_h = 0.0;
   p.uptake_l_per_h = 0.0;
   Reservoir r(p, 6.0, 1000.0, 19.0);
-  r.set_pump(Pump::water, true);
+  r.set_pump(Channel::water, true);
   r.step(10.0);
   EXPECT_NEAR(r.volume_l(), 20.0, 1e-9);
-  EXPECT_NEAR(r.delivered_l(Pump::water), 1.0, 1e-9);
+  EXPECT_NEAR(r.delivered_l(Channel::water), 1.0, 1e-9);
   // Mass balance: 19 L at 1000 ppm + 1 L of supply water.
   EXPECT_NEAR(r.tds_ppm(), (19.0 * 1000.0 + p.fresh_water.tds_ppm) / 20.0, 1e-6);
 }
@@ -97,19 +97,19 @@ TEST(Reservoir, SupplyEmptyAndBottleEmptyRunWithoutEffect) {
   Reservoir r(p, 6.0, 1000.0, 19.0);
   Faults f;
   f.supply_empty = true;
-  f.bottle_empty[static_cast<std::size_t>(Pump::ph_up)] = true;
+  f.bottle_empty[static_cast<std::size_t>(Channel::ph_up)] = true;
   r.set_faults(f);
-  r.set_pump(Pump::water, true);
-  r.set_pump(Pump::ph_up, true);
+  r.set_pump(Channel::water, true);
+  r.set_pump(Channel::ph_up, true);
   r.step(10.0);
   EXPECT_DOUBLE_EQ(r.volume_l(), 19.0);
   EXPECT_NEAR(r.ph(), 6.0, 1e-9);
-  EXPECT_DOUBLE_EQ(r.delivered_l(Pump::ph_up), 0.0);
+  EXPECT_DOUBLE_EQ(r.delivered_l(Channel::ph_up), 0.0);
 }
 
 TEST(Reservoir, OverflowSpillsAtTheRim) {
   Reservoir r(ReservoirParams{}, 6.0, 1000.0, 24.5);
-  r.set_pump(Pump::water, true);
+  r.set_pump(Channel::water, true);
   r.step(60.0);
   EXPECT_DOUBLE_EQ(r.volume_l(), 25.0);
   EXPECT_GT(r.overflow_l(), 5.0);
@@ -213,8 +213,8 @@ TEST_P(DoseTo, DosingItLandsExactlyOnTheTarget) {
   EXPECT_EQ(dose.ph_down_l > 0.0, c.ph > 6.0);
   EXPECT_EQ(dose.ab_mix_l > 0.0, c.tds_ppm < 1225.0);
   const double l_per_s = p.dosing_pump_l_per_h / 3600.0;
-  for (const auto& [pump, litres] : {std::pair{Pump::ab_mix, dose.ab_mix_l}, std::pair{Pump::ph_up, dose.ph_up_l},
-                                     std::pair{Pump::ph_down, dose.ph_down_l}}) {
+  for (const auto& [pump, litres] : {std::pair{Channel::ab_mix, dose.ab_mix_l}, std::pair{Channel::ph_up, dose.ph_up_l},
+                                     std::pair{Channel::ph_down, dose.ph_down_l}}) {
     r.set_pump(pump, true);
     r.step(litres / l_per_s);
     r.set_pump(pump, false);

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "../param_name.hpp"
+
 namespace hydro::telemetry::test {
 namespace {
 
@@ -70,7 +72,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadConfig{{{"blynk", {{"datastreams", {{"ph", "ph"}}}}}}, "blynk.datastreams.ph: must be a JSON pointer"},
         BadConfig{{{"blynk", {{"controls", {{"v1", {{"command", "reboot"}}}}}}}}, "blynk.controls.v1.command"},
         BadConfig{{{"blynk", {{"controls", {{"v1", {{"command", "dose_ms"}}}}}}}},
-                  "blynk.controls.v1.pump: is required"}));
+                  "blynk.controls.v1.pump: is required"}),
+    [](const auto& i) { return hydro::test::param_name(i.param.expected, i.index); });
 
 TEST(TelemetryConfig, PasswordFileMustNotBeWorldReadable) {
   TempDir d;
@@ -152,7 +155,8 @@ INSTANTIATE_TEST_SUITE_P(
         CommandCase{R"({"cmd":"set_band","tds_max_ppm":5001})", "bad_request",
                     "tds_max_ppm must be within [0, 5000]"},
         CommandCase{R"({"cmd":"dose","pump":"ph_up","ms":1e999})", "bad_request",
-                    "number overflow parsing '1e999'"}));
+                    "number overflow parsing '1e999'"}),
+    [](const auto& i) { return hydro::test::param_name(i.param.payload, i.index); });
 
 TEST(CommandValidation, StalenessNeedsRetainOrAnOldStamp) {
   EXPECT_EQ(command_staleness(false, std::nullopt, 1000, 10), std::nullopt);

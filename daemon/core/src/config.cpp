@@ -33,35 +33,57 @@ Plausibility read_limits(ObjectReader& r, const std::string& unit, const Plausib
   return p;
 }
 
+// One coordinate of a point in a point list: its key, member and range.
+template <class P>
+struct Coordinate {
+  const char* key;
+  double P::*member;
+  double lo, hi;
+};
+
+// The array `key` of {a, b} objects, appended to `points`. `out_of_order(points
+// so far, next)` says what is wrong with the next point ("" if nothing). The
+// array's path, or nullopt when it is absent.
+template <class P, class Check>
+std::optional<std::string> read_points(ObjectReader& r, std::string_view key, bool required,
+                                       Coordinate<P> a, Coordinate<P> b, Issues& issues,
+                                       std::vector<P>& points, Check out_of_order) {
+  const auto* arr = r.array(key, required);
+  if (arr == nullptr) return std::nullopt;
+  const auto path = r.child_path(key);
+  for (std::size_t i = 0; i < arr->size(); ++i) {
+    ObjectReader o(&(*arr)[i], hydro::config::index(path, i), issues);
+    P pt;
+    pt.*a.member = o.required_number(a.key, a.lo, a.hi);
+    pt.*b.member = o.required_number(b.key, b.lo, b.hi);
+    o.finish();
+    if (const std::string bad = out_of_order(points, pt); !bad.empty())
+      issues.error(hydro::config::index(path, i), bad);
+    points.push_back(pt);
+  }
+  return path;
+}
+
 void read_ph(ObjectReader r, Issues& issues, SensorsConfig& s) {
   s.ph.slope_ph_per_v = r.number("slope_ph_per_v", s.ph.slope_ph_per_v, -20, 20);
   if (std::fabs(s.ph.slope_ph_per_v) < 0.1)
     r.error("slope_ph_per_v", "must be at least 0.1 pH/V away from 0, got " + fmt(s.ph.slope_ph_per_v) +
                                   ": the reading would not follow the probe");
   s.ph.offset_ph = r.number("offset_ph", s.ph.offset_ph, -14, 14);
-  if (const auto* arr = r.array("calibration")) {
-    const auto path = r.child_path("calibration");
-    for (std::size_t i = 0; i < arr->size(); ++i) {
-      ObjectReader p(&(*arr)[i], hydro::config::index(path, i), issues);
-      PhCalPoint pt;
-      pt.volts = p.required_number("volts", 0, 5.5);
-      pt.ph = p.required_number("ph", 0, 14);
-      p.finish();
-      const auto& pts = s.ph.points;
-      // Each segment must have a slope, all of the same sign: a flat one reads
-      // one pH over a range of volts, a bend back gives one reading two pHs.
-      if (!pts.empty() && pt.volts <= pts.back().volts)
-        issues.error(hydro::config::index(path, i), "volts must increase from point to point");
-      else if (!pts.empty() && pt.ph == pts.back().ph)
-        issues.error(hydro::config::index(path, i), "ph must change from point to point");
-      else if (pts.size() >= 2 && (pt.ph > pts.back().ph) != (pts[1].ph > pts[0].ph))
-        issues.error(hydro::config::index(path, i),
-                     "ph must run in the same direction from point to point");
-      s.ph.points.push_back(pt);
-    }
-    if (s.ph.points.size() != 2 && s.ph.points.size() != 3)
-      issues.error(path, "must have 2 or 3 points, got " + std::to_string(s.ph.points.size()));
-  }
+  // Each segment must have a slope, all of the same sign: a flat one reads
+  // one pH over a range of volts, a bend back gives one reading two pHs.
+  const auto path = read_points(
+      r, "calibration", false, Coordinate<PhCalPoint>{"volts", &PhCalPoint::volts, 0, 5.5},
+      Coordinate<PhCalPoint>{"ph", &PhCalPoint::ph, 0, 14}, issues, s.ph.points,
+      [](const std::vector<PhCalPoint>& pts, const PhCalPoint& pt) -> std::string {
+        if (!pts.empty() && pt.volts <= pts.back().volts) return "volts must increase from point to point";
+        if (!pts.empty() && pt.ph == pts.back().ph) return "ph must change from point to point";
+        if (pts.size() >= 2 && (pt.ph > pts.back().ph) != (pts[1].ph > pts[0].ph))
+          return "ph must run in the same direction from point to point";
+        return {};
+      });
+  if (path && s.ph.points.size() != 2 && s.ph.points.size() != 3)
+    issues.error(*path, "must have 2 or 3 points, got " + std::to_string(s.ph.points.size()));
   s.ph_limits = read_limits(r, "_ph", s.ph_limits, 0, 14);
   r.finish();
 }
@@ -128,7 +150,7 @@ ControlConfig read_control(ObjectReader r) {
 }
 
 void read_pump(ObjectReader r, Pump pump, PumpConfig& p) {
-  const int fw_max = kFirmwareMaxMs[index(pump)];
+  const int fw_max = firmware_max_ms(pump);
   p.ml_per_s = r.number("ml_per_s", p.ml_per_s, 0.01, 10000);
   p.min_pulse_ms = static_cast<int>(r.integer("min_pulse_ms", p.min_pulse_ms, 1, fw_max));
   p.max_dose_ms = static_cast<int>(r.integer("max_dose_ms", p.max_dose_ms, 1, 1000000));
@@ -185,22 +207,15 @@ Reservoir read_reservoir(ObjectReader r, Issues& issues) {
   v.width_cm = r.number("width_cm", v.width_cm, 1, 10000);
   v.diameter_cm = r.number("diameter_cm", v.diameter_cm, 1, 10000);
   v.sensor_height_cm = r.number("sensor_height_cm", v.sensor_height_cm, 1, 1000);
-  if (const auto* arr = r.array("table", table)) {
-    const auto path = r.child_path("table");
-    for (std::size_t i = 0; i < arr->size(); ++i) {
-      ObjectReader p(&(*arr)[i], hydro::config::index(path, i), issues);
-      VolumePoint pt;
-      pt.distance_cm = p.required_number("distance_cm", 0, 1000);
-      pt.volume_l = p.required_number("volume_l", 0, 100000);
-      p.finish();
-      if (!v.table.empty() && (pt.distance_cm <= v.table.back().distance_cm ||
-                               pt.volume_l >= v.table.back().volume_l))
-        issues.error(hydro::config::index(path, i),
-                     "distance_cm must increase and volume_l decrease from point to point");
-      v.table.push_back(pt);
-    }
-    if (table && v.table.size() < 2) issues.error(path, "needs at least 2 points");
-  }
+  const auto path = read_points(
+      r, "table", table, Coordinate<VolumePoint>{"distance_cm", &VolumePoint::distance_cm, 0, 1000},
+      Coordinate<VolumePoint>{"volume_l", &VolumePoint::volume_l, 0, 100000}, issues, v.table,
+      [](const std::vector<VolumePoint>& pts, const VolumePoint& pt) -> std::string {
+        if (!pts.empty() && (pt.distance_cm <= pts.back().distance_cm || pt.volume_l >= pts.back().volume_l))
+          return "distance_cm must increase and volume_l decrease from point to point";
+        return {};
+      });
+  if (path && table && v.table.size() < 2) issues.error(*path, "needs at least 2 points");
   if (!table) {
     const double full = volume_l_from_distance(v, 0.0);
     if (full < v.capacity_l)

@@ -71,8 +71,8 @@ std::optional<std::string> validate_observation(Pump pump, const DoseObservation
   if (!forward)
     return std::string("after must be ") + (pump == Pump::ph_down ? "below" : "above") +
            " before for " + to_string(pump);
-  if (o.pulse_ms < 1 || o.pulse_ms > kFirmwareMaxMs[index(pump)])
-    return "pulse_ms must lie within 1.." + std::to_string(kFirmwareMaxMs[index(pump)]);
+  if (o.pulse_ms < 1 || o.pulse_ms > firmware_max_ms(pump))
+    return "pulse_ms must lie within 1.." + std::to_string(firmware_max_ms(pump));
   if (!std::isfinite(o.volume_l) || o.volume_l <= 0 || o.volume_l > 100000)
     return "volume_l must lie within 0..100000 (exclusive of 0)";
   if (o.wall_ms < 0) return "wall_ms must not be negative";

@@ -5,8 +5,11 @@
 #include <nlohmann/json.hpp>
 
 #include "hydro/core/controller.hpp"
+#include "hydro/common/time_text.hpp"
 
 namespace hydro::core {
+
+using time_text::iso8601_utc;
 
 using nlohmann::json;
 
@@ -204,28 +207,6 @@ PersistentState persistent_state_from_json(const json& j) {
       s.last_ph_dose_ms = get_int(j, root, "last_ph_dose_ms");
   }
   return s;
-}
-
-std::string iso8601_utc(std::int64_t wall_ms) {
-  // Howard Hinnant's civil_from_days: exact for every proleptic Gregorian date.
-  const std::int64_t ms = ((wall_ms % 1000) + 1000) % 1000;
-  const std::int64_t secs = (wall_ms - ms) / 1000;
-  const std::int64_t sod = ((secs % 86400) + 86400) % 86400;
-  const std::int64_t z = (secs - sod) / 86400 + 719468;
-  const std::int64_t era = (z >= 0 ? z : z - 146096) / 146097;
-  const std::int64_t doe = z - era * 146097;
-  const std::int64_t yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
-  const std::int64_t doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-  const std::int64_t mp = (5 * doy + 2) / 153;
-  const std::int64_t d = doy - (153 * mp + 2) / 5 + 1;
-  const std::int64_t m = mp < 10 ? mp + 3 : mp - 9;
-  const std::int64_t y = yoe + era * 400 + (m <= 2 ? 1 : 0);
-  char buf[128];
-  std::snprintf(buf, sizeof buf, "%04lld-%02lld-%02lldT%02lld:%02lld:%02lld.%03lldZ",
-                static_cast<long long>(y), static_cast<long long>(m), static_cast<long long>(d),
-                static_cast<long long>(sod / 3600), static_cast<long long>(sod % 3600 / 60),
-                static_cast<long long>(sod % 60), static_cast<long long>(ms));
-  return buf;
 }
 
 Status Controller::status(const Now& now) const {

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <variant>
 
+#include "check.hpp"
 #include "rule_parser.hpp"
 
 namespace hydro::fis {
@@ -16,101 +17,6 @@ using config::index;
 using config::join;
 
 namespace {
-
-// Antecedent propositions per rule; bounds the evaluation stack.
-constexpr std::size_t kMaxPropositions = 32;
-
-std::string num(double v) {
-  std::ostringstream ss;
-  ss << v;
-  return ss.str();
-}
-
-bool identifier(const std::string& s) {
-  if (s.empty() || !(std::isalpha(static_cast<unsigned char>(s[0])) || s[0] == '_')) return false;
-  return std::all_of(s.begin(), s.end(), [](char c) {
-    return std::isalnum(static_cast<unsigned char>(c)) || c == '_';
-  });
-}
-
-void check_name(const std::string& name, const std::string& path, Issues& issues) {
-  if (!identifier(name))
-    issues.error(path, "'" + name + "' must be an identifier (letters, digits, _; not starting with a digit)");
-  else if (detail::is_keyword(name))
-    issues.error(path, "'" + name + "' is a rule keyword and cannot be a name");
-}
-
-// Area of a term clipped to [lo, hi] (trapezoids between breakpoints).
-double term_area(const Term& t, double lo, double hi) {
-  double area = 0;
-  double x = lo, y = t.mu_right(lo);
-  auto step_to = [&](double nx) {
-    if (nx <= x) return;
-    const double ny = t.mu(nx);
-    area += (nx - x) * (y + ny) / 2;
-    x = nx;
-    y = t.mu_right(nx);
-  };
-  for (const auto& p : t.points)
-    if (p.x > lo && p.x < hi) step_to(p.x);
-  step_to(hi);
-  return area;
-}
-
-void check_variable(const Variable& v, const std::string& vpath, bool output, Issues& issues) {
-  check_name(v.name, join(vpath, "name"), issues);
-  if (!std::isfinite(v.min)) issues.error(join(vpath, "min"), "must be a finite number");
-  if (!std::isfinite(v.max)) issues.error(join(vpath, "max"), "must be a finite number");
-  if (v.max <= v.min)
-    issues.error(join(vpath, "max"), "must be greater than min (" + num(v.min) + "), got " + num(v.max));
-  const std::string tpath = join(vpath, "terms");
-  if (v.terms.empty()) issues.error(tpath, "must list at least one term");
-  if (v.terms.size() > kMaxTerms)
-    issues.error(tpath, "at most " + std::to_string(kMaxTerms) + " terms per variable");
-  for (std::size_t j = 0; j < v.terms.size(); ++j) {
-    const Term& t = v.terms[j];
-    const std::string p = index(tpath, j);
-    check_name(t.name, join(p, "name"), issues);
-    for (std::size_t k = 0; k < j; ++k)
-      if (v.terms[k].name == t.name)
-        issues.error(join(p, "name"), "duplicate term name '" + t.name + "' (also terms[" +
-                                          std::to_string(k) + "])");
-    const std::string ppath = join(p, "points");
-    if (t.points.size() < 2 || t.points.size() > kMaxPoints) {
-      issues.error(ppath, "must have 2 to " + std::to_string(kMaxPoints) + " points, has " +
-                              std::to_string(t.points.size()));
-      continue;
-    }
-    bool points_ok = true;
-    for (std::size_t k = 0; k < t.points.size(); ++k) {
-      const Point& pt = t.points[k];
-      const std::string pp = index(ppath, k);
-      auto bad = [&](std::string msg) {
-        issues.error(pp, std::move(msg));
-        points_ok = false;
-      };
-      if (!std::isfinite(pt.x)) bad("x must be a finite number");
-      else if (pt.x < v.min || pt.x > v.max)
-        bad("x = " + num(pt.x) + " is outside the universe [" + num(v.min) + ", " + num(v.max) + "]");
-      else if (k > 0 && pt.x < t.points[k - 1].x)
-        bad("x must not decrease (" + num(pt.x) + " after " + num(t.points[k - 1].x) + ")");
-      else if (k > 1 && pt.x == t.points[k - 1].x && pt.x == t.points[k - 2].x)
-        bad("at most two points may share x = " + num(pt.x) + " (a vertical step)");
-      if (!std::isfinite(pt.mu)) bad("mu must be a finite number");
-      else if (pt.mu < 0 || pt.mu > 1) bad("mu must be within [0, 1], got " + num(pt.mu));
-    }
-    if (output && points_ok && v.max > v.min && term_area(t, v.min, v.max) <= 0)
-      issues.error(p, "is 0 over the whole universe, so a rule choosing it has no centroid");
-  }
-}
-
-void check_side(const std::vector<Variable>& vars, const std::string& vpath, bool output,
-                Issues& issues) {
-  if (vars.empty()) issues.error(vpath, std::string("must list at least one ") + (output ? "output" : "input"));
-  if (vars.size() > kMaxVariables)
-    issues.error(vpath, "at most " + std::to_string(kMaxVariables) + " variables");
-  for (std::size_t i = 0; i < vars.size(); ++i) check_variable(vars[i], index(vpath, i), output, issues);
-}
 
 // g(x) = max_i min(c_i, y0_i + s_i (x - a)) over the active terms of one interval.
 struct Lines {
@@ -122,10 +28,6 @@ struct Lines {
     return g;
   }
 };
-
-std::size_t pair_index(std::size_t i, std::size_t k, std::size_t n) {
-  return i * n - i * (i + 1) / 2 + (k - i - 1);
-}
 
 struct NoSink {
   void operator()(double, double) const {}
@@ -169,171 +71,29 @@ std::optional<std::size_t> Variable::term_index(const std::string& term) const {
 
 std::optional<Fis> Fis::build(Definition def, const std::string& path, Issues& issues) {
   const std::size_t errors_before = issues.errors().size();
-  check_side(def.inputs, join(path, "inputs"), false, issues);
-  check_side(def.outputs, join(path, "outputs"), true, issues);
-  {
-    std::vector<std::pair<std::string, std::string>> seen;  // name, path
-    auto note = [&](const std::vector<Variable>& vars, const char* side) {
-      for (std::size_t i = 0; i < vars.size(); ++i) {
-        const std::string p = join(index(join(path, side), i), "name");
-        for (const auto& [n, other] : seen)
-          if (n == vars[i].name) issues.error(p, "duplicate variable name '" + n + "' (also " + other + ")");
-        seen.emplace_back(vars[i].name, p);
-      }
-    };
-    note(def.inputs, "inputs");
-    note(def.outputs, "outputs");
-  }
-  if (issues.errors().size() != errors_before) return std::nullopt;  // rules need sound variables
-
+  auto failed = [&] { return issues.errors().size() != errors_before; };
+  detail::check_variables(def, path, issues);
+  if (failed()) return std::nullopt;  // rules need sound variables
   Fis fis;
-  const std::string rpath = join(path, "rules");
-  if (def.rules.empty()) issues.error(rpath, "must contain at least one rule");
-  if (def.rules.size() > kMaxRules)
-    issues.error(rpath, "at most " + std::to_string(kMaxRules) + " rules");
-  for (std::size_t r = 0; r < def.rules.size(); ++r) {
-    auto parsed = detail::parse_rule(def.rules[r], def.inputs, def.outputs);
-    if (auto* e = std::get_if<detail::RuleError>(&parsed)) {
-      issues.error(index(rpath, r), "column " + std::to_string(e->column) + ": " + e->message);
-      continue;
-    }
-    Rule rule = std::get<Rule>(std::move(parsed));
-    const auto props = std::count_if(rule.antecedent.begin(), rule.antecedent.end(), [](const Rule::Op& o) {
-      return o.kind == Rule::OpKind::degree || o.kind == Rule::OpKind::negated_degree;
-    });
-    if (static_cast<std::size_t>(props) > kMaxPropositions)
-      issues.error(index(rpath, r), "at most " + std::to_string(kMaxPropositions) + " propositions per rule");
-    fis.rules_.push_back(std::move(rule));
-  }
-  if (issues.errors().size() != errors_before) return std::nullopt;
-
-  // A term no rule mentions is harmless but usually a typo elsewhere.
-  auto warn_unused = [&](const std::vector<Variable>& vars, const char* side, bool output) {
-    for (std::size_t i = 0; i < vars.size(); ++i)
-      for (std::size_t j = 0; j < vars[i].terms.size(); ++j) {
-        const bool used = std::any_of(fis.rules_.begin(), fis.rules_.end(), [&](const Rule& r) {
-          if (output)
-            return std::any_of(r.consequents.begin(), r.consequents.end(),
-                               [&](const auto& c) { return c.output == i && c.term == j; });
-          return std::any_of(r.antecedent.begin(), r.antecedent.end(), [&](const Rule::Op& o) {
-            return (o.kind == Rule::OpKind::degree || o.kind == Rule::OpKind::negated_degree) &&
-                   o.input == i && o.term == j;
-          });
-        });
-        if (!used)
-          issues.warning(index(join(index(join(path, side), i), "terms"), j), "not used by any rule");
-      }
-  };
-  warn_unused(def.inputs, "inputs", false);
-  warn_unused(def.outputs, "outputs", true);
-
-  for (const auto& v : def.inputs) {
-    InputTable t;
-    t.terms = v.terms.size();
-    t.offset = fis.degree_count_;
-    fis.degree_count_ += t.terms;
-    for (const auto& term : v.terms)
-      for (const auto& p : term.points) t.bounds.push_back(p.x);
-    std::sort(t.bounds.begin(), t.bounds.end());
-    t.bounds.erase(std::unique(t.bounds.begin(), t.bounds.end()), t.bounds.end());
-    const std::size_t n = t.bounds.size();
-    for (std::size_t k = 0; k <= n; ++k) {
-      // Outside the breakpoints every term is constant (rise 0, width 1).
-      const bool inner = k > 0 && k < n;
-      t.x0.push_back(k == 0 ? t.bounds.front() : t.bounds[k - 1]);
-      t.x1.push_back(inner ? t.bounds[k] : t.x0.back());
-      t.inv_width.push_back(inner ? 1.0 / (t.bounds[k] - t.bounds[k - 1]) : 0.0);
-      for (const auto& term : v.terms) {
-        const double start = k == 0 ? term.mu(t.bounds.front()) : term.mu_right(t.bounds[k - 1]);
-        t.coef.push_back(start);
-        t.coef.push_back(inner ? term.mu(t.bounds[k]) - start : 0.0);
-      }
-    }
-    fis.in_.push_back(std::move(t));
-  }
-  for (const auto& v : def.outputs) {
-    OutputTable t;
-    t.terms = v.terms.size();
-    t.offset = fis.clip_count_;
-    fis.clip_count_ += t.terms;
-    t.xs = {v.min, v.max};
-    for (const auto& term : v.terms)
-      for (const auto& p : term.points)
-        if (p.x > v.min && p.x < v.max) t.xs.push_back(p.x);
-    std::sort(t.xs.begin(), t.xs.end());
-    t.xs.erase(std::unique(t.xs.begin(), t.xs.end()), t.xs.end());
-    const std::size_t pairs = t.terms * (t.terms - 1) / 2;
-    for (std::size_t j = 0; j + 1 < t.xs.size(); ++j) {
-      const double a = t.xs[j], w = t.xs[j + 1] - a;
-      std::uint32_t mask = 0;
-      const std::size_t base = t.y0.size();
-      for (std::size_t i = 0; i < t.terms; ++i) {
-        const double y0 = v.terms[i].mu_right(a), y1 = v.terms[i].mu(t.xs[j + 1]);
-        t.y0.push_back(y0);
-        t.slope.push_back((y1 - y0) / w);
-        t.inv_slope.push_back(y1 == y0 ? 0.0 : w / (y1 - y0));
-        if (y0 > 0 || y1 > 0) mask |= 1u << i;
-      }
-      t.nonzero.push_back(mask);
-      std::vector<double> cross(pairs, std::numeric_limits<double>::quiet_NaN());
-      for (std::size_t i = 0; i < t.terms; ++i)
-        for (std::size_t k = i + 1; k < t.terms; ++k) {
-          const double ds = t.slope[base + i] - t.slope[base + k];
-          if (ds == 0) continue;
-          const double d = (t.y0[base + k] - t.y0[base + i]) / ds;
-          if (d > 0 && d < w) cross[pair_index(i, k, t.terms)] = a + d;
-        }
-      t.cross.insert(t.cross.end(), cross.begin(), cross.end());
-    }
-    fis.out_.push_back(std::move(t));
-  }
-  auto is_degree = [](const Rule::Op& op) {
-    return op.kind == Rule::OpKind::degree || op.kind == Rule::OpKind::negated_degree;
-  };
-  auto truth_slot = [&](const Rule::Op& op) {
-    return static_cast<std::uint16_t>(2 * (fis.in_[op.input].offset + op.term) +
-                                      (op.kind == Rule::OpKind::negated_degree ? 1 : 0));
-  };
-  auto conjunction = [](const Rule& r) {
-    return std::none_of(r.antecedent.begin(), r.antecedent.end(), [](const Rule::Op& op) {
-      return op.kind == Rule::OpKind::op_or || op.kind == Rule::OpKind::op_not;
-    });
-  };
-  for (const Rule& r : fis.rules_) {
-    fis.cons_per_rule_ = std::max(fis.cons_per_rule_, r.consequents.size());
-    if (conjunction(r))
-      fis.lits_per_rule_ = std::max<std::size_t>(
-          fis.lits_per_rule_, static_cast<std::size_t>(std::count_if(
-                                  r.antecedent.begin(), r.antecedent.end(), is_degree)));
-  }
-  const auto one_slot = static_cast<std::uint16_t>(2 * fis.degree_count_);
-  for (const Rule& r : fis.rules_) {
-    FlatRule f{static_cast<std::uint32_t>(fis.flat_ops_.size()), 0, conjunction(r)};
-    for (const Rule::Op& op : r.antecedent) {
-      if (is_degree(op)) fis.flat_ops_.push_back({Rule::OpKind::degree, truth_slot(op)});
-      else if (!f.conjunction) fis.flat_ops_.push_back({op.kind, 0});
-    }
-    if (f.conjunction)
-      while (fis.flat_ops_.size() - f.op_begin < fis.lits_per_rule_)
-        fis.flat_ops_.push_back({Rule::OpKind::degree, one_slot});
-    f.op_end = static_cast<std::uint32_t>(fis.flat_ops_.size());
-    for (std::size_t c = 0; c < fis.cons_per_rule_; ++c)
-      fis.flat_cons_.push_back(static_cast<std::uint16_t>(
-          c < r.consequents.size()
-              ? fis.out_[r.consequents[c].output].offset + r.consequents[c].term
-              : fis.clip_count_));
-    fis.flat_rules_.push_back(f);
-  }
-  if (std::all_of(fis.flat_rules_.begin(), fis.flat_rules_.end(), [](const FlatRule& f) { return f.conjunction; })) {
-    static constexpr std::array<std::array<FireFn, 3>, 3> fixed{{
-        {&Fis::fire_fixed<1, 1>, &Fis::fire_fixed<1, 2>, &Fis::fire_fixed<1, 3>},
-        {&Fis::fire_fixed<2, 1>, &Fis::fire_fixed<2, 2>, &Fis::fire_fixed<2, 3>},
-        {&Fis::fire_fixed<3, 1>, &Fis::fire_fixed<3, 2>, &Fis::fire_fixed<3, 3>}}};
-    if (fis.lits_per_rule_ >= 1 && fis.lits_per_rule_ <= 3 && fis.cons_per_rule_ <= 3)
-      fis.fire_fast_ = fixed[fis.lits_per_rule_ - 1][fis.cons_per_rule_ - 1];
-  }
+  fis.rules_ = detail::compile_rules(def, path, issues);
+  if (failed()) return std::nullopt;
+  detail::warn_unused_terms(def, fis.rules_, path, issues);
+  fis.build_tables(def);
+  fis.flatten_rules();
+  fis.choose_fire_fast();
   fis.def_ = std::move(def);
   return fis;
+}
+
+void Fis::choose_fire_fast() {
+  if (!std::all_of(flat_rules_.begin(), flat_rules_.end(), [](const FlatRule& f) { return f.conjunction; }))
+    return;
+  static constexpr std::array<std::array<FireFn, 3>, 3> fixed{{
+      {&Fis::fire_fixed<1, 1>, &Fis::fire_fixed<1, 2>, &Fis::fire_fixed<1, 3>},
+      {&Fis::fire_fixed<2, 1>, &Fis::fire_fixed<2, 2>, &Fis::fire_fixed<2, 3>},
+      {&Fis::fire_fixed<3, 1>, &Fis::fire_fixed<3, 2>, &Fis::fire_fixed<3, 3>}}};
+  if (lits_per_rule_ >= 1 && lits_per_rule_ <= 3 && cons_per_rule_ <= 3)
+    fire_fast_ = fixed[lits_per_rule_ - 1][cons_per_rule_ - 1];
 }
 
 // ---- lookups ----
@@ -383,7 +143,7 @@ inline double Fis::strength(const FlatRule& r, const double* truth) const {
     return w;
   }
   const FlatOp* end = flat_ops_.data() + r.op_end;
-  std::array<double, kMaxPropositions> stack;
+  std::array<double, detail::kMaxPropositions> stack;
   std::size_t top = 0;
   for (; op != end; ++op) {
     switch (op->kind) {
@@ -482,7 +242,7 @@ double Fis::centroid(const OutputTable& t, const double* clip, double& area_out,
       const double* cross = t.cross.data() + j * (t.terms * (t.terms - 1) / 2);
       for (std::size_t i = 0; i < g.n; ++i)
         for (std::size_t k = i + 1; k < g.n; ++k) {
-          const double x = cross[pair_index(idx[i], idx[k], t.terms)];
+          const double x = cross[detail::pair_index(idx[i], idx[k], t.terms)];
           if (!std::isnan(x)) pts[np++] = x;
         }
     }

@@ -100,17 +100,8 @@ Result<Done> no_fields(const wire::Line&) { return Done{}; }
 void Link::stop_all(Handler<Done> done) {
   request(wire::Command::stop, {}, std::move(done), no_fields);
 }
-void Link::status(Handler<StatusInfo> done) {
-  request(wire::Command::status, {}, std::move(done), decode_status);
-}
 void Link::clear(Handler<Done> done) {
   request(wire::Command::clear, {}, std::move(done), no_fields);
-}
-void Link::ping(Handler<PingReply> done) {
-  request(wire::Command::ping, {}, std::move(done), decode_ping);
-}
-void Link::reset(Handler<Done> done) {
-  request(wire::Command::reset, {}, std::move(done), no_fields);
 }
 
 nlohmann::json Link::health() const {

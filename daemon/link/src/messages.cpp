@@ -6,21 +6,27 @@
 namespace hydro::link {
 namespace {
 
+using protocol::Field;
+
 // Collects the first problem while fields are read, so decoders stay linear.
 class Fields {
  public:
   explicit Fields(const wire::Line& line) : line_(line) {}
 
+  const std::string* raw(Field key) { return raw(protocol::name(key)); }
   const std::string* raw(std::string_view key) {
     const std::string* v = line_.field(key);
     if (v == nullptr) fail(std::string(key), "missing");
     return v;
   }
-  std::string text(std::string_view key) {
+  std::string text(Field key) {
     const std::string* v = raw(key);
     return v != nullptr ? *v : std::string{};
   }
   // nullopt for NA (and on error, which is then recorded).
+  std::optional<std::int64_t> maybe_int(Field key, std::int64_t lo, std::int64_t hi) {
+    return maybe_int(std::string_view(protocol::name(key)), lo, hi);
+  }
   std::optional<std::int64_t> maybe_int(std::string_view key, std::int64_t lo, std::int64_t hi) {
     const std::string* v = raw(key);
     if (v == nullptr || *v == "NA") return std::nullopt;
@@ -33,6 +39,10 @@ class Fields {
     }
     return out;
   }
+  std::int64_t integer(Field key, std::int64_t lo = 0,
+                       std::int64_t hi = std::numeric_limits<std::int32_t>::max()) {
+    return integer(std::string_view(protocol::name(key)), lo, hi);
+  }
   std::int64_t integer(std::string_view key, std::int64_t lo = 0,
                        std::int64_t hi = std::numeric_limits<std::int32_t>::max()) {
     const std::string* v = line_.field(key);
@@ -42,13 +52,14 @@ class Fields {
     }
     return maybe_int(key, lo, hi).value_or(0);
   }
-  int small(std::string_view key, int lo = 0, int hi = std::numeric_limits<std::int32_t>::max()) {
+  template <class Key>
+  int small(Key key, int lo = 0, int hi = std::numeric_limits<std::int32_t>::max()) {
     return static_cast<int>(integer(key, lo, hi));
   }
-  Channel channel(std::string_view key) {
+  Channel channel(Field key) {
     const std::string name = text(key);
     if (auto c = parse_channel(name)) return *c;
-    if (error_.empty()) fail(std::string(key), "unknown channel '" + name + "'");
+    if (error_.empty()) fail(protocol::name(key), "unknown channel '" + name + "'");
     return Channel::ph_up;
   }
   [[nodiscard]] bool ok() const { return error_.empty(); }
@@ -81,34 +92,27 @@ std::optional<Channel> parse_channel(std::string_view name) {
   return c;
 }
 
-std::string_view kind_name(Error::Kind k) {
-  switch (k) {
-    case Error::Kind::not_linked: return "not_linked";
-    case Error::Kind::link_lost: return "link_lost";
-    case Error::Kind::refused: return "refused";
-    case Error::Kind::protocol: return "protocol";
-    case Error::Kind::stopped: return "stopped";
-  }
-  return "unknown";
-}
-
 Result<HelloInfo> decode_hello(const wire::Line& line) {
   Fields f(line);
   HelloInfo h;
-  h.fw = f.text("fw");
-  h.proto = f.small("proto");
-  h.board = f.text("board");
+  h.fw = f.text(Field::fw);
+  h.proto = f.small(Field::proto);
+  h.board = f.text(Field::board);
   for (Channel c : kChannels) {
-    h.max_pulse_ms[static_cast<std::size_t>(c)] = f.small("max_" + std::string(channel_name(c)));
+    h.max_pulse_ms[static_cast<std::size_t>(c)] = f.small(std::string_view(protocol::max_field(c)));
   }
-  h.host_timeout_ms = f.small("timeout", 1);
-  h.reset_cause = f.text("reset");
-  const std::string relays = f.text("relays");
-  if (relays == "low") {
+  h.host_timeout_ms = f.small(Field::timeout, 1);
+  h.reset_cause = f.text(Field::reset);
+  const std::string relays = f.text(Field::relays);
+  const std::string_view low = protocol::name(protocol::Relays::low);
+  const std::string_view high = protocol::name(protocol::Relays::high);
+  if (relays == low) {
     h.relays = RelayPolarity::active_low;
-  } else if (relays != "high" && f.ok()) {
-    return Error{Error::Kind::protocol, {}, "bad HELLO reply: field relays is '" + relays +
-                                                "', expected high or low", false};
+  } else if (relays != high && f.ok()) {
+    return Error{Error::Kind::protocol, {},
+                 "bad HELLO reply: field " + std::string(protocol::name(Field::relays)) + " is '" +
+                     relays + "', expected " + std::string(high) + " or " + std::string(low),
+                 false};
   }
   return finish(f, std::move(h));
 }
@@ -116,24 +120,25 @@ Result<HelloInfo> decode_hello(const wire::Line& line) {
 Result<ReadResult> decode_read(const wire::Line& line) {
   Fields f(line);
   ReadResult r;
-  auto adc = [&f](std::string_view key) -> std::optional<int> {
+  auto adc = [&f](Field key) -> std::optional<int> {
     auto v = f.maybe_int(key, 0, 1023);
     if (!v) return std::nullopt;
     return static_cast<int>(*v);
   };
-  r.ph_raw = adc("ph");
-  r.tds_raw = adc("tds");
-  r.temp_raw = adc("temp");
-  r.echo_us = f.maybe_int("echo_us", 0, 1'000'000);
-  r.samples = f.small("n", 1, 15);
+  r.ph_raw = adc(Field::ph);
+  r.tds_raw = adc(Field::tds);
+  r.temp_raw = adc(Field::temp);
+  r.echo_us = f.maybe_int(Field::echo_us, 0, 1'000'000);
+  r.samples = f.small(Field::samples, static_cast<int>(protocol::limits::read_samples_min),
+                      static_cast<int>(protocol::limits::read_samples_max));
   return finish(f, r);
 }
 
 Result<PulseReply> decode_pulse(const wire::Line& line) {
   Fields f(line);
   PulseReply p;
-  p.channel = f.channel("ch");
-  p.pulse_ms = f.small("ms", 1);
+  p.channel = f.channel(Field::channel);
+  p.pulse_ms = f.small(Field::ms, 1);
   return finish(f, p);
 }
 
@@ -143,33 +148,27 @@ Result<StatusInfo> decode_status(const wire::Line& line) {
   for (Channel c : kChannels) {
     s.remaining_ms[static_cast<std::size_t>(c)] = f.small(channel_name(c));
   }
-  s.failsafe = f.small("failsafe", 0, 1) == 1;
+  s.failsafe = f.small(Field::failsafe, 0, 1) == 1;
   constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
-  s.crc_errors = f.integer("crc_err", 0, kMax);
-  s.naks = f.integer("nak", 0, kMax);
-  s.duplicates = f.integer("dup", 0, kMax);
-  s.rx_overflows = f.integer("rx_ovf", 0, kMax);
-  s.up_ms = f.integer("up_ms", 0, kMax);
+  s.crc_errors = f.integer(Field::crc_err, 0, kMax);
+  s.naks = f.integer(Field::nak, 0, kMax);
+  s.duplicates = f.integer(Field::dup, 0, kMax);
+  s.long_lines = f.integer(Field::long_lines, 0, kMax);
+  s.up_ms = f.integer(Field::up_ms, 0, kMax);
   return finish(f, s);
-}
-
-Result<PingReply> decode_ping(const wire::Line& line) {
-  Fields f(line);
-  PingReply p;
-  p.up_ms = f.integer("up_ms", 0, std::numeric_limits<std::int64_t>::max());
-  return finish(f, p);
 }
 
 std::optional<Event> decode_event(const wire::Line& line) {
   Fields f(line);
-  if (line.word == "BOOT") {
-    BootEvent e{f.text("fw"), f.small("proto"), f.text("reset")};
+  using protocol::Event;
+  if (line.word == protocol::name(Event::boot)) {
+    BootEvent e{f.text(Field::fw), f.small(Field::proto), f.text(Field::reset)};
     if (f.ok()) return e;
-  } else if (line.word == "DONE") {
-    DoneEvent e{f.channel("ch"), f.small("ms"), f.text("end")};
+  } else if (line.word == protocol::name(Event::done)) {
+    DoneEvent e{f.channel(Field::channel), f.small(Field::ms), f.text(Field::end)};
     if (f.ok()) return e;
-  } else if (line.word == "FAILSAFE") {
-    FailsafeEvent e{f.text("reason")};
+  } else if (line.word == protocol::name(Event::failsafe)) {
+    FailsafeEvent e{f.text(Field::reason)};
     if (f.ok()) return e;
   }
   return std::nullopt;

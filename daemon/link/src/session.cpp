@@ -219,11 +219,11 @@ void Session::handle_line(const wire::Line& line) {
     // `unknown` and `args` need a frame that arrived intact: sent again it is
     // NAKed again, and dropping the link for it would reset the Mega on the
     // reopen. Every other reason can be damage on the wire: retransmit.
-    if (line.code == "unknown" || line.code == "args") {
+    const bool unknown = line.code == protocol::name(protocol::Nak::unknown);
+    if (unknown || line.code == protocol::name(protocol::Nak::args)) {
       complete(Error{Error::Kind::refused, line.code,
                      "firmware rejected " + std::string(cmd) + ": NAK " + line.code +
-                         (line.code == "unknown" ? " (command not in this firmware)"
-                                                 : " (wrong arguments)"),
+                         (unknown ? " (command not in this firmware)" : " (wrong arguments)"),
                      false});
       return;
     }

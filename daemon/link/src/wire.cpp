@@ -37,15 +37,15 @@ std::variant<Line, LineError> decode_line(std::string_view line) {
     out.word = text(f.word);
   } else {
     if (f.kind == protocol::FrameKind::numbered) out.seq = f.seq;
-    if (f.word.equals("NAK")) {
+    if (f.word.equals(protocol::name(protocol::Reply::nak))) {
       // "NAK crc want=XXXX": the reason, then fields like any reply's.
       if (f.argc < 1) return LineError::syntax;
       out.kind = Line::Kind::nak;
       out.code = text(f.args[0]);
       next = 1;
     } else {
-      const bool ok = f.word.equals("OK");
-      if ((!ok && !f.word.equals("ERR")) || !out.seq || f.argc < (ok ? 1 : 2)) {
+      const bool ok = f.word.equals(protocol::name(protocol::Reply::ok));
+      if ((!ok && !f.word.equals(protocol::name(protocol::Reply::err))) || !out.seq || f.argc < (ok ? 1 : 2)) {
         return LineError::syntax;
       }
       out.kind = ok ? Line::Kind::ok : Line::Kind::err;

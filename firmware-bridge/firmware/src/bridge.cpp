@@ -5,9 +5,14 @@ namespace firmware {
 
 using protocol::Channel;
 using protocol::Command;
+using protocol::Err;
+using protocol::Event;
+using protocol::Field;
 using protocol::Frame;
 using protocol::FrameWriter;
 using protocol::Nak;
+using protocol::PulseEnd;
+using protocol::Reply;
 namespace limits = protocol::limits;
 
 namespace {
@@ -25,11 +30,6 @@ static_assert(limits::read_samples_default >= limits::read_samples_min &&
               "READ default sample count out of its own range");
 
 Channel channel_at(uint8_t index) { return static_cast<Channel>(index); }
-
-const char* end_name(uint8_t why) {
-  static const char* const kNames[] = {"timer", "stop", "failsafe"};
-  return kNames[why];
-}
 
 // Insertion sort: n <= 15, no library on the MCU.
 template <typename T>
@@ -61,10 +61,10 @@ void Bridge::begin() {
   reset_cause_ = hal_.reset_cause();
   FrameWriter event(aux_, sizeof aux_);
   event.begin_event()
-      .word("BOOT")
-      .text("fw", kFirmware)
-      .number("proto", limits::protocol_version)
-      .text("reset", protocol::name(reset_cause_));
+      .word(Event::boot)
+      .text(Field::fw, kFirmware)
+      .number(Field::proto, limits::protocol_version)
+      .text(Field::reset, protocol::name(reset_cause_));
   send_aux(event.finish());
   hal_.watchdog_feed();
 }
@@ -86,7 +86,7 @@ void Bridge::receive(char byte) {
     case protocol::LineAssembler::Result::pending:
       return;
     case protocol::LineAssembler::Result::too_long:
-      ++counters_.overlong;
+      ++counters_.long_lines;
       send_nak(Frame{}, Nak::too_long, nullptr, 0);
       return;
     case protocol::LineAssembler::Result::line:
@@ -99,9 +99,9 @@ void Bridge::poll() {
   service_pulses();
   if (host_seen_ && !failsafe_ && hal_.millis() - last_frame_ms_ >= limits::host_timeout_ms) {
     failsafe_ = true;
-    stop_all(End::failsafe);
+    stop_all(PulseEnd::failsafe);
     FrameWriter event(aux_, sizeof aux_);
-    event.begin_event().word("FAILSAFE").text("reason", "host_timeout");
+    event.begin_event().word(Event::failsafe).text(Field::reason, protocol::name(protocol::FailsafeReason::host_timeout));
     send_aux(event.finish());
   }
   hal_.watchdog_feed();
@@ -161,9 +161,9 @@ void Bridge::execute(const Frame& frame, Command command) {
       uint32_t samples = limits::read_samples_default;
       if (frame.argc == 1) protocol::parse_u32(frame.args[0], samples);
       if (samples < limits::read_samples_min || samples > limits::read_samples_max) {
-        reply.word("ERR").word("READ").word(protocol::name(protocol::Err::range))
-            .number("min", limits::read_samples_min)
-            .number("max", limits::read_samples_max);
+        reply.word(Reply::err).word(Command::read).word(Err::range)
+            .number(Field::min, limits::read_samples_min)
+            .number(Field::max, limits::read_samples_max);
       } else {
         do_read(reply, static_cast<uint8_t>(samples));
       }
@@ -174,29 +174,29 @@ void Bridge::execute(const Frame& frame, Command command) {
       uint32_t ms = 0;
       protocol::parse_u32(frame.args[1], ms);
       if (!protocol::find_channel(frame.args[0], channel)) {
-        reply.word("ERR").word("PULSE").word(protocol::name(protocol::Err::channel));
+        reply.word(Reply::err).word(Command::pulse).word(Err::channel);
       } else {
         do_pulse(reply, channel, ms);
       }
       break;
     }
     case Command::stop:
-      stop_all(End::stop);
-      reply.word("OK").word("STOP");
+      stop_all(PulseEnd::stop);
+      reply.word(Reply::ok).word(Command::stop);
       break;
     case Command::status:
       do_status(reply);
       break;
     case Command::clear:
       failsafe_ = false;
-      reply.word("OK").word("CLEAR");
+      reply.word(Reply::ok).word(Command::clear);
       break;
     case Command::ping:
-      reply.word("OK").word("PING").number("up_ms", hal_.millis());
+      reply.word(Reply::ok).word(Command::ping).number(Field::up_ms, hal_.millis());
       break;
     case Command::reset:
-      stop_all(End::stop);
-      reply.word("OK").word("RESET");
+      stop_all(PulseEnd::stop);
+      reply.word(Reply::ok).word(Command::reset);
       break;
   }
   const size_t size = reply.finish();
@@ -207,18 +207,20 @@ void Bridge::execute(const Frame& frame, Command command) {
 }
 
 void Bridge::do_hello(FrameWriter& reply) {
-  reply.word("OK").word("HELLO").text("fw", kFirmware).number("proto", limits::protocol_version)
-      .text("board", kBoard);
-#define HYDRO_CHANNEL(index, name, max_ms, dosing) reply.number("max_" #name, max_ms);
-#include "hydro/protocol/commands.def"
-  reply.number("timeout", limits::host_timeout_ms)
-      .text("reset", protocol::name(reset_cause_))
-      .text("relays", active_low_ ? "low" : "high");
+  using protocol::Relays;
+  reply.word(Reply::ok).word(Command::hello).text(Field::fw, kFirmware)
+      .number(Field::proto, limits::protocol_version).text(Field::board, kBoard);
+  for (uint8_t i = 0; i < protocol::kChannelCount; ++i) {
+    reply.number(protocol::max_field(channel_at(i)), protocol::max_pulse_ms(channel_at(i)));
+  }
+  reply.number(Field::timeout, limits::host_timeout_ms)
+      .text(Field::reset, protocol::name(reset_cause_))
+      .text(Field::relays, protocol::name(active_low_ ? Relays::low : Relays::high));
 }
 
 void Bridge::do_read(FrameWriter& reply, uint8_t samples) {
-  static const char* const kKeys[] = {"ph", "tds", "temp"};
-  reply.word("OK").word("READ");
+  static const Field kKeys[] = {Field::ph, Field::tds, Field::temp};
+  reply.word(Reply::ok).word(Command::read);
   for (uint8_t input = 0; input < 3; ++input) {
     const uint16_t median = read_median(static_cast<AnalogInput>(input), samples);
     if (at_rail(median)) {
@@ -243,15 +245,14 @@ void Bridge::do_read(FrameWriter& reply, uint8_t samples) {
   // A majority must have echoed; one stray echo is not a level.
   if (valid * 2 > kPings) {
     sort_small(echoes, valid);
-    reply.number("echo_us", echoes[(valid - 1) / 2]);
+    reply.number(Field::echo_us, echoes[(valid - 1) / 2]);
   } else {
-    reply.na("echo_us");
+    reply.na(Field::echo_us);
   }
-  reply.number("n", samples);
+  reply.number(Field::samples, samples);
 }
 
 void Bridge::do_pulse(FrameWriter& reply, Channel channel, uint32_t ms) {
-  using protocol::Err;
   Pulse& pulse = pulses_[static_cast<uint8_t>(channel)];
   const uint32_t now = hal_.millis();
   // The cap bounds the relay's continuous on-time: a restart may only add
@@ -273,8 +274,8 @@ void Bridge::do_pulse(FrameWriter& reply, Channel channel, uint32_t ms) {
     refused = false;
   }
   if (refused) {
-    reply.word("ERR").word("PULSE").word(protocol::name(err)).text("ch", protocol::name(channel));
-    if (err == Err::cap) reply.number("max", allowed);
+    reply.word(Reply::err).word(Command::pulse).word(err).text(Field::channel, protocol::name(channel));
+    if (err == Err::cap) reply.number(Field::max, allowed);
     return;
   }
   if (!pulse.on) pulse.on_since_ms = now;
@@ -282,20 +283,20 @@ void Bridge::do_pulse(FrameWriter& reply, Channel channel, uint32_t ms) {
   pulse.start_ms = now;
   pulse.duration_ms = ms;
   hal_.relay_write(channel, true);
-  reply.word("OK").word("PULSE").text("ch", protocol::name(channel)).number("ms", ms);
+  reply.word(Reply::ok).word(Command::pulse).text(Field::channel, protocol::name(channel)).number(Field::ms, ms);
 }
 
 void Bridge::do_status(FrameWriter& reply) {
-  reply.word("OK").word("STATUS");
+  reply.word(Reply::ok).word(Command::status);
   for (uint8_t i = 0; i < protocol::kChannelCount; ++i) {
     reply.number(protocol::name(channel_at(i)), remaining_ms(channel_at(i)));
   }
-  reply.number("failsafe", failsafe_ ? 1U : 0U)
-      .number("crc_err", counters_.crc_errors)
-      .number("nak", counters_.naks)
-      .number("dup", counters_.duplicates)
-      .number("rx_ovf", counters_.overlong)
-      .number("up_ms", hal_.millis());
+  reply.number(Field::failsafe, failsafe_ ? 1U : 0U)
+      .number(Field::crc_err, counters_.crc_errors)
+      .number(Field::nak, counters_.naks)
+      .number(Field::dup, counters_.duplicates)
+      .number(Field::long_lines, counters_.long_lines)
+      .number(Field::up_ms, hal_.millis());
 }
 
 bool Bridge::any_dosing_on_except(Channel channel) const {
@@ -341,27 +342,27 @@ void Bridge::service_pulses() {
   const uint32_t now = hal_.millis();
   for (uint8_t i = 0; i < protocol::kChannelCount; ++i) {
     const Pulse& pulse = pulses_[i];
-    if (pulse.on && now - pulse.start_ms >= pulse.duration_ms) end_pulse(channel_at(i), End::timer);
+    if (pulse.on && now - pulse.start_ms >= pulse.duration_ms) end_pulse(channel_at(i), PulseEnd::timer);
   }
 }
 
-void Bridge::stop_all(End why) {
+void Bridge::stop_all(PulseEnd why) {
   for (uint8_t i = 0; i < protocol::kChannelCount; ++i) {
     if (pulses_[i].on) end_pulse(channel_at(i), why);
     hal_.relay_write(channel_at(i), false);  // also those the state says are off
   }
 }
 
-void Bridge::end_pulse(Channel channel, End why) {
+void Bridge::end_pulse(Channel channel, PulseEnd why) {
   Pulse& pulse = pulses_[static_cast<uint8_t>(channel)];
   hal_.relay_write(channel, false);
   pulse.on = false;
   FrameWriter event(aux_, sizeof aux_);
   event.begin_event()
-      .word("DONE")
-      .text("ch", protocol::name(channel))
-      .number("ms", hal_.millis() - pulse.on_since_ms)
-      .text("end", end_name(static_cast<uint8_t>(why)));
+      .word(Event::done)
+      .text(Field::channel, protocol::name(channel))
+      .number(Field::ms, hal_.millis() - pulse.on_since_ms)
+      .text(Field::end, protocol::name(why));
   send_aux(event.finish());
 }
 
@@ -373,9 +374,9 @@ void Bridge::send_nak(const Frame& frame, Nak nak, const char* line, size_t size
   } else {
     writer.begin_unnumbered();
   }
-  writer.word("NAK").word(protocol::name(nak));
+  writer.word(Reply::nak).word(nak);
   // Lets a person at a terminal fix a hand-typed frame; hydrod ignores it.
-  if (line != nullptr) writer.hex("want", protocol::crc16(line, size - protocol::kCrcTail));
+  if (line != nullptr) writer.hex(Field::want, protocol::crc16(line, size - protocol::kCrcTail));
   send_aux(writer.finish());
 }
 

@@ -107,6 +107,76 @@ const char* name(ResetCause cause) {
   return "?";
 }
 
+const char* name(Reply reply) {
+  switch (reply) {
+#define HYDRO_REPLY(ident, text) \
+  case Reply::ident:             \
+    return text;
+#include "hydro/protocol/commands.def"
+  }
+  return "?";
+}
+
+const char* name(Event event) {
+  switch (event) {
+#define HYDRO_EVENT(ident, text) \
+  case Event::ident:             \
+    return text;
+#include "hydro/protocol/commands.def"
+  }
+  return "?";
+}
+
+const char* name(Field field) {
+  switch (field) {
+#define HYDRO_FIELD(ident, text) \
+  case Field::ident:             \
+    return text;
+#include "hydro/protocol/commands.def"
+  }
+  return "?";
+}
+
+const char* name(PulseEnd end) {
+  switch (end) {
+#define HYDRO_PULSE_END(text) \
+  case PulseEnd::text:        \
+    return #text;
+#include "hydro/protocol/commands.def"
+  }
+  return "?";
+}
+
+const char* name(FailsafeReason reason) {
+  switch (reason) {
+#define HYDRO_FAILSAFE_REASON(text) \
+  case FailsafeReason::text:        \
+    return #text;
+#include "hydro/protocol/commands.def"
+  }
+  return "?";
+}
+
+const char* name(Relays relays) {
+  switch (relays) {
+#define HYDRO_RELAYS(text) \
+  case Relays::text:       \
+    return #text;
+#include "hydro/protocol/commands.def"
+  }
+  return "?";
+}
+
+const char* max_field(Channel channel) {
+  switch (channel) {
+#define HYDRO_CHANNEL(index, text, max_ms, dosing) \
+  case Channel::text:                              \
+    return "max_" #text;
+#include "hydro/protocol/commands.def"
+  }
+  return "?";
+}
+
 bool Token::equals(const char* text) const {
   for (uint8_t i = 0; i < size; ++i) {
     // A token may hold a NUL (the seq of a bad-CRC line is read unchecked):

@@ -2,6 +2,7 @@
 add_library(hydro_reservoir src/chemistry.cpp src/reservoir.cpp src/sensors.cpp src/table2.cpp)
 add_library(hydro::reservoir ALIAS hydro_reservoir)
 target_include_directories(hydro_reservoir PUBLIC include)
+target_link_libraries(hydro_reservoir PUBLIC hydro::protocol)
 hydro_warnings(hydro_reservoir)
 
 # Prints the Table II comparison used in docs/reservoir-model.md.

@@ -335,7 +335,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (!options) {
-    std::fputs(usage(), stdout);
+    std::fputs(usage().c_str(), stdout);
     return 0;
   }
   // Control replies own stdout; simavr prints to stdout too, so that goes

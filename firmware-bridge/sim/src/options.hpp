@@ -18,8 +18,10 @@ struct Options {
   PlantOptions plant;
 };
 
-// Throws std::invalid_argument naming the option; nullopt after --help.
+// Throws std::invalid_argument (options::UsageError) naming the option;
+// nullopt after --help.
 [[nodiscard]] std::optional<Options> parse_options(const std::vector<std::string>& args);
-[[nodiscard]] const char* usage();
+// The --help text, made from the same option rows.
+[[nodiscard]] std::string usage();
 
 }  // namespace hydro::sim

@@ -8,16 +8,15 @@
 namespace hydro::sim {
 
 using nlohmann::json;
-using reservoir::kPumps;
-using reservoir::Pump;
-using reservoir::pump_name;
+using protocol::Channel;
+using protocol::kChannels;
 
 namespace {
 
 constexpr std::size_t kMaxEvents = 20'000;
 constexpr std::size_t kMaxLoggedLine = 512;
 
-std::size_t index(Pump pump) { return static_cast<std::size_t>(pump); }
+std::size_t index(Channel pump) { return static_cast<std::size_t>(pump); }
 
 double number_field(const json& request, const char* key) {
   const auto& v = request.at(key);
@@ -84,7 +83,7 @@ void Plant::uart_rx(double t_s, std::uint8_t byte) { line_byte(t_s, byte, rx_lin
 
 void Plant::relays_changed(double t_s, const std::array<bool, 4>& on) {
   advance(t_s);
-  for (const Pump pump : kPumps) {
+  for (const Channel pump : kChannels) {
     const std::size_t i = index(pump);
     if (on[i] == relays_[i]) continue;
     if (on[i]) {
@@ -95,7 +94,7 @@ void Plant::relays_changed(double t_s, const std::array<bool, 4>& on) {
     }
     relays_[i] = on[i];
     reservoir_.set_pump(pump, on[i]);
-    log_event(t_s, {{"kind", "relay"}, {"relay", pump_name(pump)}, {"on", on[i]}});
+    log_event(t_s, {{"kind", "relay"}, {"relay", protocol::name(pump)}, {"on", on[i]}});
   }
 }
 
@@ -151,14 +150,14 @@ json Plant::state(double t_s) {
   json activations = json::object();
   json delivered = json::object();
   json bottles = json::object();
-  for (const Pump pump : kPumps) {
+  for (const Channel pump : kChannels) {
     const std::size_t i = index(pump);
-    const std::string name(pump_name(pump));
+    const std::string name(protocol::name(pump));
     relays[name] = relays_[i];
     on_time[name] = 1000.0 * (on_time_s_[i] + (relays_[i] ? t_s - relay_since_s_[i] : 0.0));
     activations[name] = activations_[i];
     delivered[name] = 1000.0 * reservoir_.delivered_l(pump);
-    if (pump != Pump::water) bottles[name] = reservoir_.faults().bottle_empty[i] ? "empty" : "ok";
+    if (pump != Channel::water) bottles[name] = reservoir_.faults().bottle_empty[i] ? "empty" : "ok";
   }
   const auto echo = reservoir::sonar_echo_us(reservoir_.volume_l(), sensors_);
   return {
@@ -245,8 +244,8 @@ void Plant::fault(const json& request) {
     const auto bottle = string_field(request, "bottle");
     const bool empty = choice(request, "bottle_state", "empty");
     bool found = false;
-    for (const Pump pump : kPumps) {
-      if (pump == Pump::water || pump_name(pump) != bottle) continue;
+    for (const Channel pump : kChannels) {
+      if (pump == Channel::water || protocol::name(pump) != bottle) continue;
       plant.bottle_empty[index(pump)] = empty;
       found = true;
     }

@@ -40,11 +40,8 @@ void decode_all(const wire::Line& line) {
   decoded(hl::decode_status(line), [](const hl::StatusInfo& s) {
     for (int ms : s.remaining_ms) HYDRO_FUZZ_CHECK(ms >= 0, "remaining %d", ms);
     HYDRO_FUZZ_CHECK(s.crc_errors >= 0 && s.naks >= 0 && s.duplicates >= 0 &&
-                         s.rx_overflows >= 0 && s.up_ms >= 0,
+                         s.long_lines >= 0 && s.up_ms >= 0,
                      "negative counter");
-  });
-  decoded(hl::decode_ping(line), [](const hl::PingReply& p) {
-    HYDRO_FUZZ_CHECK(p.up_ms >= 0, "up_ms");
   });
   if (auto e = hl::decode_event(line)) {
     if (const auto* done = std::get_if<hl::DoneEvent>(&*e))

@@ -7,16 +7,6 @@
 
 namespace hydro::reservoir {
 
-std::string_view pump_name(Pump pump) {
-  switch (pump) {
-    case Pump::ph_up: return "ph_up";
-    case Pump::ph_down: return "ph_down";
-    case Pump::ab_mix: return "ab_mix";
-    case Pump::water: return "water";
-  }
-  return "?";
-}
-
 namespace {
 
 void require(bool ok, const std::string& what) {
@@ -71,7 +61,7 @@ Reservoir::Reservoir(ReservoirParams params, double ph, double tds_ppm, double v
   set_ph(ph);
 }
 
-void Reservoir::set_pump(Pump pump, bool on) { pumps_on_[index(pump)] = on; }
+void Reservoir::set_pump(Channel pump, bool on) { pumps_on_[index(pump)] = on; }
 
 Reservoir::Concentrations Reservoir::bulk() const {
   Concentrations c;
@@ -117,10 +107,10 @@ void Reservoir::step(double dt_s) {
     add_liquid(dv, bottles[i]->strong_base_mol_per_l, bottles[i]->solids_mg_per_l, 0.0);
     delivered_l_[i] += dv;
   }
-  if (pumps_on_[index(Pump::water)] && !faults_.supply_empty) {
+  if (pumps_on_[index(Channel::water)] && !faults_.supply_empty) {
     const double dv = params_.water_pump_l_per_h * dt_h;
     add_liquid(dv, fresh_strong_base_mol_per_l_, params_.fresh_water.tds_ppm, 1.0);
-    delivered_l_[index(Pump::water)] += dv;
+    delivered_l_[index(Channel::water)] += dv;
   }
 
   const double room = volume_l_ - params_.min_volume_l;

@@ -4,7 +4,7 @@ namespace hydro::reservoir {
 
 namespace {
 
-void run_pump(Reservoir& r, Pump pump, double ms) {
+void run_pump(Reservoir& r, Channel pump, double ms) {
   if (ms <= 0.0) return;
   r.set_pump(pump, true);
   r.step(ms / 1000.0);
@@ -20,9 +20,9 @@ Table2Result replay(const ReservoirParams& params, const Table2Step& step) {
   p.evaporation_l_per_h = 0.0;
   p.uptake_l_per_h = 0.0;
   Reservoir r(p, step.ph_before, step.tds_before_ppm, kTable2VolumeL);
-  run_pump(r, Pump::ph_up, step.ph_up_ms);
-  run_pump(r, Pump::ph_down, step.ph_down_ms);
-  run_pump(r, Pump::ab_mix, step.ab_mix_ms);
+  run_pump(r, Channel::ph_up, step.ph_up_ms);
+  run_pump(r, Channel::ph_down, step.ph_down_ms);
+  run_pump(r, Channel::ab_mix, step.ab_mix_ms);
   r.step(kTable2MixS);
   return {r.probe_ph(), r.probe_tds_ppm()};
 }

@@ -1,60 +1,19 @@
 // control-bench's command line (tests/bench/control-bench/README.md).
 #include "hydro/bench/cli.hpp"
 
-#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <fstream>
-#include <functional>
-#include <map>
 #include <stdexcept>
 #include <thread>
 
 #include "hydro/bench/bench.hpp"
 #include "hydro/common/config_reader.hpp"
+#include "hydro/common/options.hpp"
 
 namespace hydro::bench {
 
 namespace {
-
-const char* kUsage = R"(usage: control-bench [options]
-Runs hydrod's controller (hydro::core, with the configured FIS or a baseline
-rule) against the reservoir model on a virtual clock, for every policy in the
-policy list, and prints the figures per policy (docs/performance.md).
-
-  --set default|regression  which runs (default: default, >= 2000 per policy)
-  --seed N                  seed of the random plants and starts (default 1)
-  --start PH,TDS            instead of a set: one run from this start on the
-                            plant given by the plant options below
-  --buffer-scale X  --ph-up-strength X  --ph-down-strength X  --ab-strength X
-  --volume-l V  --mix-tau-s S  --noise-mv M  --noise-echo-us U  --ph-offset O
-                            the plant of --start (default: the calibrated one,
-                            20 L, tau 10 s, noise 3 mV / 10 us, offset 0)
-  --policies FILE           policy list (default tests/bench/control-bench/policies.json)
-  --policy NAME             run only this policy (repeatable)
-  --override JSON           merge patch applied to every policy's config
-  --hours H                 length of each run (default 2)
-  --tick-ms MS              controller tick (default: at every READ; 100 = hydrod's)
-  --threads N               worker threads (default 2); results do not depend on it
-  --root DIR                source tree the config paths are relative to
-  --csv                     the summary as CSV instead of a table
-  --by-plant                also: per plant, % in band at 2 h / % with a reversal
-  --runs-csv FILE           every run as CSV (doses included)
-  --svg FILE                cycles-to-band and overshoot distributions
-  --help                    this text
-)";
-
-double number(const std::string& option, const std::string& text, double lo, double hi) {
-  double v = 0;
-  const char* end = text.data() + text.size();
-  const auto [ptr, ec] = std::from_chars(text.data(), end, v);
-  if (ec != std::errc{} || ptr != end || !std::isfinite(v))
-    throw std::invalid_argument(option + ": expected a number, got '" + text + "'");
-  if (v < lo || v > hi)
-    throw std::invalid_argument(option + ": must be within " + std::to_string(lo) + ".." + std::to_string(hi) +
-                                ", got " + text);
-  return v;
-}
 
 void write_file(const std::string& path, const std::string& text) {
   std::ofstream f(path);
@@ -81,62 +40,58 @@ struct Args {
   std::string runs_csv, svg;
 };
 
-Args parse(const std::vector<std::string>& argv, const std::string& default_root) {
-  Args a;
-  a.root = default_root;
+// The rows of control-bench's command line, writing into `a`.
+options::Parser parser(Args& a) {
+  using options::parse_number;
+  options::Parser cli("control-bench [options]",
+                      "Runs hydrod's controller (hydro::core, with the configured FIS or a baseline\n"
+                      "rule) against the reservoir model on a virtual clock, for every policy in the\n"
+                      "policy list, and prints the figures per policy (docs/performance.md).");
   auto& s = a.plant.strengths;
-  using Setter = std::function<void(const std::string&, const std::string&)>;
-  const std::map<std::string, Setter> options = {
-      {"--set",
-       [&](const std::string& k, const std::string& v) {
-         if (v != "default" && v != "regression") throw std::invalid_argument(k + ": default or regression, got " + v);
-         a.set = v;
-       }},
-      {"--seed", [&](const std::string& k, const std::string& v) { a.seed = std::uint64_t(number(k, v, 0, 1e15)); }},
-      {"--start",
-       [&](const std::string& k, const std::string& v) {
-         const auto comma = v.find(',');
-         if (comma == std::string::npos) throw std::invalid_argument(k + ": expected PH,TDS, got " + v);
-         a.start = StartSpec{number(k, v.substr(0, comma), 0, 14), number(k, v.substr(comma + 1), 0, 3000), "start"};
-       }},
-      {"--buffer-scale", [&](const std::string& k, const std::string& v) { s.buffer_scale = number(k, v, 0, 100); }},
-      {"--ph-up-strength", [&](const std::string& k, const std::string& v) { s.ph_up_strength = number(k, v, 0.01, 100); }},
-      {"--ph-down-strength",
-       [&](const std::string& k, const std::string& v) { s.ph_down_strength = number(k, v, 0.01, 100); }},
-      {"--ab-strength", [&](const std::string& k, const std::string& v) { s.ab_strength = number(k, v, 0.01, 100); }},
-      {"--volume-l", [&](const std::string& k, const std::string& v) { a.plant.volume_l = number(k, v, 2, 25); }},
-      {"--mix-tau-s", [&](const std::string& k, const std::string& v) { a.plant.mix_tau_s = number(k, v, 0.01, 3600); }},
-      {"--noise-mv", [&](const std::string& k, const std::string& v) { a.plant.noise_mv = number(k, v, 0, 1000); }},
-      {"--noise-echo-us",
-       [&](const std::string& k, const std::string& v) { a.plant.noise_echo_us = number(k, v, 0, 10000); }},
-      {"--ph-offset", [&](const std::string& k, const std::string& v) { a.plant.ph_offset = number(k, v, -7, 7); }},
-      {"--policies", [&](const std::string&, const std::string& v) { a.policies_file = v; }},
-      {"--policy", [&](const std::string&, const std::string& v) { a.only.push_back(v); }},
-      {"--override",
-       [&](const std::string& k, const std::string& v) {
-         a.overrides = config::parse_json_text(v, k);
-         if (!a.overrides.is_object()) throw std::invalid_argument(k + ": expected a JSON object");
-       }},
-      {"--hours", [&](const std::string& k, const std::string& v) { a.run.duration_s = 3600 * number(k, v, 0.01, 48); }},
-      {"--tick-ms", [&](const std::string& k, const std::string& v) { a.run.tick_ms = int(number(k, v, 1, 60000)); }},
-      {"--threads", [&](const std::string& k, const std::string& v) { a.threads = int(number(k, v, 1, 64)); }},
-      {"--root", [&](const std::string&, const std::string& v) { a.root = v; }},
-      {"--runs-csv", [&](const std::string&, const std::string& v) { a.runs_csv = v; }},
-      {"--svg", [&](const std::string&, const std::string& v) { a.svg = v; }},
-  };
-  for (std::size_t i = 0; i < argv.size(); ++i) {
-    if (argv[i] == "--csv" || argv[i] == "--by-plant") {
-      (argv[i] == "--csv" ? a.csv : a.by_plant) = true;
-      continue;
-    }
-    const auto it = options.find(argv[i]);
-    if (it == options.end()) throw std::invalid_argument("unknown option '" + argv[i] + "' (see --help)");
-    if (i + 1 >= argv.size()) throw std::invalid_argument(argv[i] + ": missing value");
-    it->second(argv[i], argv[i + 1]);
-    ++i;
-  }
-  if (a.policies_file.empty()) a.policies_file = a.root + "/tests/bench/control-bench/policies.json";
-  return a;
+  cli.value("--set", "default|regression", "which runs (default: default, >= 2000 per policy)",
+            [&a](const std::string& v) {
+              if (v != "default" && v != "regression") throw std::invalid_argument("default or regression, got " + v);
+              a.set = v;
+            });
+  cli.value("--seed", "N", "seed of the random plants and starts (default 1)",
+            [&a](const std::string& v) { a.seed = static_cast<std::uint64_t>(parse_number(v, 0, 1e15)); });
+  cli.value("--start", "PH,TDS",
+            "instead of a set: one run from this start on the\nplant given by the plant options below",
+            [&a](const std::string& v) {
+              const auto comma = v.find(',');
+              if (comma == std::string::npos) throw std::invalid_argument("expected PH,TDS, got " + v);
+              a.start = StartSpec{parse_number(v.substr(0, comma), 0, 14), parse_number(v.substr(comma + 1), 0, 3000),
+                                  "start"};
+            });
+  const char* plant = "the plant of --start (default: the calibrated one)";
+  cli.number("--buffer-scale", "X", plant, s.buffer_scale, 0, 100);
+  cli.number("--ph-up-strength", "X", plant, s.ph_up_strength, 0.01, 100);
+  cli.number("--ph-down-strength", "X", plant, s.ph_down_strength, 0.01, 100);
+  cli.number("--ab-strength", "X", plant, s.ab_strength, 0.01, 100);
+  cli.number("--volume-l", "V", "the plant of --start (default 20 L)", a.plant.volume_l, 2, 25);
+  cli.number("--mix-tau-s", "S", "the plant of --start (default 10 s)", a.plant.mix_tau_s, 0.01, 3600);
+  cli.number("--noise-mv", "M", "the plant of --start (default 3 mV)", a.plant.noise_mv, 0, 1000);
+  cli.number("--noise-echo-us", "U", "the plant of --start (default 10 us)", a.plant.noise_echo_us, 0, 10000);
+  cli.number("--ph-offset", "O", "the plant of --start (default 0)", a.plant.ph_offset, -7, 7);
+  cli.value("--policies", "FILE", "policy list (default tests/bench/control-bench/policies.json)", a.policies_file);
+  cli.value("--policy", "NAME", "run only this policy (repeatable)",
+            [&a](const std::string& v) { a.only.push_back(v); });
+  cli.value("--override", "JSON", "merge patch applied to every policy's config", [&a](const std::string& v) {
+    a.overrides = config::parse_json_text(v, "--override");
+    if (!a.overrides.is_object()) throw std::invalid_argument("expected a JSON object");
+  });
+  cli.value("--hours", "H", "length of each run (default 2)",
+            [&a](const std::string& v) { a.run.duration_s = 3600 * parse_number(v, 0.01, 48); });
+  cli.value("--tick-ms", "MS", "controller tick (default: at every READ; 100 = hydrod's)",
+            [&a](const std::string& v) { a.run.tick_ms = static_cast<int>(parse_number(v, 1, 60000)); });
+  cli.value("--threads", "N", "worker threads (default 2); results do not depend on it",
+            [&a](const std::string& v) { a.threads = static_cast<int>(parse_number(v, 1, 64)); });
+  cli.value("--root", "DIR", "source tree the config paths are relative to", a.root);
+  cli.flag("--csv", "the summary as CSV instead of a table", a.csv);
+  cli.flag("--by-plant", "also: per plant, % in band at 2 h / % with a reversal", a.by_plant);
+  cli.value("--runs-csv", "FILE", "every run as CSV (doses included)", a.runs_csv);
+  cli.value("--svg", "FILE", "cycles-to-band and overshoot distributions", a.svg);
+  return cli;
 }
 
 std::vector<PolicySpec> select(std::vector<PolicySpec> all, const Args& a) {
@@ -180,12 +135,15 @@ void print_single(const BenchResult& r, std::ostream& out) {
 
 int run_cli(const std::vector<std::string>& argv, const std::string& default_root, std::ostream& out,
             std::ostream& err) {
-  if (std::find(argv.begin(), argv.end(), "--help") != argv.end()) {
-    out << kUsage;
-    return 0;
-  }
   try {
-    const Args a = parse(argv, default_root);
+    Args a;
+    a.root = default_root;
+    const options::Parser cli = parser(a);
+    if (!cli.parse(argv)) {
+      out << cli.help();
+      return 0;
+    }
+    if (a.policies_file.empty()) a.policies_file = a.root + "/tests/bench/control-bench/policies.json";
     const auto policies = select(load_policies(a.policies_file), a);
     const auto runs = a.start ? std::vector<RunSpec>{{a.plant, *a.start, a.seed}}
                       : a.set == "regression" ? regression_runs()

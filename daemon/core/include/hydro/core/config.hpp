@@ -8,20 +8,32 @@
 
 #include "hydro/common/config_reader.hpp"
 #include "hydro/core/sensors.hpp"
+#include "hydro/protocol/codec.h"
 
 namespace hydro::core {
 
+// The pumps are the relay channels of the serial protocol's table
+// (commands.def): same names, same numbers, checked below.
 enum class Pump : std::uint8_t { ph_up = 0, ph_down = 1, ab_mix = 2, water = 3 };
 inline constexpr int kPumpCount = 4;
 inline constexpr std::array<Pump, kPumpCount> kPumps{Pump::ph_up, Pump::ph_down, Pump::ab_mix,
                                                      Pump::water};
-const char* to_string(Pump p);  // "ph_up", ...
+static_assert(kPumpCount == protocol::kChannelCount, "core::Pump and commands.def disagree");
+#define HYDRO_CHANNEL(index, name, max_ms, dosing)                     \
+  static_assert(static_cast<int>(Pump::name) == (index) &&             \
+                    static_cast<int>(kPumps[index]) == (index),        \
+                "core::Pump::" #name " is not channel " #index " of commands.def");
+#include "hydro/protocol/commands.def"
+const char* to_string(Pump p);  // "ph_up", ...: the channel's wire name
 std::optional<Pump> pump_from_string(std::string_view s);
 inline constexpr std::size_t index(Pump p) { return static_cast<std::size_t>(p); }
+inline constexpr protocol::Channel channel(Pump p) { return static_cast<protocol::Channel>(p); }
 
-// The firmware's compiled per-pulse maxima (PROTOCOL.md, HELLO max_*): a PULSE
-// above them is rejected, so no configured cap may exceed them.
-inline constexpr std::array<int, kPumpCount> kFirmwareMaxMs{3000, 3000, 8000, 120000};
+// The firmware's compiled per-pulse maximum (commands.def; HELLO max_*): a
+// PULSE above it is rejected, so no configured cap may exceed it.
+inline constexpr int firmware_max_ms(Pump p) {
+  return static_cast<int>(protocol::max_pulse_ms(channel(p)));
+}
 
 struct SensorsConfig {
   double vref_v = 5.0;

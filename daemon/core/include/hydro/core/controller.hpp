@@ -170,7 +170,6 @@ struct Status {
 };
 // The State JSON fields owned by CORE (APP adds "link").
 nlohmann::json to_json(const Status& s);
-std::string iso8601_utc(std::int64_t wall_ms);  // "2024-05-01T12:00:00.250Z"
 
 class Controller {
  public:

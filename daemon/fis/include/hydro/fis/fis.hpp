@@ -153,6 +153,12 @@ class Fis {
     std::uint32_t op_begin, op_end;
     bool conjunction;  // ops are exactly lits_per_rule_ truth slots
   };
+  // build()'s steps after the checks (tables.cpp, fis.cpp).
+  static InputTable input_table(const Variable& v, std::size_t offset);
+  static OutputTable output_table(const Variable& v, std::size_t offset);
+  void build_tables(const Definition& def);  // in_, out_ and the slot counts
+  void flatten_rules();                      // rules_ -> flat_rules_, flat_ops_, flat_cons_
+  void choose_fire_fast();                   // fire_fixed<L, M> when every rule fits one
   template <class Sink>
   static double centroid(const OutputTable& t, const double* clip, double& area, Sink&& sink);
   void fuzzify(std::span<const double> inputs, double* truth) const;

@@ -1,16 +1,11 @@
 #pragma once
-// Wall-clock times as stored (unix epoch milliseconds) and as shown in JSON
-// (ISO-8601 UTC with milliseconds, e.g. "2024-05-01T12:00:00.250Z").
-#include <cstdint>
-#include <optional>
-#include <string>
-#include <string_view>
+// History's times are common's (hydro/common/time_text.hpp): stored as unix
+// epoch milliseconds, shown as ISO-8601 UTC with milliseconds.
+#include "hydro/common/time_text.hpp"
 
 namespace hydro::history {
 
-std::string iso8601_utc(std::int64_t wall_ms);
-// Parses the exact form iso8601_utc() produces, and the same without
-// fractional seconds. nullopt for anything else.
-std::optional<std::int64_t> parse_iso8601_utc(std::string_view text);
+using time_text::iso8601_utc;
+using time_text::parse_iso8601_utc;
 
 }  // namespace hydro::history

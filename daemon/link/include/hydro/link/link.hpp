@@ -50,10 +50,7 @@ class Link {
   // Refused locally (code "range"/"cap") outside 1..the channel's compiled max.
   void pulse(Channel channel, int pulse_ms, Handler<PulseReply> done);
   void stop_all(Handler<Done> done);  // STOP: every relay off now
-  void status(Handler<StatusInfo> done);
   void clear(Handler<Done> done);  // leave a latched failsafe
-  void ping(Handler<PingReply> done);
-  void reset(Handler<Done> done);  // the MCU reboots; the link re-handshakes on its BOOT
 
   [[nodiscard]] bool up() const { return session_.up(); }
   // HELLO of the current (or last) link, if any.

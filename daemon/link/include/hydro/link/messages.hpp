@@ -13,7 +13,6 @@ Result<HelloInfo> decode_hello(const wire::Line&);
 Result<ReadResult> decode_read(const wire::Line&);
 Result<PulseReply> decode_pulse(const wire::Line&);
 Result<StatusInfo> decode_status(const wire::Line&);
-Result<PingReply> decode_ping(const wire::Line&);
 // nullopt for an unknown event name or malformed fields.
 std::optional<Event> decode_event(const wire::Line&);
 

@@ -59,13 +59,9 @@ struct StatusInfo {
   std::int64_t crc_errors = 0;        // firmware-side counters
   std::int64_t naks = 0;
   std::int64_t duplicates = 0;
-  std::int64_t rx_overflows = 0;
+  std::int64_t long_lines = 0;        // lines over max_line, discarded (NAK long)
   std::int64_t up_ms = 0;
   [[nodiscard]] int remaining(Channel c) const { return remaining_ms[static_cast<std::size_t>(c)]; }
-};
-
-struct PingReply {
-  std::int64_t up_ms = 0;
 };
 
 // `! BOOT`: the MCU (re)started; every relay is off and any pulse ended early.
@@ -99,7 +95,6 @@ struct Error {
   std::string message;          // human-readable, names what went wrong
   bool maybe_executed = false;  // link_lost after the frame was sent: the outcome is unknown
 };
-std::string_view kind_name(Error::Kind);
 
 // A request's outcome: a value or an Error (std::expected is C++23).
 template <class T>
@@ -119,7 +114,7 @@ class Result {
   std::variant<T, Error> v_;
 };
 
-// Replies that carry nothing but success (STOP, CLEAR, RESET).
+// Replies that carry nothing but success (STOP, CLEAR).
 struct Done {};
 
 }  // namespace hydro::link

@@ -22,7 +22,7 @@ struct Counters {
   uint32_t crc_errors = 0;  // frames whose CRC did not match
   uint32_t naks = 0;        // every NAK sent
   uint32_t duplicates = 0;  // repeated seq answered from the stored reply
-  uint32_t overlong = 0;    // lines discarded for exceeding max_line
+  uint32_t long_lines = 0;  // lines discarded for exceeding max_line (NAK long)
 };
 
 class Bridge {
@@ -50,8 +50,6 @@ class Bridge {
     uint32_t start_ms = 0;     // the running PULSE command's start
     uint32_t duration_ms = 0;
   };
-  enum class End : uint8_t { timer, stop, failsafe };
-
   void handle_line(const char* line, size_t size);
   void execute(const protocol::Frame& frame, protocol::Command command);
   void send_nak(const protocol::Frame& frame, protocol::Nak nak, const char* line, size_t size);
@@ -67,10 +65,9 @@ class Bridge {
   void wait_ms(uint32_t ms);
   void hold_off_pulse_ends(uint32_t within_ms);
 
-  void stop_all(End why);
-  void end_pulse(protocol::Channel channel, End why);
+  void stop_all(protocol::PulseEnd why);
+  void end_pulse(protocol::Channel channel, protocol::PulseEnd why);
   void service_pulses();
-  void send_event_done(protocol::Channel channel, uint32_t on_ms, End why);
 
   Hal& hal_;
   bool active_low_;

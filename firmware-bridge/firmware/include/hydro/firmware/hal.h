@@ -1,5 +1,6 @@
 // The bridge's view of the board. The Mega 2560 implements it with the
-// Arduino core (avr/arduino_hal.cpp); the host tests with a virtual clock.
+// Arduino core (ArduinoHal in avr/hydro-bridge.ino); the host tests with a
+// virtual clock (FakeHal in tests/firmware/bridge_rig.hpp).
 #pragma once
 
 #include <stddef.h>

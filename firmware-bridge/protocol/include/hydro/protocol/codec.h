@@ -46,10 +46,46 @@ enum class ResetCause : uint8_t {
 #include "hydro/protocol/commands.def"
 };
 
+enum class Reply : uint8_t {
+#define HYDRO_REPLY(ident, text) ident,
+#include "hydro/protocol/commands.def"
+};
+
+enum class Event : uint8_t {
+#define HYDRO_EVENT(ident, text) ident,
+#include "hydro/protocol/commands.def"
+};
+
+enum class Field : uint8_t {
+#define HYDRO_FIELD(ident, text) ident,
+#include "hydro/protocol/commands.def"
+};
+
+enum class PulseEnd : uint8_t {
+#define HYDRO_PULSE_END(name) name,
+#include "hydro/protocol/commands.def"
+};
+
+enum class FailsafeReason : uint8_t {
+#define HYDRO_FAILSAFE_REASON(name) name,
+#include "hydro/protocol/commands.def"
+};
+
+enum class Relays : uint8_t {
+#define HYDRO_RELAYS(name) name,
+#include "hydro/protocol/commands.def"
+};
+
 constexpr uint8_t kChannelCount = 0
 #define HYDRO_CHANNEL(index, name, max_ms, dosing) +1
 #include "hydro/protocol/commands.def"
     ;
+
+// Every channel, in table order (for range-for loops on either side).
+constexpr Channel kChannels[kChannelCount] = {
+#define HYDRO_CHANNEL(index, name, max_ms, dosing) Channel::name,
+#include "hydro/protocol/commands.def"
+};
 
 constexpr uint8_t kCommandCount = 0
 #define HYDRO_COMMAND(id, ident, text, min_args, max_args, doc) +1
@@ -103,6 +139,14 @@ const char* name(Channel channel);
 const char* name(Nak nak);
 const char* name(Err err);
 const char* name(ResetCause cause);
+const char* name(Reply reply);            // "OK"
+const char* name(Event event);            // "BOOT"
+const char* name(Field field);            // "echo_us"
+const char* name(PulseEnd end);           // "timer"
+const char* name(FailsafeReason reason);  // "host_timeout"
+const char* name(Relays relays);          // "low"
+// HELLO's key for a channel's compiled cap: "max_ph_up".
+const char* max_field(Channel channel);
 
 // CRC-16/CCITT-FALSE: poly 0x1021, init 0xFFFF, no reflection, no final xor.
 constexpr uint16_t kCrcInit = 0xFFFF;
@@ -201,6 +245,16 @@ class FrameWriter {
   FrameWriter& text(const char* key, const char* text);   // " key=text"
   FrameWriter& na(const char* key);                       // " key=NA"
   FrameWriter& hex(const char* key, uint16_t number);     // " key=02AF"
+  // The same with the words and keys of the table.
+  FrameWriter& word(Reply reply) { return word(name(reply)); }
+  FrameWriter& word(Event event) { return word(name(event)); }
+  FrameWriter& word(Command command) { return word(name(command)); }
+  FrameWriter& word(Err err) { return word(name(err)); }
+  FrameWriter& word(Nak nak) { return word(name(nak)); }
+  FrameWriter& number(Field key, uint32_t number) { return this->number(name(key), number); }
+  FrameWriter& text(Field key, const char* text) { return this->text(name(key), text); }
+  FrameWriter& na(Field key) { return na(name(key)); }
+  FrameWriter& hex(Field key, uint16_t number) { return hex(name(key), number); }
 
   // Length of the frame including '\n', or 0 if it exceeded the buffer or
   // limits::max_line.

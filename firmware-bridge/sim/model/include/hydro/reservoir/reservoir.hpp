@@ -8,13 +8,15 @@
 #include <string_view>
 #include <vector>
 
+#include "hydro/protocol/codec.h"
 #include "hydro/reservoir/chemistry.hpp"
 
 namespace hydro::reservoir {
 
-enum class Pump : std::uint8_t { ph_up, ph_down, ab_mix, water };
-inline constexpr std::array<Pump, 4> kPumps = {Pump::ph_up, Pump::ph_down, Pump::ab_mix, Pump::water};
-[[nodiscard]] std::string_view pump_name(Pump pump);
+// The pumps are the relay channels of the serial protocol's table
+// (commands.def): protocol::Channel names them, protocol::name spells them.
+using protocol::Channel;
+inline constexpr std::size_t kChannelCount = protocol::kChannelCount;
 
 // What one dosing bottle holds.
 struct Concentrate {
@@ -71,7 +73,7 @@ struct BottleDose {
 
 struct Faults {
   bool supply_empty = false;
-  std::array<bool, 3> bottle_empty{};  // ph_up, ph_down, ab_mix
+  std::array<bool, 3> bottle_empty{};  // ph_up, ph_down, ab_mix (the dosing channels)
 };
 
 class Reservoir {
@@ -80,8 +82,8 @@ class Reservoir {
   // a value outside what the model can represent.
   Reservoir(ReservoirParams params, double ph, double tds_ppm, double volume_l);
 
-  void set_pump(Pump pump, bool on);
-  [[nodiscard]] bool pump_on(Pump pump) const { return pumps_on_[index(pump)]; }
+  void set_pump(Channel pump, bool on);
+  [[nodiscard]] bool pump_on(Channel pump) const { return pumps_on_[index(pump)]; }
   void set_faults(const Faults& faults) { faults_ = faults; }
   [[nodiscard]] const Faults& faults() const { return faults_; }
 
@@ -99,7 +101,7 @@ class Reservoir {
   [[nodiscard]] double probe_tds_ppm() const { return probe_.solids_mg_per_l; }
   // Liquid a pump actually moved (zero while its source is empty), and what
   // spilled over the rim.
-  [[nodiscard]] double delivered_l(Pump pump) const { return delivered_l_[index(pump)]; }
+  [[nodiscard]] double delivered_l(Channel pump) const { return delivered_l_[index(pump)]; }
   [[nodiscard]] double overflow_l() const { return overflow_l_; }
   [[nodiscard]] const ReservoirParams& params() const { return params_; }
 
@@ -115,7 +117,7 @@ class Reservoir {
     std::vector<BufferSpecies> buffers;
     double solids_mg_per_l = 0.0;
   };
-  static std::size_t index(Pump pump) { return static_cast<std::size_t>(pump); }
+  static std::size_t index(Channel pump) { return static_cast<std::size_t>(pump); }
   [[nodiscard]] Concentrations bulk() const;
   void add_liquid(double volume_l, double strong_base_mol_per_l, double solids_mg_per_l,
                   double buffer_fraction);
@@ -128,8 +130,8 @@ class Reservoir {
   double solids_mg_ = 0.0;
   double fresh_strong_base_mol_per_l_ = 0.0;
   Concentrations probe_;
-  std::array<bool, 4> pumps_on_{};
-  std::array<double, 4> delivered_l_{};
+  std::array<bool, kChannelCount> pumps_on_{};
+  std::array<double, kChannelCount> delivered_l_{};
   double overflow_l_ = 0.0;
   Faults faults_{};
 };
