@@ -6,6 +6,7 @@
 
 #include <string>
 
+#include "../param_name.hpp"
 #include "hydro/app/requests.hpp"
 #include "hydro/telemetry/command.hpp"
 
@@ -76,7 +77,7 @@ INSTANTIATE_TEST_SUITE_P(
                    "ph_min: must be less than ph_max"},
         RemoteCase{R"({"cmd":"set_band","tds_max_ppm":5001})", "bad_request",
                    "tds_max_ppm: must be within [0, 5000]"}),
-    [](const ::testing::TestParamInfo<RemoteCase>& i) { return "Case" + std::to_string(i.index); });
+    [](const auto& i) { return hydro::test::param_name(i.param.payload, i.index); });
 
 TEST(RemoteCommands, TheSocketMayRunWaterAndLongerDoses) {
   const auto parsed = parse_request(

@@ -6,6 +6,7 @@
 
 #include <ostream>
 #include <string>
+#include "../param_name.hpp"
 
 namespace {
 
@@ -87,7 +88,7 @@ INSTANTIATE_TEST_SUITE_P(
                    "pump: is not used with reason refill"},
         BadRequest{R"({"cmd":"tune_reset","reason":"whim"})", "bad_request", "reason: must be one of"},
         BadRequest{R"({"cmd":"tune_reset","pumps":"ph_up"})", "bad_request", "pumps: unknown key"}),
-    [](const ::testing::TestParamInfo<BadRequest>& i) { return "Case" + std::to_string(i.index); });
+    [](const auto& i) { return hydro::test::param_name(i.param.message_part, i.index); });
 
 TEST(Requests, TuneResetIsTyped) {
   auto r = parse_request(json::parse(R"({"cmd":"tune_reset","pump":"ab_mix","reason":"bottle_swap"})"), kNow);

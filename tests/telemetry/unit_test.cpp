@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "../param_name.hpp"
+
 namespace hydro::telemetry::test {
 namespace {
 
@@ -71,7 +73,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadConfig{{{"blynk", {{"datastreams", {{"ph", "ph"}}}}}}, "blynk.datastreams.ph: must be a JSON pointer"},
         BadConfig{{{"blynk", {{"controls", {{"v1", {{"command", "reboot"}}}}}}}}, "blynk.controls.v1.command"},
         BadConfig{{{"blynk", {{"controls", {{"v1", {{"command", "dose_ms"}}}}}}}},
-                  "blynk.controls.v1.pump: is required"}));
+                  "blynk.controls.v1.pump: is required"}),
+    [](const auto& i) { return hydro::test::param_name(i.param.expected, i.index); });
 
 TEST(TelemetryConfig, PasswordFileMustNotBeWorldReadable) {
   TempDir d;
@@ -131,7 +134,7 @@ INSTANTIATE_TEST_SUITE_P(
         CommandCase{R"({"cmd":"pause","ts":1765760000.5})", ""},
         CommandCase{R"({"cmd":"pause","ts":"now"})", "ts must be a number"},
         CommandCase{R"({"cmd":"dose","pump":"ph_up","ms":1e999})", "number overflow parsing '1e999'"}),
-    [](const ::testing::TestParamInfo<CommandCase>& i) { return "Case" + std::to_string(i.index); });
+    [](const auto& i) { return hydro::test::param_name(i.param.payload, i.index); });
 
 TEST(CommandValidation, StalenessNeedsRetainOrAnOldStamp) {
   EXPECT_EQ(command_staleness(false, std::nullopt, 1000, 10), std::nullopt);
