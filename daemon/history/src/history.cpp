@@ -1,7 +1,5 @@
 #include "hydro/history/history.hpp"
 
-#include "hydro/common/json_text.hpp"
-
 #include <algorithm>
 #include <utility>
 
@@ -11,25 +9,6 @@
 namespace hydro::history {
 
 using nlohmann::json;
-
-const char* to_string(DoseState s) {
-  switch (s) {
-    case DoseState::pending: return "pending";
-    case DoseState::sent: return "sent";
-    case DoseState::done: return "done";
-    case DoseState::rejected: return "rejected";
-    case DoseState::interrupted: return "interrupted";
-  }
-  return "?";
-}
-
-std::optional<DoseState> dose_state_from_string(std::string_view s) {
-  for (auto st : {DoseState::pending, DoseState::sent, DoseState::done, DoseState::rejected,
-                  DoseState::interrupted}) {
-    if (s == to_string(st)) return st;
-  }
-  return std::nullopt;
-}
 
 namespace {
 
@@ -410,17 +389,13 @@ void History::save_state(std::string_view key, const json& value) {
 }
 
 std::optional<json> History::load_state(std::string_view key) {
-  sql::Stmt q(impl_->db, "SELECT value FROM kv WHERE key=?");
-  q.bind(1, key);
-  if (!q.step()) return std::nullopt;
-  auto parsed = json_text::parse(q.text(0));
-  if (!parsed.ok())
-    throw HistoryError("history database " + impl_->db.path() + ": state '" + std::string(key) +
-                       "' is not valid JSON: " + parsed.error->str());
-  return std::move(parsed.value);
+  return history::load_state(impl_->db, key);
 }
 
-json History::query(const HistoryQuery& q) { return impl_->query(q); }
+json History::query(const HistoryQuery& q) {
+  impl_->flush();
+  return run_query(impl_->db, q);
+}
 
 RetentionStats History::apply_retention(std::int64_t now_ms) {
   impl_->flush();

@@ -1,6 +1,5 @@
 #pragma once
-// Internals shared by history.cpp and query.cpp.
-#include <optional>
+// The writer's state (history.cpp); the read side's internals are in rows.hpp.
 #include <string>
 #include <string_view>
 #include <vector>
@@ -8,19 +7,10 @@
 #include <nlohmann/json.hpp>
 
 #include "hydro/history/history.hpp"
+#include "rows.hpp"
 #include "sqlite.hpp"
 
 namespace hydro::history {
-
-std::optional<DoseState> dose_state_from_string(std::string_view s);
-
-inline constexpr const char* kDoseSelect =
-    "SELECT id, pump, pulse_ms, volume_ml, reason, state, created_ms, sent_ms, finished_ms, "
-    "error FROM doses";
-DoseRecord read_dose(const sql::Stmt& q);  // a row of kDoseSelect
-nlohmann::json event_row(const sql::Stmt& q);  // columns seq, t_ms, body
-// The `history` request on any connection (the daemon's, or a reader's).
-nlohmann::json run_query(sql::Db& db, const HistoryQuery& q);
 
 struct Impl {
   Impl(HistoryConfig c, const std::string& state_dir);
@@ -56,7 +46,6 @@ struct Impl {
                        std::string_view error);
   void alarm_update(std::int64_t id, const char* what, const char* sql_text, std::int64_t wall_ms,
                     std::string_view text);
-  nlohmann::json query(const HistoryQuery& q);
 
   HistoryConfig cfg;
   sql::Db db;

@@ -6,9 +6,10 @@
 #include <cmath>
 #include <set>
 #include <stdexcept>
+#include <vector>
 
 #include "hydro/history/time.hpp"
-#include "impl.hpp"
+#include "rows.hpp"
 
 namespace hydro::history {
 
@@ -56,9 +57,10 @@ struct Slice {
   std::size_t next = 0;     // offset of the next page, 0 when this kind is complete
 };
 
-template <class Row>
+using RowFn = json (*)(const sql::Stmt&);
+
 Slice page_rows(sql::Db& db, const std::string& sql, std::int64_t since_ms, std::int64_t until_ms,
-                std::size_t limit, std::size_t offset, std::size_t budget, Row&& row) {
+                std::size_t limit, std::size_t offset, std::size_t budget, RowFn row) {
   Slice out;
   sql::Stmt count(db, "SELECT COUNT(*) FROM (" + sql + ")");
   count.bind(1, since_ms).bind(2, until_ms).bind(3, static_cast<std::int64_t>(limit) + 1);
@@ -127,13 +129,32 @@ HistoryQuery parse_history_query(const json& req, std::int64_t now_ms) {
   if (req.contains("bucket_s")) {
     const auto& b = req["bucket_s"];
     if (!b.is_number() || !std::isfinite(b.get<double>()) || b.get<double>() < 0 ||
-        b.get<double>() > 86'400.0 * 31) {
+        b.get<double>() > HistoryQuery::kMaxBucketS) {
       bad("bucket_s must be a number of seconds in 0..2678400, not " + b.dump());
     }
     q.bucket_ms = std::llround(b.get<double>() * 1000.0);
     if (q.bucket_ms != 0 && q.bucket_ms < 1000) bad("bucket_s must be 0 or at least 1");
   }
   return q;
+}
+
+const char* to_string(DoseState s) {
+  switch (s) {
+    case DoseState::pending: return "pending";
+    case DoseState::sent: return "sent";
+    case DoseState::done: return "done";
+    case DoseState::rejected: return "rejected";
+    case DoseState::interrupted: return "interrupted";
+  }
+  return "?";
+}
+
+std::optional<DoseState> dose_state_from_string(std::string_view s) {
+  for (auto st : {DoseState::pending, DoseState::sent, DoseState::done, DoseState::rejected,
+                  DoseState::interrupted}) {
+    if (s == to_string(st)) return st;
+  }
+  return std::nullopt;
 }
 
 DoseRecord read_dose(const sql::Stmt& q) {
@@ -159,149 +180,200 @@ json event_row(const sql::Stmt& q) {
   return e;
 }
 
-json Impl::query(const HistoryQuery& hq) {
-  flush();
-  return run_query(db, hq);
+std::optional<json> load_state(sql::Db& db, std::string_view key) {
+  sql::Stmt q(db, "SELECT value FROM kv WHERE key=?");
+  q.bind(1, key);
+  if (!q.step()) return std::nullopt;
+  auto parsed = json_text::parse(q.text(0));
+  if (!parsed.ok())
+    throw HistoryError("history database " + db.path() + ": state '" + std::string(key) +
+                       "' is not valid JSON: " + parsed.error->str());
+  return std::move(parsed.value);
 }
 
-json run_query(sql::Db& db, const HistoryQuery& hq) {
-  json out = json::object();
-  out["since"] = iso8601_utc(hq.since_ms);
-  out["until"] = iso8601_utc(hq.until_ms);
-  json truncated = json::array();
-  std::size_t budget = hq.page_rows;
-  bool first = true;
-  json next_kinds = json::array();
-  std::size_t next_offset = 0;
-  const auto want = [&](const char* kind) { return hq.kinds.count(kind) != 0; };
-  // Binds since/until as ?1/?2; stores this page's rows under `kind`. Kinds
-  // come in kKinds order; the offset belongs to the first one. Once the page
-  // is full, the rest go to the next page.
-  const auto collect = [&](const char* kind, const std::string& sql_text, auto row) {
-    if (!want(kind)) return;
-    const std::size_t offset = first ? hq.offset : 0;
-    first = false;
-    if (!next_kinds.empty() || budget == 0) {
-      if (next_kinds.empty()) next_offset = offset;
-      next_kinds.push_back(kind);
+namespace {
+
+// ---- one row of each kind, as the reply shows it ----
+
+// Raw readings and bucket averages share their first five columns; a raw row
+// then has its ADC values, a bucket its sample count.
+json reading_row(const sql::Stmt& q, bool bucketed) {
+  json r = {{"time", iso8601_utc(q.int64(0))},
+            {"ph", opt(q.opt_real(1))},
+            {"tds_ppm", opt(q.opt_real(2))},
+            {"temperature_c", opt(q.opt_real(3))},
+            {"volume_l", opt(q.opt_real(4))}};
+  if (bucketed) {
+    r["n"] = q.int64(5);
+  } else {
+    r["raw"] = {{"ph_adc", opt(q.opt_int64(5))},
+                {"tds_adc", opt(q.opt_int64(6))},
+                {"temp_adc", opt(q.opt_int64(7))},
+                {"echo_us", opt(q.opt_int64(8))}};
+  }
+  r["faults"] = split_faults(q.text(bucketed ? 6 : 9));
+  return r;
+}
+
+json dose_row(const sql::Stmt& q) {
+  const DoseRecord d = read_dose(q);
+  return {{"id", d.id},
+          {"pump", d.pump},
+          {"pulse_ms", d.pulse_ms},
+          {"volume_ml", d.volume_ml},
+          {"reason", d.reason},
+          {"state", to_string(d.state)},
+          {"created_at", iso8601_utc(d.created_ms)},
+          {"sent_at", opt_time(d.sent_ms)},
+          {"finished_at", opt_time(d.finished_ms)},
+          {"error", d.error.empty() ? json(nullptr) : json(d.error)}};
+}
+
+json cycle_row(const sql::Stmt& q) {
+  return {{"time", iso8601_utc(q.int64(0))},
+          {"from", q.text(1)},
+          {"to", q.text(2)},
+          {"detail", q.text(3)}};
+}
+
+json alarm_row(const sql::Stmt& q) {
+  return {{"id", q.int64(0)},
+          {"code", q.text(1)},
+          {"message", q.text(2)},
+          {"raised_at", iso8601_utc(q.int64(3))},
+          {"cleared_at", opt_time(q.opt_int64(4))},
+          {"cleared_reason", opt_text(q, 5)},
+          {"acked_at", opt_time(q.opt_int64(6))},
+          {"acked_by", opt_text(q, 7)}};
+}
+
+json fill_row(const sql::Stmt& q) {
+  return {{"id", q.int64(0)},
+          {"started_at", iso8601_utc(q.int64(1))},
+          {"finished_at", opt_time(q.opt_int64(2))},
+          {"start_volume_l", opt(q.opt_real(3))},
+          {"end_volume_l", opt(q.opt_real(4))},
+          {"outcome", q.text(5)},
+          {"reason", q.text(6)}};
+}
+
+// ---- what each kind selects ----
+
+// Each binds since/until as ?1/?2 and the row count as ?3, newest first.
+struct KindQuery {
+  const char* kind;
+  std::string sql;
+  RowFn row;
+};
+
+std::vector<KindQuery> kind_queries(std::int64_t bucket_ms) {
+  const std::string bucket = std::to_string(bucket_ms);
+  return {
+      bucket_ms == 0
+          ? KindQuery{"readings",
+                      "SELECT t_ms, ph, tds_ppm, temperature_c, volume_l, ph_adc, tds_adc, "
+                      "temp_adc, echo_us, faults FROM readings WHERE t_ms BETWEEN ?1 AND ?2 "
+                      "ORDER BY t_ms DESC, id DESC LIMIT ?3",
+                      [](const sql::Stmt& q) { return reading_row(q, false); }}
+          : KindQuery{"readings",
+                      "SELECT (t_ms / " + bucket + ") * " + bucket +
+                          " AS bt, AVG(ph), AVG(tds_ppm), AVG(temperature_c), AVG(volume_l), "
+                          "COUNT(*), GROUP_CONCAT(NULLIF(faults, '')) FROM readings "
+                          "WHERE t_ms BETWEEN ?1 AND ?2 GROUP BY bt ORDER BY bt DESC LIMIT ?3",
+                      [](const sql::Stmt& q) { return reading_row(q, true); }},
+      {"doses",
+       std::string(kDoseSelect) +
+           " WHERE created_ms BETWEEN ?1 AND ?2 ORDER BY created_ms DESC, id DESC LIMIT ?3",
+       dose_row},
+      {"cycles",
+       "SELECT t_ms, from_state, to_state, detail FROM cycles WHERE t_ms BETWEEN ?1 AND ?2 "
+       "ORDER BY t_ms DESC, id DESC LIMIT ?3",
+       cycle_row},
+      // Alarms and fills that overlap the range, not only those that began in
+      // it: an alarm raised yesterday and still open belongs in today's history.
+      {"alarms",
+       "SELECT id, code, message, raised_ms, cleared_ms, cleared_reason, acked_ms, acked_by "
+       "FROM alarms WHERE raised_ms <= ?2 AND (cleared_ms IS NULL OR cleared_ms >= ?1) "
+       "ORDER BY raised_ms DESC, id DESC LIMIT ?3",
+       alarm_row},
+      {"fills",
+       "SELECT id, started_ms, finished_ms, start_volume_l, end_volume_l, outcome, reason "
+       "FROM fills WHERE started_ms <= ?2 AND (finished_ms IS NULL OR finished_ms >= ?1) "
+       "ORDER BY started_ms DESC, id DESC LIMIT ?3",
+       fill_row},
+      {"events",
+       "SELECT seq, t_ms, body FROM events WHERE t_ms BETWEEN ?1 AND ?2 "
+       "ORDER BY seq DESC LIMIT ?3",
+       event_row},
+  };
+}
+
+// ---- one reply page ----
+
+// Kinds come in kKinds order and share the page's row budget; the query's
+// offset belongs to the first one. Once the page is full, the rest go to the
+// next page, whose request the reply carries.
+class Page {
+ public:
+  Page(sql::Db& db, const HistoryQuery& hq) : db_(db), hq_(hq), budget_(hq.page_rows) {
+    out_["since"] = iso8601_utc(hq.since_ms);
+    out_["until"] = iso8601_utc(hq.until_ms);
+  }
+
+  void add(const KindQuery& k) {
+    const std::size_t offset = first_ ? hq_.offset : 0;
+    first_ = false;
+    if (!next_kinds_.empty() || budget_ == 0) {
+      if (next_kinds_.empty()) next_offset_ = offset;
+      next_kinds_.push_back(k.kind);
       return;
     }
-    Slice s = page_rows(db, sql_text, hq.since_ms, hq.until_ms, hq.limit, offset, budget, row);
-    budget -= s.rows.size();
-    out[kind] = std::move(s.rows);
-    if (s.truncated) truncated.push_back(kind);
+    Slice s = page_rows(db_, k.sql, hq_.since_ms, hq_.until_ms, hq_.limit, offset, budget_, k.row);
+    budget_ -= s.rows.size();
+    out_[k.kind] = std::move(s.rows);
+    if (s.truncated) truncated_.push_back(k.kind);
     if (s.next != 0) {
-      next_kinds.push_back(kind);
-      next_offset = s.next;
+      next_kinds_.push_back(k.kind);
+      next_offset_ = s.next;
     }
-  };
+  }
 
-  if (hq.bucket_ms == 0) {
-    collect("readings",
-            "SELECT t_ms, ph, tds_ppm, temperature_c, volume_l, ph_adc, tds_adc, temp_adc, "
-            "echo_us, faults FROM readings WHERE t_ms BETWEEN ?1 AND ?2 "
-            "ORDER BY t_ms DESC, id DESC LIMIT ?3",
-            [](const sql::Stmt& q) {
-              return json{{"time", iso8601_utc(q.int64(0))},
-                          {"ph", opt(q.opt_real(1))},
-                          {"tds_ppm", opt(q.opt_real(2))},
-                          {"temperature_c", opt(q.opt_real(3))},
-                          {"volume_l", opt(q.opt_real(4))},
-                          {"raw",
-                           {{"ph_adc", opt(q.opt_int64(5))},
-                            {"tds_adc", opt(q.opt_int64(6))},
-                            {"temp_adc", opt(q.opt_int64(7))},
-                            {"echo_us", opt(q.opt_int64(8))}}},
-                          {"faults", split_faults(q.text(9))}};
-            });
-  } else {
-    collect("readings",
-            "SELECT (t_ms / " + std::to_string(hq.bucket_ms) + ") * " +
-                std::to_string(hq.bucket_ms) +
-                " AS bt, AVG(ph), AVG(tds_ppm), AVG(temperature_c), AVG(volume_l), COUNT(*), "
-                "GROUP_CONCAT(NULLIF(faults, '')) FROM readings WHERE t_ms BETWEEN ?1 AND ?2 "
-                "GROUP BY bt ORDER BY bt DESC LIMIT ?3",
-            [](const sql::Stmt& q) {
-              return json{{"time", iso8601_utc(q.int64(0))},
-                          {"ph", opt(q.opt_real(1))},
-                          {"tds_ppm", opt(q.opt_real(2))},
-                          {"temperature_c", opt(q.opt_real(3))},
-                          {"volume_l", opt(q.opt_real(4))},
-                          {"n", q.int64(5)},
-                          {"faults", split_faults(q.text(6))}};
-            });
+  json finish() && {
+    out_["truncated"] = std::move(truncated_);
+    out_["next"] = next_kinds_.empty() ? json(nullptr) : next_request();
+    return std::move(out_);
   }
-  collect("doses",
-          std::string(kDoseSelect) +
-              " WHERE created_ms BETWEEN ?1 AND ?2 ORDER BY created_ms DESC, id DESC LIMIT ?3",
-          [](const sql::Stmt& q) {
-            const DoseRecord d = read_dose(q);
-            return json{{"id", d.id},
-                        {"pump", d.pump},
-                        {"pulse_ms", d.pulse_ms},
-                        {"volume_ml", d.volume_ml},
-                        {"reason", d.reason},
-                        {"state", to_string(d.state)},
-                        {"created_at", iso8601_utc(d.created_ms)},
-                        {"sent_at", opt_time(d.sent_ms)},
-                        {"finished_at", opt_time(d.finished_ms)},
-                        {"error", d.error.empty() ? json(nullptr) : json(d.error)}};
-          });
-  collect("cycles",
-          "SELECT t_ms, from_state, to_state, detail FROM cycles WHERE t_ms BETWEEN ?1 AND ?2 "
-          "ORDER BY t_ms DESC, id DESC LIMIT ?3",
-          [](const sql::Stmt& q) {
-            return json{{"time", iso8601_utc(q.int64(0))},
-                        {"from", q.text(1)},
-                        {"to", q.text(2)},
-                        {"detail", q.text(3)}};
-          });
-  // Alarms and fills that overlap the range, not only those that began in it:
-  // an alarm raised yesterday and still open belongs in today's history.
-  collect("alarms",
-          "SELECT id, code, message, raised_ms, cleared_ms, cleared_reason, acked_ms, acked_by "
-          "FROM alarms WHERE raised_ms <= ?2 AND (cleared_ms IS NULL OR cleared_ms >= ?1) "
-          "ORDER BY raised_ms DESC, id DESC LIMIT ?3",
-          [](const sql::Stmt& q) {
-            return json{{"id", q.int64(0)},
-                        {"code", q.text(1)},
-                        {"message", q.text(2)},
-                        {"raised_at", iso8601_utc(q.int64(3))},
-                        {"cleared_at", opt_time(q.opt_int64(4))},
-                        {"cleared_reason", opt_text(q, 5)},
-                        {"acked_at", opt_time(q.opt_int64(6))},
-                        {"acked_by", opt_text(q, 7)}};
-          });
-  collect("fills",
-          "SELECT id, started_ms, finished_ms, start_volume_l, end_volume_l, outcome, reason "
-          "FROM fills WHERE started_ms <= ?2 AND (finished_ms IS NULL OR finished_ms >= ?1) "
-          "ORDER BY started_ms DESC, id DESC LIMIT ?3",
-          [](const sql::Stmt& q) {
-            return json{{"id", q.int64(0)},
-                        {"started_at", iso8601_utc(q.int64(1))},
-                        {"finished_at", opt_time(q.opt_int64(2))},
-                        {"start_volume_l", opt(q.opt_real(3))},
-                        {"end_volume_l", opt(q.opt_real(4))},
-                        {"outcome", q.text(5)},
-                        {"reason", q.text(6)}};
-          });
-  collect("events",
-          "SELECT seq, t_ms, body FROM events WHERE t_ms BETWEEN ?1 AND ?2 "
-          "ORDER BY seq DESC LIMIT ?3",
-          [](const sql::Stmt& q) { return event_row(q); });
-  out["truncated"] = truncated;
-  out["next"] = nullptr;
-  if (!next_kinds.empty()) {
-    // The range is pinned, so rows added meanwhile cannot shift the pages.
-    out["next"] = {{"cmd", "history"},
-                   {"since_s", static_cast<double>(hq.since_ms) / 1000.0},
-                   {"until_s", static_cast<double>(hq.until_ms) / 1000.0},
-                   {"kinds", next_kinds},
-                   {"limit", hq.limit},
-                   {"bucket_s", static_cast<double>(hq.bucket_ms) / 1000.0},
-                   {"offset", next_offset}};
+
+ private:
+  // The range is pinned, so rows added meanwhile cannot shift the pages.
+  [[nodiscard]] json next_request() const {
+    return {{"cmd", "history"},
+            {"since_s", static_cast<double>(hq_.since_ms) / 1000.0},
+            {"until_s", static_cast<double>(hq_.until_ms) / 1000.0},
+            {"kinds", next_kinds_},
+            {"limit", hq_.limit},
+            {"bucket_s", static_cast<double>(hq_.bucket_ms) / 1000.0},
+            {"offset", next_offset_}};
   }
-  return out;
+
+  sql::Db& db_;
+  const HistoryQuery& hq_;
+  std::size_t budget_;
+  bool first_ = true;
+  json out_ = json::object();
+  json truncated_ = json::array();
+  json next_kinds_ = json::array();
+  std::size_t next_offset_ = 0;
+};
+
+}  // namespace
+
+json run_query(sql::Db& db, const HistoryQuery& hq) {
+  Page page(db, hq);
+  for (const auto& k : kind_queries(hq.bucket_ms)) {
+    if (hq.kinds.count(k.kind) != 0) page.add(k);
+  }
+  return std::move(page).finish();
 }
 
 }  // namespace hydro::history

@@ -4,7 +4,7 @@
 #include <optional>
 #include <utility>
 
-#include "impl.hpp"
+#include "rows.hpp"
 
 namespace hydro::history {
 

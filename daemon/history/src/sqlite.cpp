@@ -2,22 +2,48 @@
 
 #include <sqlite3.h>
 
-#include "hydro/history/history.hpp"
+#include "hydro/history/read.hpp"
 
 namespace hydro::history::sql {
 
-Db::Db(const std::string& path) : path_(path) {
-  const int rc = sqlite3_open_v2(path.c_str(), &db_,
-                                 SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
-                                 nullptr);
+namespace {
+
+// A file URI for sqlite3_open_v2: '?' and '#' in a path would start the
+// query or fragment, and '%' an escape.
+std::string file_uri(const std::string& path, const char* query) {
+  std::string uri = "file:";
+  for (char c : path) {
+    if (c == '?' || c == '#' || c == '%') {
+      static constexpr char kHex[] = "0123456789ABCDEF";
+      uri += '%';
+      uri += kHex[static_cast<unsigned char>(c) >> 4];
+      uri += kHex[static_cast<unsigned char>(c) & 15];
+    } else {
+      uri += c;
+    }
+  }
+  return uri + "?" + query;
+}
+
+}  // namespace
+
+Db::Db(const std::string& path, Mode mode) : path_(path) {
+  const bool write = mode == Mode::write;
+  const std::string name = write                    ? path
+                           : mode == Mode::immutable ? file_uri(path, "immutable=1")
+                                                     : file_uri(path, "mode=ro");
+  const int flags = (write ? SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE
+                           : SQLITE_OPEN_READONLY | SQLITE_OPEN_URI) |
+                    SQLITE_OPEN_NOMUTEX;
+  const int rc = sqlite3_open_v2(name.c_str(), &db_, flags, nullptr);
   if (rc != SQLITE_OK) {
     std::string msg = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
     sqlite3_close(db_);
     db_ = nullptr;
     throw HistoryError("history database " + path + ": cannot open: " + msg +
-                       " (does the directory exist and is it writable by hydrod?)");
+                       (write ? " (does the directory exist and is it writable by hydrod?)" : ""));
   }
-  if (sqlite3_db_readonly(db_, "main") == 1) {
+  if (write && sqlite3_db_readonly(db_, "main") == 1) {
     sqlite3_close(db_);
     db_ = nullptr;
     throw HistoryError("history database " + path + ": file is read-only for hydrod");

@@ -51,7 +51,12 @@ class Stmt {
 
 class Db {
  public:
-  explicit Db(const std::string& path);  // open read-write, create
+  enum class Mode {
+    write,      // read-write, created when absent (the daemon)
+    read_only,  // URI mode=ro: reads the WAL; may create -shm/-wal next to the file
+    immutable,  // URI immutable=1: no locks, no WAL, no files created
+  };
+  explicit Db(const std::string& path, Mode mode = Mode::write);
   ~Db();
   Db(const Db&) = delete;
   Db& operator=(const Db&) = delete;

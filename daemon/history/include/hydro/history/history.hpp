@@ -9,8 +9,6 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
-#include <set>
-#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -18,13 +16,9 @@
 #include <nlohmann/json.hpp>
 
 #include "hydro/history/config.hpp"
+#include "hydro/history/read.hpp"
 
 namespace hydro::history {
-
-class HistoryError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 struct Reading {
   std::int64_t wall_ms = 0;
@@ -33,49 +27,6 @@ struct Reading {
   std::optional<int> ph_adc, tds_adc, temp_adc, echo_us;
   std::vector<std::string> faults;  // e.g. "ph_probe_stuck"; names must not contain ','
 };
-
-enum class DoseState { pending, sent, done, rejected, interrupted };
-const char* to_string(DoseState s);
-
-struct DoseRecord {
-  std::int64_t id = 0;  // the core's dose_id
-  std::string pump;     // "ph_up", "ph_down", "ab_mix", "water"
-  int pulse_ms = 0;
-  double volume_ml = 0.0;
-  std::string reason;
-  DoseState state = DoseState::pending;
-  std::int64_t created_ms = 0;
-  std::optional<std::int64_t> sent_ms, finished_ms;
-  std::string error;  // why rejected / interrupted
-};
-
-// What a `history` request asks for (docs/socket.md).
-struct HistoryQuery {
-  static constexpr std::int64_t kDefaultSpanMs = 86'400'000;
-  static constexpr std::size_t kDefaultLimit = 10'000;
-  static constexpr std::size_t kMaxLimit = 100'000;
-  // Rows of all kinds in one reply. A week of readings at the documented
-  // limit is ~30 MB of JSON: far past the socket's 4 MiB output cap, so big
-  // results come in pages of at most this many rows (~1.5 MB), each reply
-  // carrying the request for the next ("next"), which hydroctl follows.
-  static constexpr std::size_t kPageRows = 5'000;
-  std::int64_t since_ms = 0;
-  std::int64_t until_ms = 0;
-  std::set<std::string> kinds;  // subset of kKinds; never empty after parsing
-  std::size_t limit = kDefaultLimit;
-  std::int64_t bucket_ms = 0;   // 0 = raw readings
-  // Paging: rows to skip, oldest first, in the first requested kind (in
-  // kKinds order) of the selected newest `limit`.
-  std::size_t offset = 0;
-  std::size_t page_rows = kPageRows;
-};
-inline constexpr const char* kKinds[] = {"readings", "doses", "cycles",
-                                         "alarms",   "fills", "events"};
-
-// Parses the arguments of a socket `history` request (the whole request
-// object; `id` and `cmd` are ignored). Throws std::invalid_argument naming the
-// bad field; the app replies bad_request with its what().
-HistoryQuery parse_history_query(const nlohmann::json& request, std::int64_t now_ms);
 
 struct RetentionStats {
   std::int64_t readings_thinned = 0;
@@ -87,7 +38,7 @@ struct Impl;
 
 class History {
  public:
-  static constexpr int kSchemaVersion = 1;
+  static constexpr int kSchemaVersion = history::kSchemaVersion;
 
   // Opens (creating if absent) and migrates the database. The directory must
   // exist. Throws HistoryError when the file cannot be opened or written, is
