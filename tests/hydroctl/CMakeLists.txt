@@ -1,5 +1,6 @@
 find_program(RSVG_CONVERT rsvg-convert)
-add_executable(test_hydroctl cli_test.cpp history_output_test.cpp test_server.cpp)
+add_executable(test_hydroctl cli_test.cpp history_output_test.cpp history_plot_test.cpp
+                             history_db_test.cpp test_server.cpp)
 target_link_libraries(test_hydroctl PRIVATE hydro::cli hydro::app hydro::history Threads::Threads GTest::gtest_main)
 target_include_directories(test_hydroctl PRIVATE ${PROJECT_SOURCE_DIR}/daemon/hydroctl/src)
 target_compile_definitions(test_hydroctl PRIVATE

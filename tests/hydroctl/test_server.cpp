@@ -90,9 +90,10 @@ TempDir::~TempDir() {
   std::filesystem::remove_all(path_, ec);
 }
 
-CliResult run_cli(const std::vector<std::string>& args, const std::string& socket_path) {
+CliResult run_cli(const std::vector<std::string>& args, const std::string& socket_path,
+                  const char* tz) {
   // Human times in the output are local; make them reproducible.
-  ::setenv("TZ", "UTC", 1);
+  ::setenv("TZ", tz, 1);
   ::tzset();
   std::istringstream in;
   std::ostringstream out, err;

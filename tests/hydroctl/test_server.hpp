@@ -54,6 +54,7 @@ class TempDir {
   TempDir(const TempDir&) = delete;
   TempDir& operator=(const TempDir&) = delete;
   [[nodiscard]] std::string file(const std::string& name) const { return path_ + "/" + name; }
+  [[nodiscard]] const std::string& path() const { return path_; }
 
  private:
   std::string path_;
@@ -66,6 +67,9 @@ struct CliResult {
   std::string out, err;
   int sleeps = 0;
 };
-CliResult run_cli(const std::vector<std::string>& args, const std::string& socket_path);
+// Runs hydroctl in this process with TZ set to `tz` (a zone name or a POSIX
+// TZ string), so the local times it prints are reproducible.
+CliResult run_cli(const std::vector<std::string>& args, const std::string& socket_path,
+                  const char* tz = "UTC");
 
 }  // namespace hydro::cli::test

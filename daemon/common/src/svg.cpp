@@ -124,11 +124,40 @@ std::string format_number(double v, double step) {
   return buf;
 }
 
+double text_width(std::string_view s, double size, bool bold) {
+  // DejaVu Sans advance widths in em, grouped, each group at its widest
+  // member (digits are all 0.636). Other bytes of a UTF-8 sequence add
+  // nothing; a non-ASCII character counts as a wide letter.
+  double em = 0;
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    if ((c & 0xC0) == 0x80) continue;
+    if (c >= '0' && c <= '9') em += 0.64;
+    else if (std::string_view(" .,:;'|!()[]/-").find(ch) != std::string_view::npos) em += 0.40;
+    else if (std::string_view("ijlft").find(ch) != std::string_view::npos) em += 0.40;
+    else if (c == 'm' || c == 'w' || c == 'M' || c == 'W' || c == '%') em += 1.0;
+    else if (c >= 'A' && c <= 'Z') em += 0.78;
+    else em += 0.66;
+  }
+  return em * size * (bold ? 1.1 : 1.0);
+}
+
+Box text_box(double x, double y, std::string_view s, const TextStyle& style) {
+  const double w = text_width(s, style.size, style.bold);
+  const double left = style.anchor == Anchor::start    ? x
+                      : style.anchor == Anchor::middle ? x - w / 2
+                                                       : x - w;
+  // Ascenders reach about 0.76 em above the baseline, descenders 0.24 below.
+  return {left, y - 0.76 * style.size, left + w, y + 0.24 * style.size};
+}
+
 Document::Document(double width, double height) : width_(width), height_(height) {}
 
 void Document::rect(double x, double y, double w, double h, Color fill, std::optional<Color> stroke,
-                    double stroke_width, bool crisp) {
-  body_ += "<rect x=\"" + n(x) + "\" y=\"" + n(y) + "\" width=\"" + n(w) + "\" height=\"" + n(h) +
+                    double stroke_width, bool crisp, const char* css_class) {
+  body_ += "<rect";
+  if (css_class) body_ += std::string(" class=\"") + css_class + "\"";
+  body_ += " x=\"" + n(x) + "\" y=\"" + n(y) + "\" width=\"" + n(w) + "\" height=\"" + n(h) +
            "\" fill=\"" + fill.hex() + "\"";
   if (crisp) body_ += " shape-rendering=\"crispEdges\"";
   if (stroke) body_ += " stroke=\"" + stroke->hex() + "\" stroke-width=\"" + n(stroke_width) + "\"";
@@ -157,7 +186,9 @@ void Document::circle(double cx, double cy, double r, Color fill, std::optional<
 }
 
 void Document::text(double x, double y, std::string_view s, const TextStyle& st) {
-  body_ += "<text x=\"" + n(x) + "\" y=\"" + n(y) + "\" font-size=\"" + n(st.size) +
+  body_ += "<text";
+  if (st.css_class) body_ += std::string(" class=\"") + st.css_class + "\"";
+  body_ += " x=\"" + n(x) + "\" y=\"" + n(y) + "\" font-size=\"" + n(st.size) +
            "\" text-anchor=\"" + anchor_name(st.anchor) + "\" fill=\"" + st.color.hex() + "\"";
   if (st.bold) body_ += " font-weight=\"bold\"";
   if (st.rotate_deg != 0)
@@ -183,13 +214,20 @@ double Plot::py(double y) const { return top_ + height_ - (y - y_.lo) / (y_.hi -
 void Plot::axes(std::string_view x_label, std::string_view y_label, int x_ticks, int y_ticks,
                 bool grid) {
   const auto xt = nice_ticks(x_.lo, x_.hi, x_ticks);
-  const auto yt = nice_ticks(y_.lo, y_.hi, y_ticks);
   const double xstep = xt.size() > 1 ? xt[1] - xt[0] : 1;
+  std::vector<Tick> ticks;
+  for (double v : xt) ticks.push_back({v, format_number(v, xstep)});
+  axes(x_label, y_label, ticks, y_ticks, grid);
+}
+
+void Plot::axes(std::string_view x_label, std::string_view y_label, const std::vector<Tick>& xt,
+                int y_ticks, bool grid) {
+  const auto yt = nice_ticks(y_.lo, y_.hi, y_ticks);
   const double ystep = yt.size() > 1 ? yt[1] - yt[0] : 1;
-  for (double v : xt) {
-    if (grid) doc_.line(px(v), top_, px(v), bottom(), kLightGrey, 1);
-    doc_.line(px(v), bottom(), px(v), bottom() + 5, kBlack, 1);
-    doc_.text(px(v), bottom() + 18, format_number(v, xstep), {11, Anchor::middle});
+  for (const auto& t : xt) {
+    if (grid) doc_.line(px(t.value), top_, px(t.value), bottom(), kLightGrey, 1);
+    doc_.line(px(t.value), bottom(), px(t.value), bottom() + 5, kBlack, 1);
+    doc_.text(px(t.value), bottom() + 18, t.label, {11, Anchor::middle});
   }
   for (double v : yt) {
     if (grid) doc_.line(left_, py(v), right(), py(v), kLightGrey, 1);

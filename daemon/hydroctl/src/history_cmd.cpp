@@ -1,16 +1,21 @@
 // `hydroctl history`: the daemon's records as a table, CSV, JSON or an SVG
-// plot of pH, TDS and volume with the doses marked (like the paper's time
-// response figures 11-13).
+// plot (history_plot.cpp), through the running hydrod or straight from a
+// copied database file (--db) with the same output.
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <iomanip>
 #include <iostream>
+#include <memory>
 #include <sstream>
 
 #include "commands.hpp"
-#include "hydro/common/svg.hpp"
-#include "hydro/history/time.hpp"
+#include "history_plot.hpp"
+#include "hydro/app/config.hpp"
+#include "hydro/history/read.hpp"
 
 namespace hydro::cli {
 
@@ -19,6 +24,7 @@ using nlohmann::json;
 const char* const kHistoryHelp =
     "usage: hydroctl history [--since T] [--until T] [--kinds K,...] [--limit N]\n"
     "                        [--bucket SECONDS] [--csv | --json | --svg FILE]\n"
+    "                        [--db FILE [--config FILE]]\n"
     "\n"
     "What hydrod recorded: readings, doses, cycle steps, alarms, fills, events.\n"
     "\n"
@@ -32,12 +38,19 @@ const char* const kHistoryHelp =
     "  --bucket SECONDS  average readings over buckets of this length\n"
     "  --csv             one kind as CSV (for a spreadsheet)\n"
     "  --json            the daemon's reply as is (docs/socket.md)\n"
-    "  --svg FILE        plot pH, TDS and volume over time with the doses marked;\n"
-    "                    long ranges are averaged to about 1500 points\n";
+    "  --svg FILE        plot pH, TDS and volume over time (local time) with the\n"
+    "                    band shaded and the doses marked; long ranges are\n"
+    "                    averaged to about 1500 points\n"
+    "  --db FILE         read a history database file (e.g. a copy of\n"
+    "                    /var/lib/hydroctl/history.sqlite) instead of asking hydrod;\n"
+    "                    the output is the same. The file is opened read-only.\n"
+    "  --config FILE     with --db --svg: the hydrod config whose band to shade\n"
+    "                    (default /etc/hydroctl/hydroctl.json when readable); a band\n"
+    "                    set with set_band is in the database and wins, as in hydrod\n";
 
 namespace {
 
-constexpr const char* kAllKinds[] = {"readings", "doses", "cycles", "alarms", "fills", "events"};
+using history::HistoryQuery;
 
 // The columns of each kind's CSV: a JSON pointer into the row per column.
 struct Column {
@@ -160,136 +173,12 @@ void write_text(const json& r, std::ostream& o) {
   }
 }
 
-// ---------------------------------------------------------------- SVG
-
-struct PumpStyle {
-  const char* pump;
-  const char* label;
-  svg::Color color;
-};
-constexpr PumpStyle kPumpStyles[] = {
-    {"ph_up", "pH Up", {214, 39, 40}},
-    {"ph_down", "pH Down", {148, 103, 189}},
-    {"ab_mix", "AB mix", {255, 127, 14}},
-    {"water", "water", {31, 119, 180}},
-};
-
-struct Series {
-  const char* key;
-  const char* title;
-  const char* unit;
-  svg::Color color;
-  svg::Range fallback;  // when there is no data
-  double min_span;
-  std::vector<const char*> pumps;  // doses marked on this panel
-};
-
-svg::Range y_range(const std::vector<double>& v, const Series& s) {
-  if (v.empty()) return s.fallback;
-  auto [lo, hi] = std::minmax_element(v.begin(), v.end());
-  double a = *lo, b = *hi;
-  if (b - a < s.min_span) {
-    const double mid = (a + b) / 2;
-    a = mid - s.min_span / 2;
-    b = mid + s.min_span / 2;
-  }
-  const double pad = (b - a) * 0.08;
-  a -= pad;
-  b += pad;
-  if (s.fallback.lo >= 0) a = std::max(a, 0.0);
-  return {a, b};
-}
-
-std::string history_svg(const json& r, std::int64_t since_ms, std::int64_t until_ms) {
-  const double span_s = static_cast<double>(until_ms - since_ms) / 1000.0;
-  const bool hours = span_s > 3 * 3600;
-  const double unit_s = hours ? 3600.0 : 60.0;
-  const auto x_of = [&](const json& iso) -> std::optional<double> {
-    if (!iso.is_string()) return std::nullopt;
-    const auto ms = history::parse_iso8601_utc(iso.get<std::string>());
-    if (!ms) return std::nullopt;
-    return static_cast<double>(*ms - since_ms) / 1000.0 / unit_s;
-  };
-  const svg::Range xr{0, std::max(span_s / unit_s, 1e-3)};
-
-  const std::vector<Series> series = {
-      {"ph", "pH", "pH", {31, 119, 180}, {4, 8}, 0.5, {"ph_up", "ph_down"}},
-      {"tds_ppm", "TDS", "TDS (ppm)", {44, 160, 44}, {0, 1500}, 50, {"ab_mix"}},
-      {"volume_l", "Volume", "volume (L)", {23, 190, 207}, {0, 25}, 1, {"water"}},
-  };
-  constexpr double kWidth = 960, kLeft = 80, kPlotW = 800, kPanelH = 190, kGap = 62, kTop = 64;
-  svg::Document doc(kWidth, kTop + 3 * (kPanelH + kGap) + 10);
-  doc.rect(0, 0, doc.width(), doc.height(), svg::kWhite);
-  doc.text(kWidth / 2, 26,
-           "hydrod history " + show_time(r["since"]) + " .. " + show_time(r["until"]),
-           {.size = 16, .anchor = svg::Anchor::middle, .bold = true});
-  const std::string x_label = std::string(hours ? "hours" : "minutes") + " since " +
-                              local_datetime(since_ms) + " (local time)";
-  doc.text(kWidth / 2, 46, "doses marked by pump; gaps are missing or faulty readings",
-           {.size = 11, .anchor = svg::Anchor::middle, .color = svg::kGrey});
-
-  const json& readings = r.contains("readings") ? r["readings"] : json::array();
-  const json& doses = r.contains("doses") ? r["doses"] : json::array();
-  for (std::size_t i = 0; i < series.size(); ++i) {
-    const Series& s = series[i];
-    std::vector<std::vector<svg::XY>> segments(1);
-    std::vector<double> values;
-    for (const auto& row : readings) {
-      const auto x = x_of(row["time"]);
-      const json& v = row.contains(s.key) ? row[s.key] : json();
-      if (!x || !v.is_number()) {
-        if (!segments.back().empty()) segments.emplace_back();
-        continue;
-      }
-      segments.back().emplace_back(*x, v.get<double>());
-      values.push_back(v.get<double>());
-    }
-    const double top = kTop + static_cast<double>(i) * (kPanelH + kGap);
-    svg::Plot plot(doc, kLeft, top, kPlotW, kPanelH, xr, y_range(values, s));
-    plot.axes(x_label, s.unit, 10, 5, true);
-    // Doses first, so the curve is drawn over them.
-    double legend_x = plot.right() - 8;
-    for (auto it = s.pumps.rbegin(); it != s.pumps.rend(); ++it) {
-      const auto style = std::find_if(std::begin(kPumpStyles), std::end(kPumpStyles),
-                                      [&](const PumpStyle& p) { return std::string(p.pump) == *it; });
-      std::size_t count = 0;
-      for (const auto& d : doses) {
-        if (d.value("pump", "") != *it) continue;
-        const auto x = x_of(d["created_at"]);
-        if (!x) continue;
-        ++count;
-        const double px = plot.px(*x);
-        const bool failed = d.value("state", "") == "rejected";
-        doc.line(px, plot.top(), px, plot.bottom(), style->color, 1.2, true);
-        doc.circle(px, plot.top() + 7, 4, failed ? svg::kWhite : style->color, style->color);
-        if (doses.size() <= 24) {
-          doc.text(px + 5, plot.top() + 20, fixed(d["pulse_ms"], 0) + " ms",
-                   {.size = 10, .color = style->color});
-        }
-      }
-      const std::string entry = std::string(style->label) + " dose (" + std::to_string(count) + ")";
-      doc.text(legend_x, plot.top() - 6, entry,
-               {.size = 11, .anchor = svg::Anchor::end, .color = style->color, .bold = true});
-      legend_x -= 9.0 * static_cast<double>(entry.size()) + 16;
-    }
-    for (const auto& seg : segments) {
-      if (seg.size() == 1) plot.marker(seg[0].first, seg[0].second, s.color, 2);
-      if (seg.size() > 1) plot.polyline(seg, s.color, 2);
-    }
-    doc.text(plot.left(), plot.top() - 6, s.title, {.size = 13, .color = s.color, .bold = true});
-    if (values.empty()) {
-      doc.text((plot.left() + plot.right()) / 2, (plot.top() + plot.bottom()) / 2,
-               "no readings in this range", {.size = 13, .anchor = svg::Anchor::middle, .color = svg::kGrey});
-    }
-  }
-  return doc.str();
-}
-
 std::vector<std::string> split_kinds(const std::string& text) {
   std::vector<std::string> out;
   std::stringstream ss(text);
   for (std::string k; std::getline(ss, k, ',');) {
-    if (std::find(std::begin(kAllKinds), std::end(kAllKinds), k) == std::end(kAllKinds)) {
+    if (std::find(std::begin(history::kKinds), std::end(history::kKinds), k) ==
+        std::end(history::kKinds)) {
       throw UsageError("unknown kind '" + k +
                        "' (expected readings, doses, cycles, alarms, fills, events)");
     }
@@ -301,11 +190,11 @@ std::vector<std::string> split_kinds(const std::string& text) {
 
 // hydrod answers a big range in pages (docs/socket.md, "next"); this
 // follows them and returns the rows of every page as one result.
-json fetch_history(Context& ctx, const json& request) {
-  json result = call(ctx, request);
+json fetch_history(const std::function<json(const json&)>& ask, const json& request) {
+  json result = ask(request);
   json next = result.value("next", json());
   while (next.is_object()) {
-    json page = call(ctx, next);
+    json page = ask(next);
     for (auto& [key, rows] : page.items()) {
       if (key == "truncated" || !rows.is_array()) continue;
       auto& into = result[key];
@@ -324,8 +213,59 @@ json fetch_history(Context& ctx, const json& request) {
 
 }  // namespace
 
-int cmd_history(ArgList& a, Context& ctx) {
-  const std::int64_t now = ctx.now_ms();
+namespace {
+
+// Where hydrod reads its config (systemd/hydrod.service).
+constexpr const char* kDefaultConfigFile = "/etc/hydroctl/hydroctl.json";
+// The key hydrod saves the core's persistent state under (app/daemon.cpp);
+// its "band" is the operator's set_band, null while the config's applies.
+constexpr const char* kCoreStateKey = "core";
+
+PlotBand plot_band(const json& b, const std::string& source) {
+  return {b.at("ph_min").get<double>(), b.at("ph_max").get<double>(),
+          b.at("tds_min_ppm").get<double>(), b.at("tds_max_ppm").get<double>(), source};
+}
+
+// The band hydrod's status reports: the same rule hydrod applies (the
+// operator's band when set, else the config's), from the same two places. A
+// database does not hold the config's band, and the config file is the one
+// hydrod reads it from.
+std::optional<PlotBand> band_from_files(history::HistoryReader& db,
+                                        const std::optional<std::string>& config_arg) {
+  if (const auto state = db.load_state(kCoreStateKey)) {
+    const json& b = state->value("band", json());
+    if (b.is_object()) return plot_band(b, "operator");
+  }
+  const std::string file = config_arg.value_or(kDefaultConfigFile);
+  if (!config_arg && ::access(file.c_str(), R_OK) != 0) return std::nullopt;
+  config::Issues issues;
+  const auto cfg = app::parse_config_file(file, issues);
+  if (!cfg) {
+    throw std::runtime_error(file + ": " + std::to_string(issues.errors().size()) +
+                             " config error(s), the first: " + issues.errors().front().str() +
+                             " (hydroctl config check " + file + " lists them)");
+  }
+  const auto& b = cfg->controller.control.band;
+  return PlotBand{b.ph_min, b.ph_max, b.tds_min_ppm, b.tds_max_ppm, "config"};
+}
+
+std::optional<PlotBand> band_from_status(Context& ctx) {
+  const json status = call(ctx, {{"cmd", "status"}});
+  const json& b = status.value("band", json());
+  if (!b.is_object()) return std::nullopt;
+  return plot_band(b, b.value("source", "config"));
+}
+
+struct HistoryArgs {
+  std::int64_t since = 0, until = 0;
+  std::vector<std::string> kinds;
+  bool csv = false, as_json = false;
+  std::optional<std::string> svg_file, db_file, config_file;
+  json request;
+};
+
+HistoryArgs history_args(ArgList& a, std::int64_t now) {
+  HistoryArgs h;
   const auto time_opt = [&](const char* name, const std::string& fallback) {
     const std::string text = a.value(name).value_or(fallback);
     const auto t = parse_time_arg(text, now);
@@ -335,59 +275,87 @@ int cmd_history(ArgList& a, Context& ctx) {
     }
     return *t;
   };
-  const std::int64_t since = time_opt("--since", "24h");
-  const std::int64_t until = time_opt("--until", "now");
-  if (since > until) throw UsageError("--since is after --until");
+  h.since = time_opt("--since", "24h");
+  h.until = time_opt("--until", "now");
+  if (h.since > h.until) throw UsageError("--since is after --until");
   const auto kinds_arg = a.value("--kinds");
   const auto limit_arg = a.value("--limit");
   const auto bucket_arg = a.value("--bucket");
-  const bool csv = a.flag("--csv"), as_json = a.flag("--json");
-  const auto svg_file = a.value("--svg");
+  h.csv = a.flag("--csv");
+  h.as_json = a.flag("--json");
+  h.svg_file = a.value("--svg");
+  h.db_file = a.value("--db");
+  h.config_file = a.value("--config");
   a.positionals(0, 0);
-  if (int(csv) + int(as_json) + int(svg_file.has_value()) > 1) {
+  if (int(h.csv) + int(h.as_json) + int(h.svg_file.has_value()) > 1) {
     throw UsageError("give at most one of --csv, --json, --svg");
   }
-
-  std::vector<std::string> kinds;
-  if (kinds_arg) {
-    kinds = split_kinds(*kinds_arg);
-  } else if (csv) {
-    kinds = {"readings"};
-  } else if (svg_file) {
-    kinds = {"readings", "doses"};
+  if (h.config_file && !h.db_file) {
+    throw UsageError("--config goes with --db (through hydrod, the band comes from its status)");
   }
-  if (csv && kinds.size() != 1) throw UsageError("--csv writes one kind; pick it with --kinds");
 
-  json req = {{"cmd", "history"},
-              {"since_s", static_cast<double>(since) / 1000.0},
-              {"until_s", static_cast<double>(until) / 1000.0}};
-  if (!kinds.empty()) req["kinds"] = kinds;
+  if (kinds_arg) {
+    h.kinds = split_kinds(*kinds_arg);
+  } else if (h.csv) {
+    h.kinds = {"readings"};
+  } else if (h.svg_file) {
+    h.kinds = {"readings", "doses"};
+  }
+  if (h.csv && h.kinds.size() != 1) throw UsageError("--csv writes one kind; pick it with --kinds");
+
+  h.request = {{"cmd", "history"},
+               {"since_s", static_cast<double>(h.since) / 1000.0},
+               {"until_s", static_cast<double>(h.until) / 1000.0}};
+  if (!h.kinds.empty()) h.request["kinds"] = h.kinds;
   if (limit_arg) {
     const double l = parse_number(*limit_arg, "--limit");
-    if (l < 1 || l > 100'000 || l != std::floor(l)) throw UsageError("--limit must be an integer in 1..100000");
-    req["limit"] = static_cast<std::int64_t>(l);
+    constexpr auto kMax = static_cast<double>(HistoryQuery::kMaxLimit);
+    if (l < 1 || l > kMax || l != std::floor(l))
+      throw UsageError("--limit must be an integer in 1.." + std::to_string(HistoryQuery::kMaxLimit));
+    h.request["limit"] = static_cast<std::int64_t>(l);
   }
   if (bucket_arg) {
     const double b = parse_number(*bucket_arg, "--bucket");
-    if (b < 1 || b > 86'400 * 31) throw UsageError("--bucket must be 1..2678400 seconds");
-    req["bucket_s"] = b;
-  } else if (svg_file) {
+    if (b < 1 || b > HistoryQuery::kMaxBucketS)
+      throw UsageError("--bucket must be 1.." + std::to_string(std::lround(HistoryQuery::kMaxBucketS)) +
+                       " seconds");
+    h.request["bucket_s"] = b;
+  } else if (h.svg_file) {
     // About 1500 points across the plot: more would not be visible.
-    const double b = std::floor(static_cast<double>(until - since) / 1000.0 / 1500.0);
-    if (b >= 1) req["bucket_s"] = b;
+    const double b = std::floor(static_cast<double>(h.until - h.since) / 1000.0 / 1500.0);
+    if (b >= 1) h.request["bucket_s"] = b;
   }
+  return h;
+}
 
-  const json r = fetch_history(ctx, req);
-  if (as_json) {
+}  // namespace
+
+int cmd_history(ArgList& a, Context& ctx) {
+  const std::int64_t now = ctx.now_ms();
+  const HistoryArgs h = history_args(a, now);
+  std::unique_ptr<history::HistoryReader> db;
+  if (h.db_file) db = std::make_unique<history::HistoryReader>(*h.db_file);
+  // The same request either way: to hydrod, or to the query code it runs.
+  const auto ask = [&](const json& request) -> json {
+    if (!db) return call(ctx, request);
+    try {
+      return db->query(history::parse_history_query(request, now));
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(e.what());
+    }
+  };
+  const json r = fetch_history(ask, h.request);
+  if (h.as_json) {
     ctx.out << r.dump(2) << '\n';
-  } else if (csv) {
-    write_csv(kinds[0], r.value(kinds[0], json::array()), ctx.out);
-  } else if (svg_file) {
-    std::ofstream f(*svg_file, std::ios::binary | std::ios::trunc);
-    f << history_svg(r, since, until);
+  } else if (h.csv) {
+    write_csv(h.kinds[0], r.value(h.kinds[0], json::array()), ctx.out);
+  } else if (h.svg_file) {
+    const auto band = db ? band_from_files(*db, h.config_file) : band_from_status(ctx);
+    std::ofstream f(*h.svg_file, std::ios::binary | std::ios::trunc);
+    f << history_svg(r, band, h.since, h.until);
     f.close();
-    if (!f) throw std::runtime_error(*svg_file + ": cannot write the plot");
-    ctx.out << "wrote " << *svg_file << " (" << r.value("readings", json::array()).size()
+    if (!f) throw std::runtime_error(*h.svg_file + ": cannot write the plot");
+    ctx.out << "wrote " << *h.svg_file << " (" << r.value("readings", json::array()).size()
             << " readings, " << r.value("doses", json::array()).size() << " doses)\n";
   } else {
     write_text(r, ctx.out);

@@ -42,6 +42,27 @@ struct TextStyle {
   double rotate_deg = 0;
   Color color = kBlack;
   bool bold = false;
+  const char* css_class = nullptr;  // class="..." so tests can find the element
+};
+
+// The width `s` takes in the document's font (DejaVu Sans), from its advance
+// widths per character, rounded up: layout that keeps these boxes apart keeps
+// the rendered text apart.
+double text_width(std::string_view s, double size, bool bold = false);
+
+// The box a text occupies (pixels, y down), for layout and for tests.
+struct Box {
+  double left = 0, top = 0, right = 0, bottom = 0;
+  [[nodiscard]] bool intersects(const Box& o) const {
+    return left < o.right && o.left < right && top < o.bottom && o.top < bottom;
+  }
+};
+Box text_box(double x, double y, std::string_view s, const TextStyle& style);
+
+// An axis tick at a data value with its own label (e.g. a clock time).
+struct Tick {
+  double value = 0;
+  std::string label;
 };
 
 using XY = std::pair<double, double>;
@@ -53,7 +74,8 @@ class Document {
   [[nodiscard]] double height() const { return height_; }
   // crisp: no anti-aliasing, so abutting heat map cells show no seams.
   void rect(double x, double y, double w, double h, Color fill,
-            std::optional<Color> stroke = std::nullopt, double stroke_width = 1, bool crisp = false);
+            std::optional<Color> stroke = std::nullopt, double stroke_width = 1, bool crisp = false,
+            const char* css_class = nullptr);
   void line(double x1, double y1, double x2, double y2, Color c, double width = 1,
             bool dashed = false);
   void polyline(const std::vector<XY>& pixels, Color c, double width = 2, bool dashed = false);
@@ -80,6 +102,9 @@ class Plot {
   // Frame, ticks with labels, optional grid, axis labels.
   void axes(std::string_view x_label, std::string_view y_label, int x_ticks = 8, int y_ticks = 6,
             bool grid = true);
+  // The same with the x ticks given (values in the x range, with labels).
+  void axes(std::string_view x_label, std::string_view y_label, const std::vector<Tick>& x_ticks,
+            int y_ticks = 6, bool grid = true);
   void title(std::string_view s);
   void polyline(const std::vector<XY>& data, Color c, double width = 2, bool dashed = false);
   void marker(double x, double y, Color c, double radius = 4, std::string_view label = {});
