@@ -17,8 +17,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   hydro::fuzz::for_each_line(hydro::fuzz::as_text(data, size),
                              [&](std::string_view a) { args.emplace_back(a); });
   for (const auto& a : args) {
-    // Never let an input point hydroctl at a real daemon's socket.
-    if (a.find("--socket") != std::string::npos) return 0;
+    // Never let an input point hydroctl at a real daemon's socket, or at a
+    // real file to read as a history (--db; history_db_test covers it).
+    if (a.find("--socket") != std::string::npos || a.find("--db") != std::string::npos) return 0;
     // A NUL ends a real argv string early.
     if (a.find('\0') != std::string::npos) return 0;
   }

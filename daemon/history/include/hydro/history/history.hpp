@@ -25,7 +25,9 @@ struct Reading {
   // nullopt = unknown or faulty.
   std::optional<double> ph, tds_ppm, temperature_c, volume_l;
   std::optional<int> ph_adc, tds_adc, temp_adc, echo_us;
-  std::vector<std::string> faults;  // e.g. "ph_probe_stuck"; names must not contain ','
+  // "<sensor>_<fault>" as the app writes them, e.g. "ph_stuck", "volume_na";
+  // names must not contain ','.
+  std::vector<std::string> faults;
 };
 
 struct RetentionStats {
