@@ -280,5 +280,25 @@ TEST(HistoryPlotSpans, FiveMinutesOneDayThirtyDaysRender) {
   }
 }
 
+TEST(HistoryPlotSpans, TicksStayOnLocalHoursAcrossAClockChange) {
+  // Berlin goes from CET to CEST at 2024-03-31 01:00 UTC (02:00 -> 03:00).
+  constexpr std::int64_t kEnd = 1'711'886'400'000;  // 2024-03-31T12:00:00Z, 14:00 CEST
+  TempDir d;
+  FakeHydrod rack(d);
+  record_days(rack.store, kEnd - 86'400'000, 86'400'000, 60'000);
+  const std::string file = out_file("dst.svg");
+  const auto r = run_cli({"history", "--since", "2024-03-30T12:00:00Z", "--until", "2024-03-31T12:00:00Z",
+                          "--svg", file},
+                         d.file("hydrod.sock"), "CET-1CEST,M3.5.0,M10.5.0/3");
+  ASSERT_EQ(r.code, kOk) << r.err;
+  const std::string svg = read_file(file);
+  EXPECT_NE(svg.find("local time, CET (UTC+01:00) to CEST (UTC+02:00)"), std::string::npos);
+  for (const char* tick : {">15:00<", ">21:00<", ">Mar 31<", ">06:00<", ">09:00<", ">12:00<"})
+    EXPECT_NE(svg.find(tick), std::string::npos) << tick;
+  for (const char* tick : {">07:00<", ">10:00<", ">13:00<"})
+    EXPECT_EQ(svg.find(tick), std::string::npos) << tick << ": an hour off after the change";
+  expect_renders(file);
+}
+
 }  // namespace
 }  // namespace hydro::cli::test

@@ -179,8 +179,9 @@ std::vector<std::string> split_kinds(const std::string& text) {
   for (std::string k; std::getline(ss, k, ',');) {
     if (std::find(std::begin(history::kKinds), std::end(history::kKinds), k) ==
         std::end(history::kKinds)) {
-      throw UsageError("unknown kind '" + k +
-                       "' (expected readings, doses, cycles, alarms, fills, events)");
+      std::string expected;
+      for (const char* kind : history::kKinds) expected += (expected.empty() ? "" : ", ") + std::string(kind);
+      throw UsageError("unknown kind '" + k + "' (expected " + expected + ")");
     }
     if (std::find(out.begin(), out.end(), k) == out.end()) out.push_back(k);
   }

@@ -91,10 +91,14 @@ std::vector<svg::Tick> time_ticks(std::int64_t t0, std::int64_t t1) {
   std::vector<std::int64_t> at_s;  // unix seconds
   if (step < kDay) {
     // Round in local time: 14:00 is a tick in Berlin as 12:00 is in UTC.
-    const std::int64_t off = local_tm(t0).tm_gmtoff;
-    const std::int64_t start = t0 / 1000 + off;
-    for (std::int64_t l = (start + step - 1) / step * step; (l - off) * 1000 <= t1; l += step)
-      at_s.push_back(l - off);
+    // `l` counts local seconds; each tick takes the offset in force near it,
+    // so ticks stay on round local hours across a clock change.
+    const std::int64_t off0 = local_tm(t0).tm_gmtoff;
+    const std::int64_t start = t0 / 1000 + off0;
+    for (std::int64_t l = (start + step - 1) / step * step; (l - off0 - 7200) * 1000 <= t1; l += step) {
+      const std::int64_t t = l - local_tm((l - off0) * 1000).tm_gmtoff;
+      if (t * 1000 >= t0 && t * 1000 <= t1 && (at_s.empty() || t > at_s.back())) at_s.push_back(t);
+    }
   } else {
     // Local midnights (a day is 23 or 25 hours across a clock change).
     std::tm tm = local_tm(t0);
