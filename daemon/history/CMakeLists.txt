@@ -2,15 +2,11 @@
 # file in the state directory.
 find_package(SQLite3 REQUIRED)
 find_package(nlohmann_json 3.9 REQUIRED)
-<<<<<<< HEAD
-add_library(hydro_history src/history.cpp src/config.cpp src/query.cpp
-                          src/query_worker.cpp src/sqlite.cpp)
-=======
 
 # The read side: the `history` query, its rows as JSON, and a read-only
 # reader of a history file. Only sqlite3 and JSON, so hydroctl links it to
 # read a copied database without linking the daemon.
-add_library(hydro_history_read src/query.cpp src/reader.cpp src/sqlite.cpp src/time.cpp)
+add_library(hydro_history_read src/query.cpp src/reader.cpp src/sqlite.cpp)
 add_library(hydro::history_read ALIAS hydro_history_read)
 target_include_directories(hydro_history_read PUBLIC include PRIVATE src)
 target_link_libraries(hydro_history_read PUBLIC hydro::common nlohmann_json::nlohmann_json
@@ -20,7 +16,6 @@ hydro_warnings(hydro_history_read)
 # The writer, and the daemon's QueryWorker. No Asio: the app drives flush()
 # from its timer, and QueryWorker answers queries on a thread of its own.
 add_library(hydro_history src/history.cpp src/config.cpp src/query_worker.cpp)
->>>>>>> wt-plots
 add_library(hydro::history ALIAS hydro_history)
 target_include_directories(hydro_history PUBLIC include PRIVATE src)
 target_link_libraries(hydro_history PUBLIC hydro::history_read hydro::common

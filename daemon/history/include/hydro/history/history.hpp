@@ -25,13 +25,9 @@ struct Reading {
   // nullopt = unknown or faulty.
   std::optional<double> ph, tds_ppm, temperature_c, volume_l;
   std::optional<int> ph_adc, tds_adc, temp_adc, echo_us;
-<<<<<<< HEAD
-  std::vector<std::string> faults;  // <sensor>_<fault>, e.g. "ph_stuck" (core::Sensor, core::SensorFault)
-=======
-  // "<sensor>_<fault>" as the app writes them, e.g. "ph_stuck", "volume_na";
+  // "<sensor>_<fault>" (core::Sensor, core::SensorFault), e.g. "ph_stuck", "volume_na";
   // names must not contain ','.
   std::vector<std::string> faults;
->>>>>>> wt-plots
 };
 
 struct RetentionStats {
