@@ -13,6 +13,7 @@
 
 #include "hydro/app/daemon.hpp"
 #include "hydro/app/service.hpp"
+#include "hydro/common/version.hpp"
 
 namespace {
 
@@ -40,6 +41,7 @@ void usage(std::ostream& out) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (hydro::version::requested(argc, argv)) return hydro::version::print("hydrod");
   std::string config_file;
   hydro::app::Overrides overrides;
   const std::vector<std::string> args(argv + 1, argv + argc);

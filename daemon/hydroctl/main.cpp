@@ -10,8 +10,10 @@
 #include <vector>
 
 #include "hydro/cli/cli.hpp"
+#include "hydro/common/version.hpp"
 
 int main(int argc, char** argv) {
+  if (hydro::version::requested(argc, argv)) return hydro::version::print("hydroctl");
   hydro::cli::Context ctx{std::cin, std::cout, std::cerr};
   if (const char* s = std::getenv("HYDROCTL_SOCKET"); s != nullptr && *s != '\0') {
     ctx.socket_path = s;

@@ -24,6 +24,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hydro/common/json_text.hpp"
+#include "hydro/common/version.hpp"
 
 #include "board.hpp"
 #include "options.hpp"
@@ -326,6 +327,7 @@ class Simulator {
 }  // namespace hydro::sim
 
 int main(int argc, char** argv) {
+  if (hydro::version::requested(argc, argv)) return hydro::version::print("mega-sim");
   using namespace hydro::sim;
   std::optional<Options> options;
   try {
