@@ -24,6 +24,9 @@ endif()
 
 include(cmake/Warnings.cmake)
 include(GNUInstallDirs)
+# install() rules without a COMPONENT (hydrod, hydroctl) belong to the main
+# Debian package (cmake/packaging.cmake).
+set(CMAKE_INSTALL_DEFAULT_COMPONENT_NAME hydroctl)
 
 # Imported targets are directory-scoped: find the ones every folder uses here.
 find_package(nlohmann_json 3.9 REQUIRED)
@@ -67,6 +70,13 @@ hydro_component(telemetry daemon/telemetry)
 hydro_component(app       daemon/app)
 hydro_component(cli       daemon/hydroctl)
 hydro_component(bench     tests/bench/control-bench)
+
+# Install layout and the Debian packages (scripts/package.sh).
+if(NOT HYDRO_FUZZ)
+  include(cmake/template-unit.cmake)
+  hydro_template_unit(${PROJECT_SOURCE_DIR}/systemd/hydrod.service ${CMAKE_BINARY_DIR}/systemd/hydrod@.service)
+  include(cmake/packaging.cmake)
+endif()
 
 if(HYDRO_BUILD_TESTS)
   add_subdirectory(tests)

@@ -18,6 +18,10 @@ hydro_test_dir(app       app)
 hydro_test_dir(cli       hydroctl)
 hydro_test_dir(fis       bench)
 hydro_test_dir(bench     control-bench)
+# The install layout needs every installed program and the firmware.
+if(TARGET hydrod AND TARGET hydroctl AND TARGET mega-sim AND HYDRO_FIRMWARE_ELF)
+  add_subdirectory(packaging)
+endif()
 # The fuzz harnesses' corpora and regression inputs, replayed once (docs/fuzzing.md).
 add_subdirectory(fuzz)
 

@@ -7,7 +7,8 @@ gtest_discover_tests(test_app_unit)
 
 add_test(NAME app.systemd_unit
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd_unit_test.sh
-                 ${PROJECT_SOURCE_DIR}/systemd/hydrod.service $<TARGET_FILE:hydrod>)
+                 ${PROJECT_SOURCE_DIR}/systemd/hydrod.service $<TARGET_FILE:hydrod>
+                 $<TARGET_FILE:hydroctl>)
 
 # End to end against the real firmware in mega-sim (needs the AVR build).
 if(TARGET hydro_simtest)

@@ -1,0 +1,90 @@
+hydroctl(1)
+
+# NAME
+
+hydroctl - control and inspect hydrod, the hydroponic rack controller
+
+# SYNOPSIS
+
+*hydroctl* [*--socket* _PATH_] [*--timeout* _SECONDS_] _COMMAND_ [_OPTIONS_]
+
+*hydroctl* *--version*
+
+# DESCRIPTION
+
+*hydroctl* talks to *hydrod*(8) over its control socket. The user must be a
+member of group *hydroctl* (or root):
+
+```
+sudo usermod -aG hydroctl "$USER"     # then log in again
+```
+
+*config check*, *ports* and *fis* work offline, without a daemon.
+
+# COMMANDS
+
+*status* [*--json*] [*--watch* [_S_]] [*--count* _N_]
+	Readings with their age, pumps, control cycle, today's doses, alarms and
+	the serial link's health. *--watch* refreshes every _S_ seconds.
+
+*history* [*--since* _T_] [*--csv* | *--svg* _FILE_ | *--json*]
+	What happened: readings, doses, alarms, e.g. *--since 24h --svg day.svg*.
+
+*dose* _PUMP_ _AMOUNT_
+	One manual dose inside the caps: *dose ph_down 500ms*, *dose ab_mix 5ml*.
+	_PUMP_ is ph_up, ph_down, ab_mix or water.
+
+*pause* | *resume*
+	Stop / restart automatic dosing and filling (measuring goes on).
+
+*alarms* [*ack* _ID_]
+	List the open alarms, or acknowledge one.
+
+*calibrate* *ph*|*tds* [*--point* _V_ | *--save* | *--clear* | *--show*]
+	Probe calibration session on the daemon.
+
+*reload*
+	Make hydrod re-read its configuration; exit 1 with every error if the
+	file is invalid (nothing changes then).
+
+*tune reset* [_PUMP_] [*--refill*|*--bottle*]
+	Forget the learned reservoir response after a refill or a new bottle.
+
+*config check* _FILE_
+	Validate a hydrod configuration offline; every error names its JSON path.
+
+*ports* [*--json*]
+	Serial ports with USB vendor:product ids and /dev/serial/by-id names
+	(the Mega 2560 is 2341:0042).
+
+*fis eval*|*surface*|*terms*
+	Evaluate and plot the fuzzy controller offline.
+
+Each command takes *--help*.
+
+# OPTIONS
+
+*--socket* _PATH_
+	hydrod's control socket (default *$HYDROCTL_SOCKET*, else
+	_/run/hydroctl/hydrod.sock_).
+
+*--timeout* _S_
+	Seconds to wait for a reply (default 10).
+
+*--version*
+	Print the version and exit.
+
+# EXIT STATUS
+
+*0* ok; *1* hydrod refused the request or the command failed; *2* usage
+error; *3* hydrod unreachable (not running, wrong socket, no permission: is
+the user in group hydroctl?).
+
+# ENVIRONMENT
+
+*HYDROCTL_SOCKET*
+	The control socket, when *--socket* is not given.
+
+# SEE ALSO
+
+*hydrod*(8), *hydroctl.json*(5), *hydroctl-flash*(1)

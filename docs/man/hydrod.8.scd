@@ -1,0 +1,96 @@
+hydrod(8)
+
+# NAME
+
+hydrod - the hydroctl hydroponic rack controller daemon
+
+# SYNOPSIS
+
+*hydrod* *--config* _FILE_ [*--state-dir* _DIR_] [*--socket* _PATH_] [*--port* _PATH_]
+
+*hydrod* *--version*
+
+# DESCRIPTION
+
+*hydrod* keeps the pH and TDS of an NFT nutrient reservoir in band and its
+volume near the set point. Every control cycle it reads the sensors through
+the hydro-bridge firmware on an Arduino Mega 2560, lets a Mamdani fuzzy
+controller decide how long the pH Up, pH Down and AB-mix pumps run, doses,
+waits for the solution to mix and measures again. A water pump keeps the
+level. Readings, doses and alarms go to an SQLite history, to MQTT (with Home
+Assistant discovery) and to Blynk when configured.
+
+Every dose obeys the per-dose and per-day caps, lockouts and sequencing of
+the configuration, whether it comes from the controller, *hydroctl*(1) or a
+remote command. The firmware times every pulse itself and switches all pumps
+off when *hydrod* goes silent for 5 s.
+
+*hydrod* is normally run by systemd: *hydrod.service* as user *hydroctl* with
+_/etc/hydroctl/hydroctl.json_. Members of group *hydroctl* may use its control
+socket, and so *hydroctl*(1).
+
+# OPTIONS
+
+*--config* _FILE_
+	The JSON configuration, see *hydroctl.json*(5). Required.
+
+*--state-dir* _DIR_
+	Overrides *state_dir* (history database, telemetry buffer).
+
+*--socket* _PATH_
+	Overrides *socket.path*, the control socket.
+
+*--port* _PATH_
+	Overrides *serial.port*, the Mega's serial device (or a pty).
+
+*--version*
+	Prints the version (and the git revision of a checkout build) and exits.
+
+*--help*
+	Prints the usage and exits.
+
+# SIGNALS
+
+*SIGHUP*
+	Re-reads the configuration. An invalid file is rejected, every error is
+	logged with its JSON path, and the running configuration is kept.
+
+*SIGTERM*, *SIGINT*
+	Stop every pump (STOP to the firmware), flush the history and exit.
+
+# EXIT STATUS
+
+*0* on a clean stop, *1* when it cannot start, *2* on a usage error, *78*
+(EX_CONFIG) when the configuration is invalid; the unit does not restart on
+78.
+
+# FILES
+
+_/etc/hydroctl/hydroctl.json_
+	The configuration (mode 0640, root:hydroctl: it can hold secrets).
+
+_/var/lib/hydroctl/_
+	State: history database, calibration, learned reservoir response,
+	telemetry buffer.
+
+_/run/hydroctl/hydrod.sock_
+	The control socket (mode 0660, group hydroctl).
+
+_/usr/share/doc/hydroctl/_
+	The documentation: configuration.md, control.md, socket.md, mqtt.md, ...
+
+# EXAMPLES
+
+Install, configure and start on a gateway:
+
+```
+sudo apt install ./hydroctl_0.1.0_arm64.deb
+hydroctl ports
+sudoedit /etc/hydroctl/hydroctl.json     # serial.port
+hydroctl config check /etc/hydroctl/hydroctl.json
+sudo systemctl start hydrod
+```
+
+# SEE ALSO
+
+*hydroctl*(1), *hydroctl.json*(5), *systemctl*(1), *journalctl*(1)

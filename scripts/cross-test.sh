@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# Cross-builds the pure unit tests for the Raspberry Pi architectures and runs
+# them under qemu-user-static (CMAKE_CROSSCOMPILING_EMULATOR, set by the
+# toolchain files in cmake/toolchains/):
+#   scripts/cross-test.sh [arm64] [armhf]        (default: both)
+# The suites: common, fis, core (with the paper's FIS), protocol, link (the
+# session core), history, the firmware bridge logic and hydroctl. Process,
+# pty, broker and simulator tests stay native (scripts/test.sh).
+# Installs the cross toolchains and ARCH's -dev packages itself. Builds only
+# those test programs, -j2, warnings as errors.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+archs=("$@")
+((${#archs[@]})) || archs=(arm64 armhf)
+# tests/<dir>:<test program>...
+SUITES=(common:test_common fis:test_fis core:test_core,test_core_paper_fis protocol:test_protocol
+        link:test_link_core history:test_history firmware:test_firmware hydroctl:test_hydroctl)
+launcher=()
+command -v ccache > /dev/null && launcher=(-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+
+summary=()
+status=0
+for arch in "${archs[@]}"; do
+  case $arch in
+    arm64) triplet=aarch64-linux-gnu ;;
+    armhf) triplet=arm-linux-gnueabihf ;;
+    *) echo "usage: scripts/cross-test.sh [arm64] [armhf]" >&2; exit 2 ;;
+  esac
+  ./scripts/install-deps.sh --cross "$arch"
+  build=build/cross-$arch
+  mkdir -p build
+  cmake -S . -B "$build" -DCMAKE_TOOLCHAIN_FILE=cmake/toolchains/$triplet.cmake \
+        -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHYDRO_WERROR=ON -DHYDRO_BUILD_FIRMWARE=OFF \
+        -DHYDRO_COMPONENTS="common;fis;protocol;firmware;core;link;history;telemetry;app;cli" \
+        "${launcher[@]}" > "$build.configure.log" 2>&1 || { cat "$build.configure.log"; exit 1; }
+  targets=()
+  for s in "${SUITES[@]}"; do IFS=, read -ra t <<< "${s#*:}"; targets+=("${t[@]}"); done
+  echo "cross-test: $arch: building ${targets[*]}"
+  cmake --build "$build" -j2 --target "${targets[@]}"
+  passed=0 failed=0
+  for s in "${SUITES[@]}"; do
+    dir=${s%%:*}
+    # Only the programs built above: the others in the directory (pty,
+    # process, fuzzylite tests) show as *_NOT_BUILT and are left out.
+    log=$build/ctest-$dir.log
+    ctest --test-dir "$build/tests/$dir" -j2 --output-on-failure -E 'NOT_BUILT|_process$' > "$log" 2>&1 || status=1
+    # "100% tests passed, 0 tests failed out of 57"
+    read -r fail total < <(sed -nE 's/.* ([0-9]+) tests? failed out of ([0-9]+).*/\1 \2/p' "$log" | tail -1; echo)
+    fail=${fail:-0} total=${total:-0}
+    ((total > 0)) || { echo "cross-test: $arch $dir ran no test"; cat "$log"; status=1; }
+    ((fail == 0)) || sed -n '/tests failed out of/,$p' "$log"
+    echo "cross-test: $arch $dir: $((total - fail)) passed, $fail failed"
+    passed=$((passed + total - fail)) failed=$((failed + fail))
+  done
+  summary+=("$arch: $passed passed, $failed failed")
+done
+printf 'cross-test: %s\n' "${summary[@]}"
+exit $status
