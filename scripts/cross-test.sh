@@ -16,24 +16,13 @@ archs=("$@")
 # tests/<dir>:<test program>...
 SUITES=(common:test_common fis:test_fis core:test_core,test_core_paper_fis protocol:test_protocol
         link:test_link_core history:test_history firmware:test_firmware hydroctl:test_hydroctl)
-launcher=()
-command -v ccache > /dev/null && launcher=(-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
-
+source scripts/packaging/cross.sh
 summary=()
 status=0
 for arch in "${archs[@]}"; do
-  case $arch in
-    arm64) triplet=aarch64-linux-gnu ;;
-    armhf) triplet=arm-linux-gnueabihf ;;
-    *) echo "usage: scripts/cross-test.sh [arm64] [armhf]" >&2; exit 2 ;;
-  esac
-  ./scripts/install-deps.sh --cross "$arch"
-  build=build/cross-$arch
-  mkdir -p build
-  cmake -S . -B "$build" -DCMAKE_TOOLCHAIN_FILE=cmake/toolchains/$triplet.cmake \
-        -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHYDRO_WERROR=ON -DHYDRO_BUILD_FIRMWARE=OFF \
-        -DHYDRO_COMPONENTS="common;fis;protocol;firmware;core;link;history;telemetry;app;cli" \
-        "${launcher[@]}" > "$build.configure.log" 2>&1 || { cat "$build.configure.log"; exit 1; }
+  cross_triplet "$arch" > /dev/null || { echo "usage: scripts/cross-test.sh [arm64] [armhf]" >&2; exit 2; }
+  build=$(cross_configure "$arch" -DHYDRO_BUILD_FIRMWARE=OFF \
+            -DHYDRO_COMPONENTS="common;fis;protocol;firmware;core;link;history;telemetry;app;cli")
   targets=()
   for s in "${SUITES[@]}"; do IFS=, read -ra t <<< "${s#*:}"; targets+=("${t[@]}"); done
   echo "cross-test: $arch: building ${targets[*]}"

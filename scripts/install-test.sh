@@ -11,6 +11,8 @@
 #      serial.port set in /etc/hydroctl/hydroctl.json as the operator would;
 #      until it has dosed and measured again after mixing (one cycle);
 #      an operator not in group hydroctl is refused, one who joined it is not
+#   The commands of README.md's package install block are the ones this test
+#   performs (it fails when the README gains one it does not run).
 #   4. dpkg -r (config and state stay), dpkg -P (both gone); lists whatever
 #      is left, and removes the test's own user and the hydroctl user.
 # systemd need not be PID 1 (it is not in a container): the test does what
@@ -56,7 +58,20 @@ cleanup() {
 trap cleanup EXIT
 as_hydroctl() { setpriv --reuid=hydroctl --regid=hydroctl --init-groups -- "$@"; }
 
-step "1. dpkg -i ${debs[*]}"
+# README.md "Using it on a real rack": the install block, comments dropped.
+readme=$(sed -n '/^## Using it on a real rack/,/^## /p' README.md |
+         sed -n '/^    sudo apt install/,/^$/p' | sed -e 's/ *#.*//' -e 's/^    //' -e '/^$/d')
+expected='sudo apt install ./dist/hydroctl_0.1.0_arm64.deb
+hydroctl ports
+sudoedit /etc/hydroctl/hydroctl.json
+hydroctl config check /etc/hydroctl/hydroctl.json
+sudo systemctl start hydrod
+sudo usermod -aG hydroctl "$USER"
+hydroctl status'
+[[ $readme == "$expected" ]] || fail "README.md's install block changed; make this test run it:
+$readme"
+
+step "1. dpkg -i ${debs[*]} (README: sudo apt install ./dist/hydroctl_..._ARCH.deb)"
 ls -l "${debs[@]}"
 dpkg -i "${debs[@]}"
 
@@ -81,7 +96,8 @@ done
 echo "modes, owners, enablement and man pages as documented"
 
 step "3. hydrod as hydrod.service runs it, against the packaged mega-sim"
-# The operator's step: serial.port in the config (here: mega-sim's pty).
+hydroctl ports || fail "hydroctl ports"
+# README: sudoedit the config, set serial.port (here: mega-sim's pty).
 install -d -o hydroctl -g hydroctl -m 0750 /run/hydroctl-it
 sed -i 's|"port": "/dev/ttyACM0"|"port": "/run/hydroctl-it/ttyMEGA"|' $CONFIG
 grep -q '"port": "/run/hydroctl-it/ttyMEGA"' $CONFIG || fail "could not set serial.port"
@@ -91,7 +107,7 @@ as_hydroctl mega-sim --elf /usr/share/hydroctl/sim/hydro-bridge.elf --pty /run/h
 sim_pid=$!
 for _ in $(seq 100); do [[ -e /run/hydroctl-it/ttyMEGA ]] && break; sleep 0.1; done
 [[ -e /run/hydroctl-it/ttyMEGA ]] || fail "mega-sim did not start"
-# The unit: User=hydroctl Group=hydroctl SupplementaryGroups=dialout UMask=0027,
+# README: sudo systemctl start hydrod. The unit: User=hydroctl Group=hydroctl SupplementaryGroups=dialout UMask=0027,
 # StateDirectory/RuntimeDirectory (made by tmpfiles above), its ExecStart.
 exec_start=$(sed -n 's/^ExecStart=//p' /lib/systemd/system/hydrod.service)
 echo "ExecStart: $exec_start"
@@ -102,7 +118,8 @@ for _ in $(seq 100); do hydroctl status > /dev/null 2>&1 && break; sleep 0.2; do
 hydroctl status || fail "hydrod did not answer on /run/hydroctl/hydrod.sock"
 stat -c 'socket: %n %a %U:%G' /run/hydroctl/hydrod.sock
 
-# The group step of the README: refused (exit 3) before, allowed after.
+# README: usermod -aG hydroctl "$USER", hydroctl status: refused (exit 3)
+# before, allowed after.
 useradd --no-create-home --shell /usr/sbin/nologin "$OPERATOR"
 op_rc=0; setpriv --reuid="$OPERATOR" --regid="$OPERATOR" --init-groups -- hydroctl status > /dev/null 2>&1 || op_rc=$?
 [[ $op_rc -eq 3 ]] || fail "an operator outside group hydroctl got exit $op_rc, not 3"

@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Builds the Debian packages into dist/ (docs/packaging.md):
 #   scripts/package.sh [amd64|arm64|armhf|all]     (default: this machine's)
-# The native build makes hydroctl, hydroctl-firmware (Architecture: all) and
-# hydroctl-sim; a cross build (cmake/toolchains/) makes hydroctl and, when
-# ARCH's simavr is installable, hydroctl-sim. Depends come from dpkg-shlibdeps.
+# Each build makes hydroctl, hydroctl-firmware (Architecture: all, the same
+# from every build) and hydroctl-sim (a cross build only when ARCH's simavr is
+# installable). The native build is build/pkg-ARCH (Debian's hardening
+# flags); a cross build is scripts/cross-test.sh's build/cross-ARCH
+# (cmake/toolchains/). Depends come from dpkg-shlibdeps.
 # Installs what it needs itself (install-deps.sh --package / --cross ARCH),
 # then runs lintian on every package: any error fails, warnings are listed.
 set -euo pipefail
@@ -24,31 +26,40 @@ launcher=()
 command -v ccache > /dev/null && launcher=(-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 mkdir -p dist
 
+source scripts/packaging/cross.sh
 for arch in "${archs[@]}"; do
-  build=build/pkg-$arch
-  args=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_INSTALL_PREFIX=/usr -DHYDRO_BUILD_TESTS=OFF
-        -DHYDRO_COMPONENTS="common;fis;protocol;firmware;sim;core;link;history;telemetry;app;cli")
-  if [[ $arch != "$host" ]]; then
-    ./scripts/install-deps.sh --cross "$arch"
-    case $arch in arm64) triplet=aarch64-linux-gnu ;; armhf) triplet=arm-linux-gnueabihf ;; esac
-    args+=(-DCMAKE_TOOLCHAIN_FILE=cmake/toolchains/$triplet.cmake)
-    # hydroctl-sim needs ARCH's simavr; without it the package is left out.
-    if ! ./scripts/install-deps.sh --cross-sim "$arch"; then
-      echo "package: no simavr for $arch, building hydroctl only"
-      args+=(-DHYDRO_COMPONENTS="common;fis;protocol;firmware;core;link;history;telemetry;app;cli")
-    fi
+  echo "package: $arch"
+  targets=(hydrod hydroctl hydro_man hydro_changelogs)
+  if [[ $arch == "$host" ]]; then
+    # Debian's hardening flags (the cross builds get the compiler's defaults:
+    # PIE, and the linker's relro).
+    build=build/pkg-$arch
+    eval "$(DEB_BUILD_MAINT_OPTIONS=hardening=+all dpkg-buildflags --export=sh)"
+    # CMake reads CFLAGS, CXXFLAGS and LDFLAGS, not CPPFLAGS (-D_FORTIFY_SOURCE=2).
+    export CFLAGS="$CPPFLAGS $CFLAGS" CXXFLAGS="$CPPFLAGS $CXXFLAGS"
+    mkdir -p build
+    # The flags are read at the first configure only: start afresh.
+    rm -rf "$build"
+    cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_INSTALL_PREFIX=/usr \
+          -DHYDRO_BUILD_TESTS=OFF -DHYDRO_COMPONENTS="common;fis;protocol;firmware;sim;core;link;history;telemetry;app;cli" \
+          "${launcher[@]}" > "$build.configure.log" 2>&1 || { cat "$build.configure.log"; exit 1; }
+    unset CFLAGS CXXFLAGS CPPFLAGS LDFLAGS
+    targets+=(mega-sim hydro_firmware)
+  elif ./scripts/install-deps.sh --cross-sim "$arch"; then
+    # The unit tests' build (scripts/cross-test.sh), plus the firmware and mega-sim.
+    build=$(cross_configure "$arch" -DHYDRO_BUILD_FIRMWARE=ON \
+              -DHYDRO_COMPONENTS="common;fis;protocol;firmware;sim;core;link;history;telemetry;app;cli")
+    targets+=(mega-sim hydro_firmware)
+  else
+    echo "package: no simavr for $arch: hydroctl only"
+    build=$(cross_configure "$arch" -DHYDRO_BUILD_FIRMWARE=OFF \
+              -DHYDRO_COMPONENTS="common;fis;protocol;firmware;core;link;history;telemetry;app;cli")
   fi
-  # Debian's hardening flags for ARCH (and DEB_HOST_* for dpkg-shlibdeps,
-  # which then reads ARCH's libraries with ARCH's objdump).
-  eval "$(dpkg-architecture -a "$arch" -s 2> /dev/null)"
-  eval "$(DEB_BUILD_MAINT_OPTIONS=hardening=+all dpkg-buildflags --export=sh)"
-  echo "package: $arch in $build"
-  cmake -S . -B "$build" "${args[@]}" "${launcher[@]}" > "$build.configure.log" 2>&1 ||
-    { cat "$build.configure.log"; exit 1; }
-  cmake --build "$build" -j2
-  (cd "$build" && cpack -G DEB > cpack.log 2>&1) || { cat "$build/cpack.log"; exit 1; }
+  cmake --build "$build" -j2 --target "${targets[@]}"
+  # dpkg-shlibdeps reads ARCH's libraries with ARCH's objdump (DEB_HOST_*).
+  (eval "$(dpkg-architecture -a "$arch" -s 2> /dev/null)" && cd "$build" && rm -rf dist &&
+     cpack -G DEB > cpack.log 2>&1) || { cat "$build/cpack.log"; exit 1; }
   cp "$build"/dist/*.deb dist/
-  unset CFLAGS CXXFLAGS CPPFLAGS LDFLAGS
 done
 
 echo "package: lintian"

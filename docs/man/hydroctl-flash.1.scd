@@ -8,8 +8,6 @@ hydroctl-flash - write the hydro-bridge firmware to an Arduino Mega 2560
 
 *hydroctl-flash* [*--port* _PORT_] [*--active-low*] [*--dry-run*]
 
-*hydroctl flash* [_OPTIONS_]
-
 # DESCRIPTION
 
 Runs *avrdude*(1) with the recipe of the hydro-bridge firmware (the Mega's
