@@ -10,6 +10,8 @@
 #      runtime directories, its config) against the packaged mega-sim, with
 #      serial.port set in /etc/hydroctl/hydroctl.json as the operator would;
 #      until it has dosed and measured again after mixing (one cycle);
+#      then hydrod@east and hydrod@west (the template's ExecStart and
+#      directories) on two mega-sims at once, each dosing only its own;
 #      an operator not in group hydroctl is refused, one who joined it is not
 #   The commands of README.md's package install block are the ones this test
 #   performs (it fails when the README gains one it does not run).
@@ -36,6 +38,7 @@ OPERATOR=hydroctl-it-op
 had_user=0; getent passwd hydroctl > /dev/null && had_user=1
 work=$(mktemp -d /tmp/hydroctl-install-test.XXXXXX)
 sim_pid="" hydrod_pid=""
+declare -A pids=()
 step() { printf '\n=== %s\n' "$*"; }
 fail() { echo "install-test: FAIL: $*" >&2; exit 1; }
 cleanup() {
@@ -43,6 +46,7 @@ cleanup() {
   trap - EXIT
   [[ -n $hydrod_pid ]] && kill -TERM "$hydrod_pid" 2> /dev/null && wait "$hydrod_pid" 2> /dev/null
   [[ -n $sim_pid ]] && kill -TERM "$sim_pid" 2> /dev/null && wait "$sim_pid" 2> /dev/null
+  for p in "${pids[@]}"; do kill -TERM "$p" 2> /dev/null && wait "$p" 2> /dev/null; done
   if ((rc != 0)); then
     tail -n 30 "$work"/*.log 2> /dev/null >&2 || true
   fi
@@ -56,7 +60,9 @@ cleanup() {
   exit $rc
 }
 trap cleanup EXIT
-as_hydroctl() { setpriv --reuid=hydroctl --regid=hydroctl --init-groups -- "$@"; }
+# An array, not a function: `"${as_hydroctl[@]}" prog &` leaves $! the
+# program's own pid (setpriv execs it), so kill reaches it.
+as_hydroctl=(setpriv --reuid=hydroctl --regid=hydroctl --init-groups --)
 
 # README.md "Using it on a real rack": the install block, comments dropped.
 readme=$(sed -n '/^## Using it on a real rack/,/^## /p' README.md |
@@ -102,7 +108,7 @@ install -d -o hydroctl -g hydroctl -m 0750 /run/hydroctl-it
 sed -i 's|"port": "/dev/ttyACM0"|"port": "/run/hydroctl-it/ttyMEGA"|' $CONFIG
 grep -q '"port": "/run/hydroctl-it/ttyMEGA"' $CONFIG || fail "could not set serial.port"
 hydroctl config check $CONFIG
-as_hydroctl mega-sim --elf /usr/share/hydroctl/sim/hydro-bridge.elf --pty /run/hydroctl-it/ttyMEGA \
+"${as_hydroctl[@]}" mega-sim --elf /usr/share/hydroctl/sim/hydro-bridge.elf --pty /run/hydroctl-it/ttyMEGA \
   --ph 4.5 --tds-ppm 300 --mix-tau-s 2 < /dev/null > "$work/mega-sim.log" 2>&1 &
 sim_pid=$!
 for _ in $(seq 100); do [[ -e /run/hydroctl-it/ttyMEGA ]] && break; sleep 0.1; done
@@ -111,7 +117,7 @@ for _ in $(seq 100); do [[ -e /run/hydroctl-it/ttyMEGA ]] && break; sleep 0.1; d
 # StateDirectory/RuntimeDirectory (made by tmpfiles above), its ExecStart.
 exec_start=$(sed -n 's/^ExecStart=//p' /lib/systemd/system/hydrod.service)
 echo "ExecStart: $exec_start"
-(umask 0027 && exec setpriv --reuid=hydroctl --regid=hydroctl --init-groups -- $exec_start) \
+(umask 0027 && exec "${as_hydroctl[@]}" $exec_start) \
   > "$work/hydrod.log" 2>&1 &
 hydrod_pid=$!
 for _ in $(seq 100); do hydroctl status > /dev/null 2>&1 && break; sleep 0.2; done
@@ -149,6 +155,43 @@ echo "hydrod stopped cleanly (exit 0)"
 ls -l /var/lib/hydroctl
 kill -TERM $sim_pid; wait $sim_pid 2> /dev/null || true
 sim_pid=""
+
+step "3b. two reservoirs: hydrod@east and hydrod@west as the template runs them"
+# east starts acid and lean (it must dose), west in band (it must not).
+declare -A sim_args=([east]="--ph 4.5 --tds-ppm 300" [west]="--ph 6.0 --tds-ppm 1200")
+for n in east west; do
+  sed "s|\"port\": \"/run/hydroctl-it/ttyMEGA\"|\"port\": \"/run/hydroctl-it/tty-$n\"|" $CONFIG > /etc/hydroctl/$n.json
+  chgrp hydroctl /etc/hydroctl/$n.json && chmod 0640 /etc/hydroctl/$n.json
+  # shellcheck disable=SC2086
+  "${as_hydroctl[@]}" mega-sim --elf /usr/share/hydroctl/sim/hydro-bridge.elf --pty /run/hydroctl-it/tty-$n \
+    ${sim_args[$n]} --mix-tau-s 2 < /dev/null > "$work/mega-sim-$n.log" 2>&1 &
+  pids[sim-$n]=$!
+  for _ in $(seq 100); do [[ -e /run/hydroctl-it/tty-$n ]] && break; sleep 0.1; done
+  # StateDirectory=hydroctl/%i, RuntimeDirectory=hydroctl/%i
+  install -d -o hydroctl -g hydroctl -m 0750 /var/lib/hydroctl/$n /run/hydroctl/$n
+  cmd=$(sed -n 's/^ExecStart=//p' /lib/systemd/system/hydrod@.service | sed "s/%i/$n/g")
+  # shellcheck disable=SC2086
+  (umask 0027 && exec "${as_hydroctl[@]}" $cmd) > "$work/hydrod-$n.log" 2>&1 &
+  pids[hydrod-$n]=$!
+done
+start=$SECONDS east_doses=0
+while ((SECONDS - start < 120)); do
+  east_doses=$(hydroctl --socket /run/hydroctl/east/hydrod.sock history --since 1h --kinds doses --csv 2> /dev/null | tail -n +2 | wc -l)
+  ((east_doses > 0)) && break
+  sleep 2
+done
+sleep 5  # west has had as long to (wrongly) dose
+west_doses=$(hydroctl --socket /run/hydroctl/west/hydrod.sock history --since 1h --kinds doses --csv | tail -n +2 | wc -l)
+hydroctl --socket /run/hydroctl/west/hydrod.sock status | sed -n '/Readings/,/TDS/p'
+echo "east: $east_doses doses; west (in band): $west_doses doses"
+for n in east west; do
+  kill -TERM "${pids[hydrod-$n]}"; wait "${pids[hydrod-$n]}" || fail "hydrod@$n did not stop cleanly"
+  kill -TERM "${pids[sim-$n]}"; wait "${pids[sim-$n]}" 2> /dev/null || true
+  unset "pids[hydrod-$n]" "pids[sim-$n]"
+done
+((east_doses > 0 && west_doses == 0)) || fail "each instance must dose only its own reservoir"
+ls -d /var/lib/hydroctl/*/history.sqlite
+
 rm -rf /run/hydroctl-it
 if pgrep -u hydroctl > /dev/null; then fail "processes of user hydroctl left: $(pgrep -u hydroctl -a)"; fi
 

@@ -35,12 +35,12 @@ for arch in "${archs[@]}"; do
     # PIE, and the linker's relro).
     build=build/pkg-$arch
     eval "$(DEB_BUILD_MAINT_OPTIONS=hardening=+all dpkg-buildflags --export=sh)"
-    # CMake reads CFLAGS, CXXFLAGS and LDFLAGS, not CPPFLAGS (-D_FORTIFY_SOURCE=2).
-    export CFLAGS="$CPPFLAGS $CFLAGS" CXXFLAGS="$CPPFLAGS $CXXFLAGS"
     mkdir -p build
-    # The flags are read at the first configure only: start afresh.
-    rm -rf "$build"
+    # Given on every configure (the environment would count only at the
+    # first); CMake has no CPPFLAGS, so -D_FORTIFY_SOURCE=2 joins the others.
     cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_INSTALL_PREFIX=/usr \
+          -DCMAKE_C_FLAGS="$CPPFLAGS $CFLAGS" -DCMAKE_CXX_FLAGS="$CPPFLAGS $CXXFLAGS" \
+          -DCMAKE_EXE_LINKER_FLAGS="$LDFLAGS" \
           -DHYDRO_BUILD_TESTS=OFF -DHYDRO_COMPONENTS="common;fis;protocol;firmware;sim;core;link;history;telemetry;app;cli" \
           "${launcher[@]}" > "$build.configure.log" 2>&1 || { cat "$build.configure.log"; exit 1; }
     unset CFLAGS CXXFLAGS CPPFLAGS LDFLAGS

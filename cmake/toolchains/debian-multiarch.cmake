@@ -11,5 +11,8 @@ set(CMAKE_CXX_COMPILER ${triplet}-g++)
 set(CMAKE_LIBRARY_ARCHITECTURE ${triplet})
 set(ENV{PKG_CONFIG_LIBDIR} /usr/lib/${triplet}/pkgconfig:/usr/share/pkgconfig)
 set(ENV{PKG_CONFIG_PATH} "")
+# GCC's note that the ABI of passing some pairs changed in GCC 10.1 (arm64,
+# armhf) concerns code built by older compilers, of which there is none.
+set(CMAKE_CXX_FLAGS_INIT -Wno-psabi)
 # Tests (ctest, gtest_discover_tests) run under qemu-user-static.
 set(CMAKE_CROSSCOMPILING_EMULATOR /usr/bin/${qemu};-L;/usr/${triplet})
