@@ -15,4 +15,6 @@ set(ENV{PKG_CONFIG_PATH} "")
 # armhf) concerns code built by older compilers, of which there is none.
 set(CMAKE_CXX_FLAGS_INIT -Wno-psabi)
 # Tests (ctest, gtest_discover_tests) run under qemu-user-static.
-set(CMAKE_CROSSCOMPILING_EMULATOR /usr/bin/${qemu};-L;/usr/${triplet})
+# LeakSanitizer (tests/protocol's sanitized build) cannot run under qemu-user
+# (it stops the process with ptrace); address and UB checks stay on.
+set(CMAKE_CROSSCOMPILING_EMULATOR env;ASAN_OPTIONS=detect_leaks=0;/usr/bin/${qemu};-L;/usr/${triplet})
