@@ -15,6 +15,7 @@
 #include "hydro/app/daemon.hpp"
 #include "hydro/app/service.hpp"
 #include "hydro/common/options.hpp"
+#include "hydro/common/version.hpp"
 
 namespace {
 
@@ -55,6 +56,7 @@ std::optional<int> parse_command_line(int argc, char** argv, std::string& config
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (hydro::version::requested(argc, argv)) return hydro::version::print("hydrod");
   std::string config_file;
   hydro::app::Overrides overrides;
   if (const auto exit = parse_command_line(argc, argv, config_file, overrides)) return *exit;
