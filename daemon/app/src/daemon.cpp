@@ -24,7 +24,7 @@ using std::chrono::steady_clock;
 
 namespace {
 
-constexpr const char* kCoreStateKey = "core";
+using history::kCoreStateKey;
 constexpr const char* kCalibrationKey = "calibration";
 // The last event seq handed to MQTT (sent or in paho's on-disk buffer).
 constexpr const char* kMqttHandedKey = "mqtt_event_seq";

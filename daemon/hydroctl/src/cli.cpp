@@ -321,7 +321,6 @@ const json& field(const json& obj, const char* key) {
   return obj.is_object() && obj.contains(key) ? obj[key] : kNull;
 }
 
-constexpr const char* kPumps[] = {"ph_up", "ph_down", "ab_mix", "water"};
 constexpr double kStaleAfterS = 30.0;
 
 void print_status(const json& s, std::ostream& o) {
@@ -361,10 +360,11 @@ void print_status(const json& s, std::ostream& o) {
   o << '\n';
 
   const json& pumps = field(s, "pumps");
+  const auto names = pump_names();
   o << "Pumps    ";
-  for (const char* p : kPumps) {
-    const json& st = field(pumps, p);
-    o << (p == kPumps[0] ? " " : "  ") << p << ' ';
+  for (const auto& p : names) {
+    const json& st = field(pumps, p.c_str());
+    o << (p == names.front() ? " " : "  ") << p << ' ';
     if (field(st, "on") == true) {
       o << "ON";
       if (field(st, "remaining_ms").is_number()) {
@@ -378,9 +378,9 @@ void print_status(const json& s, std::ostream& o) {
 
   const json& today = field(s, "today");
   o << "Today    ";
-  for (const char* p : kPumps) {
-    const json& t = field(today, p);
-    o << (p == kPumps[0] ? " " : "  ") << p << ' ' << num(field(t, "ml"), 1) << " ml ("
+  for (const auto& p : names) {
+    const json& t = field(today, p.c_str());
+    o << (p == names.front() ? " " : "  ") << p << ' ' << num(field(t, "ml"), 1) << " ml ("
       << num(field(t, "ms"), 0) << " ms)";
   }
   o << '\n';
@@ -470,8 +470,8 @@ int cmd_dose(ArgList& a, Context& ctx) {
   }
   const auto pos = a.positionals(2, 2);
   const std::string& pump = pos[0];
-  if (std::find(std::begin(kPumps), std::end(kPumps), pump) == std::end(kPumps)) {
-    throw UsageError("unknown pump '" + pump + "' (expected ph_up, ph_down, ab_mix or water)");
+  if (const auto pumps = pump_names(); std::find(pumps.begin(), pumps.end(), pump) == pumps.end()) {
+    throw UsageError("unknown pump '" + pump + "' (expected " + pump_list() + ")");
   }
   const std::string& amount = pos[1];
   char* end = nullptr;

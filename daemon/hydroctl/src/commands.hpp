@@ -11,8 +11,26 @@
 #include <nlohmann/json.hpp>
 
 #include "hydro/cli/cli.hpp"
+#include "hydro/protocol/codec.h"
 
 namespace hydro::cli {
+
+// The pumps are the firmware's channels (firmware-bridge/protocol/
+// commands.def), in its order; `dosing` leaves out the water pump.
+inline std::vector<std::string> pump_names(bool dosing_only = false) {
+  std::vector<std::string> out;
+  for (const auto c : protocol::kChannels)
+    if (!dosing_only || protocol::is_dosing(c)) out.emplace_back(protocol::name(c));
+  return out;
+}
+// "ph_up, ph_down, ab_mix or water"
+inline std::string pump_list(bool dosing_only = false) {
+  const auto names = pump_names(dosing_only);
+  std::string text;
+  for (std::size_t i = 0; i < names.size(); ++i)
+    text += (i == 0 ? "" : i + 1 == names.size() ? " or " : ", ") + names[i];
+  return text;
+}
 
 // A bad command line: exit 2 with the message and a pointer to --help.
 class UsageError : public std::runtime_error {

@@ -218,9 +218,6 @@ namespace {
 
 // Where hydrod reads its config (systemd/hydrod.service).
 constexpr const char* kDefaultConfigFile = "/etc/hydroctl/hydroctl.json";
-// The key hydrod saves the core's persistent state under (app/daemon.cpp);
-// its "band" is the operator's set_band, null while the config's applies.
-constexpr const char* kCoreStateKey = "core";
 
 PlotBand plot_band(const json& b, const std::string& source) {
   return {b.at("ph_min").get<double>(), b.at("ph_max").get<double>(),
@@ -233,7 +230,7 @@ PlotBand plot_band(const json& b, const std::string& source) {
 // hydrod reads it from.
 std::optional<PlotBand> band_from_files(history::HistoryReader& db,
                                         const std::optional<std::string>& config_arg) {
-  if (const auto state = db.load_state(kCoreStateKey)) {
+  if (const auto state = db.load_state(history::kCoreStateKey)) {
     const json& b = state->value("band", json());
     if (b.is_object()) return plot_band(b, "operator");
   }

@@ -29,9 +29,9 @@ int cmd_tune(ArgList& a, Context& ctx) {
   if (refill && bottle) throw UsageError("--refill and --bottle exclude each other");
   json req = {{"cmd", "tune_reset"}};
   if (pos.size() == 2) {
-    constexpr const char* kDosing[] = {"ph_up", "ph_down", "ab_mix"};
-    if (std::find(std::begin(kDosing), std::end(kDosing), pos[1]) == std::end(kDosing))
-      throw UsageError("unknown pump '" + pos[1] + "' (expected ph_up, ph_down or ab_mix)");
+    if (const auto dosing = pump_names(true);
+        std::find(dosing.begin(), dosing.end(), pos[1]) == dosing.end())
+      throw UsageError("unknown pump '" + pos[1] + "' (expected " + pump_list(true) + ")");
     if (refill) throw UsageError("--refill resets every pump: leave out PUMP");
     req["pump"] = pos[1];
   } else if (bottle) {

@@ -81,6 +81,11 @@ class Db;
 // A history file opened read-only, for a copy taken off the Pi (or the live
 // file, beside a running hydrod). Nothing is ever written: see reader.cpp for
 // how it avoids leaving -wal/-shm files next to a copy.
+// The key hydrod saves the core's persistent state under (History::
+// save_state); its "band" is the operator's set_band, null while the
+// config's applies. hydroctl history --db reads it for the plot's band.
+inline constexpr const char* kCoreStateKey = "core";
+
 class HistoryReader {
  public:
   // Throws HistoryError naming the file when it does not exist, is not a
