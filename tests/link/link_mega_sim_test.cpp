@@ -107,7 +107,7 @@ TEST_F(LinkOnMegaSim, PulseRunsAndReportsDone) {
   }));
   EXPECT_EQ(done->channel, Channel::ph_up);
   EXPECT_NEAR(done->pulse_ms, 300, 2);
-  EXPECT_EQ(done->end, "timer");
+  EXPECT_EQ(done->end, protocol::PulseEnd::timer);
   EXPECT_NEAR(sim_->state()["on_time_ms"]["ph_up"].get<double>(), 300.0, 2.0);
 
   // Over the cap: refused before anything is sent.

@@ -88,6 +88,14 @@ TEST(Messages, StatusAndEvents) {
   ASSERT_TRUE(boot && std::holds_alternative<BootEvent>(*boot));
   EXPECT_EQ(std::get<BootEvent>(*boot).reset_cause, "WDT");
   EXPECT_FALSE(decode_event(line(test::event("DONE ch=ph_up"))).has_value());
+  // DONE's end is typed from commands.def; a word outside it is no DONE.
+  for (auto [text, end] : {std::pair{"stop", protocol::PulseEnd::stop},
+                           std::pair{"failsafe", protocol::PulseEnd::failsafe}}) {
+    auto done = decode_event(line(test::event(std::string("DONE ch=ab_mix ms=700 end=") + text)));
+    ASSERT_TRUE(done && std::holds_alternative<DoneEvent>(*done)) << text;
+    EXPECT_EQ(std::get<DoneEvent>(*done).end, end);
+  }
+  EXPECT_FALSE(decode_event(line(test::event("DONE ch=ab_mix ms=700 end=melted"))).has_value());
   EXPECT_FALSE(decode_event(line(test::event("SNOW depth=3"))).has_value());
 }
 

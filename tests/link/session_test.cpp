@@ -329,7 +329,7 @@ TEST(Session, EventsInterleavedWithRepliesByteByByte) {
   const auto& done = std::get<DoneEvent>(h.events[0]);
   EXPECT_EQ(done.channel, Channel::ph_up);
   EXPECT_EQ(done.pulse_ms, 689);
-  EXPECT_EQ(done.end, "timer");
+  EXPECT_EQ(done.end, protocol::PulseEnd::timer);
   EXPECT_EQ(std::get<FailsafeEvent>(h.events[1]).reason, "host_timeout");
 }
 

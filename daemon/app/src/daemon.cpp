@@ -330,11 +330,7 @@ void Daemon::on_link_event(const link::Event& event) {
       record("dose done", [&] { history_->dose_done(id, now().wall_ms); });
       dose_finished(id, core::to_string(pump), done->pulse_ms, "done", "");
     }
-    using End = core::Controller::DoneEnd;
-    const End end = done->end == "stop"       ? End::stop
-                    : done->end == "failsafe" ? End::failsafe
-                                              : End::timer;
-    apply(controller_->on_pulse_done(now(), pump, done->pulse_ms, end));
+    apply(controller_->on_pulse_done(now(), pump, done->pulse_ms, done->end));
   } else if (const auto* boot = std::get_if<link::BootEvent>(&event)) {
     spdlog::warn("firmware rebooted (reset cause {})", boot->reset_cause);
     interrupt_running_doses("the firmware rebooted (" + boot->reset_cause + ")");

@@ -62,6 +62,14 @@ class Fields {
     if (error_.empty()) fail(protocol::name(key), "unknown channel '" + name + "'");
     return Channel::ph_up;
   }
+  protocol::PulseEnd pulse_end(Field key) {
+    const std::string name = text(key);
+#define HYDRO_PULSE_END(end) \
+  if (name == protocol::name(protocol::PulseEnd::end)) return protocol::PulseEnd::end;
+#include "hydro/protocol/commands.def"
+    if (error_.empty()) fail(protocol::name(key), "unknown end '" + name + "'");
+    return protocol::PulseEnd::timer;
+  }
   [[nodiscard]] bool ok() const { return error_.empty(); }
   [[nodiscard]] Error error() const {
     return Error{Error::Kind::protocol, {}, "bad " + line_.word + " reply: " + error_, false};
@@ -165,7 +173,7 @@ std::optional<Event> decode_event(const wire::Line& line) {
     BootEvent e{f.text(Field::fw), f.small(Field::proto), f.text(Field::reset)};
     if (f.ok()) return e;
   } else if (line.word == protocol::name(Event::done)) {
-    DoneEvent e{f.channel(Field::channel), f.small(Field::ms), f.text(Field::end)};
+    DoneEvent e{f.channel(Field::channel), f.small(Field::ms), f.pulse_end(Field::end)};
     if (f.ok()) return e;
   } else if (line.word == protocol::name(Event::failsafe)) {
     FailsafeEvent e{f.text(Field::reason)};

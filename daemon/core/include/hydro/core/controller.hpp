@@ -211,8 +211,8 @@ class Controller {
   // Only for a definitive refusal (ERR/NAK reply: nothing ran); the dose is
   // refunded. A timeout is not a rejection: report the link instead.
   Actions on_pulse_rejected(const Now&, std::int64_t dose_id, const std::string& reason);
-  // How the firmware says a relay went off (DONE end=...).
-  enum class DoneEnd : std::uint8_t { timer, stop, failsafe };
+  // How the firmware says a relay went off (DONE end=..., commands.def).
+  using DoneEnd = protocol::PulseEnd;
   // A DONE that matches no pulse in flight is counted and reported at most
   // once a minute: a flood of spoofed DONEs must not write a history row and
   // a log line each.

@@ -74,7 +74,7 @@ struct BootEvent {
 struct DoneEvent {
   Channel channel = Channel::ph_up;
   int pulse_ms = 0;  // how long the relay was on, measured by the MCU
-  std::string end;   // "timer" (ran out), "stop" (STOP/RESET) or "failsafe"
+  protocol::PulseEnd end = protocol::PulseEnd::timer;  // ran out, STOP/RESET, or failsafe
 };
 // `! FAILSAFE`: the firmware turned every relay off on its own and latched.
 struct FailsafeEvent {
