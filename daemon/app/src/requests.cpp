@@ -37,7 +37,6 @@ class Args {
   using Value = std::variant<std::int64_t, double, core::Pump, std::size_t>;
   explicit Args(const ops::Command& row) : row_(row) {}
   void set(const ops::Field& f, Value v) { values_[slot(f.name)] = v; }
-  [[nodiscard]] bool has(std::string_view name) const { return values_[slot(name)].has_value(); }
   template <class T>
   [[nodiscard]] std::optional<T> get(std::string_view name) const {
     const auto& v = values_[slot(name)];
@@ -51,9 +50,18 @@ class Args {
       if (row_.fields[i].name == name) return i;
     throw std::logic_error("no field " + std::string(name) + " in " + std::string(row_.name));
   }
+  static constexpr std::size_t kMaxFields = 8;
   const ops::Command& row_;
-  std::array<std::optional<Value>, 8> values_{};
+  std::array<std::optional<Value>, kMaxFields> values_{};
+
+ public:
+  static constexpr bool fits_every_row() {
+    for (const auto& c : ops::kCommands)
+      if (c.fields.size() > kMaxFields) return false;
+    return true;
+  }
 };
+static_assert(Args::fits_every_row(), "a table row has more fields than Args holds");
 
 double upper_limit(const ops::Field& f, const Origin& origin) {
   if (!origin.remote) return f.max;
