@@ -34,15 +34,6 @@ constexpr std::chrono::hours kRetentionInterval{24};
 
 milliseconds seconds_ms(double s) { return milliseconds(std::llround(s * 1000.0)); }
 
-link::Channel channel_of(core::Pump pump) {
-  // Both enums follow the firmware's channel order (PROTOCOL.md); going
-  // through the names keeps that an assertion rather than an assumption.
-  return link::parse_channel(core::to_string(pump)).value();
-}
-core::Pump pump_of(link::Channel channel) {
-  return core::pump_from_string(link::channel_name(channel)).value();
-}
-
 json dose_json(const core::SendPulse& p) {
   return {{"dose_id", p.dose_id},
           {"pump", core::to_string(p.pump)},
@@ -323,7 +314,7 @@ void Daemon::on_link_down(const std::string& reason) {
 
 void Daemon::on_link_event(const link::Event& event) {
   if (const auto* done = std::get_if<link::DoneEvent>(&event)) {
-    const auto pump = pump_of(done->channel);
+    const auto pump = core::pump(done->channel);
     if (auto& running = running_[core::index(pump)]) {
       const auto id = running->dose_id;
       running.reset();
@@ -417,7 +408,7 @@ void Daemon::send_pulse(const core::SendPulse& pulse) {
   }
   spdlog::info("PULSE {} {} ms ({:.2f} ml): {}", rec.pump, pulse.pulse_ms, pulse.volume_ml,
                pulse.reason);
-  link_->pulse(channel_of(pulse.pump), pulse.pulse_ms,
+  link_->pulse(core::channel(pulse.pump), pulse.pulse_ms,
                [this, pulse](link::Result<link::PulseReply> r) { pulse_result(pulse, r); });
   if (reading_arrived_) {
     const auto ms = std::chrono::duration<double, std::milli>(steady_clock::now() -

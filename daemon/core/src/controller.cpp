@@ -31,15 +31,7 @@ std::optional<double> volts_of(std::optional<int> adc, double vref_v) {
 
 }  // namespace
 
-const char* to_string(Pump p) {
-  switch (p) {
-    case Pump::ph_up: return "ph_up";
-    case Pump::ph_down: return "ph_down";
-    case Pump::ab_mix: return "ab_mix";
-    case Pump::water: return "water";
-  }
-  return "?";
-}
+const char* to_string(Pump p) { return protocol::name(channel(p)); }
 
 std::optional<Pump> pump_from_string(std::string_view s) {
   for (Pump p : kPumps)

@@ -28,6 +28,7 @@ const char* to_string(Pump p);  // "ph_up", ...: the channel's wire name
 std::optional<Pump> pump_from_string(std::string_view s);
 inline constexpr std::size_t index(Pump p) { return static_cast<std::size_t>(p); }
 inline constexpr protocol::Channel channel(Pump p) { return static_cast<protocol::Channel>(p); }
+inline constexpr Pump pump(protocol::Channel c) { return static_cast<Pump>(c); }
 
 // The firmware's compiled per-pulse maximum (commands.def; HELLO max_*): a
 // PULSE above it is rejected, so no configured cap may exceed it.
