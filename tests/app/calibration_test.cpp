@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <ostream>
 #include "../param_name.hpp"
 
 #include "hydro/core/sensors.hpp"
@@ -31,6 +32,9 @@ struct BadPh {
   std::vector<PendingPoint> points;
   const char* message_part;
 };
+// ctest lists a case by this, not as a dump of its bytes.
+void PrintTo(const BadPh& c, std::ostream* os) { *os << c.message_part; }
+
 class PhCalibrationErrors : public ::testing::TestWithParam<BadPh> {};
 TEST_P(PhCalibrationErrors, AreRefusedWithTheReason) {
   auto r = hydro::app::solve_ph(GetParam().points, 3.5);

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <ostream>
 #include "../param_name.hpp"
 
 #include <cstdio>
@@ -98,6 +99,8 @@ struct BadCase {
   const char* json;
   const char* error;  // expected "path: message" (prefix of the message)
 };
+// ctest lists a case by this, not as a dump of its bytes.
+void PrintTo(const BadCase& c, std::ostream* os) { *os << c.error; }
 
 class AppConfigErrors : public ::testing::TestWithParam<BadCase> {};
 

@@ -4,6 +4,7 @@
 // command table.
 #include <gtest/gtest.h>
 
+#include <ostream>
 #include <string>
 
 #include "../param_name.hpp"
@@ -18,6 +19,8 @@ struct RemoteCase {
   std::string code;     // "" = valid
   std::string message;  // part of the error
 };
+// ctest lists a case by this, not as a dump of its bytes.
+void PrintTo(const RemoteCase& c, std::ostream* os) { *os << c.payload; }
 
 constexpr std::int64_t kNow = 1'714'557'600'000;
 const Origin kRemote{true, 60000, 100};

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <ostream>
 #include <optional>
 #include <string>
 #include <vector>
@@ -44,6 +45,8 @@ struct Accepted {
   bool active_low;
   std::vector<std::string> policies, extra;
 };
+// ctest lists a case by this, not as a dump of its bytes.
+void PrintTo(const Accepted& c, std::ostream* os) { *os << c.name; }
 
 class OptionsAccept : public testing::TestWithParam<Accepted> {};
 
@@ -82,6 +85,8 @@ struct Refused {
   Args args;
   std::string error;  // the whole what()
 };
+// ctest lists a case by this, not as a dump of its bytes.
+void PrintTo(const Refused& c, std::ostream* os) { *os << c.name; }
 
 class OptionsRefuse : public testing::TestWithParam<Refused> {};
 
@@ -175,6 +180,8 @@ struct Number {
   const char* text;
   std::optional<double> value;
 };
+// ctest lists a case by this, not as a dump of its bytes.
+void PrintTo(const Number& c, std::ostream* os) { *os << c.name; }
 
 class OptionsNumber : public testing::TestWithParam<Number> {};
 
@@ -194,6 +201,83 @@ INSTANTIATE_TEST_SUITE_P(Texts, OptionsNumber,
                                          Number{"trailing", "3x", std::nullopt}, Number{"plus", "+3", std::nullopt},
                                          Number{"inf", "inf", std::nullopt}, Number{"space", " 3", std::nullopt}),
                          [](const testing::TestParamInfo<Number>& i) { return std::string(i.param.name); });
+
+// hydroctl's shape: global options (one with a short alias), then a command
+// whose own arguments, options included, are left for its parser.
+struct Globals {
+  std::string socket, instance, command;
+  std::vector<std::string> rest;
+  Parser cli{"hydroctl [options] COMMAND [ARGS...]"};
+  Globals() {
+    cli.value("--socket", "PATH", "the socket", socket);
+    cli.value("--instance", "NAME", "an instance", instance).alias("-i");
+    cli.positional("COMMAND", "what to do", command).required();
+    cli.rest("ARGS", "its arguments", [this](const std::string& v) { rest.push_back(v); });
+    cli.options_first();
+  }
+};
+
+TEST(Options, AShortAliasIsTheSameRow) {
+  for (const Args& args : {Args{"-i", "east", "status"}, Args{"--instance", "east", "status"},
+                           Args{"--instance=east", "status"}}) {
+    Globals g;
+    ASSERT_TRUE(g.cli.parse(args)) << args.front();
+    EXPECT_EQ(g.instance, "east");
+    EXPECT_EQ(g.command, "status");
+  }
+  EXPECT_NE(Globals().cli.help().find("  -i, --instance NAME  an instance\n"), std::string::npos)
+      << Globals().cli.help();
+  Globals g;
+  EXPECT_THROW((void)g.cli.parse({"-i"}), UsageError);
+}
+
+TEST(Options, OptionsFirstLeavesTheCommandsOptionsToIt) {
+  Globals g;
+  ASSERT_TRUE(g.cli.parse({"--socket", "s", "status", "--json", "-i", "x", "--help"}));
+  EXPECT_EQ(g.socket, "s");
+  EXPECT_EQ(g.instance, "");
+  EXPECT_EQ(g.command, "status");
+  EXPECT_EQ(g.rest, (Args{"--json", "-i", "x", "--help"}));
+  Globals h;
+  EXPECT_FALSE(h.cli.parse({"--help", "status"}));  // before the command: the program's help
+}
+
+TEST(Options, AnOptionalValueTakesTheNextArgumentUnlessItIsAnOption) {
+  struct Case {
+    Args args;
+    std::optional<std::string> watch;
+    bool json;
+  };
+  const Case cases[] = {{{"--watch"}, "", false},
+                        {{"--watch", "5"}, "5", false},
+                        {{"--watch=2.5", "--json"}, "2.5", true},
+                        {{"--watch", "--json"}, "", true},
+                        {{"--json"}, std::nullopt, true}};
+  for (const auto& c : cases) {
+    std::optional<std::string> watch;
+    bool json = false;
+    Parser cli("status");
+    cli.optional_value("--watch", "S", "every S seconds", [&](const std::string& v) { watch = v; });
+    cli.flag("--json", "as JSON", json);
+    ASSERT_TRUE(cli.parse(c.args)) << c.args.front();
+    EXPECT_EQ(watch, c.watch) << c.args.front();
+    EXPECT_EQ(json, c.json) << c.args.front();
+    EXPECT_NE(cli.help().find("  --watch [S]  every S seconds\n"), std::string::npos) << cli.help();
+  }
+}
+
+TEST(Options, BadAliasesAreProgrammingErrors) {
+  std::string s;
+  bool b = false;
+  Parser cli("p");
+  EXPECT_THROW(cli.alias("-a"), std::logic_error);  // no row yet
+  cli.value("--name", "N", "", s).alias("-n");
+  EXPECT_THROW(cli.flag("--other", "", b).alias("-n"), std::logic_error);
+  EXPECT_THROW(cli.flag("--third", "", b).alias("-h"), std::logic_error);
+  EXPECT_THROW(cli.flag("--fourth", "", b).alias("--f"), std::logic_error);
+  cli.positional("P", "", s);
+  EXPECT_THROW(cli.alias("-p"), std::logic_error);
+}
 
 TEST(Options, IntegersAreWhole) {
   EXPECT_EQ(parse_integer("42", 0, 100), 42);

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <ostream>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -15,6 +16,8 @@ struct Shown {
   std::int64_t wall_ms;
   const char* text;
 };
+// ctest lists a case by this, not as a dump of its bytes.
+void PrintTo(const Shown& c, std::ostream* os) { *os << c.name; }
 
 class TimeText : public testing::TestWithParam<Shown> {};
 

@@ -155,12 +155,12 @@ TEST(FisCli, Errors) {
       {{"eval", "--ph", "x", "--tds", "1"}, "--ph: 'x' is not a number"},
       {{"eval", "--ph", "20", "--tds", "1"}, "--ph: 20 is outside ph's universe [0, 14]"},
       {{"eval", "--batch", "--ph", "4"}, "--batch reads stdin"},
-      {{"eval", "--ph"}, "--ph needs a value"},
-      {{"eval", "--ph", "4", "--ph", "5"}, "--ph given twice"},
+      {{"eval", "--ph"}, "--ph: missing value"},
+      {{"eval", "--ph", "4", "--ph", "5"}, "--ph: given twice"},
       {{"surface", "--svg", "x.svg", "--output", "tds"}, "--output must be ph, ph_up, ph_down or ab_mix"},
       {{"surface", "--svg", "x.svg", "--steps", "1"}, "--steps must be an integer 2..1001"},
       {{"surface"}, "surface needs --svg FILE and/or --csv FILE"},
-      {{"terms", "--svg"}, "--svg needs a value"},
+      {{"terms", "--svg"}, "--svg: missing value"},
       {{"check", "--verbose"}, "unknown option '--verbose'"},
   };
   for (const auto& u : usage) {

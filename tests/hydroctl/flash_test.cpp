@@ -85,7 +85,7 @@ TEST(FlashCommand, WhatIsMissingIsNamed) {
       {{"flash", "--hex", hex, "--active-low"}, kUsage, {"give --active-low or --hex, not both"}},
       {{"flash", "--hex", "a:b.hex"}, kUsage, {"must not contain ':'"}},
       {{"flash", "now"}, kUsage, {"unexpected argument 'now'"}},
-      {{"flash", "--port"}, kUsage, {"--port needs a value"}},
+      {{"flash", "--port"}, kUsage, {"--port: missing value"}},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(testing::PrintToString(c.args));

@@ -91,7 +91,7 @@ TEST(InstanceOption, BadNamesAreUsageErrorsAndAStoppedInstanceIsUnreachable) {
   EXPECT_NE(env.err.find("HYDROCTL_INSTANCE: instance name must be"), std::string::npos) << env.err;
   const auto missing = run_cli({"-i"}, "/nonexistent", "UTC", with_run(""));
   EXPECT_EQ(missing.code, kUsage);
-  EXPECT_NE(missing.err.find("-i needs a value"), std::string::npos) << missing.err;
+  EXPECT_NE(missing.err.find("-i: missing value"), std::string::npos) << missing.err;
   // hydrod@north is not running: its socket is named.
   const auto stopped = run_cli({"-i", "north", "status"}, "/nonexistent", "UTC", with_run(""));
   EXPECT_EQ(stopped.code, kUnreachable);

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <ostream>
+
 namespace hydro::link {
 namespace {
 
@@ -41,6 +43,9 @@ struct BadCase {
   const char* json;  // nullptr: section absent
   const char* error;
 };
+// ctest lists a case by this, not as a dump of its bytes.
+void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name; }
+
 class BadLinkConfig : public ::testing::TestWithParam<BadCase> {};
 
 TEST_P(BadLinkConfig, NamesThePath) {

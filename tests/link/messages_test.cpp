@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <ostream>
+
 namespace hydro::link {
 namespace {
 
@@ -35,6 +37,9 @@ struct BadCase {
   std::string rest;
   std::string message;
 };
+// ctest lists a case by this, not as a dump of its bytes.
+void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name; }
+
 class BadReply : public ::testing::TestWithParam<BadCase> {};
 
 TEST_P(BadReply, NamesTheField) {

@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include <ostream>
 #include <optional>
 
 namespace hydro::link {
@@ -207,6 +208,8 @@ struct RetryCase {
   bool down;               // the link was declared down
   std::int64_t naks, retransmits, timeouts, crc_errors, malformed, stray;
 };
+// ctest lists a case by this, not as a dump of its bytes.
+void PrintTo(const RetryCase& c, std::ostream* os) { *os << c.name; }
 
 class Retransmission : public ::testing::TestWithParam<RetryCase> {};
 
@@ -299,6 +302,9 @@ TEST(Session, ErrReplyIsRefusedWithCode) {
 }
 
 struct NakCase { const char* reason; const char* message; };
+// ctest lists a case by this, not as a dump of its bytes.
+void PrintTo(const NakCase& c, std::ostream* os) { *os << c.reason; }
+
 class FinalNak : public ::testing::TestWithParam<NakCase> {};
 
 TEST_P(FinalNak, IsRefusedOnceAndTheLinkStaysUp) {

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <ostream>
 #include <cctype>
 #include <cstdio>
 #include <cstring>
@@ -52,6 +53,8 @@ struct ParseCase {
   std::string_view word = {};
   std::vector<std::string_view> args = {};
 };
+// ctest lists a case by this, not as a dump of its bytes.
+void PrintTo(const ParseCase& c, std::ostream* os) { *os << c.name; }
 
 class Parse : public ::testing::TestWithParam<ParseCase> {};
 

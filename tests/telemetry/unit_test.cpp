@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <ostream>
 #include "../param_name.hpp"
 
 namespace hydro::telemetry::test {
@@ -39,6 +40,8 @@ struct BadConfig {
   json root;
   std::string expected;  // part of the error text
 };
+// ctest lists a case by this, not as a dump of its bytes.
+void PrintTo(const BadConfig& c, std::ostream* os) { *os << c.expected; }
 
 class TelemetryConfigErrors : public ::testing::TestWithParam<BadConfig> {};
 
@@ -133,6 +136,8 @@ struct CommandCase {
   std::string payload;
   std::string message;  // part of the error; "" = valid
 };
+// ctest lists a case by this, not as a dump of its bytes.
+void PrintTo(const CommandCase& c, std::ostream* os) { *os << c.payload; }
 
 class CommandEnvelope : public ::testing::TestWithParam<CommandCase> {};
 

@@ -1,6 +1,7 @@
 #include "hydro/common/options.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <sstream>
@@ -16,6 +17,13 @@ std::string shown(double v) {
   std::ostringstream out;
   out << v;
   return out.str();
+}
+
+// "-x", "--name", "--name=v": not "-" alone or a negative number ("-5ml"),
+// which are positionals.
+bool looks_like_option(const std::string& arg) {
+  return arg.size() > 1 && arg[0] == '-' && std::isdigit(static_cast<unsigned char>(arg[1])) == 0 &&
+         arg[1] != '.';
 }
 
 }  // namespace
@@ -39,8 +47,8 @@ long long parse_integer(std::string_view text, long long lo, long long hi) {
   if (text.empty() || ec != std::errc{} || ptr != end)
     throw std::invalid_argument("expected a whole number, got '" + std::string(text) + "'");
   if (value < lo || value > hi)
-    throw std::invalid_argument("must be within " + std::to_string(lo) + ".." +
-                                std::to_string(hi) + ", got " + std::string(text));
+    throw std::invalid_argument("must be within " + std::to_string(lo) + ".." + std::to_string(hi) +
+                                ", got " + std::string(text));
   return value;
 }
 
@@ -48,7 +56,7 @@ Parser::Parser(std::string usage, std::string description)
     : usage_(std::move(usage)), description_(std::move(description)) {}
 
 Parser& Parser::add(Row row) {
-  if (row.kind == Kind::flag || row.kind == Kind::value) {
+  if (is_option(row)) {
     if (row.name.rfind("--", 0) != 0 || row.name.size() < 3 || find(row.name) != nullptr ||
         row.name == "--help")
       throw std::logic_error("option row '" + row.name + "': needs a new --name");
@@ -61,8 +69,10 @@ Parser& Parser::add(Row row) {
 }
 
 Parser& Parser::flag(std::string name, std::string help, std::function<void()> on) {
-  return add({Kind::flag, std::move(name), {}, std::move(help),
-              [on = std::move(on)](const std::string&) { on(); }});
+  return add(
+      {Kind::flag, std::move(name), {}, std::move(help), [on = std::move(on)](const std::string&) {
+         on();
+       }});
 }
 
 Parser& Parser::flag(std::string name, std::string help, bool& target) {
@@ -91,10 +101,15 @@ Parser& Parser::number(std::string name, std::string metavar, std::string help, 
                [&target, lo, hi](const std::string& v) { target = parse_number(v, lo, hi); });
 }
 
+Parser& Parser::optional_value(std::string name, std::string metavar, std::string help, Setter on) {
+  return add(
+      {Kind::optional_value, std::move(name), std::move(metavar), std::move(help), std::move(on)});
+}
+
 Parser& Parser::positional(std::string metavar, std::string help, Setter on) {
   std::string name = metavar;
-  return add({Kind::positional, std::move(name), std::move(metavar), std::move(help),
-              std::move(on)});
+  return add(
+      {Kind::positional, std::move(name), std::move(metavar), std::move(help), std::move(on)});
 }
 
 Parser& Parser::positional(std::string metavar, std::string help, std::string& target) {
@@ -114,6 +129,19 @@ Parser& Parser::required() {
   return *this;
 }
 
+Parser& Parser::alias(std::string short_name) {
+  if (rows_.empty() || !is_option(rows_.back()) || short_name.size() != 2 || short_name[0] != '-' ||
+      short_name[1] == '-' || short_name == "-h" || find(short_name) != nullptr)
+    throw std::logic_error("alias '" + short_name + "': needs a new -x after an option row");
+  rows_.back().alias = std::move(short_name);
+  return *this;
+}
+
+Parser& Parser::options_first() {
+  options_first_ = true;
+  return *this;
+}
+
 Parser& Parser::epilog(std::string text) {
   epilog_ = std::move(text);
   return *this;
@@ -121,7 +149,7 @@ Parser& Parser::epilog(std::string text) {
 
 const Parser::Row* Parser::find(std::string_view name) const {
   for (const Row& r : rows_)
-    if ((r.kind == Kind::flag || r.kind == Kind::value) && r.name == name) return &r;
+    if (is_option(r) && (r.name == name || (!r.alias.empty() && r.alias == name))) return &r;
   return nullptr;
 }
 
@@ -147,8 +175,8 @@ bool Parser::parse(const std::vector<std::string>& args) const {
       continue;
     }
     if (!only_positional && (arg == "--help" || arg == "-h")) return false;
-    if (!only_positional && arg.size() > 1 && arg[0] == '-') {
-      const auto eq = arg.rfind("--", 0) == 0 ? arg.find('=') : std::string::npos;
+    if (!only_positional && looks_like_option(arg)) {
+      const auto eq = arg.find('=');
       const std::string name = arg.substr(0, eq);
       const Row* row = find(name);
       if (row == nullptr) throw UsageError("unknown option '" + name + "' (see --help)");
@@ -157,6 +185,9 @@ bool Parser::parse(const std::vector<std::string>& args) const {
         apply(*row, {});
       } else if (eq != std::string::npos) {
         apply(*row, arg.substr(eq + 1));
+      } else if (row->kind == Kind::optional_value) {
+        const bool follows = i + 1 < args.size() && !looks_like_option(args[i + 1]);
+        apply(*row, follows ? args[++i] : std::string());
       } else if (i + 1 < args.size()) {
         apply(*row, args[++i]);
       } else {
@@ -176,6 +207,7 @@ bool Parser::parse(const std::vector<std::string>& args) const {
     }
     apply(*row, arg);
     mark(*row);
+    only_positional = only_positional || options_first_;
   }
   for (std::size_t r = 0; r < rows_.size(); ++r)
     if (rows_[r].required && !given[r]) throw UsageError(rows_[r].name + " is required");
@@ -185,7 +217,9 @@ bool Parser::parse(const std::vector<std::string>& args) const {
 std::string Parser::help() const {
   auto left = [](const Row& r) {
     if (r.kind == Kind::positional || r.kind == Kind::rest) return r.metavar;
-    return r.metavar.empty() ? r.name : r.name + " " + r.metavar;
+    const std::string name = r.alias.empty() ? r.name : r.alias + ", " + r.name;
+    if (r.metavar.empty()) return name;
+    return name + (r.kind == Kind::optional_value ? " [" + r.metavar + "]" : " " + r.metavar);
   };
   std::size_t column = std::string("--help").size();
   for (const Row& r : rows_) column = std::max(column, std::min(left(r).size(), kMaxColumn));

@@ -30,48 +30,42 @@ class Fd {
 
 std::string errno_text() { return std::strerror(errno); }
 
-}  // namespace
-
-Client::Client(std::string socket_path, std::chrono::milliseconds timeout)
-    : path_(std::move(socket_path)), timeout_(timeout) {}
-
-nlohmann::json Client::request(nlohmann::json req) {
-  const int id = next_id_++;
-  req["id"] = id;
-  const std::string line = req.dump() + "\n";
-  if (line.size() > kMaxRequestBytes) {
-    throw ProtocolError("request is " + std::to_string(line.size()) +
-                        " bytes; the socket accepts at most 4096");
-  }
+// A connected socket to hydrod at `path`, or Unreachable saying why.
+void connect_to(const Fd& fd, const std::string& path) {
   sockaddr_un addr{};
   addr.sun_family = AF_UNIX;
-  if (path_.size() >= sizeof addr.sun_path) throw Unreachable(path_ + ": socket path too long");
-  std::memcpy(addr.sun_path, path_.c_str(), path_.size() + 1);
-
-  Fd fd(::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0));
+  if (path.size() >= sizeof addr.sun_path) throw Unreachable(path + ": socket path too long");
+  std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
   if (fd.get() < 0) throw Unreachable("socket: " + errno_text());
   if (::connect(fd.get(), reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
     const int e = errno;
     std::string hint;
     if (e == ENOENT || e == ECONNREFUSED) hint = " (is hydrod running? see --socket)";
     if (e == EACCES) hint = " (is your user in hydrod's socket group?)";
-    throw Unreachable("cannot connect to hydrod at " + path_ + ": " + std::strerror(e) + hint);
+    throw Unreachable("cannot connect to hydrod at " + path + ": " + std::strerror(e) + hint);
   }
-  // A server that refuses us (too many clients) writes its reason and
-  // closes, so the send may fail with EPIPE: read that reason before
-  // reporting the broken pipe.
-  std::string send_error;
+}
+
+// Sends the whole line. A server that refuses us (too many clients) writes
+// its reason and closes, so the send may fail with EPIPE: the error is
+// returned, not thrown, so that the reason is read before the broken pipe is
+// reported.
+std::string send_line(const Fd& fd, const std::string& line, const std::string& path) {
   for (std::size_t sent = 0; sent < line.size();) {
     const ssize_t n = ::send(fd.get(), line.data() + sent, line.size() - sent, MSG_NOSIGNAL);
     if (n < 0) {
       if (errno == EINTR) continue;
-      send_error = "sending to hydrod at " + path_ + ": " + errno_text();
-      break;
+      return "sending to hydrod at " + path + ": " + errno_text();
     }
     sent += static_cast<std::size_t>(n);
   }
+  return {};
+}
 
-  const auto deadline = std::chrono::steady_clock::now() + timeout_;
+// The first line hydrod writes back, within `timeout`.
+std::string read_line(const Fd& fd, const std::string& path, std::chrono::milliseconds timeout,
+                      const std::string& send_error) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
   std::string buf;
   char chunk[65536];
   std::size_t nl = std::string::npos;
@@ -79,8 +73,8 @@ nlohmann::json Client::request(nlohmann::json req) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
         deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) {
-      throw ProtocolError("hydrod at " + path_ + " did not answer within " +
-                          std::to_string(timeout_.count()) + " ms");
+      throw ProtocolError("hydrod at " + path + " did not answer within " +
+                          std::to_string(timeout.count()) + " ms");
     }
     pollfd p{fd.get(), POLLIN, 0};
     const int pr = ::poll(&p, 1, static_cast<int>(left.count()));
@@ -90,14 +84,20 @@ nlohmann::json Client::request(nlohmann::json req) {
     const ssize_t n = ::recv(fd.get(), chunk, sizeof chunk, 0);
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0 && !send_error.empty()) throw ProtocolError(send_error);
-    if (n < 0) throw ProtocolError("reading from hydrod at " + path_ + ": " + errno_text());
-    if (n == 0) throw ProtocolError("hydrod at " + path_ + " closed the connection without a reply");
+    if (n < 0) throw ProtocolError("reading from hydrod at " + path + ": " + errno_text());
+    if (n == 0) throw ProtocolError("hydrod at " + path + " closed the connection without a reply");
     buf.append(chunk, static_cast<std::size_t>(n));
   }
-  nlohmann::json reply = json_text::parse(std::string_view(buf).substr(0, nl)).value;
+  buf.resize(nl);
+  return buf;
+}
+
+// The reply to request `id` in the socket schema (docs/socket.md).
+nlohmann::json checked_reply(const std::string& line, int id) {
+  nlohmann::json reply = json_text::parse(line).value;
   if (!reply.is_object() || !reply.contains("ok") || !reply["ok"].is_boolean()) {
     throw ProtocolError("hydrod sent a reply that is not in the socket schema: " +
-                        buf.substr(0, std::min<std::size_t>(nl, 200)));
+                        line.substr(0, std::min<std::size_t>(line.size(), 200)));
   }
   // An error with id null answers no request in particular: the server
   // refused the connection itself (too many clients, a line too long or too
@@ -114,6 +114,25 @@ nlohmann::json Client::request(nlohmann::json req) {
                         std::string(reply["ok"].get<bool>() ? "result" : "error"));
   }
   return reply;
+}
+
+}  // namespace
+
+Client::Client(std::string socket_path, std::chrono::milliseconds timeout)
+    : path_(std::move(socket_path)), timeout_(timeout) {}
+
+nlohmann::json Client::request(nlohmann::json req) {
+  const int id = next_id_++;
+  req["id"] = id;
+  const std::string line = req.dump() + "\n";
+  if (line.size() > kMaxRequestBytes) {
+    throw ProtocolError("request is " + std::to_string(line.size()) +
+                        " bytes; the socket accepts at most 4096");
+  }
+  const Fd fd(::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0));
+  connect_to(fd, path_);
+  const std::string send_error = send_line(fd, line, path_);
+  return checked_reply(read_line(fd, path_, timeout_, send_error), id);
 }
 
 }  // namespace hydro::cli

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hydro/cli/cli.hpp"
+#include "hydro/common/options.hpp"
 #include "hydro/protocol/codec.h"
 
 namespace hydro::cli {
@@ -33,10 +34,7 @@ inline std::string pump_list(bool dosing_only = false) {
 }
 
 // A bad command line: exit 2 with the message and a pointer to --help.
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+using UsageError = options::UsageError;
 
 // hydrod replied ok:false: exit 1 with its message and details.
 class Refused : public std::runtime_error {
@@ -51,25 +49,19 @@ class Refused : public std::runtime_error {
   std::vector<std::string> details_;
 };
 
-// The arguments of one command. Options are taken out by name; whatever is
-// left must be the expected positionals, so a misspelt option is an error,
-// never silently ignored.
-class ArgList {
- public:
-  explicit ArgList(std::vector<std::string> args) : args_(std::move(args)) {}
-  bool flag(std::string_view name);
-  // "--name VALUE" or "--name=VALUE".
-  std::optional<std::string> value(std::string_view name);
-  // "--name [VALUE]": present with an optional numeric value.
-  std::optional<std::optional<double>> optional_number(std::string_view name);
-  // The remaining arguments, which must number in [min, max] and not look
-  // like options.
-  std::vector<std::string> positionals(std::size_t min, std::size_t max);
-  [[nodiscard]] std::size_t size() const { return args_.size(); }
+// A command's arguments, after its name.
+using Args = std::vector<std::string>;
 
- private:
-  std::vector<std::string> args_;
-};
+// The parser of one command: "usage: hydroctl " + `usage` and its
+// description. The caller adds the command's rows, then calls parse_args.
+options::Parser command_parser(const std::string& usage, std::string description);
+// Adds the global options (-i/--instance, --socket, --timeout) after the
+// command's rows, so they may follow the command too, and parses `args`;
+// false when --help was given and its text printed.
+bool parse_args(options::Parser& cli, const Args& args, Context& ctx);
+// The global options' rows: `brief` help in a command's --help, the whole
+// story in hydroctl --help.
+void add_global_options(options::Parser& cli, Context& ctx, bool brief);
 
 double parse_number(const std::string& text, const std::string& what);
 // A reply's number with `decimals` decimals, "-" when it is not a number.
@@ -86,19 +78,24 @@ std::string local_datetime(std::int64_t wall_ms);  // "2024-05-01 10:02:03"
 std::string show_time(const nlohmann::json& iso);
 std::string seconds_text(double s);  // "42 s", "3 min 20 s", "2 h 5 min"
 
-// --help or -h was given.
-bool wants_help(ArgList& a);
 // obj[key], or null when `obj` is no object or has no such key.
 const nlohmann::json& field(const nlohmann::json& obj, const char* key);
 
-int cmd_status(ArgList& args, Context& ctx);
-extern const char* const kStatusHelp;
-int cmd_history(ArgList& args, Context& ctx);
-extern const char* const kHistoryHelp;
-int cmd_tune(ArgList& args, Context& ctx);
-extern const char* const kTuneHelp;
-int cmd_profile(ArgList& args, Context& ctx);
-extern const char* const kProfileHelp;
+// The commands, one per file (cli.cpp's table lists them): each parses its
+// own arguments and returns the exit code.
+int cmd_status(const Args& args, Context& ctx);
+int cmd_history(const Args& args, Context& ctx);
+int cmd_dose(const Args& args, Context& ctx);
+int cmd_pause(const Args& args, Context& ctx);
+int cmd_resume(const Args& args, Context& ctx);
+int cmd_alarms(const Args& args, Context& ctx);
+int cmd_calibrate(const Args& args, Context& ctx);
+int cmd_reload(const Args& args, Context& ctx);
+int cmd_tune(const Args& args, Context& ctx);
+int cmd_profile(const Args& args, Context& ctx);
+int cmd_config(const Args& args, Context& ctx);
+int cmd_ports(const Args& args, Context& ctx);
+int cmd_flash(const Args& args, Context& ctx);
 // The band with EC, the crop profile and probe health, for `status`.
 void print_grower(const nlohmann::json& state, std::ostream& o);
 // The learned response and the last shaped dose, for `status`.

@@ -8,12 +8,12 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
-#include <set>
 #include <stdexcept>
 
-#include "hydro/common/config_reader.hpp"
-#include "hydro/fis/fis.hpp"
 #include "fis_plots.hpp"
+#include "hydro/common/config_reader.hpp"
+#include "hydro/common/options.hpp"
+#include "hydro/fis/fis.hpp"
 
 namespace hydro::fis {
 namespace {
@@ -42,34 +42,58 @@ struct Usage : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// Options of the form --name VALUE or --flag, each at most once.
-class Options {
- public:
-  Options(const std::vector<std::string>& args, std::size_t first,
-          const std::set<std::string>& valued, const std::set<std::string>& flags) {
-    for (std::size_t i = first; i < args.size(); ++i) {
-      const std::string& a = args[i];
-      if (values_.count(a) || flags_.count(a)) throw Usage(a + " given twice");
-      if (valued.count(a)) {
-        if (i + 1 >= args.size()) throw Usage(a + " needs a value");
-        values_[a] = args[++i];
-      } else if (flags.count(a)) {
-        flags_.insert(a);
-      } else {
-        throw Usage("unknown option '" + a + "'");
-      }
-    }
-  }
-  [[nodiscard]] std::optional<std::string> get(const std::string& k) const {
-    auto it = values_.find(k);
-    return it == values_.end() ? std::nullopt : std::optional(it->second);
-  }
-  [[nodiscard]] bool flag(const std::string& k) const { return flags_.count(k) != 0; }
-
- private:
-  std::map<std::string, std::string> values_;
-  std::set<std::string> flags_;
+// What the subcommands' options gave.
+struct FisArgs {
+  std::optional<std::string> config, ph, tds, output, svg, csv, steps;
+  bool explain = false, json = false, batch = false;
 };
+
+// The parser of subcommand `cmd`, writing into `a`; nullopt for no such
+// command. Each option may be given once: a second --ph is a mistake, not
+// an override.
+std::optional<options::Parser> parser_for(const std::string& cmd, FisArgs& a) {
+  static const std::map<std::string, std::pair<const char*, const char*>> kCommands = {
+      {"eval",
+       {"eval --ph X --tds PPM [--explain] [--json] | --batch",
+        "The three pump active times for one reading, or for each line of stdin."}},
+      {"surface",
+       {"surface [--output ph|ph_up|ph_down|ab_mix] [--svg FILE] [--csv FILE] [--steps N]",
+        "The control surface over the pH x TDS universe."}},
+      {"terms", {"terms --svg FILE", "The membership functions of every variable."}},
+      {"check", {"check", "Validates the config and summarises it."}}};
+  const auto c = kCommands.find(cmd);
+  if (c == kCommands.end()) return std::nullopt;
+  const auto once = [](std::optional<std::string>& target) {
+    return [&target](const std::string& v) {
+      if (target) throw std::invalid_argument("given twice");
+      target = v;
+    };
+  };
+  options::Parser p("hydroctl fis " + std::string(c->second.first) + " [--config FILE]",
+                    c->second.second);
+  p.value("--config", "FILE",
+          "read the file's \"fis\" section (default: the built-in\nconfig/hydroctl.json)",
+          once(a.config));
+  if (cmd == "eval") {
+    p.value("--ph", "X", "the pH reading", once(a.ph));
+    p.value("--tds", "PPM", "the TDS reading", once(a.tds));
+    p.flag("--explain", "degrees, rule strengths and the aggregate", a.explain);
+    p.flag("--json", "as JSON", a.json);
+    p.flag("--batch",
+           "CSV 'ph,tds' lines on stdin (header and '#' comment lines\noptional), CSV "
+           "'ph,tds,ph_up_ms,ph_down_ms,ab_mix_ms' on stdout",
+           a.batch);
+  } else if (cmd == "surface") {
+    p.value("--output", "NAME", "ph (default: the net pH dose), ph_up, ph_down or ab_mix",
+            once(a.output));
+    p.value("--svg", "FILE", "write the surface as SVG", once(a.svg));
+    p.value("--csv", "FILE", "write it as CSV", once(a.csv));
+    p.value("--steps", "N", "points per axis, 2..1001 (default 101)", once(a.steps));
+  } else if (cmd == "terms") {
+    p.value("--svg", "FILE", "write the plot here", once(a.svg));
+  }
+  return p;
+}
 
 std::string trim(std::string_view s) {
   const auto b = s.find_first_not_of(" \t\r");
@@ -102,8 +126,8 @@ struct Loaded {
   std::string source;
 };
 
-std::optional<Loaded> load(const Options& o, std::ostream& err) {
-  const auto file = o.get("--config");
+std::optional<Loaded> load(const FisArgs& o, std::ostream& err) {
+  const auto& file = o.config;
   config::Issues issues;
   std::optional<DosingFis> fis;
   const std::string source = file ? *file : "built-in default (config/hydroctl.json)";
@@ -128,8 +152,8 @@ std::optional<Loaded> load(const Options& o, std::ostream& err) {
   return Loaded{std::move(*fis), source};
 }
 
-double input_value(const Options& o, const std::string& opt, const Variable& v) {
-  const auto text = o.get(opt);
+double input_value(const std::optional<std::string>& text, const std::string& opt,
+                   const Variable& v) {
   if (!text) throw Usage("eval needs " + opt + " (or --batch)");
   const auto x = parse_number(*text);
   if (!x) throw Usage(opt + ": '" + *text + "' is not a number");
@@ -181,26 +205,27 @@ void explain_text(const Fis& fis, const Explanation& e, std::ostream& out) {
       out << "; no rule fired -> 0 " << v.unit << '\n';
       continue;
     }
-    out << "; area " << fixed(d.area, 6) << "; centroid " << fixed(d.centroid, 6) << ' '
-        << v.unit << "\n  aggregate breakpoints (x, mu):";
+    out << "; area " << fixed(d.area, 6) << "; centroid " << fixed(d.centroid, 6) << ' ' << v.unit
+        << "\n  aggregate breakpoints (x, mu):";
     for (const auto& p : d.aggregate) out << " (" << shortest(p.x) << ", " << fixed(p.mu, 4) << ')';
     out << '\n';
   }
 }
 
-int cmd_eval_one(const Loaded& l, const Options& o, std::ostream& out) {
+int cmd_eval_one(const Loaded& l, const FisArgs& o, std::ostream& out) {
   const Fis& fis = l.fis.fis();
-  const double ph = input_value(o, "--ph", fis.inputs()[l.fis.ph_input()]);
-  const double tds = input_value(o, "--tds", fis.inputs()[l.fis.tds_input()]);
+  const double ph = input_value(o.ph, "--ph", fis.inputs()[l.fis.ph_input()]);
+  const double tds = input_value(o.tds, "--tds", fis.inputs()[l.fis.tds_input()]);
   const Dose d = l.fis(ph, tds);
-  const auto ex = o.flag("--explain") ? std::optional(fis.explain(l.fis.inputs(ph, tds))) : std::nullopt;
-  if (o.flag("--json")) {
+  const auto ex = o.explain ? std::optional(fis.explain(l.fis.inputs(ph, tds))) : std::nullopt;
+  if (o.json) {
     json j{{"ph", ph},
            {"tds_ppm", tds},
            {"ph_up_ms", d.ph_up_ms},
            {"ph_down_ms", d.ph_down_ms},
            {"ab_mix_ms", d.ab_mix_ms},
-           {"fired", {{"ph_up", d.ph_up_fired}, {"ph_down", d.ph_down_fired}, {"ab_mix", d.ab_mix_fired}}}};
+           {"fired",
+            {{"ph_up", d.ph_up_fired}, {"ph_down", d.ph_down_fired}, {"ab_mix", d.ab_mix_fired}}}};
     if (ex) j["explain"] = explain_json(fis, *ex);
     out << j.dump(2) << '\n';
     return 0;
@@ -211,8 +236,8 @@ int cmd_eval_one(const Loaded& l, const Options& o, std::ostream& out) {
       {"ph_down", {d.ph_down_ms, d.ph_down_fired}},
       {"ab_mix ", {d.ab_mix_ms, d.ab_mix_fired}}};
   for (const auto& [name, v] : rows)
-    out << "  " << name << ' ' << fixed(v.first, 3, 10) << " ms" << (v.second ? "" : "   (no rule fired)")
-        << '\n';
+    out << "  " << name << ' ' << fixed(v.first, 3, 10) << " ms"
+        << (v.second ? "" : "   (no rule fired)") << '\n';
   if (ex) explain_text(fis, *ex, out);
   return 0;
 }
@@ -247,10 +272,22 @@ int cmd_eval_batch(const Loaded& l, std::istream& in, std::ostream& out, std::os
     }
     const auto ph = parse_number(a);
     const auto tds = parse_number(b);
-    if (!ph) { fail("ph '" + a + "' is not a number"); continue; }
-    if (!tds) { fail("tds '" + b + "' is not a number"); continue; }
-    if (*ph < phv.min || *ph > phv.max) { fail("ph " + a + " is outside [" + shortest(phv.min) + ", " + shortest(phv.max) + "]"); continue; }
-    if (*tds < tdsv.min || *tds > tdsv.max) { fail("tds " + b + " is outside [" + shortest(tdsv.min) + ", " + shortest(tdsv.max) + "]"); continue; }
+    if (!ph) {
+      fail("ph '" + a + "' is not a number");
+      continue;
+    }
+    if (!tds) {
+      fail("tds '" + b + "' is not a number");
+      continue;
+    }
+    if (*ph < phv.min || *ph > phv.max) {
+      fail("ph " + a + " is outside [" + shortest(phv.min) + ", " + shortest(phv.max) + "]");
+      continue;
+    }
+    if (*tds < tdsv.min || *tds > tdsv.max) {
+      fail("tds " + b + " is outside [" + shortest(tdsv.min) + ", " + shortest(tdsv.max) + "]");
+      continue;
+    }
     const Dose d = l.fis(*ph, *tds);
     out << a << ',' << b << ',' << fixed(d.ph_up_ms, 6) << ',' << fixed(d.ph_down_ms, 6) << ','
         << fixed(d.ab_mix_ms, 6) << '\n';
@@ -270,21 +307,23 @@ bool write_file(const std::string& path, const std::string& text, std::ostream& 
   return true;
 }
 
-int cmd_surface(const Loaded& l, const Options& o, std::ostream& out, std::ostream& err) {
+int cmd_surface(const Loaded& l, const FisArgs& o, std::ostream& out, std::ostream& err) {
   static const std::map<std::string, SurfaceOutput> outputs{{"ph", SurfaceOutput::ph},
                                                             {"ph_up", SurfaceOutput::ph_up},
                                                             {"ph_down", SurfaceOutput::ph_down},
                                                             {"ab_mix", SurfaceOutput::ab_mix}};
-  const std::string name = o.get("--output").value_or("ph");
+  const std::string name = o.output.value_or("ph");
   const auto it = outputs.find(name);
-  if (it == outputs.end()) throw Usage("--output must be ph, ph_up, ph_down or ab_mix, got '" + name + "'");
+  if (it == outputs.end())
+    throw Usage("--output must be ph, ph_up, ph_down or ab_mix, got '" + name + "'");
   std::size_t steps = 101;
-  if (auto s = o.get("--steps")) {
+  if (const auto& s = o.steps) {
     const auto v = parse_number(*s);
-    if (!v || *v != std::floor(*v) || *v < 2 || *v > 1001) throw Usage("--steps must be an integer 2..1001");
+    if (!v || *v != std::floor(*v) || *v < 2 || *v > 1001)
+      throw Usage("--steps must be an integer 2..1001");
     steps = static_cast<std::size_t>(*v);
   }
-  const auto svg = o.get("--svg"), csv = o.get("--csv");
+  const auto &svg = o.svg, &csv = o.csv;
   if (!svg && !csv) throw Usage("surface needs --svg FILE and/or --csv FILE");
   const SurfaceGrid grid = sample_surface(l.fis, steps);
   if (svg && !write_file(*svg, surface_svg(l.fis, grid, it->second, l.source), err)) return 1;
@@ -294,8 +333,8 @@ int cmd_surface(const Loaded& l, const Options& o, std::ostream& out, std::ostre
   return 0;
 }
 
-int cmd_terms(const Loaded& l, const Options& o, std::ostream& out, std::ostream& err) {
-  const auto svg = o.get("--svg");
+int cmd_terms(const Loaded& l, const FisArgs& o, std::ostream& out, std::ostream& err) {
+  const auto& svg = o.svg;
   if (!svg) throw Usage("terms needs --svg FILE");
   if (!write_file(*svg, terms_svg(l.fis.fis(), l.source), err)) return 1;
   out << "wrote " << *svg << '\n';
@@ -308,7 +347,8 @@ int cmd_check(const Loaded& l, std::ostream& out) {
       << " outputs, " << fis.rules().size() << " rules\n";
   for (const auto* side : {&fis.inputs(), &fis.outputs()})
     for (const auto& v : *side) {
-      out << "  " << v.name << " [" << shortest(v.min) << ", " << shortest(v.max) << "] " << v.unit << ":";
+      out << "  " << v.name << " [" << shortest(v.min) << ", " << shortest(v.max) << "] " << v.unit
+          << ":";
       for (const auto& t : v.terms) out << ' ' << t.name;
       out << '\n';
     }
@@ -329,24 +369,23 @@ int cli_main(const std::vector<std::string>& args, std::istream& in, std::ostrea
     return 0;
   }
   try {
-    static const std::map<std::string, std::pair<std::set<std::string>, std::set<std::string>>> spec{
-        {"eval", {{"--config", "--ph", "--tds"}, {"--explain", "--json", "--batch", "--help"}}},
-        {"surface", {{"--config", "--output", "--svg", "--csv", "--steps"}, {"--help"}}},
-        {"terms", {{"--config", "--svg"}, {"--help"}}},
-        {"check", {{"--config"}, {"--help"}}}};
-    const auto s = spec.find(cmd);
-    if (s == spec.end()) throw Usage("unknown command '" + cmd + "'");
-    const Options o(args, 1, s->second.first, s->second.second);
-    if (o.flag("--help")) {
-      out << kUsage;
-      return 0;
+    FisArgs o;
+    const auto parser = parser_for(cmd, o);
+    if (!parser) throw Usage("unknown command '" + cmd + "'");
+    try {
+      if (!parser->parse({args.begin() + 1, args.end()})) {
+        out << parser->help();
+        return 0;
+      }
+    } catch (const options::UsageError& e) {
+      throw Usage(e.what());
     }
-    if (cmd == "eval" && o.flag("--batch") &&
-        (o.get("--ph") || o.get("--tds") || o.flag("--explain") || o.flag("--json")))
+    if (cmd == "eval" && o.batch && (o.ph || o.tds || o.explain || o.json))
       throw Usage("--batch reads stdin; it takes no --ph, --tds, --explain or --json");
     const auto loaded = load(o, err);
     if (!loaded) return 1;
-    if (cmd == "eval") return o.flag("--batch") ? cmd_eval_batch(*loaded, in, out, err) : cmd_eval_one(*loaded, o, out);
+    if (cmd == "eval")
+      return o.batch ? cmd_eval_batch(*loaded, in, out, err) : cmd_eval_one(*loaded, o, out);
     if (cmd == "surface") return cmd_surface(*loaded, o, out, err);
     if (cmd == "terms") return cmd_terms(*loaded, o, out, err);
     return cmd_check(*loaded, out);

@@ -20,20 +20,6 @@ namespace hydro::cli {
 
 namespace {
 
-constexpr const char* kFlashHelp =
-    "usage: hydroctl flash [--port PORT] [--active-low | --hex FILE] [--dry-run]\n"
-    "\n"
-    "Writes the hydro-bridge firmware to an Arduino Mega 2560 with avrdude, through\n"
-    "its stock bootloader over USB. Stop the hydrod that uses the port first\n"
-    "(sudo systemctl stop hydrod, or hydrod@NAME): it holds the port.\n"
-    "\n"
-    "  --port PORT    the Mega's serial port (default /dev/ttyACM0; see hydroctl ports)\n"
-    "  --active-low   hydro-bridge-low.hex, for relay boards that switch on at LOW\n"
-    "  --hex FILE     another image (e.g. a build's firmware-bridge/firmware/hydro-bridge.hex)\n"
-    "  --dry-run      print the avrdude command instead of running it\n"
-    "\n"
-    "The images come with the hydroctl-firmware package (" HYDRO_FIRMWARE_DIR ").\n";
-
 // The program's path on $PATH, empty when there is none.
 std::string find_on_path(const std::string& program) {
   const char* path = std::getenv("PATH");
@@ -77,31 +63,41 @@ std::string shell_words(const std::vector<std::string>& argv) {
 }  // namespace
 
 std::vector<std::string> avrdude_command(const std::string& port, const std::string& hex) {
-  return {"avrdude", "-p", "atmega2560", "-c", "wiring", "-P", port, "-b", "115200", "-D",
-          "-U", "flash:w:" + hex + ":i"};
+  return {"avrdude", "-p", "atmega2560", "-c", "wiring", "-P",
+          port,      "-b", "115200",     "-D", "-U",     "flash:w:" + hex + ":i"};
 }
 
-int cmd_flash(ArgList& a, Context& ctx) {
-  if (a.flag("--help") || a.flag("-h")) {
-    ctx.out << kFlashHelp;
-    return kOk;
-  }
-  const std::string port = a.value("--port").value_or("/dev/ttyACM0");
-  const bool active_low = a.flag("--active-low");
-  const auto hex_arg = a.value("--hex");
-  const bool dry_run = a.flag("--dry-run");
-  a.positionals(0, 0);
+int cmd_flash(const Args& args, Context& ctx) {
+  std::string port = "/dev/ttyACM0";
+  bool active_low = false, dry_run = false;
+  std::optional<std::string> hex_arg;
+  auto cli = command_parser(
+      "flash [--port PORT] [--active-low | --hex FILE] [--dry-run]",
+      "Writes the hydro-bridge firmware to an Arduino Mega 2560 with avrdude, through\n"
+      "its stock bootloader over USB. Stop the hydrod that uses the port first\n"
+      "(sudo systemctl stop hydrod, or hydrod@NAME): it holds the port.");
+  cli.value("--port", "PORT", "the Mega's serial port (default /dev/ttyACM0; see hydroctl ports)",
+            port);
+  cli.flag("--active-low", "hydro-bridge-low.hex, for relay boards that switch on at LOW",
+           active_low);
+  cli.value("--hex", "FILE",
+            "another image (e.g. a build's firmware-bridge/firmware/hydro-bridge.hex)", hex_arg);
+  cli.flag("--dry-run", "print the avrdude command instead of running it", dry_run);
+  cli.epilog("The images come with the hydroctl-firmware package (" HYDRO_FIRMWARE_DIR ").");
+  if (!parse_args(cli, args, ctx)) return kOk;
   if (port.empty()) throw UsageError("--port needs a path");
   if (active_low && hex_arg) throw UsageError("give --active-low or --hex, not both");
-  const std::string hex = hex_arg ? *hex_arg
-                                  : std::string(HYDRO_FIRMWARE_DIR) +
-                                        (active_low ? "/hydro-bridge-low.hex" : "/hydro-bridge.hex");
+  const std::string hex = hex_arg
+                              ? *hex_arg
+                              : std::string(HYDRO_FIRMWARE_DIR) +
+                                    (active_low ? "/hydro-bridge-low.hex" : "/hydro-bridge.hex");
   // avrdude's -U is memory:op:file:format; a ':' in the file would split it.
   if (hex.find(':') != std::string::npos) throw UsageError("the image path must not contain ':'");
   std::error_code ec;
   if (!std::filesystem::is_regular_file(hex, ec)) {
     ctx.err << "hydroctl: flash: " << hex << " not found"
-            << (hex_arg ? "" : " (is hydroctl-firmware installed? sudo apt install hydroctl-firmware)")
+            << (hex_arg ? ""
+                        : " (is hydroctl-firmware installed? sudo apt install hydroctl-firmware)")
             << '\n';
     return kFailed;
   }
@@ -111,7 +107,8 @@ int cmd_flash(ArgList& a, Context& ctx) {
     return kOk;
   }
   if (!std::filesystem::exists(port, ec)) {
-    ctx.err << "hydroctl: flash: " << port << " does not exist (hydroctl ports lists the serial ports)\n";
+    ctx.err << "hydroctl: flash: " << port
+            << " does not exist (hydroctl ports lists the serial ports)\n";
     return kFailed;
   }
   link::PortInfo device;  // as `ports` would list it: the device, reached by the path given

@@ -12,6 +12,5 @@ namespace hydro::cli {
 // stk500v2 bootloader on `port` (tests/hydroctl checks it against the README).
 std::vector<std::string> avrdude_command(const std::string& port, const std::string& hex);
 
-int cmd_flash(ArgList& a, Context& ctx);
 
 }  // namespace hydro::cli

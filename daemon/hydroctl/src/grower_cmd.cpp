@@ -9,18 +9,6 @@ namespace hydro::cli {
 
 using nlohmann::json;
 
-const char* const kProfileHelp =
-    "usage: hydroctl profile list [--json]\n"
-    "       hydroctl profile show NAME [--json]\n"
-    "       hydroctl profile set NAME [--stage STAGE]\n"
-    "       hydroctl profile clear\n"
-    "\n"
-    "Crop profiles: pH and EC bands of common NFT crops by growth stage\n"
-    "(docs/profiles.md names the sources). The band in force follows the\n"
-    "config's crop schedule and changes at local midnight; 'set' holds one\n"
-    "profile until 'clear' hands the band back to the schedule. The FIS is\n"
-    "unchanged: the band only decides when it may dose.\n";
-
 namespace {
 
 std::string fixed(const json& v, int decimals) { return fixed_text(v, decimals); }
@@ -31,7 +19,8 @@ std::string text(const json& v, const char* fallback = "-") {
 
 void print_profiles(const json& r, std::ostream& o) {
   o << std::left << std::setw(11) << "PROFILE" << std::setw(11) << "STAGE" << std::right
-    << std::setw(10) << "pH" << std::setw(14) << "EC mS/cm" << std::setw(13) << "TDS ppm" << "\n";
+    << std::setw(10) << "pH" << std::setw(14) << "EC mS/cm" << std::setw(13) << "TDS ppm"
+    << "\n";
   for (const auto& p : r.value("profiles", json::array())) {
     o << std::left << std::setw(11) << text(p["profile"]) << std::setw(11) << text(p["stage"])
       << std::right << std::setw(10) << (fixed(p["ph_min"], 1) + "-" + fixed(p["ph_max"], 1))
@@ -43,17 +32,32 @@ void print_profiles(const json& r, std::ostream& o) {
 
 }  // namespace
 
-int cmd_profile(ArgList& a, Context& ctx) {
-  const bool as_json = a.flag("--json");
-  const auto stage = a.value("--stage");
-  const auto pos = a.positionals(1, 2);
-  const std::string& action = pos[0];
+int cmd_profile(const Args& args, Context& ctx) {
+  bool as_json = false;
+  std::optional<std::string> stage;
+  std::string action, name;
+  auto cli = command_parser(
+      "profile list [--json]\n"
+      "       hydroctl profile show NAME [--json]\n"
+      "       hydroctl profile set NAME [--stage STAGE]\n"
+      "       hydroctl profile clear",
+      "Crop profiles: pH and EC bands of common NFT crops by growth stage\n"
+      "(docs/profiles.md names the sources). The band in force follows the\n"
+      "config's crop schedule and changes at local midnight; 'set' holds one\n"
+      "profile until 'clear' hands the band back to the schedule. The FIS is\n"
+      "unchanged: the band only decides when it may dose.");
+  cli.positional("ACTION", "list, show NAME, set NAME or clear", action).required();
+  cli.positional("NAME", "a profile (see 'profile list')", name);
+  cli.value("--stage", "STAGE", "with set: the growth stage", stage);
+  cli.flag("--json", "the daemon's reply as is", as_json);
+  if (!parse_args(cli, args, ctx)) return kOk;
   json req = {{"cmd", "profile"}, {"action", action}};
   if (action == "list" || action == "clear") {
-    if (pos.size() != 1) throw UsageError("'profile " + action + "' takes no NAME");
+    if (!name.empty()) throw UsageError("'profile " + action + "' takes no NAME");
   } else if (action == "show" || action == "set") {
-    if (pos.size() != 2) throw UsageError("'profile " + action + "' needs a NAME (see 'profile list')");
-    req["name"] = pos[1];
+    if (name.empty())
+      throw UsageError("'profile " + action + "' needs a NAME (see 'profile list')");
+    req["name"] = name;
   } else {
     throw UsageError("expected list, show, set or clear, not '" + action + "'");
   }
@@ -70,7 +74,8 @@ int cmd_profile(ArgList& a, Context& ctx) {
   const json& act = r.value("active", json::object());
   ctx.out << "active: "
           << (act.value("profile", json()).is_string()
-                  ? text(act["profile"]) + "/" + text(act["stage"]) + " (" + text(act["source"]) + ")"
+                  ? text(act["profile"]) + "/" + text(act["stage"]) + " (" + text(act["source"]) +
+                        ")"
                   : std::string("none (the config's band)"))
           << "\n";
   if (r.contains("band")) {
@@ -85,10 +90,12 @@ int cmd_profile(ArgList& a, Context& ctx) {
 void print_grower(const json& s, std::ostream& o) {
   const json& band = s.value("band", json::object());
   o << "\nBand      pH " << fixed(band.value("ph_min", json()), 2) << "-"
-    << fixed(band.value("ph_max", json()), 2) << ", EC " << fixed(band.value("ec_min_ms_cm", json()), 2)
-    << "-" << fixed(band.value("ec_max_ms_cm", json()), 2) << " mS/cm (TDS "
-    << fixed(band.value("tds_min_ppm", json()), 0) << "-" << fixed(band.value("tds_max_ppm", json()), 0)
-    << " ppm at " << s.value("tds_scale", 500) << "), from " << text(band.value("source", json()), "?");
+    << fixed(band.value("ph_max", json()), 2) << ", EC "
+    << fixed(band.value("ec_min_ms_cm", json()), 2) << "-"
+    << fixed(band.value("ec_max_ms_cm", json()), 2) << " mS/cm (TDS "
+    << fixed(band.value("tds_min_ppm", json()), 0) << "-"
+    << fixed(band.value("tds_max_ppm", json()), 0) << " ppm at " << s.value("tds_scale", 500)
+    << "), from " << text(band.value("source", json()), "?");
   const json& p = s.value("profile", json::object());
   if (p.value("profile", json()).is_string()) {
     o << ": " << text(p["profile"]) << "/" << text(p["stage"]) << " (" << text(p["source"]) << ")";

@@ -21,33 +21,6 @@ namespace hydro::cli {
 
 using nlohmann::json;
 
-const char* const kHistoryHelp =
-    "usage: hydroctl history [--since T] [--until T] [--kinds K,...] [--limit N]\n"
-    "                        [--bucket SECONDS] [--csv | --json | --svg FILE]\n"
-    "                        [--db FILE [--config FILE]]\n"
-    "\n"
-    "What hydrod recorded: readings, doses, cycle steps, alarms, fills, events.\n"
-    "\n"
-    "  --since T         start (default 24h): 90s, 30m, 2h, 3d, 1w ago, 'now',\n"
-    "                    @UNIX_SECONDS, or ISO 2024-05-01[T10:00[:00]] in local time\n"
-    "                    (append Z or +02:00 for another zone)\n"
-    "  --until T         end (default now), same forms\n"
-    "  --kinds K,...     readings,doses,cycles,alarms,fills,events (default: all;\n"
-    "                    with --csv: one kind, default readings)\n"
-    "  --limit N         at most N rows per kind, the newest (default 10000)\n"
-    "  --bucket SECONDS  average readings over buckets of this length\n"
-    "  --csv             one kind as CSV (for a spreadsheet)\n"
-    "  --json            the daemon's reply as is (docs/socket.md)\n"
-    "  --svg FILE        plot pH, TDS and volume over time (local time) with the\n"
-    "                    band shaded and the doses marked; long ranges are\n"
-    "                    averaged to about 1500 points\n"
-    "  --db FILE         read a history database file (e.g. a copy of\n"
-    "                    /var/lib/hydroctl/history.sqlite) instead of asking hydrod;\n"
-    "                    the output is the same. The file is opened read-only.\n"
-    "  --config FILE     with --db --svg: the hydrod config whose band to shade\n"
-    "                    (default /etc/hydroctl/hydroctl.json when readable); a band\n"
-    "                    set with set_band is in the database and wins, as in hydrod\n";
-
 namespace {
 
 using history::HistoryQuery;
@@ -60,23 +33,47 @@ struct Column {
 const std::vector<Column>& csv_columns(const std::string& kind) {
   static const std::map<std::string, std::vector<Column>> kColumns = {
       {"readings",
-       {{"time", "/time"}, {"ph", "/ph"}, {"tds_ppm", "/tds_ppm"}, {"ec_ms_cm", "/ec_ms_cm"},
-        {"temperature_c", "/temperature_c"}, {"volume_l", "/volume_l"},
-        {"ph_adc", "/raw/ph_adc"}, {"tds_adc", "/raw/tds_adc"}, {"temp_adc", "/raw/temp_adc"},
-        {"echo_us", "/raw/echo_us"}, {"samples", "/n"}, {"faults", "/faults"}}},
+       {{"time", "/time"},
+        {"ph", "/ph"},
+        {"tds_ppm", "/tds_ppm"},
+        {"ec_ms_cm", "/ec_ms_cm"},
+        {"temperature_c", "/temperature_c"},
+        {"volume_l", "/volume_l"},
+        {"ph_adc", "/raw/ph_adc"},
+        {"tds_adc", "/raw/tds_adc"},
+        {"temp_adc", "/raw/temp_adc"},
+        {"echo_us", "/raw/echo_us"},
+        {"samples", "/n"},
+        {"faults", "/faults"}}},
       {"doses",
-       {{"id", "/id"}, {"created_at", "/created_at"}, {"pump", "/pump"}, {"pulse_ms", "/pulse_ms"},
-        {"volume_ml", "/volume_ml"}, {"state", "/state"}, {"sent_at", "/sent_at"},
-        {"finished_at", "/finished_at"}, {"reason", "/reason"}, {"error", "/error"}}},
+       {{"id", "/id"},
+        {"created_at", "/created_at"},
+        {"pump", "/pump"},
+        {"pulse_ms", "/pulse_ms"},
+        {"volume_ml", "/volume_ml"},
+        {"state", "/state"},
+        {"sent_at", "/sent_at"},
+        {"finished_at", "/finished_at"},
+        {"reason", "/reason"},
+        {"error", "/error"}}},
       {"cycles", {{"time", "/time"}, {"from", "/from"}, {"to", "/to"}, {"detail", "/detail"}}},
       {"alarms",
-       {{"id", "/id"}, {"code", "/code"}, {"raised_at", "/raised_at"},
-        {"cleared_at", "/cleared_at"}, {"acked_at", "/acked_at"}, {"acked_by", "/acked_by"},
-        {"message", "/message"}, {"cleared_reason", "/cleared_reason"}}},
+       {{"id", "/id"},
+        {"code", "/code"},
+        {"raised_at", "/raised_at"},
+        {"cleared_at", "/cleared_at"},
+        {"acked_at", "/acked_at"},
+        {"acked_by", "/acked_by"},
+        {"message", "/message"},
+        {"cleared_reason", "/cleared_reason"}}},
       {"fills",
-       {{"id", "/id"}, {"started_at", "/started_at"}, {"finished_at", "/finished_at"},
-        {"start_volume_l", "/start_volume_l"}, {"end_volume_l", "/end_volume_l"},
-        {"outcome", "/outcome"}, {"reason", "/reason"}}},
+       {{"id", "/id"},
+        {"started_at", "/started_at"},
+        {"finished_at", "/finished_at"},
+        {"start_volume_l", "/start_volume_l"},
+        {"end_volume_l", "/end_volume_l"},
+        {"outcome", "/outcome"},
+        {"reason", "/reason"}}},
       {"events", {{"seq", "/seq"}, {"time", "/time"}, {"type", "/type"}, {"event", ""}}},
   };
   return kColumns.at(kind);
@@ -87,7 +84,8 @@ std::string csv_cell(const json& v) {
   if (v.is_null()) return "";
   if (v.is_string()) {
     s = v.get<std::string>();
-  } else if (v.is_array() && std::all_of(v.begin(), v.end(), [](const json& e) { return e.is_string(); })) {
+  } else if (v.is_array() &&
+             std::all_of(v.begin(), v.end(), [](const json& e) { return e.is_string(); })) {
     for (const auto& e : v) s += (s.empty() ? "" : ";") + e.get<std::string>();
   } else {
     s = v.dump();
@@ -123,12 +121,13 @@ void write_text(const json& r, std::ostream& o) {
   if (r.contains("readings")) {
     o << "\nreadings (" << r["readings"].size() << ")\n";
     o << std::left << std::setw(21) << "TIME" << std::right << std::setw(6) << "pH" << std::setw(9)
-      << "TDS ppm" << std::setw(7) << "EC" << std::setw(7) << "\u00b0C" << std::setw(7) << "L" << "  FAULTS\n";
+      << "TDS ppm" << std::setw(7) << "EC" << std::setw(7) << "\u00b0C" << std::setw(7) << "L"
+      << "  FAULTS\n";
     for (const auto& x : r["readings"]) {
       o << std::left << std::setw(21) << show_time(x["time"]) << std::right << std::setw(6)
         << fixed(x["ph"], 2) << std::setw(9) << fixed(x["tds_ppm"], 0) << std::setw(7)
-        << fixed(x.value("ec_ms_cm", json()), 2) << std::setw(7)
-        << fixed(x["temperature_c"], 1) << std::setw(7) << fixed(x["volume_l"], 1) << "  "
+        << fixed(x.value("ec_ms_cm", json()), 2) << std::setw(7) << fixed(x["temperature_c"], 1)
+        << std::setw(7) << fixed(x["volume_l"], 1) << "  "
         << csv_cell(x.value("faults", json::array())) << '\n';
     }
   }
@@ -137,10 +136,9 @@ void write_text(const json& r, std::ostream& o) {
     for (const auto& d : r["doses"]) {
       o << "  " << show_time(d["created_at"]) << "  #" << d["id"].dump() << ' ' << std::left
         << std::setw(8) << d.value("pump", "?") << std::right << std::setw(7)
-        << fixed(d["pulse_ms"], 0) << " ms " << std::setw(7) << fixed(d["volume_ml"], 2)
-        << " ml  " << std::left << std::setw(12) << d.value("state", "?")
-        << d.value("reason", "") << (d["error"].is_string() ? " (" + d["error"].get<std::string>() + ")" : "")
-        << '\n';
+        << fixed(d["pulse_ms"], 0) << " ms " << std::setw(7) << fixed(d["volume_ml"], 2) << " ml  "
+        << std::left << std::setw(12) << d.value("state", "?") << d.value("reason", "")
+        << (d["error"].is_string() ? " (" + d["error"].get<std::string>() + ")" : "") << '\n';
     }
   }
   if (r.contains("cycles")) {
@@ -181,7 +179,8 @@ std::vector<std::string> split_kinds(const std::string& text) {
     if (std::find(std::begin(history::kKinds), std::end(history::kKinds), k) ==
         std::end(history::kKinds)) {
       std::string expected;
-      for (const char* kind : history::kKinds) expected += (expected.empty() ? "" : ", ") + std::string(kind);
+      for (const char* kind : history::kKinds)
+        expected += (expected.empty() ? "" : ", ") + std::string(kind);
       throw UsageError("unknown kind '" + k + "' (expected " + expected + ")");
     }
     if (std::find(out.begin(), out.end(), k) == out.end()) out.push_back(k);
@@ -256,6 +255,10 @@ std::optional<PlotBand> band_from_status(Context& ctx) {
 }
 
 struct HistoryArgs {
+  // As given.
+  std::string since_text = "24h", until_text = "now";
+  std::optional<std::string> kinds_arg, limit_arg, bucket_arg;
+  // Resolved.
   std::int64_t since = 0, until = 0;
   std::vector<std::string> kinds;
   bool csv = false, as_json = false;
@@ -263,10 +266,48 @@ struct HistoryArgs {
   json request;
 };
 
-HistoryArgs history_args(ArgList& a, std::int64_t now) {
-  HistoryArgs h;
-  const auto time_opt = [&](const char* name, const std::string& fallback) {
-    const std::string text = a.value(name).value_or(fallback);
+// The options' rows, writing into `h`.
+options::Parser history_parser(HistoryArgs& h) {
+  auto cli = command_parser(
+      "history [--since T] [--until T] [--kinds K,...] [--limit N]\n"
+      "                        [--bucket SECONDS] [--csv | --json | --svg FILE]\n"
+      "                        [--db FILE [--config FILE]]",
+      "What hydrod recorded: readings, doses, cycle steps, alarms, fills, events.");
+  cli.value("--since", "T",
+            "start (default 24h): 90s, 30m, 2h, 3d, 1w ago, 'now',\n"
+            "@UNIX_SECONDS, or ISO 2024-05-01[T10:00[:00]] in local time\n"
+            "(append Z or +02:00 for another zone)",
+            h.since_text);
+  cli.value("--until", "T", "end (default now), same forms", h.until_text);
+  cli.value("--kinds", "K,...",
+            "readings,doses,cycles,alarms,fills,events (default: all;\n"
+            "with --csv: one kind, default readings)",
+            h.kinds_arg);
+  cli.value("--limit", "N", "at most N rows per kind, the newest (default 10000)", h.limit_arg);
+  cli.value("--bucket", "SECONDS", "average readings over buckets of this length", h.bucket_arg);
+  cli.flag("--csv", "one kind as CSV (for a spreadsheet)", h.csv);
+  cli.flag("--json", "the daemon's reply as is (docs/socket.md)", h.as_json);
+  cli.value("--svg", "FILE",
+            "plot pH, TDS and volume over time (local time) with the\n"
+            "band shaded and the doses marked; long ranges are\n"
+            "averaged to about 1500 points",
+            h.svg_file);
+  cli.value("--db", "FILE",
+            "read a history database file (e.g. a copy of\n"
+            "/var/lib/hydroctl/history.sqlite) instead of asking hydrod;\n"
+            "the output is the same. The file is opened read-only.",
+            h.db_file);
+  cli.value("--config", "FILE",
+            "with --db --svg: the hydrod config whose band to shade\n"
+            "(default /etc/hydroctl/hydroctl.json when readable); a band\n"
+            "set with set_band is in the database and wins, as in hydrod",
+            h.config_file);
+  return cli;
+}
+
+// Checks the options together and builds the request.
+void resolve(HistoryArgs& h, std::int64_t now) {
+  const auto time_opt = [&](const char* name, const std::string& text) {
     const auto t = parse_time_arg(text, now);
     if (!t) {
       throw UsageError(std::string(name) + " '" + text +
@@ -274,18 +315,9 @@ HistoryArgs history_args(ArgList& a, std::int64_t now) {
     }
     return *t;
   };
-  h.since = time_opt("--since", "24h");
-  h.until = time_opt("--until", "now");
+  h.since = time_opt("--since", h.since_text);
+  h.until = time_opt("--until", h.until_text);
   if (h.since > h.until) throw UsageError("--since is after --until");
-  const auto kinds_arg = a.value("--kinds");
-  const auto limit_arg = a.value("--limit");
-  const auto bucket_arg = a.value("--bucket");
-  h.csv = a.flag("--csv");
-  h.as_json = a.flag("--json");
-  h.svg_file = a.value("--svg");
-  h.db_file = a.value("--db");
-  h.config_file = a.value("--config");
-  a.positionals(0, 0);
   if (int(h.csv) + int(h.as_json) + int(h.svg_file.has_value()) > 1) {
     throw UsageError("give at most one of --csv, --json, --svg");
   }
@@ -293,8 +325,8 @@ HistoryArgs history_args(ArgList& a, std::int64_t now) {
     throw UsageError("--config goes with --db (through hydrod, the band comes from its status)");
   }
 
-  if (kinds_arg) {
-    h.kinds = split_kinds(*kinds_arg);
+  if (h.kinds_arg) {
+    h.kinds = split_kinds(*h.kinds_arg);
   } else if (h.csv) {
     h.kinds = {"readings"};
   } else if (h.svg_file) {
@@ -306,32 +338,35 @@ HistoryArgs history_args(ArgList& a, std::int64_t now) {
                {"since_s", static_cast<double>(h.since) / 1000.0},
                {"until_s", static_cast<double>(h.until) / 1000.0}};
   if (!h.kinds.empty()) h.request["kinds"] = h.kinds;
-  if (limit_arg) {
-    const double l = parse_number(*limit_arg, "--limit");
+  if (h.limit_arg) {
+    const double l = parse_number(*h.limit_arg, "--limit");
     constexpr auto kMax = static_cast<double>(HistoryQuery::kMaxLimit);
     if (l < 1 || l > kMax || l != std::floor(l))
-      throw UsageError("--limit must be an integer in 1.." + std::to_string(HistoryQuery::kMaxLimit));
+      throw UsageError("--limit must be an integer in 1.." +
+                       std::to_string(HistoryQuery::kMaxLimit));
     h.request["limit"] = static_cast<std::int64_t>(l);
   }
-  if (bucket_arg) {
-    const double b = parse_number(*bucket_arg, "--bucket");
+  if (h.bucket_arg) {
+    const double b = parse_number(*h.bucket_arg, "--bucket");
     if (b < 1 || b > HistoryQuery::kMaxBucketS)
-      throw UsageError("--bucket must be 1.." + std::to_string(std::lround(HistoryQuery::kMaxBucketS)) +
-                       " seconds");
+      throw UsageError("--bucket must be 1.." +
+                       std::to_string(std::lround(HistoryQuery::kMaxBucketS)) + " seconds");
     h.request["bucket_s"] = b;
   } else if (h.svg_file) {
     // About 1500 points across the plot: more would not be visible.
     const double b = std::floor(static_cast<double>(h.until - h.since) / 1000.0 / 1500.0);
     if (b >= 1) h.request["bucket_s"] = b;
   }
-  return h;
 }
 
 }  // namespace
 
-int cmd_history(ArgList& a, Context& ctx) {
+int cmd_history(const Args& args, Context& ctx) {
   const std::int64_t now = ctx.now_ms();
-  const HistoryArgs h = history_args(a, now);
+  HistoryArgs h;
+  auto cli = history_parser(h);
+  if (!parse_args(cli, args, ctx)) return kOk;
+  resolve(h, now);
   std::unique_ptr<history::HistoryReader> db;
   if (h.db_file) db = std::make_unique<history::HistoryReader>(*h.db_file);
   // The same request either way: to hydrod, or to the query code it runs.

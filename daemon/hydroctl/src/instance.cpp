@@ -36,16 +36,13 @@ ConfiguredDaemon read_daemon_config(const std::filesystem::path& file, std::stri
 
 }  // namespace
 
-bool take_instance(ArgList& a, Context& ctx) {
-  auto name = a.value("--instance");
-  if (!name) name = a.value("-i");
-  if (!name) return false;
-  ctx.socket_path = instance_socket(*name, ctx, "--instance");
-  return true;
+void use_instance(const std::string& name, const char* from, Context& ctx) {
+  ctx.socket_path = instance_socket(name, ctx, from);
 }
 
 void use_instance_from_environment(Context& ctx) {
-  if (!ctx.instance.empty()) ctx.socket_path = instance_socket(ctx.instance, ctx, "HYDROCTL_INSTANCE");
+  if (!ctx.instance.empty())
+    ctx.socket_path = instance_socket(ctx.instance, ctx, "HYDROCTL_INSTANCE");
 }
 
 std::vector<ConfiguredDaemon> configured_daemons(const std::string& dir) {
@@ -66,7 +63,8 @@ std::vector<ConfiguredDaemon> configured_daemons(const std::string& dir) {
   return out;
 }
 
-std::vector<std::string> users_of(const link::PortInfo& p, const std::vector<ConfiguredDaemon>& daemons) {
+std::vector<std::string> users_of(const link::PortInfo& p,
+                                  const std::vector<ConfiguredDaemon>& daemons) {
   std::vector<std::string> units;
   for (const auto& d : daemons)
     if (d.problem.empty() && link::selects(d.port, p)) units.push_back(d.unit);

@@ -11,9 +11,9 @@
 
 namespace hydro::cli {
 
-// -i NAME or --instance NAME (also -i=NAME, --instance=NAME): talk to
-// hydrod@NAME. False when `a` has neither; a bad NAME is a UsageError.
-bool take_instance(ArgList& a, Context& ctx);
+// -i NAME / --instance NAME (`from` names which, for the error): talk to
+// hydrod@NAME. A bad NAME is a UsageError.
+void use_instance(const std::string& name, const char* from, Context& ctx);
 // $HYDROCTL_INSTANCE (ctx.instance, set by main) beats $HYDROCTL_SOCKET; the
 // command line (--socket, -i), read after this, beats both.
 void use_instance_from_environment(Context& ctx);

@@ -9,31 +9,34 @@ namespace hydro::cli {
 
 using nlohmann::json;
 
-const char* const kTuneHelp =
-    "usage: hydroctl tune reset [PUMP] [--refill | --bottle]\n"
-    "\n"
-    "hydrod learns from every automatic dose how this reservoir responds (pH per\n"
-    "ms of pH Up / pH Down, ppm per ms of AB mix) and shapes the next doses with\n"
-    "it (docs/control.md, \"Adaptive dosing\"). Tell it when that knowledge is\n"
-    "stale, so the next dose of that pump is planned carefully again:\n"
-    "  tune reset --refill          the tank was emptied and refilled: every pump\n"
-    "  tune reset PUMP --bottle     PUMP's bottle was swapped (ph_up, ph_down, ab_mix)\n"
-    "  tune reset [PUMP]            forget it anyway (all pumps without PUMP)\n"
-    "'hydroctl status' shows what has been learned.\n";
-
-int cmd_tune(ArgList& a, Context& ctx) {
-  const bool refill = a.flag("--refill");
-  const bool bottle = a.flag("--bottle");
-  const auto pos = a.positionals(1, 2);
-  if (pos[0] != "reset") throw UsageError("expected 'tune reset [PUMP]', not 'tune " + pos[0] + "'");
+int cmd_tune(const Args& args, Context& ctx) {
+  bool refill = false, bottle = false;
+  std::string action, pump;
+  auto cli = command_parser(
+      "tune reset [PUMP] [--refill | --bottle]",
+      "hydrod learns from every automatic dose how this reservoir responds (pH per\n"
+      "ms of pH Up / pH Down, ppm per ms of AB mix) and shapes the next doses with\n"
+      "it (docs/control.md, \"Adaptive dosing\"). Tell it when that knowledge is\n"
+      "stale, so the next dose of that pump is planned carefully again:\n"
+      "  tune reset --refill          the tank was emptied and refilled: every pump\n"
+      "  tune reset PUMP --bottle     PUMP's bottle was swapped (ph_up, ph_down, ab_mix)\n"
+      "  tune reset [PUMP]            forget it anyway (all pumps without PUMP)\n"
+      "'hydroctl status' shows what has been learned.");
+  cli.positional("ACTION", "reset, the only one", action).required();
+  cli.positional("PUMP", pump_list(true) + " (default: every pump)", pump);
+  cli.flag("--refill", "the tank was emptied and refilled", refill);
+  cli.flag("--bottle", "PUMP's bottle was swapped", bottle);
+  if (!parse_args(cli, args, ctx)) return kOk;
+  if (action != "reset")
+    throw UsageError("expected 'tune reset [PUMP]', not 'tune " + action + "'");
   if (refill && bottle) throw UsageError("--refill and --bottle exclude each other");
   json req = {{"cmd", "tune_reset"}};
-  if (pos.size() == 2) {
+  if (!pump.empty()) {
     if (const auto dosing = pump_names(true);
-        std::find(dosing.begin(), dosing.end(), pos[1]) == dosing.end())
-      throw UsageError("unknown pump '" + pos[1] + "' (expected " + pump_list(true) + ")");
+        std::find(dosing.begin(), dosing.end(), pump) == dosing.end())
+      throw UsageError("unknown pump '" + pump + "' (expected " + pump_list(true) + ")");
     if (refill) throw UsageError("--refill resets every pump: leave out PUMP");
-    req["pump"] = pos[1];
+    req["pump"] = pump;
   } else if (bottle) {
     throw UsageError("--bottle needs the PUMP whose bottle was swapped");
   }
@@ -46,13 +49,6 @@ int cmd_tune(ArgList& a, Context& ctx) {
   ctx.out << "learned response reset (" << r.value("reason", "operator request") << "): " << pumps
           << "\n";
   return kOk;
-}
-
-std::string fixed_text(const json& v, int decimals) {
-  if (!v.is_number()) return "-";
-  std::ostringstream o;
-  o << std::fixed << std::setprecision(decimals) << v.get<double>();
-  return o.str();
 }
 
 namespace {
@@ -81,10 +77,10 @@ void print_adaptive(const json& s, std::ostream& o) {
   if (l.is_object()) {
     const bool ab = l.value("pump", "") == "ab_mix";
     const int d = ab ? 0 : 2;
-    o << "  last dose " << l.value("pump", "?") << ": FIS said " << fixed(l.value("fis_ms", json()), 0)
-      << " ms, model predicts " << (ab ? "TDS " : "pH ") << fixed(l.value("predicted", json()), d)
-      << " (" << fixed(l.value("low", json()), d) << "-" << fixed(l.value("high", json()), d)
-      << "), sent " << l.value("sent_ms", 0) << " ms"
+    o << "  last dose " << l.value("pump", "?") << ": FIS said "
+      << fixed(l.value("fis_ms", json()), 0) << " ms, model predicts " << (ab ? "TDS " : "pH ")
+      << fixed(l.value("predicted", json()), d) << " (" << fixed(l.value("low", json()), d) << "-"
+      << fixed(l.value("high", json()), d) << "), sent " << l.value("sent_ms", 0) << " ms"
       << (l.value("far_edge_limited", false) ? " (held back from the far edge)" : "") << '\n';
   }
 }

@@ -27,6 +27,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::ostringstream out, err;
   cli::Context ctx(in, out, err);
   ctx.socket_path = "/nonexistent/hydro-fuzz/hydrod.sock";
+  ctx.runtime_dir = "/nonexistent/hydro-fuzz";  // -i NAME: no real instance either
   ctx.now_ms = [] { return std::int64_t{1'714'557'600'000}; };
   ctx.sleep = [](std::chrono::milliseconds) {};
   const int rc = cli::run(args, ctx);

@@ -19,8 +19,9 @@
 //     std::cerr << "hydrod: " << e.what() << "\n"; return 2;      // names the option
 //   }
 //
-// Accepted forms: `--name value`, `--name=value`, `--flag`, positionals in
-// row order, and `--` (everything after it is positional). `--help` and `-h`
+// Accepted forms: `--name value`, `--name=value`, `--flag`, a short alias
+// (`-i value`), positionals in row order, and `--` (everything after it is
+// positional). `--help` and `-h`
 // are built in. A row's setter may throw std::invalid_argument with what was
 // wrong ("expected a number, got 'x'"); the parser prefixes the option's
 // name ("--speed: expected a number, got 'x'"). Rows are checked in the
@@ -70,6 +71,10 @@ class Parser {
   // say it in `help` if people need it).
   Parser& number(std::string name, std::string metavar, std::string help, double& target,
                  double lo, double hi);
+  // --name [VALUE]: the setter gets "" when no value follows. The next
+  // argument is its value unless it looks like an option ("-x"); `--name=`
+  // gives the value explicitly.
+  Parser& optional_value(std::string name, std::string metavar, std::string help, Setter on);
   // A positional argument, filled in row order.
   Parser& positional(std::string metavar, std::string help, Setter on);
   Parser& positional(std::string metavar, std::string help, std::string& target);
@@ -78,6 +83,12 @@ class Parser {
 
   // The last row added must be given (a positional: must be present).
   Parser& required();
+  // A one-letter alias ("-i") for the last option row added.
+  Parser& alias(std::string short_name);
+  // Options are read only before the first positional; from there on every
+  // argument is positional (a command's own options go to its parser, as
+  // in `hydroctl --socket S status --json`).
+  Parser& options_first();
   // Text after the option list in --help (signals, exit codes, ...).
   Parser& epilog(std::string text);
 
@@ -90,7 +101,7 @@ class Parser {
   [[nodiscard]] std::string help() const;
 
  private:
-  enum class Kind { flag, value, positional, rest };
+  enum class Kind { flag, value, optional_value, positional, rest };
   struct Row {
     Kind kind;
     std::string name;  // "--elf"; the metavar for positionals
@@ -98,7 +109,11 @@ class Parser {
     std::string help;
     Setter set;
     bool required = false;
+    std::string alias{};  // "-i", or empty
   };
+  [[nodiscard]] static bool is_option(const Row& r) {
+    return r.kind == Kind::flag || r.kind == Kind::value || r.kind == Kind::optional_value;
+  }
   Parser& add(Row row);
   [[nodiscard]] const Row* find(std::string_view name) const;
   static void apply(const Row& row, const std::string& value);
@@ -106,6 +121,7 @@ class Parser {
   std::string usage_;
   std::string description_;
   std::string epilog_;
+  bool options_first_ = false;
   std::vector<Row> rows_;
 };
 
