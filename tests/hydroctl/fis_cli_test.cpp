@@ -5,6 +5,13 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+
+#include "hydro/common/config_reader.hpp"
+#include "hydro/fis/fis.hpp"
 
 #include "hydro/cli/fis_cmd.hpp"
 
@@ -102,6 +109,36 @@ TEST(FisCli, BatchReportsEveryBadLineAndFails) {
             "line 5: expected two fields 'ph,tds': 5,300,1\n"
             "line 6: tds -1 is outside [0, 2000]: 6,-1\n"
             "5 bad lines (not evaluated)\n");
+}
+
+// The block-wise batch prints exactly what the line-by-line version printed
+// (printf "%.6f" of the DosingFis's answer) on enough random readings to span
+// many input and output blocks, including a last line without its newline.
+TEST(FisCli, BatchIsByteIdenticalToPrintfOnRandomReadings) {
+  hydro::config::Issues issues;
+  const auto root = hydro::config::load_json_file(kPaper);
+  const auto fis = hydro::fis::parse_dosing_fis(&root.at("fis"), "fis", issues);
+  ASSERT_TRUE(fis);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> ph(0, 14), tds(0, 2000);
+  std::string in = "ph,tds\n", expected = "ph,tds,ph_up_ms,ph_down_ms,ab_mix_ms\n";
+  char line[160];
+  for (int i = 0; i < 20000; ++i) {
+    char a[32], b[32];
+    std::snprintf(a, sizeof a, "%.*f", i % 7, ph(rng));
+    std::snprintf(b, sizeof b, "%.*f", i % 5, tds(rng));
+    in += std::string(a) + (i % 3 ? "," : " , ") + b + (i + 1 < 20000 ? (i % 11 ? "\n" : "\r\n") : "");
+    const auto d = (*fis)(std::strtod(a, nullptr), std::strtod(b, nullptr));
+    std::snprintf(line, sizeof line, "%s,%s,%.6f,%.6f,%.6f\n", a, b, d.ph_up_ms, d.ph_down_ms, d.ab_mix_ms);
+    expected += line;
+  }
+  ASSERT_GT(in.size(), 4u << 16);  // several of the reader's blocks
+  const CliRun r = run({"eval", "--config", kPaper, "--batch"}, in);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  EXPECT_TRUE(r.out == expected) << "first difference at byte "
+                                 << std::mismatch(r.out.begin(), r.out.end(), expected.begin(), expected.end()).first -
+                                        r.out.begin();
 }
 
 TEST(FisCli, SurfaceAndTerms) {

@@ -13,6 +13,7 @@
 
 #include "hydro/common/config_reader.hpp"
 #include "hydro/fis/fis.hpp"
+#include "fis_batch.hpp"
 #include "fis_plots.hpp"
 
 namespace hydro::fis {
@@ -70,13 +71,6 @@ class Options {
   std::map<std::string, std::string> values_;
   std::set<std::string> flags_;
 };
-
-std::string trim(std::string_view s) {
-  const auto b = s.find_first_not_of(" \t\r");
-  if (b == std::string_view::npos) return {};
-  const auto e = s.find_last_not_of(" \t\r");
-  return std::string(s.substr(b, e - b + 1));
-}
 
 std::optional<double> parse_number(const std::string& s) {
   double v = 0;
@@ -217,48 +211,6 @@ int cmd_eval_one(const Loaded& l, const Options& o, std::ostream& out) {
   return 0;
 }
 
-int cmd_eval_batch(const Loaded& l, std::istream& in, std::ostream& out, std::ostream& err) {
-  const Fis& fis = l.fis.fis();
-  const Variable& phv = fis.inputs()[l.fis.ph_input()];
-  const Variable& tdsv = fis.inputs()[l.fis.tds_input()];
-  out << "ph,tds,ph_up_ms,ph_down_ms,ab_mix_ms\n";
-  std::string raw;
-  std::size_t line_no = 0, bad = 0;
-  bool seen_data = false;
-  while (std::getline(in, raw)) {
-    ++line_no;
-    const std::string line = trim(raw);
-    if (line.empty() || line[0] == '#') continue;
-    const auto comma = line.find(',');
-    const std::string a = trim(line.substr(0, comma == std::string::npos ? line.size() : comma));
-    const std::string b = comma == std::string::npos ? "" : trim(line.substr(comma + 1));
-    auto fail = [&](const std::string& why) {
-      err << "line " << line_no << ": " << why << ": " << line << '\n';
-      ++bad;
-    };
-    if (!seen_data && (a == "ph" || a == "pH") && (b == "tds" || b == "tds_ppm")) {
-      seen_data = true;  // the header
-      continue;
-    }
-    seen_data = true;
-    if (comma == std::string::npos || b.find(',') != std::string::npos) {
-      fail("expected two fields 'ph,tds'");
-      continue;
-    }
-    const auto ph = parse_number(a);
-    const auto tds = parse_number(b);
-    if (!ph) { fail("ph '" + a + "' is not a number"); continue; }
-    if (!tds) { fail("tds '" + b + "' is not a number"); continue; }
-    if (*ph < phv.min || *ph > phv.max) { fail("ph " + a + " is outside [" + shortest(phv.min) + ", " + shortest(phv.max) + "]"); continue; }
-    if (*tds < tdsv.min || *tds > tdsv.max) { fail("tds " + b + " is outside [" + shortest(tdsv.min) + ", " + shortest(tdsv.max) + "]"); continue; }
-    const Dose d = l.fis(*ph, *tds);
-    out << a << ',' << b << ',' << fixed(d.ph_up_ms, 6) << ',' << fixed(d.ph_down_ms, 6) << ','
-        << fixed(d.ab_mix_ms, 6) << '\n';
-  }
-  if (bad) err << bad << " bad line" << (bad == 1 ? "" : "s") << " (not evaluated)\n";
-  return bad ? 1 : 0;
-}
-
 bool write_file(const std::string& path, const std::string& text, std::ostream& err) {
   std::ofstream f(path, std::ios::binary | std::ios::trunc);
   f << text;
@@ -346,7 +298,7 @@ int cli_main(const std::vector<std::string>& args, std::istream& in, std::ostrea
       throw Usage("--batch reads stdin; it takes no --ph, --tds, --explain or --json");
     const auto loaded = load(o, err);
     if (!loaded) return 1;
-    if (cmd == "eval") return o.flag("--batch") ? cmd_eval_batch(*loaded, in, out, err) : cmd_eval_one(*loaded, o, out);
+    if (cmd == "eval") return o.flag("--batch") ? eval_batch(loaded->fis, in, out, err) : cmd_eval_one(*loaded, o, out);
     if (cmd == "surface") return cmd_surface(*loaded, o, out, err);
     if (cmd == "terms") return cmd_terms(*loaded, o, out, err);
     return cmd_check(*loaded, out);
