@@ -15,6 +15,7 @@
 #include "hydro/fis/fis.hpp"
 #include "fis_batch.hpp"
 #include "fis_plots.hpp"
+#include "fis_tune.hpp"
 
 namespace hydro::fis {
 namespace {
@@ -35,6 +36,12 @@ constexpr const char* kUsage =
     "        the membership functions of every variable\n"
     "  check\n"
     "        validate the config and summarise it\n"
+    "  tune --history DB [--config FILE] [--out FILE]\n"
+    "        fit the reservoir to a hydrod history file's doses, then the pH outputs'\n"
+    "        breakpoints so that the plain FIS reaches the band in the fewest cycles\n"
+    "        without crossing it; prints before/after figures on the fitted plant and\n"
+    "        writes the tuned config to FILE. Its --config is the whole config the\n"
+    "        history was recorded with (default /etc/hydroctl/hydroctl.json)\n"
     "\n"
     "--config FILE reads the file's \"fis\" section; without it the built-in\n"
     "default (config/hydroctl.json) is used.\n";
@@ -285,7 +292,8 @@ int cli_main(const std::vector<std::string>& args, std::istream& in, std::ostrea
         {"eval", {{"--config", "--ph", "--tds"}, {"--explain", "--json", "--batch", "--help"}}},
         {"surface", {{"--config", "--output", "--svg", "--csv", "--steps"}, {"--help"}}},
         {"terms", {{"--config", "--svg"}, {"--help"}}},
-        {"check", {{"--config"}, {"--help"}}}};
+        {"check", {{"--config"}, {"--help"}}},
+        {"tune", {{"--config", "--history", "--out"}, {"--help"}}}};
     const auto s = spec.find(cmd);
     if (s == spec.end()) throw Usage("unknown command '" + cmd + "'");
     const Options o(args, 1, s->second.first, s->second.second);
@@ -296,6 +304,10 @@ int cli_main(const std::vector<std::string>& args, std::istream& in, std::ostrea
     if (cmd == "eval" && o.flag("--batch") &&
         (o.get("--ph") || o.get("--tds") || o.flag("--explain") || o.flag("--json")))
       throw Usage("--batch reads stdin; it takes no --ph, --tds, --explain or --json");
+    if (cmd == "tune") {  // reads a whole config, not only its fis section
+      if (!o.get("--history")) throw Usage("tune needs --history DB");
+      return tune::fis_tune({*o.get("--history"), o.get("--config"), o.get("--out")}, out, err);
+    }
     const auto loaded = load(o, err);
     if (!loaded) return 1;
     if (cmd == "eval") return o.flag("--batch") ? eval_batch(loaded->fis, in, out, err) : cmd_eval_one(*loaded, o, out);

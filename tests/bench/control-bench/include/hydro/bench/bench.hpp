@@ -14,41 +14,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include "hydro/bench/loop.hpp"
 #include "hydro/config/hydrod.hpp"
 #include "hydro/core/controller.hpp"
-#include "hydro/reservoir/reservoir.hpp"
 
 namespace hydro::bench {
-
-// ---- plants and starts ----
-
-// One reservoir a grower might have: the Table II fit with factors, plus the
-// probe and mixing a real tank adds.
-struct PlantSpec {
-  std::string name;                 // "calibrated", "buffer x0.25", "random 17", ...
-  reservoir::Strengths strengths;   // buffers and bottles x the fit
-  double volume_l = 20.0;
-  double mix_tau_s = 10.0;          // bulk -> probe lag (mega-sim --mix-tau-s)
-  // Gaussian sigma per ADC conversion and per echo (mega-sim --noise-mv,
-  // --noise-echo-us). A real probe is never perfectly still: with no noise
-  // the median of 9 conversions repeats one count for ever, and hydrod's
-  // stuck-sensor check (pH within 0.001 for 30 min) faults the probe.
-  double noise_mv = 3.0;
-  double noise_echo_us = 10.0;
-  double ph_offset = 0.0;           // probe offset: the controller reads pH - offset
-};
-
-struct StartSpec {
-  double ph = 6.0;
-  double tds_ppm = 1000.0;
-  std::string label;  // "table2 exp 6", "grid", "random"
-};
-
-struct RunSpec {
-  PlantSpec plant;
-  StartSpec start;
-  std::uint64_t seed = 1;  // sensor noise
-};
 
 // The default set (>= 2000 runs): the calibrated plant and one variation at a
 // time over a grid of starts and the six Table II starts, plus seeded random
@@ -102,41 +72,7 @@ struct Policy {
 // unavailable, with the errors (e.g. "control.adaptive: unknown key").
 Policy prepare_policy(const PolicySpec& spec, const std::string& source_root, double volume_l = 20.0);
 
-// ---- one run ----
-
-struct RunOptions {
-  double duration_s = 7200.0;  // the paper's timing, judged at 2 h
-  // hydrod ticks every 100 ms; 0 ticks at every READ instead. Nothing the
-  // controller waits for (mixing, recheck) can lead to a decision before the
-  // next reading, so the runs are the same (checked on the regression set)
-  // at a twentieth of the cost.
-  int tick_ms = 0;
-  bool trace = false;  // keep every cycle event (RunResult::events)
-};
-
-struct DoseRecord {
-  double t_s;
-  core::Pump pump;
-  int pulse_ms;
-  double ph_before;  // bulk, at the decision
-};
-
-struct RunResult {
-  bool available = true;
-  std::optional<int> cycles_to_band;  // dose cycles until pH (and TDS where reachable) in band
-  int cycles = 0;                     // dose cycles in the whole run
-  bool in_band_end = false;
-  bool tds_reachable = true;          // start TDS at or below the band's top
-  double overshoot_ph = 0.0;          // worst excursion past the band's far edge (bulk)
-  int reversals = 0;                  // pH Up <-> pH Down changes
-  double ph_ms = 0.0, ab_ms = 0.0;    // chemical used (pump ms)
-  double min_ph_ms = 0.0, min_ab_ms = 0.0;  // the exact dose to the band centre
-  int oracle_cycles = 0;              // ceil(minimum / per-dose cap), the best any policy can do
-  double end_ph = 0.0, end_tds_ppm = 0.0;  // bulk at the end
-  std::vector<DoseRecord> doses;
-  std::vector<std::string> alarms;  // "code: message" of every alarm raised, in order
-  std::vector<std::string> events;  // with RunOptions::trace: "t_s from -> to: detail"
-};
+// ---- one run (the loop itself: hydro/bench/loop.hpp) ----
 
 // Runs one plant from one start under one policy. Deterministic.
 RunResult run_one(const Policy& policy, const RunSpec& run, const RunOptions& options = {});

@@ -1,0 +1,163 @@
+// `hydroctl fis tune`'s pure core (daemon/hydroctl/src/tune_fit.hpp): cycles
+// cut from history rows, the plant fitted to synthetic doses of a known
+// reservoir, the tuned plain FIS on it, and the errors.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "hydro/common/config_reader.hpp"
+#include "hydro/config/hydrod.hpp"
+#include "tune_fit.hpp"
+
+namespace {
+
+using namespace hydro::tune;
+using hydro::reservoir::Strengths;
+using nlohmann::json;
+
+const std::string kShipped = std::string(HYDRO_SOURCE_DIR) + "/config/hydroctl.json";
+
+// Dose cycles on a known plant: the model itself says what each did.
+std::vector<Observation> synthetic(const Strengths& s, int n, std::uint64_t seed, double noise_ph = 0.0) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> ph(3.0, 10.5), ms(150.0, 2000.0), tds(300.0, 1300.0);
+  std::normal_distribution<double> noise(0.0, noise_ph > 0 ? noise_ph : 1.0);
+  std::vector<Observation> out;
+  for (int i = 0; i < n; ++i) {
+    Observation o;
+    o.ph_before = ph(rng);
+    o.tds_before_ppm = tds(rng);
+    (o.ph_before < 6 ? o.ph_up_ms : o.ph_down_ms) = std::round(ms(rng));
+    if (i % 3 == 0) o.ab_mix_ms = std::round(ms(rng) * 2);
+    const auto p = predict(s, o);
+    o.ph_after = p.ph + (noise_ph > 0 ? noise(rng) : 0.0);
+    o.tds_after_ppm = p.tds_ppm;
+    out.push_back(o);
+  }
+  return out;
+}
+
+struct KnownPlant {
+  const char* name;
+  Strengths strengths;
+};
+
+class FitRecoversAKnownPlant : public ::testing::TestWithParam<KnownPlant> {};
+
+TEST_P(FitRecoversAKnownPlant, FromSyntheticDoses) {
+  const Strengths truth = GetParam().strengths;
+  const FittedPlant p = fit_plant(synthetic(truth, 16, 3));
+  EXPECT_NEAR(p.strengths.buffer_scale / truth.buffer_scale, 1.0, 0.05);
+  EXPECT_NEAR(p.strengths.ph_up_strength / truth.ph_up_strength, 1.0, 0.05);
+  EXPECT_NEAR(p.strengths.ph_down_strength / truth.ph_down_strength, 1.0, 0.05);
+  EXPECT_NEAR(p.strengths.ab_strength / truth.ab_strength, 1.0, 0.02);
+  EXPECT_LT(p.rms_ph, 0.01);
+  EXPECT_EQ(p.ph_up_cycles + p.ph_down_cycles, 16);
+}
+
+INSTANTIATE_TEST_SUITE_P(Plants, FitRecoversAKnownPlant,
+                         ::testing::Values(KnownPlant{"calibrated", {}}, KnownPlant{"soft", {0.4, 1.0, 1.0, 1.0}},
+                                           KnownPlant{"hard_strong_up", {2.5, 1.8, 0.6, 1.4}},
+                                           KnownPlant{"weak_up_strong_down", {0.8, 0.5, 2.0, 0.7}}),
+                         [](const auto& p) { return std::string(p.param.name); });
+
+TEST(FitPlant, NoisyReadingsStillPredictTheResponse) {
+  const Strengths truth{0.5, 1.5, 0.8, 1.0};
+  const FittedPlant p = fit_plant(synthetic(truth, 20, 5, 0.02));
+  // What matters for tuning: the fitted plant answers doses as the true one does.
+  for (const auto& o : synthetic(truth, 10, 99))
+    EXPECT_NEAR(predict(p.strengths, o).ph, o.ph_after, 0.15) << o.ph_before << " " << o.ph_up_ms << " " << o.ph_down_ms;
+}
+
+TEST(FitPlant, TooFewDosesIsAnErrorSayingHowMany) {
+  auto one = synthetic({}, 1, 1);
+  try {
+    fit_plant(one);
+    FAIL() << "expected TuneError";
+  } catch (const TuneError& e) {
+    EXPECT_NE(std::string(e.what()).find("has 1 dose cycle(s)"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("at least 2"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(fit_plant({}), TuneError);
+}
+
+TEST(FitPlant, ABottleNeverDosedKeepsTheCalibration) {
+  std::vector<Observation> up_only;
+  for (const auto& o : synthetic({1.0, 1.7, 0.5, 1.0}, 20, 4))
+    if (o.ph_up_ms > 0) up_only.push_back(o);
+  const FittedPlant p = fit_plant(up_only);
+  EXPECT_EQ(p.ph_down_cycles, 0);
+  EXPECT_EQ(p.strengths.ph_down_strength, 1.0);
+  EXPECT_NEAR(p.strengths.ph_up_strength, 1.7, 0.1);
+}
+
+TEST(Observations, CyclesFromHistoryRows) {
+  // 1 s readings; a cycle of pH Up + AB at t = 100 s, mixing 10 s; a second
+  // cycle at 130 s; an interrupted dose at 200 s; a water fill at 260 s.
+  std::vector<Reading> readings;
+  for (int t = 0; t <= 320; ++t) {
+    const double ph = t < 100 ? 4.0 : t < 130 ? 5.0 : 5.8;
+    const double tds = t < 100 ? 800.0 : 1100.0;
+    readings.push_back({t * 1000LL, ph, tds, 19.5});
+  }
+  const std::vector<Dose> doses = {
+      {"ph_up", 700, true, 100'000, 100'700},   {"ab_mix", 2000, true, 101'000, 103'000},
+      {"ph_up", 300, true, 130'000, 130'300},   {"ph_up", 500, false, 200'000, 200'200},
+      {"water", 5000, true, 260'000, 265'000},
+  };
+  const auto obs = observations(readings, doses, 10.0, 20.0);
+  ASSERT_EQ(obs.size(), 2u);
+  EXPECT_EQ(obs[0].ph_up_ms, 700);
+  EXPECT_EQ(obs[0].ab_mix_ms, 2000);
+  EXPECT_DOUBLE_EQ(obs[0].ph_before, 4.0);
+  EXPECT_DOUBLE_EQ(obs[0].ph_after, 5.0);
+  EXPECT_DOUBLE_EQ(obs[0].tds_after_ppm, 1100.0);
+  EXPECT_DOUBLE_EQ(obs[0].volume_l, 19.5);
+  EXPECT_EQ(obs[1].ph_up_ms, 300);
+  EXPECT_DOUBLE_EQ(obs[1].ph_before, 5.0);
+  EXPECT_DOUBLE_EQ(obs[1].ph_after, 5.8);
+}
+
+hydro::app::HydrodConfig shipped_config() {
+  hydro::config::Issues issues;
+  auto c = hydro::app::parse_config_file(kShipped, issues);
+  if (!c) throw std::runtime_error("config/hydroctl.json does not parse");
+  return *c;
+}
+
+// On a soft-water plant the shipped FIS without the adaptive layer crosses
+// the band (issue 8); tuned on that plant it must not, and never do worse.
+TEST(TuneFis, TunedPlainFisNeverCrossesTheBandOnTheFittedPlant) {
+  const auto cfg = shipped_config();
+  const FittedPlant plant = fit_plant(synthetic({0.4, 1.0, 1.0, 1.0}, 16, 3));
+  const json fis = hydro::config::load_json_file(kShipped).at("fis");
+  const TuneResult r = tune_fis(cfg, fis, plant);
+  EXPECT_GT(r.before.overshoot_runs, 0) << "the untuned plain FIS should cross the band on soft water";
+  EXPECT_EQ(r.after.overshoot_runs, 0);
+  EXPECT_EQ(r.after.reversal_runs, 0);
+  EXPECT_EQ(r.after.in_band, r.after.runs);
+  ASSERT_EQ(r.outputs.size(), 2u);
+  for (const auto& o : r.outputs) {
+    EXPECT_TRUE(o.tuned) << o.output;
+    EXPECT_EQ(o.knots_before, (std::vector<double>{300, 1800, 3000})) << o.output;
+    EXPECT_NE(o.knots_after, o.knots_before) << o.output;
+  }
+  // The tuned section is a valid FIS for hydrod.
+  hydro::config::Issues issues;
+  EXPECT_TRUE(hydro::fis::parse_dosing_fis(&r.fis, "fis", issues)) << r.fis.dump();
+  // And it is deterministic and does no worse than evaluate() says.
+  const Figures again = evaluate(cfg, r.fis, plant);
+  EXPECT_EQ(again.cycles_total, r.after.cycles_total);
+  EXPECT_EQ(again.overshoot_runs, 0);
+}
+
+TEST(TuneFis, AFisWithoutThePhOutputIsAnError) {
+  const auto cfg = shipped_config();
+  const FittedPlant plant = fit_plant(synthetic({}, 6, 3));
+  json fis = hydro::config::load_json_file(kShipped).at("fis");
+  fis["outputs"][0]["name"] = "other";
+  EXPECT_THROW(tune_fis(cfg, fis, plant), TuneError);
+}
+
+}  // namespace
