@@ -50,6 +50,7 @@ case ${1:-} in
       simavr libsimavr-dev libelf-dev
       # tests and benchmarks
       libgtest-dev libgmock-dev libbenchmark-dev libfuzzylite-dev
+      fuzzylite  # its CLI: tests/bench/batch_vs_fuzzylite.sh
       mosquitto mosquitto-clients openssl
       librsvg2-bin
       groff-base  # tests/packaging checks the man pages

@@ -81,7 +81,21 @@ avrdude -p atmega2560 -c wiring -P PORT -b 115200 -D \\
 	with the *hydroctl-firmware* package.
 
 *fis eval*|*surface*|*terms*
-	Evaluate and plot the fuzzy controller offline.
+	Evaluate and plot the fuzzy controller offline. *fis eval --batch*
+	reads CSV _ph,tds_ lines on stdin and writes the three pump times.
+
+*fis tune* *--history* _DB_ [*--config* _FILE_] [*--out* _FILE_]
+	Fit the reservoir model (buffers, pH Up, pH Down and AB strength) to the
+	dose cycles of a hydrod history file _DB_, then move the breakpoints of
+	the FIS's pH outputs so that the plain FIS (*control.adaptive* false)
+	reaches the band on that reservoir in the fewest cycles without crossing
+	it. Prints the fitted reservoir and before/after figures (runs in band,
+	cycles, reversals, band crossings) and, with *--out*, writes _FILE_: the
+	config with the tuned *fis* section and *control.adaptive* false.
+	*--config* is the config the history was recorded with (default
+	_/etc/hydroctl/hydroctl.json_). Exits 1 for a missing or unreadable
+	database, a bad config, or fewer than 2 pH dose cycles with a settled
+	reading after them.
 
 Each command takes *--help*.
 

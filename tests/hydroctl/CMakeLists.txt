@@ -17,12 +17,14 @@ gtest_discover_tests(test_hydroctl)
 
 # --db against a real hydrod on mega-sim (needs the AVR build, like tests/app's e2e).
 if(TARGET hydro_simtest AND TARGET hydrod)
-  add_executable(test_hydroctl_e2e history_db_e2e_test.cpp)
-  target_link_libraries(test_hydroctl_e2e PRIVATE hydro::simtest nlohmann_json::nlohmann_json
+  # plants_e2e_test.cpp: issue 8's plant variations end to end, and `fis tune` on a real history.
+  add_executable(test_hydroctl_e2e history_db_e2e_test.cpp plants_e2e_test.cpp)
+  target_link_libraries(test_hydroctl_e2e PRIVATE hydro::simtest hydro::common nlohmann_json::nlohmann_json
                                                   GTest::gtest_main)
   target_include_directories(test_hydroctl_e2e PRIVATE ${PROJECT_SOURCE_DIR}/tests/app)
   target_compile_definitions(test_hydroctl_e2e PRIVATE HYDRO_HYDROD="$<TARGET_FILE:hydrod>"
-                                                       HYDRO_HYDROCTL="$<TARGET_FILE:hydroctl>")
+                                                       HYDRO_HYDROCTL="$<TARGET_FILE:hydroctl>"
+                                                       HYDRO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(test_hydroctl_e2e hydrod hydroctl)
   hydro_warnings(test_hydroctl_e2e)
   gtest_discover_tests(test_hydroctl_e2e DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180)

@@ -4,10 +4,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <random>
+#include <sstream>
 
 #include "hydro/common/config_reader.hpp"
 #include "hydro/config/hydrod.hpp"
+#include "hydro/cli/fis_cmd.hpp"
 #include "tune_fit.hpp"
 
 namespace {
@@ -158,6 +161,37 @@ TEST(TuneFis, AFisWithoutThePhOutputIsAnError) {
   json fis = hydro::config::load_json_file(kShipped).at("fis");
   fis["outputs"][0]["name"] = "other";
   EXPECT_THROW(tune_fis(cfg, fis, plant), TuneError);
+}
+
+// The command's own errors, through hydroctl's entry point: usage, a missing
+// database, a config that does not validate (each names what is wrong).
+struct CliRun {
+  int code;
+  std::string out, err;
+};
+CliRun fis_cli(const std::vector<std::string>& args) {
+  std::istringstream in;
+  std::ostringstream out, err;
+  const int code = hydro::fis::cli_main(args, in, out, err);
+  return {code, out.str(), err.str()};
+}
+
+TEST(FisTuneCli, Errors) {
+  const CliRun usage = fis_cli({"tune", "--config", kShipped});
+  EXPECT_EQ(usage.code, 2);
+  EXPECT_NE(usage.err.find("tune needs --history DB"), std::string::npos) << usage.err;
+  const std::string none = ::testing::TempDir() + "/no-such-history.sqlite";
+  const CliRun missing = fis_cli({"tune", "--history", none, "--config", kShipped});
+  EXPECT_EQ(missing.code, 1);
+  EXPECT_NE(missing.err.find(none), std::string::npos) << missing.err;
+  const std::string bad = ::testing::TempDir() + "/bad-tune-config.json";
+  std::ofstream(bad) << R"({"control": {"ph_min": "low"}})";
+  const CliRun bad_config = fis_cli({"tune", "--history", none, "--config", bad});
+  EXPECT_EQ(bad_config.code, 1);
+  EXPECT_NE(bad_config.err.find("control.ph_min"), std::string::npos) << bad_config.err;
+  const CliRun help = fis_cli({"tune", "--help"});
+  EXPECT_EQ(help.code, 0);
+  EXPECT_NE(help.out.find("tune --history DB [--config FILE] [--out FILE]"), std::string::npos);
 }
 
 }  // namespace

@@ -10,32 +10,19 @@
 #include <string>
 
 #include "e2e_rig.hpp"
+#include "hydroctl_process.hpp"
 
 namespace {
 
 using hydro::apptest::Rig;
+using hydro::ctltest::Ran;
 using hydro::apptest::start_sim;
 using nlohmann::json;
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 
-struct Ran {
-  int code = -1;
-  std::string out;
-};
-
 // hydroctl as a process of its own, in UTC.
-Ran hydroctl(const std::string& args) {
-  const std::string cmd = "TZ=UTC " HYDRO_HYDROCTL " " + args + " 2>&1";
-  Ran r;
-  FILE* p = ::popen(cmd.c_str(), "r");
-  if (p == nullptr) return r;
-  char buf[4096];
-  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) r.out.append(buf, n);
-  const int status = ::pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+Ran hydroctl(const std::string& args) { return hydro::ctltest::hydroctl(args, "TZ=UTC"); }
 
 TEST(HistoryDbEndToEnd, ACopiedDatabasePrintsWhatTheDaemonPrinted) {
   // An alkaline start: hydrod doses pH Down (the plot).

@@ -2,7 +2,9 @@
 # hydroctl links no part of the daemon. From `cmake --graphviz` on a fresh
 # configure: nothing hydroctl depends on, directly or not, is the daemon's
 # app, link session, read-write history, telemetry (Paho) or libsystemd.
-# Allowed: config, fis, serial enumeration, the read-only history library.
+# Allowed: config, fis, serial enumeration, the read-only history library,
+# and for `fis tune` control-bench's run loop with the pure plant model
+# (hydro_bench_loop, hydro_sim_plant, hydro_reservoir: no simavr).
 # Usage: link_deps_test.sh SOURCE_DIR
 set -euo pipefail
 src=$1
