@@ -10,7 +10,9 @@
 #include <optional>
 #include <stdexcept>
 
+#include "fis_batch.hpp"
 #include "fis_plots.hpp"
+#include "fis_tune.hpp"
 #include "hydro/common/config_reader.hpp"
 #include "hydro/common/options.hpp"
 #include "hydro/fis/fis.hpp"
@@ -34,6 +36,12 @@ constexpr const char* kUsage =
     "        the membership functions of every variable\n"
     "  check\n"
     "        validate the config and summarise it\n"
+    "  tune --history DB [--config FILE] [--out FILE]\n"
+    "        fit the reservoir to a hydrod history file's doses, then the pH outputs'\n"
+    "        breakpoints so that the plain FIS reaches the band in the fewest cycles\n"
+    "        without crossing it; prints before/after figures on the fitted plant and\n"
+    "        writes the tuned config to FILE. Its --config is the whole config the\n"
+    "        history was recorded with (default /etc/hydroctl/hydroctl.json)\n"
     "\n"
     "--config FILE reads the file's \"fis\" section; without it the built-in\n"
     "default (config/hydroctl.json) is used.\n";
@@ -44,7 +52,7 @@ struct Usage : std::runtime_error {
 
 // What the subcommands' options gave.
 struct FisArgs {
-  std::optional<std::string> config, ph, tds, output, svg, csv, steps;
+  std::optional<std::string> config, ph, tds, output, svg, csv, steps, history, out_file;
   bool explain = false, json = false, batch = false;
 };
 
@@ -60,7 +68,12 @@ std::optional<options::Parser> parser_for(const std::string& cmd, FisArgs& a) {
        {"surface [--output ph|ph_up|ph_down|ab_mix] [--svg FILE] [--csv FILE] [--steps N]",
         "The control surface over the pH x TDS universe."}},
       {"terms", {"terms --svg FILE", "The membership functions of every variable."}},
-      {"check", {"check", "Validates the config and summarises it."}}};
+      {"check", {"check", "Validates the config and summarises it."}},
+      {"tune",
+       {"tune --history DB [--out FILE]",
+        "Fits the reservoir to a hydrod history file's doses, then the pH outputs'\n"
+        "breakpoints so that the plain FIS reaches the band in the fewest cycles\n"
+        "without crossing it; prints before/after figures on the fitted plant."}}};
   const auto c = kCommands.find(cmd);
   if (c == kCommands.end()) return std::nullopt;
   const auto once = [](std::optional<std::string>& target) {
@@ -72,7 +85,10 @@ std::optional<options::Parser> parser_for(const std::string& cmd, FisArgs& a) {
   options::Parser p("hydroctl fis " + std::string(c->second.first) + " [--config FILE]",
                     c->second.second);
   p.value("--config", "FILE",
-          "read the file's \"fis\" section (default: the built-in\nconfig/hydroctl.json)",
+          cmd == "tune" ? "the whole config the history was recorded with\n"
+                          "(default /etc/hydroctl/hydroctl.json)"
+                        : "read the file's \"fis\" section (default: the built-in\n"
+                          "config/hydroctl.json)",
           once(a.config));
   if (cmd == "eval") {
     p.value("--ph", "X", "the pH reading", once(a.ph));
@@ -91,15 +107,12 @@ std::optional<options::Parser> parser_for(const std::string& cmd, FisArgs& a) {
     p.value("--steps", "N", "points per axis, 2..1001 (default 101)", once(a.steps));
   } else if (cmd == "terms") {
     p.value("--svg", "FILE", "write the plot here", once(a.svg));
+  } else if (cmd == "tune") {
+    p.value("--history", "DB", "a hydrod history database (its recorded doses and responses)",
+            once(a.history));
+    p.value("--out", "FILE", "write the tuned config to FILE", once(a.out_file));
   }
   return p;
-}
-
-std::string trim(std::string_view s) {
-  const auto b = s.find_first_not_of(" \t\r");
-  if (b == std::string_view::npos) return {};
-  const auto e = s.find_last_not_of(" \t\r");
-  return std::string(s.substr(b, e - b + 1));
 }
 
 std::optional<double> parse_number(const std::string& s) {
@@ -242,60 +255,6 @@ int cmd_eval_one(const Loaded& l, const FisArgs& o, std::ostream& out) {
   return 0;
 }
 
-int cmd_eval_batch(const Loaded& l, std::istream& in, std::ostream& out, std::ostream& err) {
-  const Fis& fis = l.fis.fis();
-  const Variable& phv = fis.inputs()[l.fis.ph_input()];
-  const Variable& tdsv = fis.inputs()[l.fis.tds_input()];
-  out << "ph,tds,ph_up_ms,ph_down_ms,ab_mix_ms\n";
-  std::string raw;
-  std::size_t line_no = 0, bad = 0;
-  bool seen_data = false;
-  while (std::getline(in, raw)) {
-    ++line_no;
-    const std::string line = trim(raw);
-    if (line.empty() || line[0] == '#') continue;
-    const auto comma = line.find(',');
-    const std::string a = trim(line.substr(0, comma == std::string::npos ? line.size() : comma));
-    const std::string b = comma == std::string::npos ? "" : trim(line.substr(comma + 1));
-    auto fail = [&](const std::string& why) {
-      err << "line " << line_no << ": " << why << ": " << line << '\n';
-      ++bad;
-    };
-    if (!seen_data && (a == "ph" || a == "pH") && (b == "tds" || b == "tds_ppm")) {
-      seen_data = true;  // the header
-      continue;
-    }
-    seen_data = true;
-    if (comma == std::string::npos || b.find(',') != std::string::npos) {
-      fail("expected two fields 'ph,tds'");
-      continue;
-    }
-    const auto ph = parse_number(a);
-    const auto tds = parse_number(b);
-    if (!ph) {
-      fail("ph '" + a + "' is not a number");
-      continue;
-    }
-    if (!tds) {
-      fail("tds '" + b + "' is not a number");
-      continue;
-    }
-    if (*ph < phv.min || *ph > phv.max) {
-      fail("ph " + a + " is outside [" + shortest(phv.min) + ", " + shortest(phv.max) + "]");
-      continue;
-    }
-    if (*tds < tdsv.min || *tds > tdsv.max) {
-      fail("tds " + b + " is outside [" + shortest(tdsv.min) + ", " + shortest(tdsv.max) + "]");
-      continue;
-    }
-    const Dose d = l.fis(*ph, *tds);
-    out << a << ',' << b << ',' << fixed(d.ph_up_ms, 6) << ',' << fixed(d.ph_down_ms, 6) << ','
-        << fixed(d.ab_mix_ms, 6) << '\n';
-  }
-  if (bad) err << bad << " bad line" << (bad == 1 ? "" : "s") << " (not evaluated)\n";
-  return bad ? 1 : 0;
-}
-
 bool write_file(const std::string& path, const std::string& text, std::ostream& err) {
   std::ofstream f(path, std::ios::binary | std::ios::trunc);
   f << text;
@@ -382,10 +341,14 @@ int cli_main(const std::vector<std::string>& args, std::istream& in, std::ostrea
     }
     if (cmd == "eval" && o.batch && (o.ph || o.tds || o.explain || o.json))
       throw Usage("--batch reads stdin; it takes no --ph, --tds, --explain or --json");
+    if (cmd == "tune") {  // reads a whole config, not only its fis section
+      if (!o.history) throw Usage("tune needs --history DB");
+      return tune::fis_tune({*o.history, o.config, o.out_file}, out, err);
+    }
     const auto loaded = load(o, err);
     if (!loaded) return 1;
     if (cmd == "eval")
-      return o.batch ? cmd_eval_batch(*loaded, in, out, err) : cmd_eval_one(*loaded, o, out);
+      return o.batch ? eval_batch(loaded->fis, in, out, err) : cmd_eval_one(*loaded, o, out);
     if (cmd == "surface") return cmd_surface(*loaded, o, out, err);
     if (cmd == "terms") return cmd_terms(*loaded, o, out, err);
     return cmd_check(*loaded, out);
