@@ -62,15 +62,17 @@ struct FisArgs {
 std::optional<options::Parser> parser_for(const std::string& cmd, FisArgs& a) {
   static const std::map<std::string, std::pair<const char*, const char*>> kCommands = {
       {"eval",
-       {"eval --ph X --tds PPM [--explain] [--json] | --batch",
+       {"eval --ph X --tds PPM [--explain] [--json] [--config FILE] | --batch",
         "The three pump active times for one reading, or for each line of stdin."}},
       {"surface",
-       {"surface [--output ph|ph_up|ph_down|ab_mix] [--svg FILE] [--csv FILE] [--steps N]",
+       {"surface [--output ph|ph_up|ph_down|ab_mix] [--svg FILE] [--csv FILE] [--steps N]\n"
+        "       [--config FILE]",
         "The control surface over the pH x TDS universe."}},
-      {"terms", {"terms --svg FILE", "The membership functions of every variable."}},
-      {"check", {"check", "Validates the config and summarises it."}},
+      {"terms",
+       {"terms --svg FILE [--config FILE]", "The membership functions of every variable."}},
+      {"check", {"check [--config FILE]", "Validates the config and summarises it."}},
       {"tune",
-       {"tune --history DB [--out FILE]",
+       {"tune --history DB [--config FILE] [--out FILE]",
         "Fits the reservoir to a hydrod history file's doses, then the pH outputs'\n"
         "breakpoints so that the plain FIS reaches the band in the fewest cycles\n"
         "without crossing it; prints before/after figures on the fitted plant."}}};
@@ -82,8 +84,7 @@ std::optional<options::Parser> parser_for(const std::string& cmd, FisArgs& a) {
       target = v;
     };
   };
-  options::Parser p("hydroctl fis " + std::string(c->second.first) + " [--config FILE]",
-                    c->second.second);
+  options::Parser p("hydroctl fis " + std::string(c->second.first), c->second.second);
   p.value("--config", "FILE",
           cmd == "tune" ? "the whole config the history was recorded with\n"
                           "(default /etc/hydroctl/hydroctl.json)"
