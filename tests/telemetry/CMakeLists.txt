@@ -11,7 +11,7 @@ target_link_libraries(telemetry_probe PRIVATE hydro::telemetry)
 hydro_warnings(telemetry_probe)
 
 # Pure parts: config, command validation, payloads.
-add_executable(test_telemetry_unit unit_test.cpp)
+add_executable(test_telemetry_unit unit_test.cpp conventions_unit_test.cpp)
 target_link_libraries(test_telemetry_unit PRIVATE telemetry_test_support GTest::gtest_main)
 hydro_warnings(test_telemetry_unit)
 gtest_discover_tests(test_telemetry_unit)
@@ -20,37 +20,30 @@ gtest_discover_tests(test_telemetry_unit)
 add_executable(test_telemetry_mqtt mqtt_test.cpp blynk_test.cpp outage_test.cpp)
 target_link_libraries(test_telemetry_mqtt PRIVATE telemetry_test_support hydro::app GTest::gtest_main)
 add_dependencies(test_telemetry_mqtt telemetry_probe)
-target_compile_definitions(test_telemetry_mqtt PRIVATE HYDRO_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(test_telemetry_mqtt PRIVATE HYDRO_VERSION="${PROJECT_VERSION}"
+                                                        HYDRO_SUPPORT_URL="${HYDRO_SUPPORT_URL}")
 hydro_warnings(test_telemetry_mqtt)
 gtest_discover_tests(test_telemetry_mqtt PROPERTIES LABELS "integration" TIMEOUT 300)
 
-# hydrod + mega-sim (the real firmware) + mosquitto: a broker outage while dosing.
+# Tests that run real hydrods against a real mosquitto: NAME from SOURCE,
+# linked with the support library and LIBS, with TIMEOUT seconds.
+function(hydro_telemetry_hydrod_test name source timeout)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE telemetry_test_support ${ARGN} GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/app)
+  target_compile_definitions(${name} PRIVATE HYDRO_HYDROD="$<TARGET_FILE:hydrod>")
+  add_dependencies(${name} hydrod)
+  hydro_warnings(${name})
+  gtest_discover_tests(${name} PROPERTIES LABELS "integration" TIMEOUT ${timeout})
+endfunction()
+
 if(TARGET hydro::simtest AND TARGET hydrod)
-  add_executable(test_telemetry_daemon_outage daemon_outage_test.cpp)
-  target_link_libraries(test_telemetry_daemon_outage PRIVATE telemetry_test_support hydro::simtest
-                                                             GTest::gtest_main)
-  target_include_directories(test_telemetry_daemon_outage PRIVATE ${PROJECT_SOURCE_DIR}/tests/app)
-  target_compile_definitions(test_telemetry_daemon_outage PRIVATE HYDRO_HYDROD="$<TARGET_FILE:hydrod>")
-  add_dependencies(test_telemetry_daemon_outage hydrod)
-  hydro_warnings(test_telemetry_daemon_outage)
-  gtest_discover_tests(test_telemetry_daemon_outage PROPERTIES LABELS "integration" TIMEOUT 300)
-
+  # hydrod + mega-sim (the real firmware) + mosquitto: a broker outage while dosing.
+  hydro_telemetry_hydrod_test(test_telemetry_daemon_outage daemon_outage_test.cpp 300 hydro::simtest)
   # hydrod --instance east and west on one mosquitto (hydrod@.service).
-  add_executable(test_telemetry_instances instances_test.cpp)
-  target_link_libraries(test_telemetry_instances PRIVATE telemetry_test_support GTest::gtest_main)
-  target_include_directories(test_telemetry_instances PRIVATE ${PROJECT_SOURCE_DIR}/tests/app)
-  target_compile_definitions(test_telemetry_instances PRIVATE HYDRO_HYDROD="$<TARGET_FILE:hydrod>")
-  add_dependencies(test_telemetry_instances hydrod)
-  hydro_warnings(test_telemetry_instances)
-  gtest_discover_tests(test_telemetry_instances PROPERTIES LABELS "integration" TIMEOUT 300)
-
+  hydro_telemetry_hydrod_test(test_telemetry_instances instances_test.cpp 300)
+  # Retained configs and state cleared across restarts (new device id, discovery off).
+  hydro_telemetry_hydrod_test(test_telemetry_retained retained_test.cpp 300)
   # Random kills, resets, pulled links and broker restarts (scripts/chaos.sh runs it longer).
-  add_executable(test_telemetry_chaos chaos_test.cpp)
-  target_link_libraries(test_telemetry_chaos PRIVATE telemetry_test_support hydro::simtest
-                                                     SQLite::SQLite3 GTest::gtest_main)
-  target_include_directories(test_telemetry_chaos PRIVATE ${PROJECT_SOURCE_DIR}/tests/app)
-  target_compile_definitions(test_telemetry_chaos PRIVATE HYDRO_HYDROD="$<TARGET_FILE:hydrod>")
-  add_dependencies(test_telemetry_chaos hydrod)
-  hydro_warnings(test_telemetry_chaos)
-  gtest_discover_tests(test_telemetry_chaos PROPERTIES LABELS "integration" TIMEOUT 600)
+  hydro_telemetry_hydrod_test(test_telemetry_chaos chaos_test.cpp 600 hydro::simtest SQLite::SQLite3)
 endif()

@@ -2,11 +2,13 @@
 // "device", the auth token as password.
 #include "hydro/app/requests.hpp"
 #include "hydro/common/reply.hpp"
+#include "hydro/telemetry/blynk_diag.hpp"
 #include "hydro/telemetry/telemetry.hpp"
 #include "support.hpp"
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <mutex>
 
 namespace hydro::telemetry::test {
@@ -92,6 +94,66 @@ TEST(TelemetryBlynk, InfoValuesControlsAndRedirect) {
   ASSERT_TRUE(cloud2.wait("batch_ds"));
   EXPECT_EQ(io.run([&] { return tel->health()["blynk"]["server"].get<std::string>(); }),
             "ssl://127.0.0.1:" + std::to_string(second.port()));
+  io.run([&] { tel.reset(); });
+}
+
+// A Boolean datastream gets true/false, the others 0/1 as before; the
+// keep-alive is Blynk's 45 s; downlink/diag is logged, bounded, and changes
+// nothing (no command, no error counted).
+TEST(TelemetryBlynk, BooleanDatastreamsKeepaliveAndDiagnostics) {
+  TempDir dir;
+  Certs certs(dir.path);
+  Broker broker({true, &certs, {{"device", kToken}, {"cloud", "c"}}});
+  Client cloud(broker.url(), {"", "cloud", "c", certs.ca.string()});
+  cloud.subscribe("batch_ds");
+  std::atomic<int> handled = 0;
+  CommandHandler handler = [&](const json& req) {
+    ++handled;
+    return json{{"id", req["id"]}, {"ok", true}, {"result", json::object()}};
+  };
+  const auto cfg = parse_config(
+      {{"blynk",
+        {{"enabled", true}, {"url", broker.url()}, {"auth_token", kToken}, {"interval_s", 1},
+         {"tls", {{"ca_file", certs.ca.string()}}},
+         {"datastreams", {{"paused", {{"pointer", "/paused"}, {"type", "boolean"}}},
+                          {"alarm", "/alarm_active"}, {"ph", "/ph"}}},
+         {"controls", {{"pause", {{"command", "pause"}}}}}}}});
+  IoThread io;
+  auto tel = io.run([&] {
+    auto t = std::make_unique<Telemetry>(io.io, cfg, dir.path / "state", handler);
+    t->start();
+    t->publish_state({{"ph", 6.2}, {"paused", true}, {"alarm_active", false}});
+    return t;
+  });
+  auto batch = cloud.wait("batch_ds");
+  ASSERT_TRUE(batch) << broker.log();
+  const json b = json::parse((*batch)->to_string());
+  EXPECT_EQ(b, (json{{"paused", true}, {"alarm", 0}, {"ph", 6.2}}));
+  EXPECT_TRUE(b["paused"].is_boolean());
+  EXPECT_NE(broker.log().find("k45, u'device'"), std::string::npos) << broker.log();
+
+  cloud.publish("downlink/diag", R"({"level":"error","msg":"Datastream 'x' not found"})");
+  ASSERT_TRUE(eventually([&] {
+    return io.run([&] { return tel->health()["blynk"]["last_diag"]; }) ==
+           json{{"level", "error"}, {"text", "Datastream 'x' not found"}};
+  }));
+  // A flood, with junk among it: at most kDiagBurst lines a window are
+  // logged, the rest counted; the link and the commands are untouched.
+  const int flood = 300;
+  for (int i = 0; i < flood; ++i)
+    cloud.publish("downlink/diag", i % 3 ? "flood " + std::to_string(i) : std::string("\x00\xff{\n", 4));
+  cloud.publish("downlink/diag", "last one");
+  json h;
+  ASSERT_TRUE(eventually([&] {
+    h = io.run([&] { return tel->health(); });
+    return h["blynk"]["last_diag"]["text"] == "last one";
+  })) << h;
+  EXPECT_EQ(h["blynk"]["diag_not_logged"], flood + 2 - kDiagBurst) << h;
+  EXPECT_EQ(h["blynk"]["last_diag"]["level"], "warning");
+  EXPECT_EQ(h["blynk"]["connected"], true);
+  EXPECT_EQ(h["commands"]["accepted"], 0);
+  EXPECT_EQ(h["commands"]["rejected"], 0);
+  EXPECT_EQ(handled, 0);
   io.run([&] { tel.reset(); });
 }
 

@@ -179,8 +179,14 @@ TEST(TelemetryMqtt, HomeAssistantDiscoveryFieldByField) {
   const json device = {{"identifiers", {"hydroctl_t1"}}, {"name", "hydroctl t1"},
                        {"model", "hydroctl NFT controller"}, {"manufacturer", "hydroctl"},
                        {"sw_version", HYDRO_VERSION}};
+  const json origin = {{"name", "hydroctl"}, {"sw_version", HYDRO_VERSION},
+                       {"support_url", HYDRO_SUPPORT_URL}};
   auto common = [&](const json& c, const std::string& object) {
     EXPECT_EQ(c["unique_id"], "hydroctl_t1_" + object);
+    // <component>.<object_id>, the form HA 2025.10+ reads instead of object_id.
+    EXPECT_EQ(c["object_id"], "hydroctl_t1_" + object);
+    EXPECT_TRUE(c["default_entity_id"].get<std::string>().ends_with(".hydroctl_t1_" + object)) << c;
+    EXPECT_EQ(c["o"], origin);
     EXPECT_EQ(c["availability_topic"], "hydroctl/t1/availability");
     EXPECT_EQ(c["payload_available"], "online");
     EXPECT_EQ(c["payload_not_available"], "offline");
@@ -188,6 +194,7 @@ TEST(TelemetryMqtt, HomeAssistantDiscoveryFieldByField) {
   };
   json ph = wait_json(ha, p + "sensor/hydroctl_t1/ph/config");
   common(ph, "ph");
+  EXPECT_EQ(ph["default_entity_id"], "sensor.hydroctl_t1_ph");
   EXPECT_EQ(ph["device_class"], "ph");
   EXPECT_EQ(ph["state_class"], "measurement");
   EXPECT_EQ(ph["state_topic"], "hydroctl/t1/state");
@@ -240,6 +247,7 @@ TEST(TelemetryMqtt, HomeAssistantDiscoveryFieldByField) {
 
   json alarm = wait_json(ha, p + "binary_sensor/hydroctl_t1/alarm_active/config");
   common(alarm, "alarm_active");
+  EXPECT_EQ(alarm["default_entity_id"], "binary_sensor.hydroctl_t1_alarm_active");
   EXPECT_EQ(alarm["device_class"], "problem");
   json link = wait_json(ha, p + "binary_sensor/hydroctl_t1/link_up/config");
   EXPECT_EQ(link["device_class"], "connectivity");

@@ -208,6 +208,17 @@ std::vector<std::string> Client::drain(const std::string& topic, std::chrono::mi
   return out;
 }
 
+std::map<std::string, std::string> Client::retained(std::chrono::milliseconds quiet) {
+  std::map<std::string, std::string> out;
+  for (const auto& m : pending_)
+    if (m->is_retained()) out[m->get_topic()] = m->to_string();
+  pending_.clear();
+  mqtt::const_message_ptr m;
+  while (cli_->try_consume_message_for(&m, quiet) && m)
+    if (m->is_retained()) out[m->get_topic()] = m->to_string();
+  return out;
+}
+
 IoThread::IoThread() : guard_(io.get_executor()), thread_([this] { io.run(); }) {}
 IoThread::~IoThread() {
   guard_.reset();

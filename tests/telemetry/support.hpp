@@ -13,6 +13,7 @@
 #include <chrono>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <future>
 #include <optional>
 #include <string>
@@ -90,6 +91,9 @@ class Client {
                                               std::chrono::milliseconds timeout = 10s);
   // Every message on `topic` that arrives within `quiet` of the previous one.
   std::vector<std::string> drain(const std::string& topic, std::chrono::milliseconds quiet = 1s);
+  // Every retained message the broker delivers on the subscriptions (topic ->
+  // payload), collected until nothing arrives for `quiet`.
+  std::map<std::string, std::string> retained(std::chrono::milliseconds quiet = 1s);
 
  private:
   std::unique_ptr<mqtt::async_client> cli_;

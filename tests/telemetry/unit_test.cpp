@@ -26,7 +26,24 @@ TEST(TelemetryConfig, DefaultsAreDisabled) {
   EXPECT_EQ(c.mqtt.base_topic(), "hydroctl/rack1");
   EXPECT_EQ(c.blynk.connection.url, "ssl://blynk.cloud:8883");
   EXPECT_EQ(c.blynk.connection.username, "device");
-  EXPECT_EQ(c.blynk.datastreams.at("ph"), "/ph");
+  EXPECT_EQ(c.blynk.datastreams.at("ph").pointer, "/ph");
+  EXPECT_EQ(c.blynk.datastreams.at("paused").type, BlynkDatastream::Type::automatic);
+  // Blynk's recommended keep-alive; MQTT keeps its own.
+  EXPECT_EQ(c.blynk.connection.keepalive_s, 45);
+  EXPECT_EQ(c.mqtt.connection.keepalive_s, 30);
+}
+
+TEST(TelemetryConfig, BlynkKeepaliveAndBooleanDatastreams) {
+  const auto c = parse_config(
+      {{"blynk",
+        {{"keepalive_s", 20},
+         {"datastreams", {{"ph", "/ph"}, {"paused", {{"pointer", "/paused"}, {"type", "boolean"}}},
+                          {"alarm", {{"pointer", "/alarm_active"}, {"type", "auto"}}}}}}}});
+  EXPECT_EQ(c.blynk.connection.keepalive_s, 20);
+  using T = BlynkDatastream::Type;
+  EXPECT_EQ(c.blynk.datastreams.at("ph"), (BlynkDatastream{"/ph", T::automatic}));
+  EXPECT_EQ(c.blynk.datastreams.at("paused"), (BlynkDatastream{"/paused", T::boolean}));
+  EXPECT_EQ(c.blynk.datastreams.at("alarm"), (BlynkDatastream{"/alarm_active", T::automatic}));
 }
 
 TEST(TelemetryConfig, UrlSchemesMapToPaho) {
@@ -71,6 +88,16 @@ INSTANTIATE_TEST_SUITE_P(
         BadConfig{{{"mqtt", {{"homeassistant", {{"dose_unit", "s"}}}}}}, "mqtt.homeassistant.dose_unit"},
         BadConfig{{{"blynk", {{"enabled", true}}}}, "blynk.auth_token: is required"},
         BadConfig{{{"blynk", {{"datastreams", {{"ph", "ph"}}}}}}, "blynk.datastreams.ph: must be a JSON pointer"},
+        BadConfig{{{"blynk", {{"datastreams", {{"ph", 5}}}}}}, "blynk.datastreams.ph: must be a string, not number"},
+        BadConfig{{{"blynk", {{"datastreams", {{"p", {{"pointer", "paused"}}}}}}}},
+                  "blynk.datastreams.p.pointer: must be a JSON pointer"},
+        BadConfig{{{"blynk", {{"datastreams", {{"p", {{"type", "boolean"}}}}}}}},
+                  "blynk.datastreams.p.pointer: is required"},
+        BadConfig{{{"blynk", {{"datastreams", {{"p", {{"pointer", "/paused"}, {"type", "bool"}}}}}}}},
+                  "blynk.datastreams.p.type: must be one of auto, boolean"},
+        BadConfig{{{"blynk", {{"datastreams", {{"p", {{"pointer", "/paused"}, {"typ", "boolean"}}}}}}}},
+                  "blynk.datastreams.p.typ: unknown key"},
+        BadConfig{{{"blynk", {{"keepalive_s", 1}}}}, "blynk.keepalive_s"},
         BadConfig{{{"blynk", {{"controls", {{"v1", {{"command", "reboot"}}}}}}}}, "blynk.controls.v1.command"},
         BadConfig{{{"blynk", {{"controls", {{"v1", {{"command", "dose_ms"}}}}}}}},
                   "blynk.controls.v1.pump: is required"}),
@@ -228,9 +255,23 @@ TEST(SignificantChange, Table) {
 TEST(BlynkPayloads, BatchMapsPointersAndSkipsUnknown) {
   const json state = {{"ph", 6.2}, {"tds_ppm", nullptr}, {"paused", true},
                       {"today", {{"ph_up", {{"ml", 3.5}}}}}};
-  const auto b = blynk_batch(state, {{"v_ph", "/ph"}, {"v_tds", "/tds_ppm"}, {"v_pause", "/paused"},
-                                     {"v_up", "/today/ph_up/ml"}, {"v_none", "/nope"}});
+  const auto b = blynk_batch(state, {{"v_ph", {"/ph"}}, {"v_tds", {"/tds_ppm"}}, {"v_pause", {"/paused"}},
+                                     {"v_up", {"/today/ph_up/ml"}}, {"v_none", {"/nope"}}});
   EXPECT_EQ(b, (json{{"v_ph", 6.2}, {"v_pause", 1}, {"v_up", 3.5}}));
+}
+
+// Blynk wants true/false for a Boolean datastream and refuses other types.
+TEST(BlynkPayloads, BooleanDatastreamsGetTrueAndFalse) {
+  const json state = {{"paused", true}, {"alarm_active", false}, {"one", 1}, {"zero", 0},
+                      {"ph", 6.2}, {"state", "mix"}, {"none", nullptr}};
+  const auto boolean = BlynkDatastream::Type::boolean;
+  const auto b = blynk_batch(state, {{"p", {"/paused", boolean}}, {"a", {"/alarm_active", boolean}},
+                                     {"p01", {"/paused"}}, {"one", {"/one", boolean}},
+                                     {"zero", {"/zero", boolean}}, {"ph", {"/ph", boolean}},
+                                     {"s", {"/state", boolean}}, {"n", {"/none", boolean}}});
+  EXPECT_EQ(b, (json{{"p", true}, {"a", false}, {"p01", 1}, {"one", true}, {"zero", false}}));
+  EXPECT_TRUE(b["p"].is_boolean());
+  EXPECT_TRUE(b["p01"].is_number_integer());
 }
 
 TEST(BlynkPayloads, DownlinkWritesBecomeCommands) {

@@ -188,6 +188,35 @@ BlynkControl parse_control(ObjectReader r) {
   return c;
 }
 
+// A datastream is a JSON pointer ("/ph"), or {"pointer": "/paused", "type":
+// "boolean"} for a Blynk Boolean datastream.
+std::optional<BlynkDatastream> parse_datastream(ObjectReader& ds, const std::string& name,
+                                                const nlohmann::json& v) {
+  BlynkDatastream d;
+  if (v.is_object()) {
+    ObjectReader o = ds.object(name);
+    d.pointer = o.string("pointer", "", false);
+    if (!o.has("pointer")) o.error("pointer", "is required");
+    if (o.choice("type", "auto", {"auto", "boolean"}) == "boolean")
+      d.type = BlynkDatastream::Type::boolean;
+    o.finish();
+    if (d.pointer.empty()) return std::nullopt;
+    if (d.pointer.front() != '/') {
+      o.error("pointer", "must be a JSON pointer into the state, e.g. \"/paused\"");
+      return std::nullopt;
+    }
+    return d;
+  }
+  // Not a string or empty: the reader has reported it.
+  d.pointer = ds.string(name, "", false);
+  if (d.pointer.empty()) return std::nullopt;
+  if (d.pointer.front() != '/') {
+    ds.error(name, "must be a JSON pointer into the state, e.g. \"/ph\", or {\"pointer\": \"/paused\", \"type\": \"boolean\"}");
+    return std::nullopt;
+  }
+  return d;
+}
+
 BlynkConfig parse_blynk(ObjectReader r) {
   BlynkConfig b;
   b.enabled = r.boolean("enabled", false);
@@ -199,6 +228,7 @@ BlynkConfig parse_blynk(ObjectReader r) {
   if (b.enabled && b.connection.password.empty())
     r.error("auth_token", "is required when blynk is enabled (or give auth_token_file)");
   b.connection.tls = parse_tls(r.object("tls"), tls);
+  b.connection.keepalive_s = kBlynkKeepaliveS;
   parse_connection_common(r, b.connection);
   b.template_id = r.string("template_id", "");
   b.interval_s = static_cast<int>(r.integer("interval_s", b.interval_s, 1, 86400));
@@ -207,22 +237,16 @@ BlynkConfig parse_blynk(ObjectReader r) {
   static const std::regex ds_re("^[A-Za-z0-9_\\-]{1,64}$");
   if (ObjectReader ds = r.object("datastreams"); ds.present()) {
     for (const auto& [name, v] : r.raw("datastreams")->items()) {
-      const std::string pointer = ds.string(name, "", false);
-      if (!std::regex_match(name, ds_re))
+      if (!std::regex_match(name, ds_re)) {
         ds.error(name, "datastream names are 1-64 characters of A-Z a-z 0-9 _ -");
-      else if (pointer.empty() || pointer.front() != '/')
-        ds.error(name, "must be a JSON pointer into the state, e.g. \"/ph\"");
-      else
-        b.datastreams[name] = pointer;
+        continue;
+      }
+      if (auto d = parse_datastream(ds, name, v)) b.datastreams[name] = std::move(*d);
     }
     ds.finish();
   } else {
-    b.datastreams = {{"ph", "/ph"},
-                     {"tds_ppm", "/tds_ppm"},
-                     {"temperature_c", "/temperature_c"},
-                     {"volume_l", "/volume_l"},
-                     {"alarm_active", "/alarm_active"},
-                     {"paused", "/paused"}};
+    for (const char* name : {"ph", "tds_ppm", "temperature_c", "volume_l", "alarm_active", "paused"})
+      b.datastreams[name] = {std::string("/") + name};
   }
   if (ObjectReader ctl = r.object("controls"); ctl.present()) {
     for (const auto& [name, v] : r.raw("controls")->items()) {

@@ -81,7 +81,8 @@ std::vector<Sensor> sensors() {
 
 }  // namespace
 
-std::vector<Publication> ha_discovery(const MqttConfig& c, std::string_view sw_version) {
+std::vector<Publication> ha_discovery(const MqttConfig& c, std::string_view sw_version,
+                                      std::string_view support_url) {
   const Topics t(c);
   const std::string node = "hydroctl_" + c.device_id;
   const json device = {{"identifiers", json::array({node})},
@@ -89,6 +90,8 @@ std::vector<Publication> ha_discovery(const MqttConfig& c, std::string_view sw_v
                        {"model", "hydroctl NFT controller"},
                        {"manufacturer", "hydroctl"},
                        {"sw_version", sw_version}};
+  // Home Assistant logs which software published an entity from this block.
+  const json origin = {{"name", "hydroctl"}, {"sw_version", sw_version}, {"support_url", support_url}};
   std::vector<Publication> out;
   auto add = [&](const std::string& component, const std::string& object, const std::string& name,
                  json fields, bool wanted = true) {
@@ -100,11 +103,15 @@ std::vector<Publication> ha_discovery(const MqttConfig& c, std::string_view sw_v
     }
     fields["name"] = name;
     fields["unique_id"] = node + "_" + object;
+    // HA 2025.10 replaced object_id with default_entity_id (<component>.<id>)
+    // and ignores object_id from 2026.4; older HA knows only object_id, so both.
     fields["object_id"] = node + "_" + object;
+    fields["default_entity_id"] = component + "." + node + "_" + object;
     fields["availability_topic"] = t.availability;
     fields["payload_available"] = "online";
     fields["payload_not_available"] = "offline";
     fields["device"] = device;
+    fields["o"] = origin;
     fields["qos"] = 1;
     out.push_back({topic, fields.dump()});
   };
@@ -192,14 +199,22 @@ bool significant_change(const json& prev, const json& next) {
          discrete(prev) != discrete(next);
 }
 
-json blynk_batch(const json& state, const std::map<std::string, std::string>& datastreams) {
+json blynk_batch(const json& state, const std::map<std::string, BlynkDatastream>& datastreams) {
   json batch = json::object();
-  for (const auto& [name, pointer] : datastreams) {
-    const json::json_pointer ptr(pointer);
+  for (const auto& [name, ds] : datastreams) {
+    const json::json_pointer ptr(ds.pointer);
     if (!state.contains(ptr)) continue;
     const json& v = state[ptr];
-    if (v.is_boolean()) batch[name] = v.get<bool>() ? 1 : 0;
-    else if (v.is_number() || v.is_string()) batch[name] = v;
+    if (ds.type == BlynkDatastream::Type::boolean) {
+      // A Boolean datastream takes only true/false; 0/1 from a counter-like
+      // field is read as one, anything else is left out (Blynk would refuse it).
+      if (v.is_boolean()) batch[name] = v;
+      else if (v.is_number() && (v == 0 || v == 1)) batch[name] = v == 1;
+    } else if (v.is_boolean()) {
+      batch[name] = v.get<bool>() ? 1 : 0;
+    } else if (v.is_number() || v.is_string()) {
+      batch[name] = v;
+    }
   }
   return batch;
 }

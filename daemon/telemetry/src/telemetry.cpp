@@ -1,8 +1,10 @@
 #include "hydro/telemetry/telemetry.hpp"
 
 #include "hydro/common/reply.hpp"
+#include "hydro/telemetry/blynk_diag.hpp"
 #include "hydro/telemetry/command.hpp"
 #include "hydro/telemetry/payloads.hpp"
+#include "hydro/telemetry/retained.hpp"
 #include "link.hpp"
 
 #include <boost/asio/steady_timer.hpp>
@@ -15,6 +17,9 @@
 
 #ifndef HYDRO_VERSION
 #error "HYDRO_VERSION must be defined by the build"
+#endif
+#ifndef HYDRO_SUPPORT_URL
+#error "HYDRO_SUPPORT_URL must be defined by the build"
 #endif
 
 namespace hydro::telemetry {
@@ -59,6 +64,8 @@ class Telemetry::Impl : public std::enable_shared_from_this<Impl> {
   // MQTT side
   void mqtt_connected();
   void mqtt_message(const std::string& topic, const std::string& payload, bool retained);
+  [[nodiscard]] std::vector<Publication> discovery() const;
+  void clear_stale_retained(const std::vector<Publication>& discovery);
   bool refuse_stale(const json& id, bool retained, const std::optional<double>& sent_at_s);
   void send_state();
   void arm_state_timer();
@@ -68,6 +75,7 @@ class Telemetry::Impl : public std::enable_shared_from_this<Impl> {
   // Blynk side
   void blynk_connected();
   void blynk_message(const std::string& topic, const std::string& payload);
+  void blynk_diag(const std::string& payload);
   void blynk_enqueue(std::string topic, std::string payload);
   void blynk_drain();
   void arm_blynk_timer();
@@ -99,6 +107,8 @@ class Telemetry::Impl : public std::enable_shared_from_this<Impl> {
   Clock::time_point blynk_next_send_{};
   bool blynk_draining_ = false;
   json blynk_last_command_;
+  DiagLimiter blynk_diag_limiter_;
+  json blynk_last_diag_;
 };
 
 void Telemetry::Impl::start() {
@@ -150,13 +160,41 @@ void Telemetry::Impl::mqtt_connected() {
   mqtt_->subscribe(topics_.cmd, 0);
   mqtt_->subscribe(topics_.ha_dose_prefix + "+", 0);
   mqtt_->subscribe(topics_.ha_dose_amount_cmd, 1);
+  const std::vector<Publication> configs = discovery();
+  clear_stale_retained(configs);
   if (cfg_.mqtt.homeassistant.enabled) {
     mqtt_->subscribe(topics_.ha_status, 1);
-    for (const auto& p : ha_discovery(cfg_.mqtt, HYDRO_VERSION))
-      mqtt_->publish(p.topic, p.payload, 1, true);
+    for (const auto& p : configs) mqtt_->publish(p.topic, p.payload, 1, true);
     mqtt_->publish(topics_.ha_dose_amount_state, json(dose_amount_).dump(), 1, true);
   }
   if (!latest_state_.is_null()) send_state();
+}
+
+std::vector<Publication> Telemetry::Impl::discovery() const {
+  if (!cfg_.mqtt.homeassistant.enabled) return {};
+  return ha_discovery(cfg_.mqtt, HYDRO_VERSION, HYDRO_SUPPORT_URL);
+}
+
+// Empties every retained topic an earlier run published and this one does
+// not (another device id or discovery prefix, discovery turned off), then
+// records this run's. Cleared before the record is replaced: a crash in
+// between only clears them again next time. Runs at every connect, since
+// the clears can only be sent to a broker.
+void Telemetry::Impl::clear_stale_retained(const std::vector<Publication>& discovery) {
+  const auto file = retained_record_path(state_dir_);
+  const RetainedRecord before = load_retained_record(file);
+  if (!before.error.empty())
+    spdlog::warn("mqtt: {} {}; retained messages of earlier runs are not cleared (it is rewritten now)",
+                 file.string(), before.error);
+  const auto now = owned_retained_topics(cfg_.mqtt, discovery);
+  const auto stale = stale_retained_topics(before.topics, now, discovery);
+  for (const auto& topic : stale) mqtt_->publish(topic, "", 1, true);
+  if (!stale.empty())
+    spdlog::info("mqtt: cleared {} retained topics an earlier run published and this one does not "
+                 "(device id, topic prefix or Home Assistant discovery changed), e.g. {}",
+                 stale.size(), stale.front());
+  if (before.topics != now || !before.error.empty())
+    if (auto e = save_retained_record(file, now); !e.empty()) spdlog::warn("mqtt: {}", e);
 }
 
 // A retained command would run again at every restart and resubscribe; one
@@ -179,8 +217,7 @@ void Telemetry::Impl::mqtt_message(const std::string& topic, const std::string& 
   if (topic == topics_.ha_status) {
     if (payload == "online") {
       spdlog::info("mqtt: Home Assistant is online, re-sending discovery");
-      for (const auto& p : ha_discovery(cfg_.mqtt, HYDRO_VERSION))
-        mqtt_->publish(p.topic, p.payload, 1, true);
+      for (const auto& p : discovery()) mqtt_->publish(p.topic, p.payload, 1, true);
       mqtt_->publish(topics_.ha_dose_amount_state, json(dose_amount_).dump(), 1, true);
       if (!latest_state_.is_null()) send_state();
     }
@@ -329,6 +366,10 @@ void Telemetry::Impl::blynk_message(const std::string& topic, const std::string&
     else blynk_->set_error("ignored downlink/redirect with unusable server \"" + payload.substr(0, 64) + "\"");
     return;
   }
+  if (topic == "downlink/diag") {
+    blynk_diag(payload);
+    return;
+  }
   static const std::string ds_prefix = "downlink/ds/";
   if (topic.rfind(ds_prefix, 0) != 0) return;  // ping, reboot, ...: nothing to do for a daemon
   const std::string name = topic.substr(ds_prefix.size());
@@ -348,6 +389,22 @@ void Telemetry::Impl::blynk_message(const std::string& topic, const std::string&
     r = execute(validate_command(*dc.request), "blynk");
   }
   blynk_last_command_ = {{"datastream", name}, {"reply", r}};
+}
+
+void Telemetry::Impl::blynk_diag(const std::string& payload) {
+  const BlynkDiag d = parse_blynk_diag(payload);
+  blynk_last_diag_ = {{"level", level_name(d.level)}, {"text", d.text}};
+  const double now_s = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+  const auto v = blynk_diag_limiter_.admit(now_s);
+  if (!v.log) return;
+  const auto level = d.level == BlynkDiag::Level::error  ? spdlog::level::err
+                     : d.level == BlynkDiag::Level::info ? spdlog::level::info
+                                                         : spdlog::level::warn;
+  if (v.suppressed_before > 0)
+    spdlog::log(level, "blynk: server diagnostic ({}): {} ({} more not logged: at most {} per {} s)",
+                level_name(d.level), d.text, v.suppressed_before, kDiagBurst, kDiagWindowS);
+  else
+    spdlog::log(level, "blynk: server diagnostic ({}): {}", level_name(d.level), d.text);
 }
 
 void Telemetry::Impl::blynk_enqueue(std::string topic, std::string payload) {
@@ -399,6 +456,8 @@ json Telemetry::Impl::health() const {
   json b = blynk_ ? blynk_->health() : json::object();
   b["enabled"] = cfg_.blynk.enabled;
   b["last_command"] = blynk_last_command_;
+  b["last_diag"] = blynk_last_diag_;
+  b["diag_not_logged"] = blynk_diag_limiter_.suppressed_total();
   // Commands from MQTT, Home Assistant and Blynk share one pipeline and one count.
   const json commands = {
       {"accepted", commands_accepted_},

@@ -1,12 +1,14 @@
 // A Blynk downlink (daemon/telemetry payloads): a write to a control
 // datastream becomes a command (blynk_downlink_command) that is validated
 // like an MQTT one (telemetry/verdict.hpp), and a downlink/redirect payload
-// becomes a broker URL (parse_redirect) or is refused.
-// Input: a first line "pause", "ack", "dose_ms PUMP", "dose_ml PUMP" or
-// "redirect", then the payload; any other first line tries every kind.
+// becomes a broker URL (parse_redirect) or is refused, and a downlink/diag
+// payload becomes one bounded, printable log text (parse_blynk_diag).
+// Input: a first line "pause", "ack", "dose_ms PUMP", "dose_ml PUMP",
+// "redirect" or "diag", then the payload; any other first line tries every kind.
 #include <string>
 
 #include "telemetry/verdict.hpp"
+#include "hydro/telemetry/blynk_diag.hpp"
 #include "hydro/telemetry/payloads.hpp"
 
 namespace ht = hydro::telemetry;
@@ -30,6 +32,15 @@ void redirect(std::string_view payload) {
   }
 }
 
+void diag(std::string_view payload) {
+  const auto d = ht::parse_blynk_diag(payload);
+  HYDRO_FUZZ_CHECK(!d.text.empty() && d.text.size() <= ht::kMaxDiagTextChars + 4 + 3,
+                   "diag text of %zu characters", d.text.size());
+  for (const char c : d.text)
+    HYDRO_FUZZ_CHECK(c >= 0x20 && c < 0x7f, "unprintable byte 0x%02x in the diag text",
+                     static_cast<unsigned>(static_cast<unsigned char>(c)));
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -44,9 +55,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   else if (header.rfind("dose_ms ", 0) == 0) control(Kind::dose_ms, pump, payload);
   else if (header.rfind("dose_ml ", 0) == 0) control(Kind::dose_ml, pump, payload);
   else if (header == "redirect") redirect(payload);
+  else if (header == "diag") diag(payload);
   else {
     for (Kind k : {Kind::pause, Kind::dose_ms, Kind::dose_ml, Kind::ack}) control(k, "ab_mix", text);
     redirect(text);
+    diag(text);
   }
   return 0;
 }

@@ -74,14 +74,28 @@ struct BlynkControl {
   bool operator==(const BlynkControl&) const = default;
 };
 
+// A datastream hydrod sends: where its value is in the State JSON and how a
+// boolean goes over the wire. Blynk wants the JSON type to match the
+// datastream's data type (true/false for Boolean, a number for Integer,
+// Double and Enum), and dashboards made before Boolean existed use 0/1.
+struct BlynkDatastream {
+  std::string pointer;  // JSON pointer into the State JSON ("/ph", "/today/ph_up/ml")
+  enum class Type { automatic, boolean } type = Type::automatic;  // config "auto" | "boolean"
+  bool operator==(const BlynkDatastream&) const = default;
+};
+
+// Blynk's recommended keep-alive (its libraries use 45 s): long enough for a
+// cellular link, short enough that the dashboard shows a dead device soon.
+// MQTT's own default stays ConnectionConfig's 30 s.
+inline constexpr int kBlynkKeepaliveS = 45;
+
 struct BlynkConfig {
   bool enabled = false;
-  ConnectionConfig connection;         // user "device", password = auth token
+  ConnectionConfig connection;         // user "device", password = auth token; keepalive 45 s
   std::string template_id;
   int interval_s = 300;
   double max_messages_per_s = 10;      // Blynk throttles devices that send faster
-  // datastream name -> JSON pointer into the State JSON ("/ph", "/today/ph_up/ml")
-  std::map<std::string, std::string> datastreams;
+  std::map<std::string, BlynkDatastream> datastreams;  // datastream name -> source
   std::map<std::string, BlynkControl> controls;  // datastream name -> command
   bool operator==(const BlynkConfig&) const = default;
 };

@@ -26,8 +26,10 @@ struct Topics {
 
 // Every Home Assistant discovery config (retained). Command entities are
 // published only when commands are enabled; otherwise their config topics get
-// an empty payload so Home Assistant removes them.
-std::vector<Publication> ha_discovery(const MqttConfig& c, std::string_view sw_version);
+// an empty payload so Home Assistant removes them. sw_version and support_url
+// go into the device and origin ("o") blocks.
+std::vector<Publication> ha_discovery(const MqttConfig& c, std::string_view sw_version,
+                                      std::string_view support_url);
 
 // Whether `next` differs from `prev` enough to publish before the interval:
 // any discrete field (pumps, cycle, paused, alarms, link up) or a reading moved
@@ -35,10 +37,12 @@ std::vector<Publication> ha_discovery(const MqttConfig& c, std::string_view sw_v
 bool significant_change(const nlohmann::json& prev, const nlohmann::json& next);
 
 // Blynk `batch_ds` payload: datastream -> value for every mapped pointer that
-// resolves to a number, boolean (as 0/1) or string. Unknown values (null) are
-// left out so a dashboard keeps its last value rather than showing 0.
+// resolves to a number, boolean or string. Booleans go as 0/1, or as
+// true/false to a datastream of type boolean (which takes nothing else).
+// Unknown values (null) are left out so a dashboard keeps its last value
+// rather than showing 0.
 nlohmann::json blynk_batch(const nlohmann::json& state,
-                           const std::map<std::string, std::string>& datastreams);
+                           const std::map<std::string, BlynkDatastream>& datastreams);
 
 // The command a write to a Blynk control datastream stands for, in the socket
 // schema (it is then validated like any MQTT command). nullopt + error when the
