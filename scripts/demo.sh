@@ -10,14 +10,24 @@
 #                     status and the history summary and exit 0 (for tests, CI)
 #   DEMO_BUILD_DIR=D  use an existing build in D and skip install and build
 #   DEMO_PH, DEMO_TDS_PPM, DEMO_VOLUME_L   the reservoir's starting state
+# `scripts/demo.sh --targets` prints the build targets the demo needs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
 
+# Only what the demo runs (the firmware target also makes the active-low
+# ELF, a few seconds): building everything compiles every test first, which
+# on a fresh clone kept the reservoir off screen for many minutes.
+demo_targets=(hydrod hydroctl mega-sim hydro_firmware)
+if [[ ${1:-} == --targets ]]; then
+  echo "${demo_targets[@]}"
+  exit 0
+fi
+
 if [[ -z ${DEMO_BUILD_DIR:-} ]]; then
   ./scripts/install-deps.sh
   cmake --preset dev >/dev/null
-  cmake --build --preset dev
+  cmake --build --preset dev --target "${demo_targets[@]}"
   build=$root/build/dev
 else
   build=$(cd "$DEMO_BUILD_DIR" && pwd)

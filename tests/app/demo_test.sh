@@ -4,10 +4,18 @@
 # and the history, exit 0, and leave no process or temp dir behind.
 set -euo pipefail
 build=$1 source=$2
+fail() { echo "FAIL: $*"; exit 1; }
+# Without DEMO_BUILD_DIR the demo builds only its own targets: each must be a
+# target of this build (a renamed one would break a fresh clone's demo).
+targets=$("$source/scripts/demo.sh" --targets)
+help=$(cmake --build "$build" --target help)
+for t in $targets; do
+  grep -qE "^(\.\.\. )?$t(:| |$)" <<<"$help" || fail "demo target $t is not a target of $build"
+done
+[[ -n $targets ]] || fail "demo.sh --targets printed nothing"
 out=$(DEMO_SECONDS=${DEMO_TEST_SECONDS:-30} DEMO_BUILD_DIR=$build "$source/scripts/demo.sh" 2>&1) \
   || { echo "$out"; echo "demo.sh failed"; exit 1; }
 echo "$out"
-fail() { echo "FAIL: $*"; exit 1; }
 grep -q "^=== status after" <<<"$out" || fail "no final status"
 grep -q "^=== history" <<<"$out" || fail "no history summary"
 grep -qi "ph_up" <<<"${out#*=== history}" || fail "no pH Up dose in the history"
