@@ -30,8 +30,9 @@ using detail::Link;
 
 // paho's own queue cap sits this far above the event bound, so the few
 // non-event messages that can be queued with a full event buffer (a connect's
-// availability and discovery burst, about 30, and command replies) still fit.
-constexpr int kNonEventHeadroom = 64;
+// availability and discovery burst, about 30, as many clears of an earlier
+// run's retained topics after a device id change, and command replies) still fit.
+constexpr int kNonEventHeadroom = 128;
 
 class Telemetry::Impl : public std::enable_shared_from_this<Impl> {
  public:

@@ -44,7 +44,7 @@ class Telemetry {
   // Publishes availability "offline" and disconnects (bounded, about 1 s).
   void stop();
   // {"mqtt":{enabled,connected,server,last_error,buffered,dropped,connects,commands_enabled},
-  //  "blynk":{enabled,connected,server,last_error,last_command,...},
+  //  "blynk":{enabled,connected,server,last_error,last_command,last_diag,diag_not_logged,...},
   //  "commands":{accepted,rejected,last_error}}
   [[nodiscard]] nlohmann::json health() const;
 
