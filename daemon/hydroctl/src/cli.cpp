@@ -47,8 +47,8 @@ constexpr Command kCommands[] = {
      "offline)",
      cmd_ports},
     {"flash", "[--port P] [--active-low] [--dry-run]", "write the firmware to the Mega", cmd_flash},
-    {"fis", "eval|surface|terms|check", "evaluate and plot the fuzzy controller (offline)",
-     cmd_fis},
+    {"fis", "eval|surface|terms|check|tune",
+     "evaluate, plot and tune the fuzzy controller (offline)", cmd_fis},
 };
 
 const Command* find_command(const std::string& name) {
