@@ -73,6 +73,7 @@ if(HYDRO_BUILD_TESTS)
   if(CMAKE_CROSSCOMPILING)
     include(cmake/cross-tests.cmake)
   endif()
+  include(cmake/needs-threads.cmake)
 endif()
 
 hydro_component(common    daemon/common)

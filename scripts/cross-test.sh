@@ -5,7 +5,10 @@
 #   scripts/cross-test.sh [arm64] [armhf]        (default: both)
 # The suites: common, fis, core (with the paper's FIS), protocol, link (the
 # session core), history, the firmware bridge logic and hydroctl. Process,
-# pty, broker and simulator tests stay native (scripts/test.sh).
+# pty, broker and simulator tests stay native (scripts/test.sh). Tests that
+# start a thread or a process carry the ctest label needs_threads and are
+# skipped, each named with the reason: qemu-user 7.2 (Debian 12's) cannot run
+# them (cmake/needs-threads.cmake; docs/packaging.md).
 # Installs the cross toolchains and ARCH's -dev packages itself. Builds only
 # those test programs, -j2, warnings as errors.
 set -euo pipefail
@@ -27,22 +30,32 @@ for arch in "${archs[@]}"; do
   for s in "${SUITES[@]}"; do IFS=, read -ra t <<< "${s#*:}"; targets+=("${t[@]}"); done
   echo "cross-test: $arch: building ${targets[*]}"
   cmake --build "$build" -j2 --target "${targets[@]}"
-  passed=0 failed=0
+  passed=0 failed=0 skipped=0
   for s in "${SUITES[@]}"; do
     dir=${s%%:*}
     # Only the programs built above: the others in the directory (pty,
-    # process, fuzzylite tests) show as *_NOT_BUILT and are left out.
+    # process, fuzzylite tests) show as *_NOT_BUILT and are left out. So are
+    # the tests labelled needs_threads (cmake/needs-threads.cmake): this
+    # machine's qemu-user 7.2 hangs (arm64) or crashes (armhf) at a thread's
+    # or a child's start; on a Pi they run with the others.
     log=$build/ctest-$dir.log
-    ctest --test-dir "$build/tests/$dir" -j2 --output-on-failure -E 'NOT_BUILT|_process$' > "$log" 2>&1 || status=1
+    ctest --test-dir "$build/tests/$dir" -j2 --timeout 300 --output-on-failure -E 'NOT_BUILT|_process$' \
+          -LE needs_threads > "$log" 2>&1 || status=1
     # "100% tests passed, 0 tests failed out of 57"
     read -r fail total < <(sed -nE 's/.* ([0-9]+) tests? failed out of ([0-9]+).*/\1 \2/p' "$log" | tail -1; echo)
     fail=${fail:-0} total=${total:-0}
     ((total > 0)) || { echo "cross-test: $arch $dir ran no test"; cat "$log"; status=1; }
     ((fail == 0)) || sed -n '/tests failed out of/,$p' "$log"
-    echo "cross-test: $arch $dir: $((total - fail)) passed, $fail failed"
-    passed=$((passed + total - fail)) failed=$((failed + fail))
+    # "  Test  #12: HistoryTest.CrashMidDoseIsRecoveredAsInterrupted"
+    mapfile -t skip < <(ctest --test-dir "$build/tests/$dir" -N -L needs_threads -E 'NOT_BUILT' |
+                        sed -nE 's/^ *Test +#[0-9]+: //p')
+    for t in "${skip[@]}"; do
+      echo "cross-test: $arch $dir: skipped $t (needs_threads: qemu-user cannot start a thread or a process here)"
+    done
+    echo "cross-test: $arch $dir: $((total - fail)) passed, $fail failed, ${#skip[@]} skipped (needs_threads)"
+    passed=$((passed + total - fail)) failed=$((failed + fail)) skipped=$((skipped + ${#skip[@]}))
   done
-  summary+=("$arch: $passed passed, $failed failed")
+  summary+=("$arch: $passed passed, $failed failed, $skipped skipped (needs_threads)")
 done
 printf 'cross-test: %s\n' "${summary[@]}"
 exit $status

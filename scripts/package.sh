@@ -59,6 +59,11 @@ for arch in "${archs[@]}"; do
   # dpkg-shlibdeps reads ARCH's libraries with ARCH's objdump (DEB_HOST_*).
   (eval "$(dpkg-architecture -a "$arch" -s 2> /dev/null)" && cd "$build" && rm -rf dist &&
      cpack -G DEB > cpack.log 2>&1) || { cat "$build/cpack.log"; exit 1; }
+  for deb in "$build"/dist/*.deb; do
+    # A cross build's packages once came out as this machine's (CPack asks dpkg).
+    a=$(dpkg-deb -f "$deb" Architecture)
+    [[ $a == "$arch" || $a == all ]] || { echo "package: $deb is Architecture $a, not $arch" >&2; exit 1; }
+  done
   cp "$build"/dist/*.deb dist/
 done
 

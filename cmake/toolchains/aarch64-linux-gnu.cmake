@@ -4,5 +4,6 @@
 # scripts/package.sh and scripts/cross-test.sh use it.
 set(triplet aarch64-linux-gnu)
 set(CMAKE_SYSTEM_PROCESSOR aarch64)
+set(HYDRO_DEB_ARCH arm64)  # the packages' Architecture (cmake/packaging.cmake)
 set(qemu qemu-aarch64-static)
 include(${CMAKE_CURRENT_LIST_DIR}/debian-multiarch.cmake)

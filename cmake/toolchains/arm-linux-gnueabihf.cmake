@@ -4,5 +4,6 @@
 # scripts/package.sh and scripts/cross-test.sh use it.
 set(triplet arm-linux-gnueabihf)
 set(CMAKE_SYSTEM_PROCESSOR arm)
+set(HYDRO_DEB_ARCH armhf)  # the packages' Architecture (cmake/packaging.cmake)
 set(qemu qemu-arm-static)
 include(${CMAKE_CURRENT_LIST_DIR}/debian-multiarch.cmake)

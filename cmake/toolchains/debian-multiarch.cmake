@@ -1,7 +1,7 @@
 # Shared part of the cross toolchain files: Debian 12's crossbuild-essential
 # compiler for `triplet` and the multiarch -dev packages
 # (./scripts/install-deps.sh --cross ARCH). In: triplet, CMAKE_SYSTEM_PROCESSOR,
-# qemu (the qemu-user-static binary that runs the tests).
+# qemu (the qemu-user-static binary that runs the tests), HYDRO_DEB_ARCH.
 set(CMAKE_SYSTEM_NAME Linux)
 set(CMAKE_C_COMPILER ${triplet}-gcc)
 set(CMAKE_CXX_COMPILER ${triplet}-g++)

@@ -5,7 +5,8 @@
 # component that runs on them (link, history, telemetry, app).
 find_package(nlohmann_json 3.9 REQUIRED)
 
-add_library(hydro_config src/serial.cpp src/history.cpp src/telemetry.cpp src/hydrod.cpp)
+add_library(hydro_config src/serial.cpp src/history.cpp src/telemetry.cpp src/hydrod.cpp
+                         src/instance.cpp)
 add_library(hydro::config ALIAS hydro_config)
 target_include_directories(hydro_config PUBLIC include)
 target_link_libraries(hydro_config PUBLIC hydro::common hydro::protocol hydro::core hydro::fis

@@ -1,6 +1,6 @@
 # hydroctl: the grower's command line. The commands live in hydro_cli so
 # tests run them against a real socket; main.cpp only binds the process.
-add_library(hydro_cli src/cli.cpp src/client.cpp src/status_cmd.cpp src/fis_cmd.cpp src/fis_plots.cpp
+add_library(hydro_cli src/cli.cpp src/client.cpp src/config_check.cpp src/status_cmd.cpp src/fis_cmd.cpp src/fis_plots.cpp
                       src/flash_cmd.cpp src/grower_cmd.cpp src/history_cmd.cpp src/history_plot.cpp src/instance.cpp
                       src/tune_cmd.cpp)
 add_library(hydro::cli ALIAS hydro_cli)

@@ -57,6 +57,10 @@ sudo usermod -aG hydroctl "$USER"     # then log in again
 
 *config check* _FILE_
 	Validate a hydrod configuration offline; every error names its JSON path.
+	It is checked as *hydrod@*_NAME_ runs it (*mqtt.device_id* defaults to
+	_NAME_; the state directory and socket are printed) when *-i* _NAME_ is
+	given, else when _FILE_ is _/etc/hydroctl/NAME.json_, else when
+	*$HYDROCTL_INSTANCE* is _NAME_.
 
 *ports* [*--json*]
 	Serial ports with USB vendor:product ids and /dev/serial/by-id names

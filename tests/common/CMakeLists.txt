@@ -2,4 +2,4 @@ add_executable(test_common config_reader_test.cpp conductivity_test.cpp json_tex
                            time_text_test.cpp)
 target_link_libraries(test_common PRIVATE hydro::common GTest::gtest_main)
 hydro_warnings(test_common)
-gtest_discover_tests(test_common)
+hydro_discover_tests(test_common)

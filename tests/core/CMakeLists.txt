@@ -3,14 +3,14 @@ add_executable(test_core sensors_test.cpp config_test.cpp controller_test.cpp cy
                          state_test.cpp profiles_test.cpp probe_health_test.cpp)
 target_link_libraries(test_core PRIVATE hydro::core GTest::gtest_main)
 hydro_warnings(test_core)
-gtest_discover_tests(test_core)
+hydro_discover_tests(test_core)
 
 # With the real FIS, when that component is part of the build.
 if(TARGET hydro::fis)
   add_executable(test_core_paper_fis paper_fis_test.cpp)
   target_link_libraries(test_core_paper_fis PRIVATE hydro::core hydro::fis GTest::gtest_main)
   hydro_warnings(test_core_paper_fis)
-  gtest_discover_tests(test_core_paper_fis)
+  hydro_discover_tests(test_core_paper_fis)
 endif()
 
 # Adaptive dosing in closed loop on the calibrated reservoir model.

@@ -10,7 +10,7 @@ add_executable(test_fis engine_test.cpp rules_test.cpp config_test.cpp svg_test.
 target_link_libraries(test_fis PRIVATE hydro::fis GTest::gtest_main)
 target_compile_definitions(test_fis PRIVATE HYDRO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 hydro_warnings(test_fis)
-gtest_discover_tests(test_fis)
+hydro_discover_tests(test_fis)
 
 add_executable(test_fis_fuzzylite fuzzylite_test.cpp)
 target_link_libraries(test_fis_fuzzylite PRIVATE hydro_fis_fuzzylite_reference GTest::gtest_main)

@@ -3,4 +3,11 @@ add_executable(test_history history_test.cpp paging_test.cpp query_test.cpp read
                             retention_test.cpp)
 target_link_libraries(test_history PRIVATE hydro::history SQLite::SQLite3 GTest::gtest_main)
 hydro_warnings(test_history)
-gtest_discover_tests(test_history)
+# A child process opens the database, or a worker thread runs on it
+# (cmake/needs-threads.cmake: skipped under qemu-user).
+hydro_discover_tests(test_history NEEDS_THREADS
+  HistoryTest.CrashMidDoseIsRecoveredAsInterrupted HistoryTest.ReadOnlyDatabaseGivesAClearError
+  QueryWorker.AnswersOnItsOwnThreadWhileTheWriterGoesOn QueryWorker.RunsNicerThanTheLoopThatCreatedIt
+  QueryWorker.AnUnreadableDatabaseIsAnErrorNotACrash
+  RetentionWorker.TheDaemonsConnectionWritesWhileARunThinsABigDatabase
+  RetentionWorker.BatchSizeDoesNotChangeWhatIsKept RetentionWorker.StopsBetweenBatchesWhenDestroyed)

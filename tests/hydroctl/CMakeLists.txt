@@ -12,7 +12,14 @@ target_compile_definitions(test_hydroctl PRIVATE
   HYDRO_TEMPLATE_UNIT="${CMAKE_BINARY_DIR}/systemd/hydrod@.service"
   HYDRO_PLAIN_UNIT="${PROJECT_SOURCE_DIR}/systemd/hydrod.service")
 hydro_warnings(test_hydroctl)
-gtest_discover_tests(test_hydroctl)
+# These talk to a real socket served by a thread (test_server.cpp; the
+# fixtures Fixture and HistoryFixture start one for every test)
+# (cmake/needs-threads.cmake: skipped under qemu-user).
+hydro_discover_tests(test_hydroctl NEEDS_THREADS
+  Fixture.* CliTest.BrokenDaemonRepliesAreFailures CliTest.AFullServersReasonIsShown
+  CliTest.RangesAreTheDaemonsAndItsReasonIsPrinted CliTest.SocketComesFromTheOption HistoryFixture.*
+  HistoryPlotSpans.FiveMinutesOneDayThirtyDaysRender HistoryPlotSpans.TicksStayOnLocalHoursAcrossAClockChange
+  InstanceOption.ReachesThatInstancesSocket)
 
 # --db against a real hydrod on mega-sim (needs the AVR build, like tests/app's e2e).
 if(TARGET hydro_simtest AND TARGET hydrod)

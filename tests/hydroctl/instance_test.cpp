@@ -160,6 +160,66 @@ TEST(InstancePorts, NamesTheDaemonWhoseConfigSelectsAPort) {
   EXPECT_EQ(text.find("hydrod@west"), std::string::npos) << text;
 }
 
+// `config check` reports what the daemon reading the file would run:
+// hydrod@NAME's mqtt.device_id defaults to NAME (hydrod --instance NAME).
+TEST(InstanceConfigCheck, ChecksTheFileAsTheInstanceThatReadsIt) {
+  TempDir etc, elsewhere;
+  const std::string plain = R"({"serial": {"port": "/dev/ttyACM0"}, "mqtt": {"enabled": false}})";
+  write(etc.file("hydroctl.json"), plain);
+  write(etc.file("east.json"), plain);
+  write(etc.file("own-id.json"), R"({"serial": {"port": "/dev/ttyACM0"}, "mqtt": {"device_id": "tank9"}})");
+  write(etc.file("not.an.instance.json"), plain);
+  write(elsewhere.file("west.json"), plain);
+  fs::create_directories(etc.file("sub"));
+  fs::create_symlink(etc.file("east.json"), elsewhere.file("link.json"));
+  struct Case {
+    std::vector<std::string> args;
+    std::string env_instance;  // $HYDROCTL_INSTANCE
+    std::string device_id;     // "": checked as the plain hydrod (no "as hydrod@" line)
+    std::string instance;
+  };
+  const std::vector<Case> cases = {
+      {{"config", "check", etc.file("hydroctl.json")}, "", "", ""},  // hydrod.service's file
+      {{"config", "check", etc.file("east.json")}, "", "east", "east"},
+      {{"config", "check", etc.file("sub/../east.json")}, "", "east", "east"},
+      {{"config", "check", elsewhere.file("link.json")}, "", "east", "east"},  // the link's target
+      {{"config", "check", etc.file("own-id.json")}, "", "tank9", "own-id"},  // the file's id wins
+      {{"config", "check", etc.file("not.an.instance.json")}, "", "", ""},
+      {{"config", "check", elsewhere.file("west.json")}, "", "", ""},  // not in the config dir
+      {{"-i", "west", "config", "check", elsewhere.file("west.json")}, "", "west", "west"},
+      {{"config", "check", elsewhere.file("west.json"), "--instance", "north"}, "", "north", "north"},
+      {{"-i", "west", "config", "check", etc.file("east.json")}, "", "west", "west"},  // -i first
+      {{"config", "check", elsewhere.file("west.json")}, "south", "south", "south"},  // then the env
+      {{"config", "check", etc.file("east.json")}, "south", "east", "east"},  // the name beats the env
+      {{"config", "check", etc.file("hydroctl.json")}, "south", "", ""},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(testing::PrintToString(c.args) + " HYDROCTL_INSTANCE=" + c.env_instance);
+    const auto r = run_cli(c.args, "/nonexistent", "UTC", [&](Context& ctx) {
+      ctx.config_dir = etc.path();
+      ctx.instance = c.env_instance;
+    });
+    ASSERT_EQ(r.code, kOk) << r.err;
+    const auto as = r.out.find("as hydrod@");
+    if (c.instance.empty()) {
+      EXPECT_EQ(as, std::string::npos) << r.out;
+      continue;
+    }
+    EXPECT_EQ(r.out.substr(as), "as hydrod@" + c.instance + ": mqtt.device_id " + c.device_id +
+                                    ", state " + instance::state_dir(c.instance) + ", socket " +
+                                    instance::socket_path(c.instance) + "\n");
+  }
+  // The refusal names the instance; a bad -i name is a usage error.
+  write(etc.file("bad.json"), R"({"serial": {"baud": -1}})");
+  const auto bad = run_cli({"config", "check", etc.file("bad.json")}, "/nonexistent", "UTC",
+                           [&](Context& ctx) { ctx.config_dir = etc.path(); });
+  EXPECT_EQ(bad.code, kFailed);
+  EXPECT_NE(bad.err.find("serial.baud"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("hydrod@bad would refuse this file"), std::string::npos) << bad.err;
+  const auto usage = run_cli({"-i", "a/b", "config", "check", etc.file("east.json")}, "/nonexistent");
+  EXPECT_EQ(usage.code, kUsage) << usage.err;
+}
+
 std::string read_unit(const std::string& path) {
   std::ifstream in(path);
   std::ostringstream text;

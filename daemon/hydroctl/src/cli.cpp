@@ -10,6 +10,7 @@
 
 #include "commands.hpp"
 #include "flash_cmd.hpp"
+#include "config_check.hpp"
 #include "instance.hpp"
 #include "hydro/config/hydrod.hpp"
 #include "hydro/cli/client.hpp"
@@ -291,10 +292,12 @@ constexpr const char* kReloadHelp =
     "every problem is printed and the exit code is 1.\n";
 
 constexpr const char* kConfigHelp =
-    "usage: hydroctl config check FILE\n"
+    "usage: hydroctl [-i NAME] config check FILE\n"
     "\n"
     "Validates a whole hydrod config file without a daemon: every section, every\n"
-    "error with its JSON path. Exit 0 when hydrod would accept it, 1 otherwise.\n";
+    "error with its JSON path. Exit 0 when hydrod would accept it, 1 otherwise.\n"
+    "As hydrod@NAME runs it (mqtt.device_id defaults to NAME) when -i NAME says\n"
+    "so, or FILE is /etc/hydroctl/NAME.json, or $HYDROCTL_INSTANCE is NAME.\n";
 
 constexpr const char* kPortsHelp =
     "usage: hydroctl ports [--json]\n"
@@ -468,18 +471,7 @@ int cmd_config(ArgList& a, Context& ctx) {
   }
   const auto pos = a.positionals(2, 2);
   if (pos[0] != "check") throw UsageError("unknown config command '" + pos[0] + "' (expected check)");
-  const std::string& file = pos[1];
-  config::Issues issues;
-  const auto cfg = app::parse_config_file(file, issues);
-  for (const auto& w : issues.warnings()) ctx.err << file << ": warning: " << w.str() << '\n';
-  if (!cfg) {
-    for (const auto& e : issues.errors()) ctx.err << file << ": " << e.str() << '\n';
-    ctx.err << file << ": " << issues.errors().size() << " error"
-            << (issues.errors().size() == 1 ? "" : "s") << "; hydrod would refuse this file\n";
-    return kFailed;
-  }
-  ctx.out << file << ": ok\n";
-  return kOk;
+  return check_config_file(pos[1], ctx);
 }
 
 std::string hex4(std::optional<std::uint16_t> v) {

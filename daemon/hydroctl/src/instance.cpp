@@ -41,6 +41,8 @@ bool take_instance(ArgList& a, Context& ctx) {
   if (!name) name = a.value("-i");
   if (!name) return false;
   ctx.socket_path = instance_socket(*name, ctx, "--instance");
+  ctx.instance = *name;
+  ctx.instance_on_command_line = true;
   return true;
 }
 

@@ -9,7 +9,7 @@
 #include <optional>
 #include <string>
 
-#include "hydro/config/hydrod.hpp"
+#include "hydro/config/instance.hpp"  // parse_instance_config_file
 #include "hydro/app/reload.hpp"
 
 namespace hydro::app {
@@ -17,10 +17,5 @@ namespace hydro::app {
 // Fills config_file and the overrides from NAME where they are not set yet;
 // throws std::invalid_argument naming the rule when NAME breaks it.
 void apply_instance(const std::string& name, std::string& config_file, Overrides& overrides);
-
-// parse_config_file with mqtt.device_id defaulting to `instance`.
-std::optional<HydrodConfig> parse_instance_config_file(const std::string& file,
-                                                       const std::string& instance,
-                                                       config::Issues& issues);
 
 }  // namespace hydro::app

@@ -32,6 +32,7 @@ struct Context {
   // here; -i NAME talks to NAME's socket under runtime_dir; `ports` reads the
   // configs in config_dir. Tests point both at scratch directories.
   std::string instance;
+  bool instance_on_command_line = false;  // -i NAME set `instance`, not the environment
   std::string runtime_dir{hydro::instance::kRuntimeDir};
   std::string config_dir{hydro::instance::kConfigDir};
   std::chrono::milliseconds timeout{10'000};
