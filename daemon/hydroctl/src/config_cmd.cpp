@@ -4,7 +4,7 @@
 #include <sstream>
 
 #include "commands.hpp"
-#include "hydro/config/hydrod.hpp"
+#include "config_check.hpp"
 #include "hydro/link/serial_port.hpp"
 #include "instance.hpp"
 
@@ -17,23 +17,15 @@ int cmd_config(const Args& args, Context& ctx) {
   auto cli =
       command_parser("config check FILE",
                      "Validates a whole hydrod config file without a daemon: every section, every\n"
-                     "error with its JSON path. Exit 0 when hydrod would accept it, 1 otherwise.");
+                     "error with its JSON path. Exit 0 when hydrod would accept it, 1 otherwise.\n"
+                     "As hydrod@NAME runs it (mqtt.device_id defaults to NAME) when -i NAME\n"
+                     "says so, or FILE is /etc/hydroctl/NAME.json, or $HYDROCTL_INSTANCE is NAME.");
   cli.positional("ACTION", "check, the only one", action).required();
   cli.positional("FILE", "the config file", file).required();
   if (!parse_args(cli, args, ctx)) return kOk;
   if (action != "check")
     throw UsageError("unknown config command '" + action + "' (expected check)");
-  config::Issues issues;
-  const auto cfg = app::parse_config_file(file, issues);
-  for (const auto& w : issues.warnings()) ctx.err << file << ": warning: " << w.str() << '\n';
-  if (!cfg) {
-    for (const auto& e : issues.errors()) ctx.err << file << ": " << e.str() << '\n';
-    ctx.err << file << ": " << issues.errors().size() << " error"
-            << (issues.errors().size() == 1 ? "" : "s") << "; hydrod would refuse this file\n";
-    return kFailed;
-  }
-  ctx.out << file << ": ok\n";
-  return kOk;
+  return check_config_file(file, ctx);
 }
 
 namespace {

@@ -38,6 +38,8 @@ ConfiguredDaemon read_daemon_config(const std::filesystem::path& file, std::stri
 
 void use_instance(const std::string& name, const char* from, Context& ctx) {
   ctx.socket_path = instance_socket(name, ctx, from);
+  ctx.instance = name;
+  ctx.instance_on_command_line = true;
 }
 
 void use_instance_from_environment(Context& ctx) {
