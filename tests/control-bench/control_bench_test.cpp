@@ -100,8 +100,8 @@ TEST(PaperPolicy, TableIIStartsTakeThePapersStepsExceptExperiment6) {
   EXPECT_FALSE(s.table2_cycles.back());
 }
 
-// Today's figures on the whole subset (14 runs): a change to the FIS, the
-// cycle or the model shows up here.
+// Today's figures on the whole subset (14 runs; the 6 after a refill are
+// reported apart): a change to the FIS, the cycle or the model shows up here.
 TEST(PaperPolicy, SubsetFigures) {
   const auto s = summary_of("paper");
   EXPECT_EQ(s.runs, 14);
@@ -212,11 +212,12 @@ TEST_F(AdaptiveGoals, NoOvershootAndNeverMoreThanTwoTenths) {
   EXPECT_LE(s_.overshoot_max_ph, 0.2);
 }
 TEST_F(AdaptiveGoals, CyclesWithinOraclePlusOne) { EXPECT_GE(s_.within_oracle_plus1_pct, 95.0); }
-// The goal is "no more cycles than the paper's steps". It is not met
-// yet: experiments 1 and 4 take 2 cycles where the paper took 1, because the
-// first dose of a pump with nothing learned is conservative (prior_spread,
-// docs/control.md: the bold first dose that would match the paper
-// overshoots on the weak plants). This guards what is reached, and no more.
+// The goal is "no more cycles than the paper's steps". In a first
+// tank it is not met: experiments 1 and 4 take 2 cycles where the paper took
+// 1, because the first dose of a pump with nothing learned is conservative
+// (prior_spread, docs/control.md: the bold first dose that would match the
+// paper overshoots on the weak plants). This guards what is reached; after
+// a refill the goal is met (below).
 TEST_F(AdaptiveGoals, TableIIStartsTakeAtMostOneCycleMoreThanThePapersSteps) {
   const auto experiments = paper_experiments();
   int ours = 0, papers = 0;
@@ -227,6 +228,31 @@ TEST_F(AdaptiveGoals, TableIIStartsTakeAtMostOneCycleMoreThanThePapersSteps) {
     papers += experiments[e].steps;
   }
   EXPECT_LE(ours, papers + 2);
+}
+// From the rack's second tank on, the bottles are known (a refill keeps
+// them, docs/control.md "Reset"): the first tank doses from the demo's
+// start, then each Table II start is the refilled tank. The goal
+// holds there: no more cycles than the paper's steps, fewer in total never
+// needed (the paper's are at the caps' oracle + 1 or better).
+TEST_F(AdaptiveGoals, TableIIAfterARefillTakesNoMoreCyclesThanThePaper) {
+  const auto experiments = paper_experiments();
+  ASSERT_EQ(s_.table2_refill_cycles.size(), experiments.size());
+  for (std::size_t e = 0; e < experiments.size(); ++e) {
+    ASSERT_TRUE(s_.table2_refill_cycles[e]) << "experiment " << experiments[e].experiment;
+    EXPECT_LE(*s_.table2_refill_cycles[e], experiments[e].steps) << "experiment " << experiments[e].experiment;
+  }
+  // The refill runs are not headline runs.
+  EXPECT_EQ(s_.runs, 14);
+  // And what the first tank taught is used: experiment 1 needs one AB dose.
+  const auto& runs = subset().runs;
+  for (std::size_t i = 0; i < runs.size(); ++i)
+    if (runs[i].previous_tank && runs[i].start.label == "table2 exp 1") {
+      const auto& r = results_of("adaptive")[i];
+      EXPECT_EQ(r.doses.size(), 1u);
+      EXPECT_EQ(r.reversals, 0);
+      EXPECT_EQ(r.overshoot_ph, 0.0);
+      EXPECT_TRUE(r.in_band_end);
+    }
 }
 TEST_F(AdaptiveGoals, MedianChemicalWithinFifteenPercentOfTheMinimum) {
   EXPECT_NEAR(s_.ph_chem_ratio_median, 1.0, 0.15);

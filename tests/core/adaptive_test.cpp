@@ -151,7 +151,7 @@ TEST(AdaptiveClosedLoop, ReversalAfterTheHoldTimeStaysInTheBand) {
   // The paper's policy: still held back.
   auto paper = cfg;
   paper.control.adaptive = false;
-  BasicRig<ReservoirPlant> held(paper, ps, real_fis());
+  BasicRig<ReservoirPlant> held(paper, ps, paper_fis());
   held.plant = ReservoirPlant({.buffer = 0.5, .adc_noise_mv = 3}, 5.3, 1200);  // noise: a still probe reads stuck
   held.start();
   held.run_s(3600);
@@ -159,12 +159,13 @@ TEST(AdaptiveClosedLoop, ReversalAfterTheHoldTimeStaysInTheBand) {
 }
 
 TEST(AdaptiveClosedLoop, OffSwitchIsThePapersDose) {
-  // control.adaptive false: the FIS's answer is sent as is (689 ms at pH
-  // 4.54, the paper's simulation); on: shaped, and the reason says why.
+  // control.adaptive false with the paper's FIS (config/paper.json): its
+  // answer is sent as is (689 ms at pH 4.54, the paper's simulation); on:
+  // shaped, and the reason says why.
   for (const bool adaptive : {false, true}) {
     auto cfg = adaptive_config();
     cfg.control.adaptive = adaptive;
-    BasicRig<ReservoirPlant> rig(cfg, {}, real_fis());
+    BasicRig<ReservoirPlant> rig(cfg, {}, paper_fis());
     rig.plant = ReservoirPlant({}, 4.54, 1200);
     rig.start();
     ASSERT_TRUE(rig.run_until([&] { return !rig.pulses.empty(); }, 60));

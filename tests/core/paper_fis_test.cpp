@@ -1,5 +1,5 @@
-// The controller with the real FIS (hydro::fis, shipped default = the paper's
-// rule base) on the paper's experiments (Table II): every start reaches the
+// The controller with the real FIS (hydro::fis, config/paper.json's: the
+// paper's rule base) on the paper's experiments (Table II): every start reaches the
 // band in a few steps, never doses pH Up and pH Down in one cycle, and the
 // first doses match the paper's simulated active times.
 #include "real_fis.hpp"
@@ -10,7 +10,6 @@ namespace {
 
 using namespace hydro::core::testing;
 
-FisFunction paper_fis() { return real_fis(); }
 
 // Pump effects fitted to Table II: pH Down 1786 ms moved 10.55 -> 8.67, pH Up
 // 663 ms moved 4.02 -> 4.96 against 4310 ms of AB mix, AB 4274 ms gave +1014 ppm.

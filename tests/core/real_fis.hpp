@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <memory>
+#include <string>
 
 #include "hydro/core/controller.hpp"
 
@@ -20,6 +21,13 @@ inline FisFunction real_fis(const nlohmann::json* section = nullptr) {
     return FisOutput{d.ph_up_ms,    d.ph_down_ms,    d.ab_mix_ms,
                      d.ph_up_fired, d.ph_down_fired, d.ab_mix_fired};
   };
+}
+
+// config/paper.json's FIS: the paper's exactly (the shipped one has an `off`
+// term, so near the band it doses less).
+inline FisFunction paper_fis() {
+  const auto root = hydro::config::load_json_file(std::string(HYDRO_SOURCE_DIR) + "/config/paper.json");
+  return real_fis(&root.at("fis"));
 }
 
 }  // namespace hydro::core::testing

@@ -149,7 +149,8 @@ json Dispatcher::tune_reset(const json& id, const TuneResetCmd& cmd) {
   json pumps = json::array();
   for (core::Pump p : {core::Pump::ph_up, core::Pump::ph_down, core::Pump::ab_mix})
     if (!cmd.pump || *cmd.pump == p) pumps.push_back(core::to_string(p));
-  return command_result(id, p_.controller.reset_response(p_.clock(), cmd.pump, why),
+  const bool refill = cmd.reason == TuneResetReason::refill;
+  return command_result(id, p_.controller.reset_response(p_.clock(), cmd.pump, why, refill),
                         {{"reset", pumps}, {"reason", why}});
 }
 

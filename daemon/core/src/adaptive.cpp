@@ -107,16 +107,21 @@ bool Controller::still_moving(const Now& now, MonoMs since) const {
 }
 
 Controller::CommandResult Controller::reset_response(const Now& now, std::optional<Pump> pump,
-                                                     const std::string& why) {
+                                                     const std::string& why, bool refill) {
   if (pump && !is_dosing_pump(*pump))
     return {false, std::string(to_string(*pump)) + " has no learned response", {}};
+  if (refill && pump) return {false, "a refill resets every pump, not one", {}};
+  // A refill changes the water, not the bottles (docs/control.md, "Reset").
+  if (refill) forget_tank(ps_.response);
   for (Pump p : {Pump::ph_up, Pump::ph_down, Pump::ab_mix})
-    if (!pump || *pump == p) ps_.response.doses[index(p)].clear();
+    if (!refill && (!pump || *pump == p)) ps_.response.doses[index(p)].clear();
   touch();
   Actions out;
   out.push_back(CycleEvent{state_, state_,
-                           std::string("learned response of ") +
-                               (pump ? to_string(*pump) : "every pump") + " reset: " + why});
+                           refill ? "learned response reset: " + why +
+                                        " (bottle strengths kept, the buffer is learned again)"
+                                  : std::string("learned response of ") +
+                                        (pump ? to_string(*pump) : "every pump") + " reset: " + why});
   advance(now, out);
   return {true, {}, std::move(out)};
 }

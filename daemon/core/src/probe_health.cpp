@@ -39,11 +39,14 @@ std::optional<std::string> implausible_ph_response(double before, double after, 
   const double beyond = (after - far) * sign;
   if (beyond > margin_ph)
     return "pH moved " + fixed(after - before, 2) + ", " + fixed(beyond, 2) +
-           " beyond the learned response's 95 % bound (" + fixed(far, 2) + ")";
+           " beyond the learned response's 99.9 % reach (" + fixed(far, 2) + ")";
   return std::nullopt;
 }
 
 // ---- the controller's side ----
+
+// The share of the model's predictions a working probe may read beyond.
+constexpr double kSuspectTail = 0.001;
 
 Controller::CommandResult Controller::set_probe_alarm(const Now& now, std::string_view code,
                                                      std::optional<std::string> message) {
@@ -65,9 +68,11 @@ bool Controller::probe_response_plausible(const Now& now, Actions& out, const Ef
     const int sign = p == Pump::ph_up ? 1 : -1;
     // What this reservoir has shown so far (or the prior before any dose).
     const PumpResponse model(p, ps_.response, response_prior());
-    const auto predicted = model.predict(e.ph_before, e.ms[index(p)], e.volume_l);
-    const double far = sign > 0 ? std::max(predicted.low, predicted.high)
-                                : std::min(predicted.low, predicted.high);
+    // Its 99.9 % reach, not its 95 % one: a fresh model's first dose is
+    // sized to cross the band with 2 % risk, so a real reservoir in the
+    // prior's tail (soft water, a strong bottle) lands past the 95 % bound;
+    // that is what adaptive dosing is for, not a probe fault.
+    const double far = model.reach(e.ph_before, e.ms[index(p)], e.volume_l, 1.0 - kSuspectTail);
     if (auto why = implausible_ph_response(e.ph_before, *ph, sign, far, cfg.suspect_min_ph)) {
       raise(now, out, std::string(kProbeSuspect),
             std::string(to_string(p)) + " " + std::to_string(e.ms[index(p)]) + " ms at pH " +

@@ -63,6 +63,11 @@ bool is_ph(Pump p) { return p == Pump::ph_up || p == Pump::ph_down; }
 
 bool is_dosing_pump(Pump p) { return p != Pump::water; }
 
+void forget_tank(ResponseState& state) {
+  for (Pump p : {Pump::ph_up, Pump::ph_down})
+    for (auto& o : state.doses[index(p)]) o.previous_tank = true;
+}
+
 std::optional<std::string> validate_observation(Pump pump, const DoseObservation& o) {
   const bool ph = is_ph(pump);
   const double hi = ph ? 14.0 : 5000.0;
@@ -141,46 +146,105 @@ double inv_q_prior(Pump pump, double ml_per_s) {
 
 }  // namespace
 
+namespace {
+
+// One pH pump's and its partner's doses, split by tank: the current water
+// and the water before the last refill (previous_tank).
+struct PhHistory {
+  std::vector<Seen> own_now, own_before, other_now, other_before;
+};
+PhHistory ph_history(Pump pump, Pump other, const ResponseState& state) {
+  PhHistory h;
+  auto split = [&](Pump p, std::vector<Seen>& now, std::vector<Seen>& before) {
+    for (const auto& s : seen_of(p, state.doses[index(p)])) (s.o.previous_tank ? before : now).push_back(s);
+  };
+  split(pump, h.own_now, h.own_before);
+  split(other, h.other_now, h.other_before);
+  return h;
+}
+
+}  // namespace
+
+void PumpResponse::init_ph(const ResponseState& state, const ResponsePrior& prior, double sigma,
+                           std::vector<double>& log_w) {
+  const Pump pump = pump_;
+  // Both pH pumps act on the same buffer: what one has shown about it
+  // (its likelihood, summed over its own bottle strength) is part of the
+  // other's prior. A pH Down after a pH Up overshoot knows the buffer is weak.
+  const Pump other_pump = pump == Pump::ph_up ? Pump::ph_down : Pump::ph_up;
+  const PhHistory h = ph_history(pump, other_pump, state);
+  const double inv_q0 = inv_q_prior(pump, prior.ml_per_s[index(pump)]);
+  const double other_q0 = inv_q_prior(other_pump, prior.ml_per_s[index(other_pump)]);
+  const double s_strength = 0.55 * sigma, s_buffer = 0.85 * sigma;
+  constexpr auto kNq = static_cast<std::size_t>(kStrengthSteps), kNc = static_cast<std::size_t>(kBufferSteps);
+  auto strength = [](std::size_t i) { return grid_value(static_cast<int>(i), kStrengthSteps, kStrengthSpan); };
+  auto buffer = [](std::size_t j) { return grid_value(static_cast<int>(j), kBufferSteps, kBufferSpan); };
+  // ll[i][j]: log-likelihood of doses at bottle strength i, buffer j.
+  auto table = [&](Pump p, const std::vector<Seen>& seen, double q0) {
+    std::vector<std::vector<double>> ll(kNq, std::vector<double>(kNc, 0.0));
+    if (seen.empty()) return ll;
+    for (std::size_t i = 0; i < kNq; ++i)
+      for (std::size_t j = 0; j < kNc; ++j) ll[i][j] = log_likelihood(p, seen, q0 / strength(i), buffer(j));
+    return ll;
+  };
+  const auto own_now = table(pump, h.own_now, inv_q0), own_before = table(pump, h.own_before, inv_q0);
+  const auto other_now = table(other_pump, h.other_now, other_q0);
+  const auto other_before = table(other_pump, h.other_before, other_q0);
+  const bool refilled = !h.own_before.empty() || !h.other_before.empty();
+  // The partner's doses, summed over its bottle strength, as a function of
+  // this water's buffer j and the previous water's m (the same bottle).
+  auto partner = [&](std::size_t j, std::size_t m) {
+    if (h.other_now.empty() && h.other_before.empty()) return 0.0;
+    std::vector<double> terms;
+    for (std::size_t k = 0; k < kNq; ++k)
+      terms.push_back(log_prior(strength(k), s_strength) + other_now[k][j] + other_before[k][m]);
+    return log_sum_exp(terms);
+  };
+  // After a refill the previous water's buffer m is unknown too, near this
+  // one's: log c_m ~ N(log c_j, log kRefillBufferSpread). Summed over m.
+  std::vector<std::vector<double>> link(kNc, std::vector<double>(kNc, 0.0));
+  if (refilled) {
+    const double s_refill = std::log(kRefillBufferSpread);
+    for (std::size_t j = 0; j < kNc; ++j) {
+      std::vector<double> kernel(kNc);
+      for (std::size_t m = 0; m < kNc; ++m) kernel[m] = log_prior(buffer(m) / buffer(j), s_refill);
+      const double norm = log_sum_exp(kernel);  // the grid's ends cut it off
+      for (std::size_t m = 0; m < kNc; ++m) link[j][m] = kernel[m] - norm + partner(j, m);
+    }
+  }
+  for (std::size_t j = 0; j < kNc; ++j) {
+    const double c = buffer(j);
+    const double shared = refilled ? 0.0 : partner(j, 0);  // else in link
+    for (std::size_t i = 0; i < kNq; ++i) {
+      double before = 0.0;
+      if (refilled) {
+        std::vector<double> terms(kNc);
+        for (std::size_t m = 0; m < kNc; ++m) terms[m] = link[j][m] + own_before[i][m];
+        before = log_sum_exp(terms);
+      }
+      points_.push_back({inv_q0 / strength(i), c, 0.0});
+      log_w.push_back(log_prior(strength(i), s_strength) + log_prior(c, s_buffer) + shared + before +
+                      own_now[i][j]);
+    }
+  }
+}
+
 PumpResponse::PumpResponse(Pump pump, const ResponseState& state, const ResponsePrior& prior)
     : pump_(pump), doses_(static_cast<int>(state.doses[index(pump)].size())) {
-  const auto own = seen_of(pump, state.doses[index(pump)]);
   // Spread of the prior: prior.spread times weaker or stronger is ~2 sigma.
   const double sigma = std::log(std::max(1.01, prior.spread)) / 2.05;
   std::vector<double> log_w;
   if (is_ph(pump)) {
-    // Both pH pumps act on the same buffer: what one has shown about it
-    // (its likelihood, summed over its own bottle strength) is part of the
-    // other's prior. A pH Down after a pH Up overshoot knows the buffer is weak.
-    const Pump other_pump = pump == Pump::ph_up ? Pump::ph_down : Pump::ph_up;
-    const auto other = seen_of(other_pump, state.doses[index(other_pump)]);
-    const double inv_q0 = inv_q_prior(pump, prior.ml_per_s[index(pump)]);
-    const double other_q0 = inv_q_prior(other_pump, prior.ml_per_s[index(other_pump)]);
-    const double s_strength = 0.55 * sigma, s_buffer = 0.85 * sigma;
-    for (int j = 0; j < kBufferSteps; ++j) {
-      const double c = grid_value(j, kBufferSteps, kBufferSpan);
-      double shared = 0;
-      if (!other.empty()) {
-        std::vector<double> terms;
-        for (int i = 0; i < kStrengthSteps; ++i) {
-          const double k = grid_value(i, kStrengthSteps, kStrengthSpan);
-          terms.push_back(log_prior(k, s_strength) + log_likelihood(other_pump, other, other_q0 / k, c));
-        }
-        shared = log_sum_exp(terms);
-      }
-      for (int i = 0; i < kStrengthSteps; ++i) {
-        const double k = grid_value(i, kStrengthSteps, kStrengthSpan);  // strength multiple
-        points_.push_back({inv_q0 / k, c, 0.0});
-        log_w.push_back(log_prior(k, s_strength) + log_prior(c, s_buffer) + shared +
-                        log_likelihood(pump, own, inv_q0 / k, c));
-      }
-    }
+    init_ph(state, prior, sigma, log_w);
   } else {
+    const auto own = seen_of(pump, state.doses[index(pump)]);
     const double inv_g0 = inv_q_prior(pump, prior.ml_per_s[index(pump)]);
     for (int i = 0; i < kAbSteps; ++i) {
       const double k = grid_value(i, kAbSteps, kAbSpan);
       points_.push_back({inv_g0 / k, 0.0, 0.0});
       // One unknown where a pH pump has two (its bottle and the shared
       // buffer): the spread is that of their product, so AB's is narrower.
+      // A refill changes nothing here: ppm per ms per litre is the bottle's.
       log_w.push_back(log_prior(k, kAbSpreadShare * sigma) + log_likelihood(pump, own, inv_g0 / k, 0.0));
     }
   }

@@ -93,6 +93,11 @@ void read_response(const json& r, ResponseState& out) {
       o.pulse_ms = static_cast<int>(std::clamp<std::int64_t>(ms, -1, 1000000));
       o.volume_l = get_double(doses[i], at, "volume_l");
       o.wall_ms = get_int(doses[i], at, "wall_ms");
+      // Absent in states written before refills kept the bottles.
+      if (const auto t = doses[i].find("previous_tank"); t != doses[i].end()) {
+        if (!t->is_boolean()) bad(at + ".previous_tank", "must be true or false");
+        o.previous_tank = t->get<bool>();
+      }
       if (auto err = validate_observation(p, o)) bad(at, *err);
       out.doses[index(p)].push_back(o);
     }
@@ -128,7 +133,8 @@ json to_json(const PersistentState& s) {
                        {"after", o.after},
                        {"pulse_ms", o.pulse_ms},
                        {"volume_l", o.volume_l},
-                       {"wall_ms", o.wall_ms}});
+                       {"wall_ms", o.wall_ms},
+                       {"previous_tank", o.previous_tank}});
     response[to_string(p)] = doses;
   }
   return {{"version", 2},

@@ -147,7 +147,7 @@ int run_cli(const std::vector<std::string>& argv, const std::string& default_roo
     }
     if (a.policies_file.empty()) a.policies_file = a.root + "/tests/bench/control-bench/policies.json";
     const auto policies = select(load_policies(a.policies_file), a);
-    const auto runs = a.start ? std::vector<RunSpec>{{a.plant, *a.start, a.seed}}
+    const auto runs = a.start ? std::vector<RunSpec>{{a.plant, *a.start, a.seed, std::nullopt}}
                       : a.set == "regression" ? regression_runs()
                                               : default_runs(a.seed);
     const auto t0 = std::chrono::steady_clock::now();

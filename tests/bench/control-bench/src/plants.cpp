@@ -69,6 +69,19 @@ std::vector<PaperExperiment> paper_experiments() {
   return out;
 }
 
+StartSpec first_tank() { return {4.5, 300.0, "demo"}; }
+
+namespace {
+
+// Table II's starts on the calibrated plant as the second tank of the rack.
+void add_refill_runs(std::vector<RunSpec>& runs, std::uint64_t& seed) {
+  for (const auto& s : table2_starts()) {
+    runs.push_back({calibrated(), s, seed++, first_tank()});
+  }
+}
+
+}  // namespace
+
 std::vector<RunSpec> default_runs(std::uint64_t seed) {
   std::vector<RunSpec> runs;
   std::mt19937_64 rng(seed);
@@ -79,7 +92,7 @@ std::vector<RunSpec> default_runs(std::uint64_t seed) {
     for (double tds : {100.0, 400.0, 700.0, 1000.0, 1300.0, 1800.0}) grid.push_back({double(ph), tds, "grid"});
   for (const auto& s : table2_starts()) grid.push_back(s);
   for (const auto& plant : one_at_a_time())
-    for (const auto& start : grid) runs.push_back({plant, start, next_seed()});
+    for (const auto& start : grid) runs.push_back({plant, start, next_seed(), std::nullopt});
 
   // Random plants: every factor drawn at once, log-uniform for the ratios.
   auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
@@ -95,25 +108,28 @@ std::vector<RunSpec> default_runs(std::uint64_t seed) {
     p.ph_offset = uniform(-0.1, 0.1);
     for (int k = 0; k < 20; ++k) {
       const StartSpec start{uniform(3.0, 11.0), uniform(100.0, 1800.0), "random"};
-      runs.push_back({p, start, next_seed()});
+      runs.push_back({p, start, next_seed(), std::nullopt});
     }
   }
+  std::uint64_t refill_seed = next_seed();
+  add_refill_runs(runs, refill_seed);
   return runs;
 }
 
 std::vector<RunSpec> regression_runs() {
   std::vector<RunSpec> runs;
   std::uint64_t seed = 1;
-  for (const auto& s : table2_starts()) runs.push_back({calibrated(), s, seed++});
-  runs.push_back({calibrated(), {4.5, 300.0, "demo"}, seed++});
+  for (const auto& s : table2_starts()) runs.push_back({calibrated(), s, seed++, std::nullopt});
+  runs.push_back({calibrated(), {4.5, 300.0, "demo"}, seed++, std::nullopt});
   for (const auto& p : one_at_a_time()) {
     if (p.name == "buffer x0.25" || p.name == "buffer x4") {
-      runs.push_back({p, {3.5, 300.0, "acid"}, seed++});
-      runs.push_back({p, {10.0, 600.0, "alkaline"}, seed++});
+      runs.push_back({p, {3.5, 300.0, "acid"}, seed++, std::nullopt});
+      runs.push_back({p, {10.0, 600.0, "alkaline"}, seed++, std::nullopt});
     }
-    if (p.name == "10 L" || p.name == "ph_up x2") runs.push_back({p, {4.5, 300.0, "demo"}, seed++});
-    if (p.name == "mix tau 60 s") runs.push_back({p, table2_starts().back(), seed++});
+    if (p.name == "10 L" || p.name == "ph_up x2") runs.push_back({p, {4.5, 300.0, "demo"}, seed++, std::nullopt});
+    if (p.name == "mix tau 60 s") runs.push_back({p, table2_starts().back(), seed++, std::nullopt});
   }
+  add_refill_runs(runs, seed);
   return runs;
 }
 

@@ -29,9 +29,9 @@ std::string f(double v, int decimals) {
   return buf;
 }
 
-std::string table2_text(const Summary& s) {
+std::string table2_text(const std::vector<std::optional<int>>& cycles) {
   std::string out;
-  for (const auto& c : s.table2_cycles) out += (out.empty() ? "" : ",") + (c ? std::to_string(*c) : std::string("-"));
+  for (const auto& c : cycles) out += (out.empty() ? "" : ",") + (c ? std::to_string(*c) : std::string("-"));
   return out;
 }
 
@@ -52,6 +52,7 @@ std::vector<Summary> summarize(const BenchResult& r) {
     s.unavailable = r.unavailable[p];
     s.available = s.unavailable.empty();
     s.table2_cycles.assign(experiments.size(), std::nullopt);
+    s.table2_refill_cycles.assign(experiments.size(), std::nullopt);
     if (!s.available) {
       out.push_back(s);
       continue;
@@ -60,6 +61,12 @@ std::vector<Summary> summarize(const BenchResult& r) {
     int reached = 0, end = 0, oracle = 0, reversal = 0, overshoot = 0;
     for (std::size_t i = 0; i < r.runs.size(); ++i) {
       const auto& res = r.results[p][i];
+      const auto& run = r.runs[i];
+      auto& table2 = run.previous_tank ? s.table2_refill_cycles : s.table2_cycles;
+      for (std::size_t e = 0; e < experiments.size(); ++e)
+        if (run.plant.name == "calibrated" && run.start.label == experiments[e].start.label)
+          table2[e] = res.cycles_to_band;
+      if (run.previous_tank) continue;  // not a headline run: something was learned before it
       ++s.runs;
       if (res.cycles_to_band) {
         ++reached;
@@ -73,10 +80,6 @@ std::vector<Summary> summarize(const BenchResult& r) {
       s.overshoot_max_ph = std::max(s.overshoot_max_ph, res.overshoot_ph);
       if (res.min_ph_ms > 0) ph_ratio.push_back(res.ph_ms / res.min_ph_ms);
       if (res.min_ab_ms > 0) ab_ratio.push_back(res.ab_ms / res.min_ab_ms);
-      const auto& run = r.runs[i];
-      for (std::size_t e = 0; e < experiments.size(); ++e)
-        if (run.plant.name == "calibrated" && run.start.label == experiments[e].start.label)
-          s.table2_cycles[e] = res.cycles_to_band;
     }
     s.reached_pct = pct(reached, s.runs);
     s.in_band_end_pct = pct(end, s.runs);
@@ -97,19 +100,19 @@ std::string table_text(const std::vector<Summary>& summaries) {
   o << "| policy | runs | reached band | in band at 2 h | cycles to band: median / p90 / max | cycles <= oracle+1"
        " | runs with a reversal | runs with overshoot | worst overshoot (pH) | pH chemical / minimum (median)"
        " | AB / minimum (median) | Table II cycles (paper "
-    << paper_steps_text() << ") |\n";
-  o << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    << paper_steps_text() << ") | Table II after a refill |\n";
+  o << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& s : summaries) {
     if (!s.available) {
       o << "| " << s.policy << " | unavailable: " << s.unavailable.substr(0, s.unavailable.find('\n'))
-        << " |||||||||||\n";
+        << " ||||||||||||\n";
       continue;
     }
     o << "| " << s.policy << " | " << s.runs << " | " << f(s.reached_pct, 1) << " % | " << f(s.in_band_end_pct, 1)
       << " % | " << f(s.cycles_median, 0) << " / " << f(s.cycles_p90, 0) << " / " << s.cycles_max << " | "
       << f(s.within_oracle_plus1_pct, 1) << " % | " << f(s.reversal_runs_pct, 1) << " % | "
       << f(s.overshoot_runs_pct, 1) << " % | " << f(s.overshoot_max_ph, 2) << " | " << f(s.ph_chem_ratio_median, 2)
-      << " | " << f(s.ab_chem_ratio_median, 2) << " | " << table2_text(s) << " |\n";
+      << " | " << f(s.ab_chem_ratio_median, 2) << " | " << table2_text(s.table2_cycles) << " | " << table2_text(s.table2_refill_cycles) << " |\n";
   }
   return o.str();
 }
@@ -118,13 +121,13 @@ std::string table_csv(const std::vector<Summary>& summaries) {
   std::ostringstream o;
   o << "policy,available,runs,reached_pct,in_band_end_pct,cycles_median,cycles_p90,cycles_max,"
        "within_oracle_plus1_pct,reversal_runs_pct,overshoot_runs_pct,overshoot_max_ph,ph_chem_ratio_median,"
-       "ab_chem_ratio_median,table2_cycles\n";
+       "ab_chem_ratio_median,table2_cycles,table2_refill_cycles\n";
   for (const auto& s : summaries) {
     o << s.policy << "," << (s.available ? 1 : 0) << "," << s.runs << "," << f(s.reached_pct, 2) << ","
       << f(s.in_band_end_pct, 2) << "," << f(s.cycles_median, 1) << "," << f(s.cycles_p90, 1) << "," << s.cycles_max
       << "," << f(s.within_oracle_plus1_pct, 2) << "," << f(s.reversal_runs_pct, 2) << ","
       << f(s.overshoot_runs_pct, 2) << "," << f(s.overshoot_max_ph, 3) << "," << f(s.ph_chem_ratio_median, 3) << ","
-      << f(s.ab_chem_ratio_median, 3) << ",\"" << table2_text(s) << "\"\n";
+      << f(s.ab_chem_ratio_median, 3) << ",\"" << table2_text(s.table2_cycles) << "\",\"" << table2_text(s.table2_refill_cycles) << "\"\n";
   }
   return o.str();
 }
@@ -149,7 +152,8 @@ std::string runs_csv(const BenchResult& r) {
       o << r.policies[p] << ",\"" << pl.name << "\"," << f(pl.strengths.buffer_scale, 3) << ","
         << f(pl.strengths.ph_up_strength, 3) << "," << f(pl.strengths.ph_down_strength, 3) << ","
         << f(pl.strengths.ab_strength, 3) << "," << f(pl.volume_l, 2) << "," << f(pl.mix_tau_s, 1) << ","
-        << f(pl.noise_mv, 1) << "," << f(pl.ph_offset, 3) << "," << run.start.label << "," << f(run.start.ph, 2) << ","
+        << f(pl.noise_mv, 1) << "," << f(pl.ph_offset, 3) << "," << run.start.label
+        << (run.previous_tank ? " after a refill" : "") << "," << f(run.start.ph, 2) << ","
         << f(run.start.tds_ppm, 0) << "," << (res.cycles_to_band ? std::to_string(*res.cycles_to_band) : "") << ","
         << res.cycles << "," << res.oracle_cycles << "," << (res.in_band_end ? 1 : 0) << "," << f(res.end_ph, 2)
         << "," << f(res.end_tds_ppm, 0) << "," << f(res.overshoot_ph, 3) << "," << res.reversals << ","
@@ -177,13 +181,13 @@ std::string table_by_plant(const BenchResult& r) {
   o << "\n";
   for (const auto& g : groups) {
     int n = 0;
-    for (const auto& run : r.runs) n += group_of(run.plant.name) == g ? 1 : 0;
+    for (const auto& run : r.runs) n += group_of(run.plant.name) == g && !run.previous_tank ? 1 : 0;
     o << "| " << g << " | " << n << " |";
     for (std::size_t p = 0; p < r.policies.size(); ++p) {
       if (!r.unavailable[p].empty()) continue;
       int reached = 0, reversed = 0;
       for (std::size_t i = 0; i < r.runs.size(); ++i) {
-        if (group_of(r.runs[i].plant.name) != g) continue;
+        if (group_of(r.runs[i].plant.name) != g || r.runs[i].previous_tank) continue;
         reached += r.results[p][i].in_band_end ? 1 : 0;
         reversed += r.results[p][i].reversals > 0 ? 1 : 0;
       }
@@ -213,10 +217,12 @@ std::string svg(const BenchResult& r, const std::vector<Summary>& summaries) {
     }
     const auto colour = svg::category(shown);
     // The first drawn wide and every other one dashed, so identical curves
-    // (paper and shipped share their FIS up to 1400 ppm) stay visible.
+    // (shipped and adaptive are one policy) stay visible.
     const double width = shown == 0 ? 6.0 : 2.5;
     const bool dashed = shown % 2 == 1;
-    const auto& res = r.results[p];
+    std::vector<RunResult> res;  // the headline runs (nothing learned before)
+    for (std::size_t i = 0; i < r.runs.size(); ++i)
+      if (!r.runs[i].previous_tank) res.push_back(r.results[p][i]);
     const double n = static_cast<double>(res.size());
     std::vector<svg::XY> cdf, ccdf;
     for (int c = 0; c <= kMaxCycles; ++c) {
@@ -237,7 +243,7 @@ std::string svg(const BenchResult& r, const std::vector<Summary>& summaries) {
     ++shown;
   }
   doc.text(70, 468,
-           std::to_string(r.runs.size()) + " runs per policy (control-bench plants x starts), 2 h each at the "
+           std::to_string(summaries.empty() ? 0 : summaries.front().runs) + " runs per policy (control-bench plants x starts), 2 h each at the "
                                            "paper's timing",
            {11, svg::Anchor::start, 0, svg::kGrey});
   return doc.str();

@@ -114,11 +114,11 @@ struct Pulse {
 
 class Run {
  public:
-  Run(const Policy& policy, const RunSpec& spec)
+  Run(const Policy& policy, const RunSpec& spec, core::PersistentState state = {})
       : cfg_(*policy.config),
         plant_(plant_options(spec)),
         judge_(cfg_.controller.control.band, plant_.reservoir().ph(), plant_.reservoir().tds_ppm()),
-        controller_(cfg_.controller, policy.dose_function(), {}) {
+        controller_(cfg_.controller, policy.dose_function(), std::move(state)) {
     minimum(res_, plant_.reservoir(), cfg_.controller);
     res_.tds_reachable = judge_.tds_reachable();
   }
@@ -164,6 +164,7 @@ class Run {
     res_.overshoot_ph = judge_.overshoot();
     return res_;
   }
+  [[nodiscard]] const core::ResponseState& learned() const { return controller_.persistent().response; }
 
  private:
   static sim::PlantOptions plant_options(const RunSpec& spec) {
@@ -259,7 +260,19 @@ RunResult run_one(const Policy& policy, const RunSpec& run, const RunOptions& op
     r.available = false;
     return r;
   }
-  return Run(policy, run).go(options);
+  if (!run.previous_tank) return Run(policy, run).go(options);
+  // The rack's previous tank, then the refill: only what the controller
+  // learned there is carried over (today's totals, alarms and the rest of
+  // the state start afresh: a refill is not a restart in the same hour).
+  RunSpec before = run;
+  before.start = *run.previous_tank;
+  before.previous_tank.reset();
+  Run first(policy, before);
+  (void)first.go(options);
+  core::PersistentState state;
+  state.response = first.learned();
+  core::forget_tank(state.response);
+  return Run(policy, run, std::move(state)).go(options);
 }
 
 BenchResult run_all(const std::vector<PolicySpec>& policies, const std::vector<RunSpec>& runs,

@@ -252,7 +252,11 @@ class Controller {
   CommandResult set_probe_alarm(const Now&, std::string_view code, std::optional<std::string> message);
   // Forgets what the doses taught about one pump (a new bottle), or about all
   // of them (nullopt: the tank was refilled). `why` goes into the cycle event.
-  CommandResult reset_response(const Now&, std::optional<Pump> pump, const std::string& why);
+  // `refill`: the tank was emptied and refilled (every pump): the bottles'
+  // strengths are kept, the buffer becomes a prior (forget_tank). Else the
+  // pump's (or every pump's) learned doses are forgotten.
+  CommandResult reset_response(const Now&, std::optional<Pump> pump, const std::string& why,
+                               bool refill = false);
 
   // Config reload: totals, alarms and lockouts are kept; a cycle in progress
   // is finished under the new limits; sensor filters restart.

@@ -43,6 +43,10 @@ struct DoseObservation {
   int pulse_ms = 0;
   double volume_l = 0;      // reservoir volume at the dose
   std::int64_t wall_ms = 0;  // when it was measured
+  // Measured before the tank was last refilled: it still tells the bottle's
+  // strength (a property of the bottle and pump, not of the water), but only
+  // roughly the buffer of the new water (kRefillBufferSpread).
+  bool previous_tank = false;
 };
 inline constexpr int kDosingPumpCount = 3;           // ph_up, ph_down, ab_mix
 inline constexpr std::size_t kMaxObservations = 12;  // newest kept per pump
@@ -52,6 +56,14 @@ bool is_dosing_pump(Pump p);
 struct ResponseState {
   std::array<std::vector<DoseObservation>, kDosingPumpCount> doses;
 };
+
+// The tank was emptied and refilled: what the doses showed of the bottles
+// stays (AB mix: all of it, ppm per ms per litre is the bottle's), what the
+// pH doses showed of the buffer becomes a prior for the new water's buffer.
+void forget_tank(ResponseState& state);
+// How far the new water's buffer may lie from the old one's (1 sigma, as a
+// factor): the same supply water and nutrient recipe, another batch.
+inline constexpr double kRefillBufferSpread = 1.3;
 
 // Checks one persisted observation for `pump`; the reason, or nullopt.
 std::optional<std::string> validate_observation(Pump pump, const DoseObservation& o);
@@ -94,6 +106,11 @@ class PumpResponse {
   [[nodiscard]] ShapedDose shape(double now, double target, double far, double volume_l) const;
   // The prediction (median, 95 %) for a given dose.
   [[nodiscard]] ShapedDose predict(double now, double pulse_ms, double volume_l) const;
+  // The reading a dose reaches with probability q or less (in the pump's
+  // direction): q = 0.999 is about the furthest the model thinks possible.
+  [[nodiscard]] double reach(double now, double pulse_ms, double volume_l, double q) const {
+    return quantile_after(now, pulse_ms, volume_l, q);
+  }
   // The chance that `pulse_ms` from `now` moves the reading past `far`.
   [[nodiscard]] double crossing_risk(double now, double pulse_ms, double far, double volume_l) const;
   [[nodiscard]] ResponseSummary summary(double at, double volume_l) const;
@@ -108,6 +125,9 @@ class PumpResponse {
     double w;      // posterior weight, normalised
   };
   struct Ends { double from, to; Basis a, b; };
+  // The grid and its log weights for a pH pump (points_ and log_w).
+  void init_ph(const ResponseState& state, const ResponsePrior& prior, double sigma,
+               std::vector<double>& log_w);
   [[nodiscard]] Ends ends(double from, double to) const;
   [[nodiscard]] double ms_to(const Point& p, const Ends& e, double volume_l) const;
   [[nodiscard]] double quantile_ms(double from, double to, double volume_l, double q) const;

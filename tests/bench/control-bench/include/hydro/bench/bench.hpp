@@ -48,6 +48,12 @@ struct RunSpec {
   PlantSpec plant;
   StartSpec start;
   std::uint64_t seed = 1;  // sensor noise
+  // The tank this rack dosed before it was emptied and refilled (same plant:
+  // the same supply water and bottles). The run starts with what the
+  // controller learned there, after the refill reset (core::forget_tank),
+  // and nothing else. Such runs are reported apart (Table II after a
+  // refill), never in the headline figures, which start with nothing learned.
+  std::optional<StartSpec> previous_tank;
 };
 
 // The default set (>= 2000 runs): the calibrated plant and one variation at a
@@ -57,7 +63,8 @@ std::vector<RunSpec> default_runs(std::uint64_t seed = 1);
 // The regression subset ctest runs (14 runs): the calibrated plant from the
 // Table II starts and the README demo's start (pH 4.5, 300 ppm), a soft and
 // a hard water from acid and alkaline starts, a 10 L tank and a strong pH Up
-// from the demo start, slow mixing from experiment 6's start.
+// from the demo start, slow mixing from experiment 6's start. Both sets end
+// with the six Table II starts after a refill (previous_tank: first_tank()).
 std::vector<RunSpec> regression_runs();
 // Table II's experiments: first row's start and the number of steps the paper took.
 struct PaperExperiment {
@@ -66,6 +73,9 @@ struct PaperExperiment {
   int steps;
 };
 std::vector<PaperExperiment> paper_experiments();
+// The tank before the refill in the "Table II after a refill" runs: the
+// README demo's start (pH 4.5, 300 ppm), not one of Table II's.
+StartSpec first_tank();
 
 // ---- policies ----
 
@@ -169,6 +179,7 @@ struct Summary {
   double ph_chem_ratio_median = 0;     // used / minimum, runs with a pH minimum
   double ab_chem_ratio_median = 0;
   std::vector<std::optional<int>> table2_cycles;  // per paper experiment, calibrated plant
+  std::vector<std::optional<int>> table2_refill_cycles;  // the same, after a refill (previous_tank)
 };
 std::vector<Summary> summarize(const BenchResult& r);
 
