@@ -39,7 +39,10 @@ TEST(AppConfig, EmptyFileGivesDocumentedDefaults) {
   EXPECT_EQ(cfg->app.sampling.read_samples, 9);
   // Every owner's section is composed, with its defaults.
   ASSERT_NE(cfg->fis, nullptr);
-  EXPECT_NEAR((*cfg->fis)(4.54, 272).ph_up_ms, 689.091, 0.001);
+  // The shipped FIS: the paper's far from the band (10.55 / 324: 1800.944 ms),
+  // its `off` term near it (pH 4.54: less than the paper's 689 ms).
+  EXPECT_NEAR((*cfg->fis)(10.55, 324).ph_down_ms, 1800.944, 0.001);
+  EXPECT_LT((*cfg->fis)(4.54, 272).ph_up_ms, 689.0);
   EXPECT_EQ(cfg->serial.port.path, "/dev/ttyACM0");
   EXPECT_EQ(cfg->controller.control.mix_s, 60);
   EXPECT_EQ(cfg->history.flush_interval_s, 60);

@@ -98,26 +98,67 @@ TEST(FisPaper, ThePaperStopsEverythingAbove1400Ppm) {
   EXPECT_FALSE(above.ph_up_fired || above.ph_down_fired || above.ab_mix_fired);
 }
 
-TEST(FisShipped, IdenticalToThePaperUpTo1400Ppm) {
+// Where the normal-pH rule fires (pH 4..8), the shipped FIS's `off` term.
+bool near_band(double ph) { return ph > 4 && ph < 8; }
+
+TEST(FisShipped, IdenticalToThePaperUpTo1400PpmAwayFromTheBand) {
   for (const auto& [ph, tds] : random_readings(5000, 7, 1400)) {
     const Dose a = paper()(ph, tds), b = shipped()(ph, tds);
+    EXPECT_EQ(a.ab_mix_ms, b.ab_mix_ms) << ph << "/" << tds;
+    if (near_band(ph)) {
+      // The `off` term only ever pulls the pH dose towards 0.
+      EXPECT_LE(b.ph_up_ms, a.ph_up_ms + 1e-9) << ph << "/" << tds;
+      EXPECT_LE(b.ph_down_ms, a.ph_down_ms + 1e-9) << ph << "/" << tds;
+      continue;
+    }
     EXPECT_EQ(a.ph_up_ms, b.ph_up_ms) << ph << "/" << tds;
     EXPECT_EQ(a.ph_down_ms, b.ph_down_ms) << ph << "/" << tds;
-    EXPECT_EQ(a.ab_mix_ms, b.ab_mix_ms) << ph << "/" << tds;
   }
+}
+
+TEST(FisShipped, PhDoseFallsContinuouslyToZeroAtTheBandEdge) {
+  // issue 8: the paper's pH Up dose grows as pH nears the band (682 ms at 4.5,
+  // 898 at 5.49 at 1200 ppm, then 0); the shipped one falls to 0 without a step.
+  for (double tds : {110.0, 300.0, 700.0, 1200.0, 1800.0}) {
+    SCOPED_TRACE(testing::Message() << "TDS " << tds);
+    double up_before = 1e9, down_before = 1e9;
+    for (int i = 0; i <= 150; ++i) {
+      const double d = 1.5 * (1 - i / 150.0);  // distance to the band: 1.5 .. 0
+      const double up = shipped()(5.5 - d - 1e-9, tds).ph_up_ms;
+      const double down = shipped()(6.5 + d + 1e-9, tds).ph_down_ms;
+      // Flat up to pH 4.75 (608-614 ms: the paper's dose grows by as much
+      // as `off` takes away), then falling all the way.
+      const double slack = d > 0.75 ? 7.0 : 1e-6;
+      EXPECT_LE(up, up_before + slack) << "pH " << 5.5 - d;
+      EXPECT_LE(down, down_before + slack) << "pH " << 6.5 + d;
+      // Continuous: within 0.01 pH it moves by less than 120 ms (the paper's
+      // last step, 897.5 -> 0 ms, is the discontinuity this removes).
+      if (i > 0) {
+        EXPECT_LT(up_before - up, 120) << "pH " << 5.5 - d;
+        EXPECT_LT(down_before - down, 120) << "pH " << 6.5 + d;
+      }
+      up_before = up, down_before = down;
+    }
+    EXPECT_LT(shipped()(5.49, tds).ph_up_ms, 50);
+    EXPECT_LT(shipped()(6.51, tds).ph_down_ms, 50);
+    EXPECT_LT(shipped()(5.499, tds).ph_up_ms, 5);
+    EXPECT_GT(paper()(5.49, tds == 1800.0 ? 1400 : tds).ph_up_ms, 800);
+  }
+  // Symmetric about pH 6, like the paper's terms.
+  EXPECT_NEAR(shipped()(5.0, 1200).ph_up_ms, shipped()(7.0, 1200).ph_down_ms, 1e-9);
 }
 
 TEST(FisShipped, AbovePpm1400PhCorrectionContinuesAndFertilizerStops) {
   for (const auto& [ph, r] : random_readings(2000, 8)) {
     const double tds = 1400 + r / 2000 * 600 + 1e-9;
     const Dose d = shipped()(ph, tds);
-    const Dose at1400 = paper()(ph, 1400);
+    const Dose at1400 = shipped()(ph, 1400);
     EXPECT_EQ(d.ab_mix_ms, 0);
     EXPECT_FALSE(d.ab_mix_fired);
     EXPECT_EQ(d.ph_up_ms, at1400.ph_up_ms) << ph << "/" << tds;
     EXPECT_EQ(d.ph_down_ms, at1400.ph_down_ms) << ph << "/" << tds;
   }
-  EXPECT_NEAR(shipped()(4.54, 1800).ph_up_ms, paper()(4.54, 1200).ph_up_ms, 1e-9);
+  EXPECT_NEAR(shipped()(3.5, 1800).ph_up_ms, paper()(3.5, 1200).ph_up_ms, 1e-9);
   EXPECT_GT(shipped()(10.55, 2000).ph_down_ms, 1500);
 }
 

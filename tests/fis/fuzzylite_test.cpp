@@ -14,7 +14,7 @@ namespace {
 using hydro::fis::DosingFis;
 using hydro::fis::testing::Fuzzylite;
 
-void expect_agreement(const DosingFis& fis, std::uint64_t seed, std::size_t points) {
+void expect_agreement(const DosingFis& fis, std::uint64_t seed, std::size_t points, double tolerance_ms = 0.01) {
   Fuzzylite fl(fis.fis(), 10000);
   // Where an aggregate ends in a sliver (a rule fires with strength ~0.001),
   // fuzzylite's own sampling error at 10000 can exceed 0.01 ms; there a
@@ -34,7 +34,7 @@ void expect_agreement(const DosingFis& fis, std::uint64_t seed, std::size_t poin
       no_rule += std::isnan(ref[o]) ? 1u : 0u;
       const double diff = std::abs(ours[o] - (std::isnan(ref[o]) ? 0.0 : ref[o]));
       max_diff = std::max(max_diff, diff);
-      if (diff <= 0.01) continue;
+      if (diff <= tolerance_ms) continue;
       ++refined;
       fine.infer(in, ref_fine);
       ASSERT_LE(std::abs(ours[o] - ref_fine[o]), 0.001)
@@ -44,18 +44,22 @@ void expect_agreement(const DosingFis& fis, std::uint64_t seed, std::size_t poin
   }
   EXPECT_GT(no_rule, 0u);           // the sample covers the pump-off regions too
   EXPECT_LE(refined, points / 200);  // slivers are rare; anything more is a real disagreement
-  std::printf("%zu points: max |ours - fuzzylite@10000| = %.6f ms; %zu outputs above 0.01 ms "
+  std::printf("%zu points: max |ours - fuzzylite@10000| = %.6f ms; %zu outputs above %.2f ms "
               "agreed with fuzzylite@10^6 within 0.001 ms\n",
-              points, max_diff, refined);
+              points, max_diff, refined, tolerance_ms);
 }
 
 TEST(FisVsFuzzylite, PaperConfigAtResolution10000) {
   expect_agreement(hydro::fis::testing::paper(), 11, 10000);
 }
 
-// The shipped config uses OR and parentheses in rules.
+// The shipped config uses OR and parentheses in rules. Its pH outputs start
+// at -300 ms (the `off` term), so `fast` steps from 0 to 1 at 0 inside the
+// universe, where fuzzylite's sampling at 10000 errs by up to ~0.02 ms on
+// almost every reading (0.014 at most before the step): 0.05 ms there, and
+// the 10^6 check below it stays 0.001 ms.
 TEST(FisVsFuzzylite, ShippedConfigAtResolution10000) {
-  expect_agreement(hydro::fis::testing::shipped(), 12, 10000);
+  expect_agreement(hydro::fis::testing::shipped(), 12, 10000, 0.05);
 }
 
 TEST(FisVsFuzzylite, FllIsWhatWeThinkItIs) {

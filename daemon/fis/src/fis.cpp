@@ -368,6 +368,8 @@ Dose DosingFis::operator()(double ph, double tds_ppm) const {
   std::array<double, 3> out{};
   std::array<bool, 3> fired{};
   fis_.infer(in, out, fired);
+  for (std::size_t o : {up_, down_, ab_})
+    if (!(out[o] > kOffMs)) out[o] = 0, fired[o] = false;
   return {out[up_], out[down_], out[ab_], fired[up_], fired[down_], fired[ab_]};
 }
 

@@ -192,7 +192,11 @@ std::optional<Fis> parse_fis(const nlohmann::json* section, const std::string& p
 // The "fis" object of config/hydroctl.json as shipped.
 const nlohmann::json& default_fis_json();
 
-// What hydrod needs: active times of the three dosing pumps.
+// What hydrod needs: active times of the three dosing pumps. A pump is off
+// (0 ms, not fired) when no rule fired for it or its centroid is at most
+// kOffMs: an `off` term centred on 0 (config/hydroctl.json) answers 0 when it
+// alone fires, and a pump cannot run for less than a millisecond anyway.
+inline constexpr double kOffMs = 0.5;
 struct Dose {
   double ph_up_ms = 0;
   double ph_down_ms = 0;
