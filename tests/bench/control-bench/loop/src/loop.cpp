@@ -112,11 +112,12 @@ struct Pulse {
 
 class Run {
  public:
-  Run(const app::HydrodConfig& config, const core::FisFunction& dose, const RunSpec& spec)
+  Run(const app::HydrodConfig& config, const core::FisFunction& dose, const RunSpec& spec,
+      core::PersistentState state = {})
       : cfg_(config),
         plant_(plant_options(spec)),
         judge_(cfg_.controller.control.band, plant_.reservoir().ph(), plant_.reservoir().tds_ppm()),
-        controller_(cfg_.controller, dose, {}) {
+        controller_(cfg_.controller, dose, std::move(state)) {
     minimum(res_, plant_.reservoir(), cfg_.controller);
     res_.tds_reachable = judge_.tds_reachable();
   }
@@ -162,6 +163,7 @@ class Run {
     res_.overshoot_ph = judge_.overshoot();
     return res_;
   }
+  [[nodiscard]] const core::ResponseState& learned() const { return controller_.persistent().response; }
 
  private:
   static sim::PlantOptions plant_options(const RunSpec& spec) {
@@ -237,7 +239,19 @@ class Run {
 
 RunResult run_closed_loop(const app::HydrodConfig& config, const core::FisFunction& dose, const RunSpec& run,
                           const RunOptions& options) {
-  return Run(config, dose, run).go(options);
+  if (!run.previous_tank) return Run(config, dose, run).go(options);
+  // The rack's previous tank, then the refill: only what the controller
+  // learned there is carried over (today's totals, alarms and the rest of
+  // the state start afresh: a refill is not a restart in the same hour).
+  RunSpec before = run;
+  before.start = *run.previous_tank;
+  before.previous_tank.reset();
+  Run first(config, dose, before);
+  (void)first.go(options);
+  core::PersistentState state;
+  state.response = first.learned();
+  core::forget_tank(state.response);
+  return Run(config, dose, run, std::move(state)).go(options);
 }
 
 }  // namespace hydro::bench

@@ -45,6 +45,12 @@ struct RunSpec {
   PlantSpec plant;
   StartSpec start;
   std::uint64_t seed = 1;  // sensor noise
+  // The tank this rack dosed before it was emptied and refilled (same plant:
+  // the same supply water and bottles). The run starts with what the
+  // controller learned there, after the refill reset (core::forget_tank),
+  // and nothing else. Such runs are reported apart (Table II after a
+  // refill), never in the headline figures, which start with nothing learned.
+  std::optional<StartSpec> previous_tank;
 };
 
 // ---- one run ----
