@@ -9,7 +9,6 @@ target_compile_definitions(test_hydroctl PRIVATE
   HYDRO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   HYDRO_RSVG_CONVERT="${RSVG_CONVERT}"
   HYDRO_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}"
-  HYDRO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   HYDRO_TEMPLATE_UNIT="${CMAKE_BINARY_DIR}/systemd/hydrod@.service"
   HYDRO_PLAIN_UNIT="${PROJECT_SOURCE_DIR}/systemd/hydrod.service")
 hydro_warnings(test_hydroctl)
