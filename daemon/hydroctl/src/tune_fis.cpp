@@ -17,12 +17,13 @@ namespace {
 
 using nlohmann::json;
 
-// An output's breakpoints above its universe's minimum (every term's x),
-// sorted and distinct: for the shipped and the paper's pH outputs 300, 1800
-// (the ends of the `fast` plateau and of the `slow` ramp) and 3000 (the
-// universe's end, where `slow` stops).
+// An output's breakpoints above 0 ms and its universe's minimum (every
+// term's x), sorted and distinct: for the shipped and the paper's pH outputs
+// 300, 1800 (the ends of the `fast` plateau and of the `slow` ramp) and 3000
+// (the universe's end, where `slow` stops). 0 stays where it is: the shipped
+// `off` term peaks there and `fast` steps up there, below it no dose exists.
 std::vector<double> knots(const json& output) {
-  const double lo = output.at("min").get<double>();
+  const double lo = std::max(0.0, output.at("min").get<double>());
   std::set<double> xs;
   for (const auto& t : output.at("terms"))
     for (const auto& p : t.at("points"))
@@ -168,7 +169,9 @@ OutputTuning tune_output(const app::HydrodConfig& config, json& fis, const std::
   search(0.31, 1.0, 1.6, 3);
   search(best_kl, best_kh, 1.25, 1);
   search(best_kl, best_kh, 1.1, 1);
-  t.knots_after = *moved(t.knots_before, best_kl, best_kh, hi);
+  const auto y = moved(t.knots_before, best_kl, best_kh, hi);
+  if (!y) throw TuneError("output '" + name + "': its breakpoints cannot be moved and stay increasing");
+  t.knots_after = *y;
   fis = with_knots(fis, name, t.knots_before, t.knots_after);
   return t;
 }
