@@ -128,6 +128,8 @@ TEST(BlynkDiag, LevelAndTextFromJsonOrPlainText) {
       {R"({"text":"t"})", L::warning, "t"},
       {R"({"level":7,"msg":"odd level"})", L::warning, "odd level"},
       {R"({"other":1})", L::warning, R"({"other":1})"},
+      // An empty message (a fuzz finding): the payload is shown, never "".
+      {R"({"level":"error","msg":""})", L::error, R"({"level":"error","msg":""})"},
       {"", L::warning, "(empty)"},
       // Control characters cannot forge a log line.
       {"a\nERROR fake line\x1b[31m", L::warning, "a\\x0aERROR fake line\\x1b[31m"},

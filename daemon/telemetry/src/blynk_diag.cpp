@@ -54,8 +54,9 @@ BlynkDiag parse_blynk_diag(std::string_view payload) {
       const auto& v = parsed.value;
       if (auto it = v.find("level"); it != v.end() && it->is_string())
         d.level = parse_level(it->get_ref<const std::string&>());
+      // An empty message says nothing: the whole payload is shown instead.
       for (const char* key : {"msg", "message", "text"})
-        if (auto it = v.find(key); it != v.end() && it->is_string()) {
+        if (auto it = v.find(key); it != v.end() && it->is_string() && !it->get_ref<const std::string&>().empty()) {
           d.text = printable(it->get_ref<const std::string&>());
           return d;
         }
