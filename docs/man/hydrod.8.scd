@@ -80,8 +80,13 @@ _/etc/hydroctl/hydroctl.json_
 	The configuration (mode 0640, root:hydroctl: it can hold secrets).
 
 _/var/lib/hydroctl/_
-	State: history database, calibration, learned reservoir response,
-	telemetry buffer.
+	State. _history.sqlite_ holds the readings, doses and events, and the
+	state that survives a restart: calibration, the learned reservoir
+	response, pause and lockouts, the crop profile. _mqtt/_ is the MQTT
+	offline buffer. _mqtt-retained.json_ lists the retained topics this
+	instance has published, so that those a new device id, prefix or
+	disabled discovery no longer uses are cleared at the next connect.
+	*hydrod@NAME* uses _/var/lib/hydroctl/NAME/_.
 
 _/run/hydroctl/hydrod.sock_
 	The control socket (mode 0660, group hydroctl).

@@ -219,3 +219,26 @@ TEST(FisCli, CheckAndHelp) {
 }
 
 }  // namespace
+
+namespace {
+// `hydroctl fis --help` and each subcommand's own --help come from one list:
+// every subcommand's synopsis there is the first line of its own help.
+TEST(FisCli, OverallHelpListsEverySubcommandAsItsOwnHelpDoes) {
+  const CliRun all = run({"--help"});
+  ASSERT_EQ(all.code, 0);
+  for (const char* cmd : {"eval", "surface", "terms", "check", "tune"}) {
+    SCOPED_TRACE(cmd);
+    const CliRun own = run({cmd, "--help"});
+    ASSERT_EQ(own.code, 0) << own.err;
+    const std::string first =
+        own.out.substr(0, own.out.find('\n'));  // "usage: hydroctl fis eval ..."
+    const std::string synopsis = first.substr(first.find(cmd));
+    EXPECT_NE(all.out.find("\n  " + synopsis + "\n"), std::string::npos)
+        << all.out << "\nwants: " << synopsis;
+  }
+  const CliRun bad = run({"frobnicate"});
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("unknown command 'frobnicate'"), std::string::npos);
+  EXPECT_NE(bad.err.find(all.out), std::string::npos) << "a usage error prints the same usage";
+}
+}  // namespace

@@ -26,7 +26,6 @@ std::unique_ptr<apptest::HydrodProcess> start_instance(const std::string& name, 
 
 TEST(TwoInstancesOnOneBroker, EachKeepsItsOwnSessionAndTopics) {
   Broker broker;
-  broker.start();
   TempDir root;
   Client watcher(broker.url());
   watcher.subscribe("hydroctl/+/availability");

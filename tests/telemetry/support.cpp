@@ -1,8 +1,10 @@
 #include "support.hpp"
 
 #include <arpa/inet.h>
+#include <fcntl.h>
 #include <netinet/in.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
@@ -27,17 +29,55 @@ TempDir::~TempDir() {
   fs::remove_all(path, ec);
 }
 
-int free_port() {
+namespace {
+// The low end of the kernel's ephemeral port range (32768 by default).
+int ephemeral_low() {
+  std::ifstream f("/proc/sys/net/ipv4/ip_local_port_range");
+  int low = 32768;
+  f >> low;
+  return low;
+}
+
+bool can_bind(int port) {
   const int s = ::socket(AF_INET, SOCK_STREAM, 0);
+  const int one = 1;
+  ::setsockopt(s, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);  // as mosquitto binds
   sockaddr_in a{};
   a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<std::uint16_t>(port));
   a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  socklen_t len = sizeof a;
-  if (::bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 ||
-      ::getsockname(s, reinterpret_cast<sockaddr*>(&a), &len) != 0)
-    throw std::runtime_error("cannot find a free port");
+  const bool ok = ::bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
   ::close(s);
-  return ntohs(a.sin_port);
+  return ok;
+}
+}  // namespace
+
+PortLease::PortLease() {
+  const int high = ephemeral_low();
+  const int low = high - 12000;
+  const fs::path locks = fs::temp_directory_path() / "hydro-test-ports";
+  fs::create_directories(locks);
+  fs::permissions(locks, fs::perms::all, fs::perm_options::add);
+  std::mt19937 rng(std::random_device{}());
+  const int first = std::uniform_int_distribution<int>(low, high - 1)(rng);
+  for (int i = 0; i < high - low; ++i) {
+    const int port = low + (first - low + i) % (high - low);
+    const int fd =
+        ::open((locks / std::to_string(port)).c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0666);
+    if (fd < 0) continue;
+    if (::flock(fd, LOCK_EX | LOCK_NB) == 0 && can_bind(port)) {
+      port_ = port;
+      lock_fd_ = fd;
+      return;
+    }
+    ::close(fd);
+  }
+  throw std::runtime_error("no free loopback port in " + std::to_string(low) + "-" +
+                           std::to_string(high - 1));
+}
+
+PortLease::~PortLease() {
+  if (lock_fd_ >= 0) ::close(lock_fd_);  // releases the flock
 }
 
 std::string sh(const std::string& cmd) {
@@ -75,11 +115,11 @@ Certs::Certs(const fs::path& dir)
      " -keyout other-ca.key -out other-ca.crt");
 }
 
-Broker::Broker(BrokerOptions o) : opts_(std::move(o)), port_(free_port()) {
+Broker::Broker(BrokerOptions o) : opts_(std::move(o)), port_() {
   std::ostringstream conf;
   // As root mosquitto would drop to user mosquitto, which cannot read our temp dir.
   if (::geteuid() == 0) conf << "user root\n";
-  conf << "listener " << port_ << " 127.0.0.1\n"
+  conf << "listener " << port() << " 127.0.0.1\n"
        << "persistence true\npersistence_location " << dir_.path.string() << "/\n"
        << "log_dest file " << (dir_.path / "mosquitto.log").string() << "\n"
        << "log_type all\nmax_queued_messages 100000\n";
@@ -107,6 +147,7 @@ Broker::~Broker() {
 }
 
 void Broker::start() {
+  if (pid_ > 0) throw std::logic_error("Broker::start: mosquitto is already running");
   pid_ = ::fork();
   if (pid_ == 0) {
     ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // never outlive a crashed test
@@ -118,13 +159,18 @@ void Broker::start() {
     const int s = ::socket(AF_INET, SOCK_STREAM, 0);
     sockaddr_in a{};
     a.sin_family = AF_INET;
-    a.sin_port = htons(static_cast<std::uint16_t>(port_));
+    a.sin_port = htons(static_cast<std::uint16_t>(port()));
     a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
     const bool ok = ::connect(s, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
     ::close(s);
     return ok;
   }, 10s);
   if (!up) throw std::runtime_error("mosquitto did not start:\n" + log());
+  // Something accepting on the port is not proof that it is our mosquitto.
+  if (::waitpid(pid_, nullptr, WNOHANG) != 0) {
+    pid_ = -1;
+    throw std::runtime_error("mosquitto exited at start:\n" + log());
+  }
 }
 
 void Broker::stop() {
@@ -135,7 +181,7 @@ void Broker::stop() {
 }
 
 std::string Broker::url() const {
-  return std::string(opts_.tls ? "mqtts" : "mqtt") + "://127.0.0.1:" + std::to_string(port_);
+  return std::string(opts_.tls ? "mqtts" : "mqtt") + "://127.0.0.1:" + std::to_string(port());
 }
 
 std::string Broker::log() const {

@@ -34,7 +34,24 @@ struct TempDir {
   fs::path path;
 };
 
-int free_port();
+// A loopback TCP port held for the owner's lifetime. Ports come from below
+// the kernel's ephemeral range, so no outgoing connection or bind(0) is handed
+// one, and a lock file per port keeps parallel test processes apart: while an
+// outage test has stopped its broker, the port stays its own. (A port from
+// bind(0), freed at once, was once taken over by another test's broker during
+// such an outage; the client then ping-ponged with a namesake over there.)
+class PortLease {
+ public:
+  PortLease();
+  ~PortLease();
+  PortLease(const PortLease&) = delete;
+  PortLease& operator=(const PortLease&) = delete;
+  [[nodiscard]] int port() const { return port_; }
+
+ private:
+  int port_ = -1;
+  int lock_fd_ = -1;
+};
 // Runs a shell command; throws with its output on failure.
 std::string sh(const std::string& cmd);
 void write_file(const fs::path& p, const std::string& text, fs::perms perms = fs::perms::owner_read | fs::perms::owner_write);
@@ -61,14 +78,14 @@ class Broker {
   Broker& operator=(const Broker&) = delete;
   void start();
   void stop();  // SIGTERM: saves persistent sessions
-  [[nodiscard]] int port() const { return port_; }
+  [[nodiscard]] int port() const { return port_.port(); }
   [[nodiscard]] std::string url() const;  // mqtt://127.0.0.1:port or mqtts://...
   [[nodiscard]] std::string log() const;
 
  private:
   BrokerOptions opts_;
   TempDir dir_;
-  int port_;
+  PortLease port_;
   pid_t pid_ = -1;
 };
 

@@ -1,10 +1,12 @@
 #include "hydro/cli/fis_cmd.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -22,29 +24,44 @@ namespace {
 
 using nlohmann::json;
 
-constexpr const char* kUsage =
-    "usage: hydroctl fis <command> [--config FILE] [options]\n"
-    "\n"
-    "  eval --ph X --tds PPM [--explain] [--json]\n"
-    "        the three pump active times for one reading\n"
-    "  eval --batch\n"
-    "        CSV 'ph,tds' lines on stdin (header and '#' comment lines optional),\n"
-    "        CSV 'ph,tds,ph_up_ms,ph_down_ms,ab_mix_ms' on stdout\n"
-    "  surface [--output ph|ph_up|ph_down|ab_mix] [--svg FILE] [--csv FILE] [--steps N]\n"
-    "        the control surface over the pH x TDS universe (default: ph, 101 steps)\n"
-    "  terms --svg FILE\n"
-    "        the membership functions of every variable\n"
-    "  check\n"
-    "        validate the config and summarise it\n"
-    "  tune --history DB [--config FILE] [--out FILE]\n"
-    "        fit the reservoir to a hydrod history file's doses, then the pH outputs'\n"
-    "        breakpoints so that the plain FIS reaches the band in the fewest cycles\n"
-    "        without crossing it; prints before/after figures on the fitted plant and\n"
-    "        writes the tuned config to FILE. Its --config is the whole config the\n"
-    "        history was recorded with (default /etc/hydroctl/hydroctl.json)\n"
-    "\n"
-    "--config FILE reads the file's \"fis\" section; without it the built-in\n"
-    "default (config/hydroctl.json) is used.\n";
+// The subcommands: the one list that `hydroctl fis --help` and each
+// subcommand's --help are made from.
+struct FisCommand {
+  const char* name;
+  const char* synopsis;  // after "hydroctl fis "
+  const char* summary;
+};
+constexpr FisCommand kFisCommands[] = {
+    {"eval", "eval --ph X --tds PPM [--explain] [--json] [--config FILE] | --batch",
+     "The three pump active times for one reading, or for each line of stdin."},
+    {"surface",
+     "surface [--output ph|ph_up|ph_down|ab_mix] [--svg FILE] [--csv FILE] [--steps N]\n"
+     "       [--config FILE]",
+     "The control surface over the pH x TDS universe."},
+    {"terms", "terms --svg FILE [--config FILE]", "The membership functions of every variable."},
+    {"check", "check [--config FILE]", "Validates the config and summarises it."},
+    {"tune", "tune --history DB [--config FILE] [--out FILE]",
+     "Fits the reservoir to a hydrod history file's doses, then the pH outputs'\n"
+     "breakpoints so that the plain FIS reaches the band in the fewest cycles\n"
+     "without crossing it; prints before/after figures on the fitted plant."},
+};
+
+std::string indented(std::string text, std::size_t by) {
+  text.insert(0, by, ' ');
+  for (auto nl = text.find('\n'); nl != std::string::npos; nl = text.find('\n', nl + 1))
+    text.insert(nl + 1, by, ' ');
+  return text;
+}
+
+std::string usage() {
+  std::string out = "usage: hydroctl fis <command> [options]\n\n";
+  for (const FisCommand& c : kFisCommands)
+    out += indented(c.synopsis, 2) + "\n" + indented(c.summary, 8) + "\n";
+  return out +
+         "\n--config FILE reads the file's \"fis\" section; without it the built-in\n"
+         "default (config/hydroctl.json) is used. 'hydroctl fis <command> --help'\n"
+         "lists a command's options.\n";
+}
 
 struct Usage : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -60,31 +77,16 @@ struct FisArgs {
 // command. Each option may be given once: a second --ph is a mistake, not
 // an override.
 std::optional<options::Parser> parser_for(const std::string& cmd, FisArgs& a) {
-  static const std::map<std::string, std::pair<const char*, const char*>> kCommands = {
-      {"eval",
-       {"eval --ph X --tds PPM [--explain] [--json] [--config FILE] | --batch",
-        "The three pump active times for one reading, or for each line of stdin."}},
-      {"surface",
-       {"surface [--output ph|ph_up|ph_down|ab_mix] [--svg FILE] [--csv FILE] [--steps N]\n"
-        "       [--config FILE]",
-        "The control surface over the pH x TDS universe."}},
-      {"terms",
-       {"terms --svg FILE [--config FILE]", "The membership functions of every variable."}},
-      {"check", {"check [--config FILE]", "Validates the config and summarises it."}},
-      {"tune",
-       {"tune --history DB [--config FILE] [--out FILE]",
-        "Fits the reservoir to a hydrod history file's doses, then the pH outputs'\n"
-        "breakpoints so that the plain FIS reaches the band in the fewest cycles\n"
-        "without crossing it; prints before/after figures on the fitted plant."}}};
-  const auto c = kCommands.find(cmd);
-  if (c == kCommands.end()) return std::nullopt;
+  const auto c = std::find_if(std::begin(kFisCommands), std::end(kFisCommands),
+                              [&](const FisCommand& f) { return cmd == f.name; });
+  if (c == std::end(kFisCommands)) return std::nullopt;
   const auto once = [](std::optional<std::string>& target) {
     return [&target](const std::string& v) {
       if (target) throw std::invalid_argument("given twice");
       target = v;
     };
   };
-  options::Parser p("hydroctl fis " + std::string(c->second.first), c->second.second);
+  options::Parser p("hydroctl fis " + std::string(c->synopsis), c->summary);
   p.value("--config", "FILE",
           cmd == "tune" ? "the whole config the history was recorded with\n"
                           "(default /etc/hydroctl/hydroctl.json)"
@@ -320,12 +322,12 @@ int cmd_check(const Loaded& l, std::ostream& out) {
 int cli_main(const std::vector<std::string>& args, std::istream& in, std::ostream& out,
              std::ostream& err) {
   if (args.empty()) {
-    err << kUsage;
+    err << usage();
     return 2;
   }
   const std::string& cmd = args[0];
   if (cmd == "--help" || cmd == "-h" || cmd == "help") {
-    out << kUsage;
+    out << usage();
     return 0;
   }
   try {
@@ -354,7 +356,7 @@ int cli_main(const std::vector<std::string>& args, std::istream& in, std::ostrea
     if (cmd == "terms") return cmd_terms(*loaded, o, out, err);
     return cmd_check(*loaded, out);
   } catch (const Usage& u) {
-    err << "hydroctl fis: " << u.what() << "\n\n" << kUsage;
+    err << "hydroctl fis: " << u.what() << "\n\n" << usage();
     return 2;
   }
 }
