@@ -1,5 +1,11 @@
 # Tests mirror the source tree: tests/<component>/ tests daemon/<component>/
 # or firmware-bridge/<component>/.
+
+# The tests that run real processes in real time (mega-sim, hydrod, mosquitto)
+# take 10-70 s each, the rest milliseconds. A high COST makes ctest start them
+# first, so the short ones fill the end of a parallel run instead of one long
+# test running alone at the end: a clean clone has no cost data to go by.
+set(HYDRO_REALTIME_TEST COST 100)
 function(hydro_test_dir name dir)
   if(name IN_LIST HYDRO_COMPONENTS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})

@@ -21,11 +21,11 @@ if(TARGET hydro_simtest)
                                                   HYDRO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(test_app_e2e hydrod)
   hydro_warnings(test_app_e2e)
-  gtest_discover_tests(test_app_e2e DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180)
+  gtest_discover_tests(test_app_e2e DISCOVERY_TIMEOUT 30 PROPERTIES ${HYDRO_REALTIME_TEST} TIMEOUT 180)
 endif()
 
 if(TARGET hydro_simtest AND TARGET hydroctl)
   add_test(NAME app.demo
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/demo_test.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
-  set_tests_properties(app.demo PROPERTIES TIMEOUT 120)
+  set_tests_properties(app.demo PROPERTIES ${HYDRO_REALTIME_TEST} TIMEOUT 120)
 endif()

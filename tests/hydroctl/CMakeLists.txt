@@ -33,7 +33,7 @@ if(TARGET hydro_simtest AND TARGET hydrod)
                                                        HYDRO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(test_hydroctl_e2e hydrod hydroctl)
   hydro_warnings(test_hydroctl_e2e)
-  gtest_discover_tests(test_hydroctl_e2e DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 180)
+  gtest_discover_tests(test_hydroctl_e2e DISCOVERY_TIMEOUT 30 PROPERTIES ${HYDRO_REALTIME_TEST} TIMEOUT 180)
 endif()
 
 # No path from hydroctl to the daemon's libraries (cmake --graphviz).

@@ -23,7 +23,7 @@ add_dependencies(test_telemetry_mqtt telemetry_probe)
 target_compile_definitions(test_telemetry_mqtt PRIVATE HYDRO_VERSION="${PROJECT_VERSION}"
                                                         HYDRO_SUPPORT_URL="${HYDRO_SUPPORT_URL}")
 hydro_warnings(test_telemetry_mqtt)
-gtest_discover_tests(test_telemetry_mqtt PROPERTIES LABELS "integration" TIMEOUT 300)
+gtest_discover_tests(test_telemetry_mqtt PROPERTIES ${HYDRO_REALTIME_TEST} LABELS "integration" TIMEOUT 300)
 
 # Tests that run real hydrods against a real mosquitto: NAME from SOURCE,
 # linked with the support library and LIBS, with TIMEOUT seconds.
@@ -34,7 +34,7 @@ function(hydro_telemetry_hydrod_test name source timeout)
   target_compile_definitions(${name} PRIVATE HYDRO_HYDROD="$<TARGET_FILE:hydrod>")
   add_dependencies(${name} hydrod)
   hydro_warnings(${name})
-  gtest_discover_tests(${name} PROPERTIES LABELS "integration" TIMEOUT ${timeout})
+  gtest_discover_tests(${name} PROPERTIES ${HYDRO_REALTIME_TEST} LABELS "integration" TIMEOUT ${timeout})
 endfunction()
 
 if(TARGET hydro::simtest AND TARGET hydrod)
