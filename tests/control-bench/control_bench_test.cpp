@@ -254,6 +254,27 @@ TEST_F(AdaptiveGoals, TableIIAfterARefillTakesNoMoreCyclesThanThePaper) {
       EXPECT_TRUE(r.in_band_end);
     }
 }
+// Not a default: the grower states the bottles (dosing.pumps.<pump>.bottle,
+// each label up to x1.2^(1/2) off). The safety goals hold on the subset, and
+// Table II experiment 1 takes the paper's single step in a first tank.
+TEST(StatedBottles, SafeAndTableIIExperimentOneInOneStep) {
+  const auto s = summary_of("adaptive+bottles");
+  ASSERT_TRUE(s.available) << s.unavailable;
+  EXPECT_EQ(s.in_band_end_pct, 100.0);
+  EXPECT_EQ(s.reversal_runs_pct, 0.0);
+  EXPECT_EQ(s.overshoot_runs_pct, 0.0);
+  EXPECT_GE(s.within_oracle_plus1_pct, 95.0);
+  const auto unknown = summary_of("adaptive");
+  ASSERT_FALSE(s.table2_cycles.empty());
+  ASSERT_TRUE(s.table2_cycles[0] && unknown.table2_cycles[0]);
+  EXPECT_EQ(*s.table2_cycles[0], 1);
+  EXPECT_EQ(*unknown.table2_cycles[0], 2);
+  for (std::size_t e = 0; e < s.table2_cycles.size(); ++e) {
+    ASSERT_TRUE(s.table2_cycles[e] && unknown.table2_cycles[e]) << "experiment " << e + 1;
+    EXPECT_LE(*s.table2_cycles[e], *unknown.table2_cycles[e]) << "experiment " << e + 1;
+  }
+}
+
 TEST_F(AdaptiveGoals, MedianChemicalWithinFifteenPercentOfTheMinimum) {
   EXPECT_NEAR(s_.ph_chem_ratio_median, 1.0, 0.15);
   EXPECT_NEAR(s_.ab_chem_ratio_median, 1.0, 0.15);

@@ -158,6 +158,30 @@ TEST(AdaptiveClosedLoop, ReversalAfterTheHoldTimeStaysInTheBand) {
   EXPECT_TRUE(held.pulses.empty());
 }
 
+TEST(AdaptiveClosedLoop, StatedBottlesReachTheBandInFewerCycles) {
+  // The grower states the bottles (dosing.pumps.<pump>.bottle), each 10 %
+  // off: Table II experiment 1 (110 ppm) takes one AB dose instead of two,
+  // and no start reverses or overshoots.
+  auto cfg = adaptive_config();
+  cfg.dosing.bottles[index(Pump::ph_up)] = KnownBottle{1.053 * 1.1, 0, 1.2};
+  cfg.dosing.bottles[index(Pump::ph_down)] = KnownBottle{0.995 / 1.1, 0, 1.2};
+  cfg.dosing.bottles[index(Pump::ab_mix)] = KnownBottle{0, 86'800 / 1.1, 1.2};
+  const auto unknown = run({}, 6.35, 110, adaptive_config());
+  const auto stated = run({}, 6.35, 110, cfg);
+  EXPECT_EQ(unknown.cycles, 2) << describe({}, 6.35, 110, unknown);
+  EXPECT_EQ(stated.cycles, 1) << describe({}, 6.35, 110, stated);
+  const double starts[][2] = {{6.35, 110}, {3.0, 1200}, {4.54, 117}, {10.55, 324}, {11.0, 1200}};
+  for (const PlantVariation v : {PlantVariation{}, PlantVariation{.buffer = 0.25}, PlantVariation{.buffer = 4}}) {
+    for (const auto& s : starts) {
+      const auto r = run(v, s[0], s[1], cfg);
+      const auto what = describe(v, s[0], s[1], r);
+      EXPECT_TRUE(r.in_band) << what;
+      EXPECT_EQ(r.reversals, 0) << what;
+      EXPECT_LE(r.overshoot_ph, 0.0) << what;
+    }
+  }
+}
+
 TEST(AdaptiveClosedLoop, OffSwitchIsThePapersDose) {
   // control.adaptive false with the paper's FIS (config/paper.json): its
   // answer is sent as is (689 ms at pH 4.54, the paper's simulation); on:

@@ -145,6 +145,15 @@ TEST(Config, ErrorsNameThePath) {
       {R"({"level": {"max_fill_s": 900}})", "level.max_fill_s", "max_fill_per_hour_s"},
       {R"({"dosing": {"pumps": {"ab_mix": {"min_pulse_ms": 6000}}}})", "dosing.pumps.ab_mix.min_pulse_ms",
        "per-dose cap"},
+      // A stated bottle: its strength in the pump's own unit, a spread above 1.
+      {R"({"dosing": {"pumps": {"ph_up": {"bottle": {"mg_per_l": 1}}}}})",
+       "dosing.pumps.ph_up.bottle.mg_per_l", "unknown key"},
+      {R"({"dosing": {"pumps": {"ph_down": {"bottle": {}}}}})", "dosing.pumps.ph_down.bottle.mol_per_l",
+       "required"},
+      {R"({"dosing": {"pumps": {"ab_mix": {"bottle": {"mg_per_l": 86800, "spread": 1}}}}})",
+       "dosing.pumps.ab_mix.bottle.spread", "within"},
+      {R"({"dosing": {"pumps": {"water": {"bottle": {"mol_per_l": 1}}}}})", "dosing.pumps.water.bottle",
+       "no bottle"},
   };
   for (const auto& c : cases) {
     auto p = parse(c.text);
@@ -163,6 +172,22 @@ TEST(Config, HugeMlCapsDoNotOverflow) {
   EXPECT_TRUE(p.issues.ok()) << p.issues.str();
   EXPECT_EQ(p.config.dosing.pumps[0].max_dose_ms, 2000);
   EXPECT_EQ(p.config.dosing.pumps[0].max_day_ms, 20000);
+}
+
+TEST(Config, BottlesAreUnknownUnlessStated) {
+  const auto none = parse("{}");
+  for (const auto& b : none.config.dosing.bottles) EXPECT_FALSE(b);
+  const auto p = parse(R"({"dosing": {"pumps": {"ph_up": {"bottle": {"mol_per_l": 1.1}},
+                                               "ab_mix": {"bottle": {"mg_per_l": 90000, "spread": 1.5}}}}})");
+  ASSERT_TRUE(p.issues.ok()) << p.issues.str();
+  const auto& up = p.config.dosing.bottles[index(Pump::ph_up)];
+  const auto& ab = p.config.dosing.bottles[index(Pump::ab_mix)];
+  ASSERT_TRUE(up && ab);
+  EXPECT_DOUBLE_EQ(up->mol_per_l, 1.1);
+  EXPECT_DOUBLE_EQ(up->spread, 1.2);
+  EXPECT_DOUBLE_EQ(ab->mg_per_l, 90000);
+  EXPECT_DOUBLE_EQ(ab->spread, 1.5);
+  EXPECT_FALSE(p.config.dosing.bottles[index(Pump::ph_down)]);
 }
 
 TEST(Config, BandValidation) {

@@ -63,6 +63,50 @@ TEST(Response, LearnsFromSyntheticDosesAndGetsSure) {
   EXPECT_NEAR(three.shape(5.0, 6.0, 6.45, 40).pulse_ms / d.pulse_ms, 2.0, 0.05);
 }
 
+// A bottle the grower states (dosing.pumps.<pump>.bottle) centres that
+// pump's prior on it: a typical AB bottle stated to +-20 % lets the first
+// dose go further, still short of the far edge; a bottle stated twice as
+// strong halves the dose. pH pumps keep the unknown buffer.
+TEST(Response, AStatedBottleCentresThePriorOnIt) {
+  ResponsePrior stated;
+  stated.bottle[index(Pump::ab_mix)] = KnownBottle{0, 86'800, 1.2};
+  stated.bottle[index(Pump::ph_up)] = KnownBottle{1.053, 0, 1.2};
+  const PumpResponse ab_unknown(Pump::ab_mix, {}, {}), ab_stated(Pump::ab_mix, {}, stated);
+  const auto u = plan(ab_unknown, 110, 1225, 1390, 20), k = plan(ab_stated, 110, 1225, 1390, 20);
+  EXPECT_GT(k.pulse_ms, 1.5 * u.pulse_ms);
+  EXPECT_GT(k.predicted, 1050) << "one AB dose from 110 ppm reaches the band (Table II exp. 1)";
+  EXPECT_LE(k.high, 1400);
+  EXPECT_LT(ab_stated.summary(500, 20).uncertainty_pct, 0.5 * ab_unknown.summary(500, 20).uncertainty_pct);
+  // The stated strength is where the prior sits.
+  ResponsePrior twice;
+  twice.bottle[index(Pump::ab_mix)] = KnownBottle{0, 2 * 86'800, 1.2};
+  EXPECT_NEAR(PumpResponse(Pump::ab_mix, {}, twice).summary(500, 20).per_ms /
+                  ab_stated.summary(500, 20).per_ms, 2.0, 0.05);
+  // pH: the bottle is known, the buffer is not: a bolder first dose, still
+  // held back from the far edge and inside the band at 97.5 %.
+  const auto pu = plan(PumpResponse(Pump::ph_up, {}, {}), 3.0, 6.0, 6.35, 20);
+  const auto pk = plan(PumpResponse(Pump::ph_up, {}, stated), 3.0, 6.0, 6.35, 20);
+  EXPECT_GT(pk.pulse_ms, 1.3 * pu.pulse_ms);
+  EXPECT_TRUE(pk.far_edge_limited);
+  EXPECT_LE(pk.high, 6.5);
+}
+
+// A stated bottle is a prior, not a fact: eight doses that show it 30 %
+// weaker than stated (4 sigma of a x1.2 spread) win.
+TEST(Response, DosesOverruleAWrongStatedBottle) {
+  ResponsePrior stated;
+  stated.bottle[index(Pump::ab_mix)] = KnownBottle{0, 86'800, 1.2};
+  ResponseState st;
+  const PumpResponse prior(Pump::ab_mix, {}, stated);
+  for (int i = 0; i < 8; ++i) {
+    const double a = 200.0 + 100 * i, b = a + 100;
+    const double ms = prior.shape(a, b, 5000, 20).pulse_ms / 0.7;  // took 1/0.7 of what was stated
+    st.doses[index(Pump::ab_mix)].push_back({a, b, static_cast<int>(std::lround(ms)), 20, kStartWall});
+  }
+  const PumpResponse m(Pump::ab_mix, st, stated);
+  EXPECT_NEAR(m.summary(1000, 20).per_ms / prior.summary(1000, 20).per_ms, 0.7, 0.05);
+}
+
 TEST(Response, PhPumpsShareWhatTheyShowAboutTheBuffer) {
   // pH Up showed a buffer four times weaker than typical; pH Down, never
   // used, is planned more carefully than from the prior alone.

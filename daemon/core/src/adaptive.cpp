@@ -19,8 +19,10 @@ double tds_far_guard(const Band& b) { return std::min(10.0, 0.1 * (b.tds_max_ppm
 
 ResponsePrior Controller::response_prior() const {
   ResponsePrior p;
-  for (Pump pump : {Pump::ph_up, Pump::ph_down, Pump::ab_mix})
+  for (Pump pump : {Pump::ph_up, Pump::ph_down, Pump::ab_mix}) {
     p.ml_per_s[index(pump)] = cfg_.dosing.pumps[index(pump)].ml_per_s;
+    p.bottle[index(pump)] = cfg_.dosing.bottles[index(pump)];
+  }
   p.spread = cfg_.control.prior_spread;
   return p;
 }

@@ -156,7 +156,26 @@ ControlConfig read_control(ObjectReader r, conductivity::TdsScale scale) {
   return c;
 }
 
-void read_pump(ObjectReader r, Pump pump, PumpConfig& p) {
+// pumps.<pump>.bottle: what the grower knows of the bottle (docs/control.md).
+std::optional<KnownBottle> read_bottle(ObjectReader& pump_reader, Pump pump) {
+  if (!pump_reader.raw("bottle")) return std::nullopt;
+  auto r = pump_reader.object("bottle");
+  if (pump == Pump::water) {
+    pump_reader.error("bottle", "the water pump has no bottle");
+    return std::nullopt;
+  }
+  KnownBottle b;
+  if (pump == Pump::ab_mix)
+    b.mg_per_l = r.required_number("mg_per_l", 1, 1e6);
+  else
+    b.mol_per_l = r.required_number("mol_per_l", 0.001, 20);
+  b.spread = r.number("spread", b.spread, 1.01, 16);
+  r.finish();
+  return b;
+}
+
+void read_pump(ObjectReader r, Pump pump, PumpConfig& p, std::optional<KnownBottle>& bottle) {
+  bottle = read_bottle(r, pump);
   const int fw_max = firmware_max_ms(pump);
   p.ml_per_s = r.number("ml_per_s", p.ml_per_s, 0.01, 10000);
   p.min_pulse_ms = static_cast<int>(r.integer("min_pulse_ms", p.min_pulse_ms, 1, fw_max));
@@ -183,7 +202,7 @@ DosingConfig read_dosing(ObjectReader r) {
   DosingConfig d;
   {
     auto pumps = r.object("pumps");
-    for (Pump p : kPumps) read_pump(pumps.object(to_string(p)), p, d.pumps[index(p)]);
+    for (Pump p : kPumps) read_pump(pumps.object(to_string(p)), p, d.pumps[index(p)], d.bottles[index(p)]);
     pumps.finish();
   }
   d.reversal_margin_ph = r.number("reversal_margin_ph", d.reversal_margin_ph, 0, 7);

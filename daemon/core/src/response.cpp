@@ -144,6 +144,26 @@ double inv_q_prior(Pump pump, double ml_per_s) {
   }
 }
 
+// A pump's bottle strength on the grid: multiples `centre * grid_value(i)`
+// of the typical bottle, log-normal prior around `centre` with `sigma`. A
+// bottle the grower knows is centred on its stated strength, its spread
+// wide, on a grid that spans about that (finer steps for a narrow prior).
+struct BottlePrior {
+  double centre = 1, sigma = 0, span = kStrengthSpan;
+  [[nodiscard]] double at(int i, int steps) const { return centre * grid_value(i, steps, span); }
+  [[nodiscard]] double log_p(double strength) const { return log_prior(strength / centre, sigma); }
+};
+BottlePrior bottle_prior(Pump pump, const ResponsePrior& prior, double sigma_unknown, double span_unknown) {
+  const auto& known = prior.bottle[index(pump)];
+  if (!known) return {1.0, sigma_unknown, span_unknown};
+  const double typical = pump == Pump::ph_up ? kPhUpMolPerL : pump == Pump::ph_down ? kPhDownMolPerL : kAbMgPerL;
+  const double stated = pump == Pump::ab_mix ? known->mg_per_l : known->mol_per_l;
+  const double sigma = std::log(std::max(1.01, known->spread)) / 2.05;
+  // The grid reaches x2 past the statement at least: a label can be wrong by
+  // more than the grower thinks, and the doses must still find the truth.
+  return {stated / typical, sigma, std::min(span_unknown, std::exp(std::max(3.5 * sigma, std::log(2.0))))};
+}
+
 }  // namespace
 
 namespace {
@@ -175,21 +195,25 @@ void PumpResponse::init_ph(const ResponseState& state, const ResponsePrior& prio
   const PhHistory h = ph_history(pump, other_pump, state);
   const double inv_q0 = inv_q_prior(pump, prior.ml_per_s[index(pump)]);
   const double other_q0 = inv_q_prior(other_pump, prior.ml_per_s[index(other_pump)]);
-  const double s_strength = 0.55 * sigma, s_buffer = 0.85 * sigma;
+  const double s_buffer = 0.85 * sigma;
+  const BottlePrior own_bottle = bottle_prior(pump, prior, 0.55 * sigma, kStrengthSpan);
+  const BottlePrior other_bottle = bottle_prior(other_pump, prior, 0.55 * sigma, kStrengthSpan);
   constexpr auto kNq = static_cast<std::size_t>(kStrengthSteps), kNc = static_cast<std::size_t>(kBufferSteps);
-  auto strength = [](std::size_t i) { return grid_value(static_cast<int>(i), kStrengthSteps, kStrengthSpan); };
+  auto strength_of = [](const BottlePrior& bp, std::size_t i) { return bp.at(static_cast<int>(i), kStrengthSteps); };
   auto buffer = [](std::size_t j) { return grid_value(static_cast<int>(j), kBufferSteps, kBufferSpan); };
   // ll[i][j]: log-likelihood of doses at bottle strength i, buffer j.
-  auto table = [&](Pump p, const std::vector<Seen>& seen, double q0) {
+  auto table = [&](Pump p, const std::vector<Seen>& seen, double q0, const BottlePrior& bp) {
     std::vector<std::vector<double>> ll(kNq, std::vector<double>(kNc, 0.0));
     if (seen.empty()) return ll;
     for (std::size_t i = 0; i < kNq; ++i)
-      for (std::size_t j = 0; j < kNc; ++j) ll[i][j] = log_likelihood(p, seen, q0 / strength(i), buffer(j));
+      for (std::size_t j = 0; j < kNc; ++j)
+        ll[i][j] = log_likelihood(p, seen, q0 / strength_of(bp, i), buffer(j));
     return ll;
   };
-  const auto own_now = table(pump, h.own_now, inv_q0), own_before = table(pump, h.own_before, inv_q0);
-  const auto other_now = table(other_pump, h.other_now, other_q0);
-  const auto other_before = table(other_pump, h.other_before, other_q0);
+  const auto own_now = table(pump, h.own_now, inv_q0, own_bottle);
+  const auto own_before = table(pump, h.own_before, inv_q0, own_bottle);
+  const auto other_now = table(other_pump, h.other_now, other_q0, other_bottle);
+  const auto other_before = table(other_pump, h.other_before, other_q0, other_bottle);
   const bool refilled = !h.own_before.empty() || !h.other_before.empty();
   // The partner's doses, summed over its bottle strength, as a function of
   // this water's buffer j and the previous water's m (the same bottle).
@@ -197,7 +221,7 @@ void PumpResponse::init_ph(const ResponseState& state, const ResponsePrior& prio
     if (h.other_now.empty() && h.other_before.empty()) return 0.0;
     std::vector<double> terms;
     for (std::size_t k = 0; k < kNq; ++k)
-      terms.push_back(log_prior(strength(k), s_strength) + other_now[k][j] + other_before[k][m]);
+      terms.push_back(other_bottle.log_p(strength_of(other_bottle, k)) + other_now[k][j] + other_before[k][m]);
     return log_sum_exp(terms);
   };
   // After a refill the previous water's buffer m is unknown too, near this
@@ -222,9 +246,9 @@ void PumpResponse::init_ph(const ResponseState& state, const ResponsePrior& prio
         for (std::size_t m = 0; m < kNc; ++m) terms[m] = link[j][m] + own_before[i][m];
         before = log_sum_exp(terms);
       }
-      points_.push_back({inv_q0 / strength(i), c, 0.0});
-      log_w.push_back(log_prior(strength(i), s_strength) + log_prior(c, s_buffer) + shared + before +
-                      own_now[i][j]);
+      const double q = strength_of(own_bottle, i);
+      points_.push_back({inv_q0 / q, c, 0.0});
+      log_w.push_back(own_bottle.log_p(q) + log_prior(c, s_buffer) + shared + before + own_now[i][j]);
     }
   }
 }
@@ -239,13 +263,14 @@ PumpResponse::PumpResponse(Pump pump, const ResponseState& state, const Response
   } else {
     const auto own = seen_of(pump, state.doses[index(pump)]);
     const double inv_g0 = inv_q_prior(pump, prior.ml_per_s[index(pump)]);
+    // One unknown where a pH pump has two (its bottle and the shared
+    // buffer): the spread is that of their product, so AB's is narrower.
+    // A refill changes nothing here: ppm per ms per litre is the bottle's.
+    const BottlePrior bp = bottle_prior(pump, prior, kAbSpreadShare * sigma, kAbSpan);
     for (int i = 0; i < kAbSteps; ++i) {
-      const double k = grid_value(i, kAbSteps, kAbSpan);
+      const double k = bp.at(i, kAbSteps);
       points_.push_back({inv_g0 / k, 0.0, 0.0});
-      // One unknown where a pH pump has two (its bottle and the shared
-      // buffer): the spread is that of their product, so AB's is narrower.
-      // A refill changes nothing here: ppm per ms per litre is the bottle's.
-      log_w.push_back(log_prior(k, kAbSpreadShare * sigma) + log_likelihood(pump, own, inv_g0 / k, 0.0));
+      log_w.push_back(bp.log_p(k) + log_likelihood(pump, own, inv_g0 / k, 0.0));
     }
   }
   const double norm = log_sum_exp(log_w);

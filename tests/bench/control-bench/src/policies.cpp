@@ -135,6 +135,11 @@ std::vector<PolicySpec> load_policies(const std::string& file) {
     (void)r.object("overrides");
     if (const auto* rule = r.raw("rule")) s.rule = *rule;
     (void)r.object("rule");
+    if (r.raw("bottles_stated")) {
+      auto b = r.object("bottles_stated");
+      s.bottles_stated_spread = b.required_number("spread", 1.01, 16);
+      b.finish();
+    }
     r.finish();
     if (!issues.ok()) throw std::runtime_error(file + ": " + issues.str());
     if (!s.rule.is_null()) check_rule(s.rule, path + ".rule");

@@ -2,11 +2,14 @@
 // the closed loop of hydro::bench_loop (loop/src/loop.cpp).
 #include <algorithm>
 #include <atomic>
+#include <cmath>
+#include <random>
 #include <map>
 #include <thread>
 
 #include "hydro/bench/bench.hpp"
 #include "hydro/common/config_reader.hpp"
+#include "hydro/reservoir/reservoir.hpp"
 
 namespace hydro::bench {
 
@@ -22,7 +25,8 @@ bool same_policy(const PolicySpec& a, const PolicySpec& b, const std::string& ro
       return nlohmann::json();  // unavailable: never shared
     }
     if (!p.overrides.is_null()) j.merge_patch(p.overrides);
-    return nlohmann::json{{"config", j}, {"rule", p.rule}};
+    return nlohmann::json{{"config", j}, {"rule", p.rule},
+                          {"bottles", p.bottles_stated_spread.value_or(0.0)}};
   };
   const auto ja = merged(a);
   return !ja.is_null() && ja == merged(b);
@@ -36,7 +40,32 @@ RunResult run_one(const Policy& policy, const RunSpec& run, const RunOptions& op
     r.available = false;
     return r;
   }
-  return run_closed_loop(*policy.config, policy.dose_function(), run, options);
+  if (!policy.spec.bottles_stated_spread)
+    return run_closed_loop(*policy.config, policy.dose_function(), run, options);
+  app::HydrodConfig config = *policy.config;
+  config.controller.dosing.bottles = stated_bottles(run.plant, *policy.spec.bottles_stated_spread);
+  return run_closed_loop(config, policy.dose_function(), run, options);
+}
+
+std::array<std::optional<core::KnownBottle>, core::kPumpCount> stated_bottles(const PlantSpec& plant,
+                                                                               double spread) {
+  // A label is not exact: each stated strength is off by a factor within
+  // spread^(+-1/2) (about 1 sigma), the same for every run on this plant.
+  std::uint64_t h = 1469598103934665603ULL;  // FNV-1a of the plant's name
+  for (const char ch : plant.name) h = (h ^ static_cast<unsigned char>(ch)) * 1099511628211ULL;
+  std::mt19937_64 rng(h);
+  std::uniform_real_distribution<double> u(-0.5, 0.5);
+  const reservoir::ReservoirParams fit;
+  const auto& s = plant.strengths;
+  std::array<std::optional<core::KnownBottle>, core::kPumpCount> out{};
+  auto stated = [&](double truth) { return truth * std::pow(spread, u(rng)); };
+  out[core::index(core::Pump::ph_up)] =
+      core::KnownBottle{stated(fit.ph_up.strong_base_mol_per_l * s.ph_up_strength), 0, spread};
+  out[core::index(core::Pump::ph_down)] =
+      core::KnownBottle{stated(-fit.ph_down.strong_base_mol_per_l * s.ph_down_strength), 0, spread};
+  out[core::index(core::Pump::ab_mix)] =
+      core::KnownBottle{0, stated(fit.ab_mix.solids_mg_per_l * s.ab_strength), spread};
+  return out;
 }
 
 BenchResult run_all(const std::vector<PolicySpec>& policies, const std::vector<RunSpec>& runs,

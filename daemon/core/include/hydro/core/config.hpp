@@ -5,6 +5,7 @@
 // consistency and reports every problem with its JSON path.
 #include <array>
 #include <cstdint>
+#include <optional>
 
 #include "hydro/common/conductivity.hpp"
 #include "hydro/common/config_reader.hpp"
@@ -85,6 +86,16 @@ struct PumpConfig {
   std::int64_t max_day_ms = 20000;  // per local day (a max_day_ml key lowers it)
 };
 
+// A dosing bottle whose strength the grower knows (its label, a made-up
+// concentrate): the adaptive prior is centred on it instead of on a typical
+// bottle (docs/control.md, "A bottle the grower knows"). Unknown (nullopt) by
+// default: nothing in the config claims to know the reservoir.
+struct KnownBottle {
+  double mol_per_l = 0;  // pH Up: strong base, pH Down: strong acid (mol per litre of bottle)
+  double mg_per_l = 0;   // AB mix: dissolved solids (mg per litre of concentrate)
+  double spread = 1.2;   // x weaker or stronger at ~2 sigma: the label's and ml_per_s's error together
+};
+
 struct DosingConfig {
   std::array<PumpConfig, kPumpCount> pumps{
       PumpConfig{55.6, 50, 2000, 20000}, PumpConfig{55.6, 50, 2000, 20000},
@@ -94,6 +105,7 @@ struct DosingConfig {
   double no_effect_ph = 0.05;
   double no_effect_tds_ppm = 20;
   int done_grace_ms = 3000;  // DONE this late -> assume the firmware finished the pulse
+  std::array<std::optional<KnownBottle>, kPumpCount> bottles{};  // pumps.<pump>.bottle; water: none
 };
 
 struct LevelConfig {

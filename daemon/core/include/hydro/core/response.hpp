@@ -89,9 +89,12 @@ struct ResponseSummary {
 // The prior: a typical reservoir (the paper's) with pumps of these flows, and
 // how many times weaker or stronger than it this one may respond before any
 // dose has been seen (~2 sigma). It sets how bold the first dose is.
+// A bottle the grower knows (dosing.pumps.<pump>.bottle) centres its pump's
+// prior on that strength, `spread` wide, instead (the buffer stays unknown).
 struct ResponsePrior {
   std::array<double, kDosingPumpCount> ml_per_s{55.6, 55.6, 55.6};
   double spread = 4.0;
+  std::array<std::optional<KnownBottle>, kDosingPumpCount> bottle{};
 };
 
 // The posterior of one dosing pump given the learned state (pH pumps share

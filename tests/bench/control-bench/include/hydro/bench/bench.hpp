@@ -6,6 +6,7 @@
 // the way the firmware takes them. No simavr, no sockets, no wall clock:
 // every run is a pure function of its plant, its start and its policy.
 // docs/performance.md shows the figures; tests/bench/control-bench/README.md how.
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -58,7 +59,14 @@ struct PolicySpec {
   std::string config;        // config file, relative to the source root
   nlohmann::json overrides;  // JSON merge patch on that file (e.g. {"control":{"adaptive":true}})
   nlohmann::json rule;       // null: the config's FIS; else a baseline rule {"kind": ...}
+  // "bottles_stated": {"spread": S}: the grower states every dosing bottle's
+  // strength (dosing.pumps.<pump>.bottle) as a label would, wrong by up to
+  // S^(1/2) (seeded per plant), with spread S. nullopt: the bottles are unknown.
+  std::optional<double> bottles_stated_spread;
 };
+// The bottles a grower would state for this plant (bottles_stated_spread).
+std::array<std::optional<core::KnownBottle>, core::kPumpCount> stated_bottles(const PlantSpec& plant,
+                                                                               double spread);
 // Reads the policy list (tests/bench/control-bench/policies.json). Throws
 // std::runtime_error naming the bad entry.
 std::vector<PolicySpec> load_policies(const std::string& file);
