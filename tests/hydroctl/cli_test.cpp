@@ -403,6 +403,13 @@ TEST(CliTest, TimeArguments) {
       {"@1e300", std::nullopt},
       {"@-1e300", std::nullopt},
       {"@253402300800", 253'402'300'800'000},
+      // With a zone, after 2038 and before 1902: a 32-bit time_t (armhf)
+      // cannot hold them, and timegm's -1 had read as 1969-12-31T23:59:59Z.
+      {"2040-01-01T00:00:00Z", 2'208'988'800'000},
+      {"2106-02-07T06:28:16Z", 4'294'967'296'000},
+      {"1900-03-01T00:00+01:00", -2'203'894'800'000},
+      {"1969-12-31T23:59:59Z", -1'000},
+      {"2024-02-30T00:00Z", 1'709'251'200'000},  // rolls over into March 1, as timegm does
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.text);

@@ -1,5 +1,6 @@
 // What hydroctl's commands share: the request to hydrod, numbers and times
 // as the operator types and reads them.
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -120,14 +121,14 @@ std::optional<std::int64_t> parse_time_arg(const std::string& text, std::int64_t
     }
   }
   if (mo < 1 || mo > 12 || d < 1 || d > 31 || h > 23 || mi > 59 || sec > 60) return std::nullopt;
-  std::tm tm{};
-  tm.tm_year = y - 1900;
-  tm.tm_mon = mo - 1;
-  tm.tm_mday = d;
-  tm.tm_hour = h;
-  tm.tm_min = mi;
-  tm.tm_sec = sec;
   if (rest.empty()) {  // local time
+    std::tm tm{};
+    tm.tm_year = y - 1900;
+    tm.tm_mon = mo - 1;
+    tm.tm_mday = d;
+    tm.tm_hour = h;
+    tm.tm_min = mi;
+    tm.tm_sec = sec;
     tm.tm_isdst = -1;
     const std::time_t t = std::mktime(&tm);
     if (t == -1) return std::nullopt;
@@ -143,7 +144,16 @@ std::optional<std::int64_t> parse_time_arg(const std::string& text, std::int64_t
     }
     offset_s = (rest[0] == '-' ? -1 : 1) * (oh * 3600 + om * 60);
   }
-  return (static_cast<std::int64_t>(timegm(&tm)) - offset_s) * 1000;
+  // The civil date in std::chrono, not timegm: a 32-bit time_t (Debian 12's
+  // armhf) cannot hold 2038 and later, where timegm returns -1, which would
+  // read as 1969-12-31T23:59:59Z. A day past the month's end rolls over into
+  // the next month, as timegm does.
+  const auto day = std::chrono::sys_days{std::chrono::year{y} / std::chrono::month{unsigned(mo)} /
+                                         std::chrono::day{1}} +
+                   std::chrono::days{d - 1};
+  const std::int64_t s = day.time_since_epoch().count() * std::int64_t{86400} + h * 3600 +
+                         mi * 60 + sec;
+  return (s - offset_s) * 1000;
 }
 
 const json& field(const json& obj, const char* key) {
