@@ -7,6 +7,7 @@
 #   scripts/fuzz.sh TARGET|all SECONDS [options] [-- libFuzzer flags]
 #   scripts/fuzz.sh --ci                     every target for FUZZ_CI_SECONDS (10) each
 #                                            (scripts/test.sh, CI: 20 s)
+#   scripts/fuzz.sh --build-only             build every target, run none
 # Options:
 #   --runs N     stop a target after N executions (and at SECONDS at the latest)
 #   --merge      add the new inputs that raise coverage to tests/fuzz/corpus/TARGET
@@ -23,12 +24,24 @@ fuzzdir=$root/tests/fuzz
 targets() { sed -n 's/^hydro_fuzz_target(\([a-z_]*\) .*/\1/p' "$fuzzdir/CMakeLists.txt"; }
 harness() { sed -n "s/^hydro_fuzz_target($1 *\([^ ]*\).*/\1/p" "$fuzzdir/CMakeLists.txt"; }
 
-usage() { sed -n '2,18s/^# \{0,1\}//p' "$0" >&2; exit 2; }
+usage() { sed -n '2,17s/^# \{0,1\}//p' "$0" >&2; exit 2; }
+
+build_targets() {
+  # clang, its sanitizer runtimes and libFuzzer only where fuzzing runs.
+  ./scripts/install-deps.sh --fuzz
+  [[ -f $build/CMakeCache.txt ]] || cmake --preset fuzz >/dev/null
+  cmake --build --preset fuzz --target "${@/#/fuzz_}"
+}
 
 if [[ ${1:-} == --list ]]; then
   for t in $(targets); do
     printf '%-18s %s\n' "$t" "$(head -n1 "$fuzzdir/$(harness "$t")" | sed 's|^// *||')"
   done
+  exit 0
+fi
+
+if [[ ${1:-} == --build-only ]]; then
+  build_targets $(targets)
   exit 0
 fi
 
@@ -57,12 +70,7 @@ else
   selected=("$what")
 fi
 
-if ((build_it)); then
-  # clang, its sanitizer runtimes and libFuzzer only where fuzzing runs.
-  ./scripts/install-deps.sh --fuzz
-  [[ -f $build/CMakeCache.txt ]] || cmake --preset fuzz >/dev/null
-  cmake --build --preset fuzz --target "${selected[@]/#/fuzz_}"
-fi
+if ((build_it)); then build_targets "${selected[@]}"; fi
 
 mkdir -p "$build/artifacts" "$build/logs"
 run_one() {
