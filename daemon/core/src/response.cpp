@@ -135,14 +135,22 @@ double log_sum_exp(const std::vector<double>& v) {
   return top + std::log(sum);
 }
 
-double inv_q_prior(Pump pump, double ml_per_s) {
-  const double l_per_ms = ml_per_s * 1e-6;
+// The typical bottle the prior starts from (mol/L for pH, mg/L for AB).
+double typical_strength(Pump pump) {
   switch (pump) {
-    case Pump::ph_up: return 1.0 / (kPhUpMolPerL * l_per_ms);
-    case Pump::ph_down: return 1.0 / (kPhDownMolPerL * l_per_ms);
-    default: return 1.0 / (kAbMgPerL * l_per_ms);
+    case Pump::ph_up: return kPhUpMolPerL;
+    case Pump::ph_down: return kPhDownMolPerL;
+    default: return kAbMgPerL;
   }
 }
+
+double inv_q_prior(Pump pump, double ml_per_s) {
+  const double l_per_ms = ml_per_s * 1e-6;
+  return 1.0 / (typical_strength(pump) * l_per_ms);
+}
+
+// A spread "that many times weaker or stronger at ~2 sigma" as a log sigma.
+double sigma_of_spread(double spread) { return std::log(std::max(1.01, spread)) / 2.05; }
 
 // A pump's bottle strength on the grid: multiples `centre * grid_value(i)`
 // of the typical bottle, log-normal prior around `centre` with `sigma`. A
@@ -156,12 +164,11 @@ struct BottlePrior {
 BottlePrior bottle_prior(Pump pump, const ResponsePrior& prior, double sigma_unknown, double span_unknown) {
   const auto& known = prior.bottle[index(pump)];
   if (!known) return {1.0, sigma_unknown, span_unknown};
-  const double typical = pump == Pump::ph_up ? kPhUpMolPerL : pump == Pump::ph_down ? kPhDownMolPerL : kAbMgPerL;
   const double stated = pump == Pump::ab_mix ? known->mg_per_l : known->mol_per_l;
-  const double sigma = std::log(std::max(1.01, known->spread)) / 2.05;
+  const double sigma = sigma_of_spread(known->spread);
   // The grid reaches x2 past the statement at least: a label can be wrong by
   // more than the grower thinks, and the doses must still find the truth.
-  return {stated / typical, sigma, std::min(span_unknown, std::exp(std::max(3.5 * sigma, std::log(2.0))))};
+  return {stated / typical_strength(pump), sigma, std::min(span_unknown, std::exp(std::max(3.5 * sigma, std::log(2.0))))};
 }
 
 }  // namespace
@@ -256,7 +263,7 @@ void PumpResponse::init_ph(const ResponseState& state, const ResponsePrior& prio
 PumpResponse::PumpResponse(Pump pump, const ResponseState& state, const ResponsePrior& prior)
     : pump_(pump), doses_(static_cast<int>(state.doses[index(pump)].size())) {
   // Spread of the prior: prior.spread times weaker or stronger is ~2 sigma.
-  const double sigma = std::log(std::max(1.01, prior.spread)) / 2.05;
+  const double sigma = sigma_of_spread(prior.spread);
   std::vector<double> log_w;
   if (is_ph(pump)) {
     init_ph(state, prior, sigma, log_w);
