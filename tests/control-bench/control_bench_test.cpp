@@ -216,8 +216,10 @@ TEST_F(AdaptiveGoals, CyclesWithinOraclePlusOne) { EXPECT_GE(s_.within_oracle_pl
 // tank it is not met: experiments 1 and 4 take 2 cycles where the paper took
 // 1, because the first dose of a pump with nothing learned is conservative
 // (prior_spread, docs/control.md: the bold first dose that would match the
-// paper overshoots on the weak plants). This guards what is reached; after
-// a refill the goal is met (below).
+// paper overshoots on the weak plants), and no controller can do better on
+// experiments 1 and 4 without breaking another goal (docs/performance.md,
+// "What no policy can do"). This guards what is reached; after a refill the
+// goal is met (below).
 TEST_F(AdaptiveGoals, TableIIStartsTakeAtMostOneCycleMoreThanThePapersSteps) {
   const auto experiments = paper_experiments();
   int ours = 0, papers = 0;

@@ -124,6 +124,7 @@ TEST(Config, ErrorsNameThePath) {
        "level.reservoir.diameter_cm", "cylindrical"},
       {R"({"control": {"ph_min": 6.5, "ph_max": 6.0}})", "control.ph_min", "pH band"},
       {R"({"control": {"mix_s": 0}})", "control.mix_s", "within"},
+      {R"({"control": {"far_edge_risk": 0.9}})", "control.far_edge_risk", "within"},
       {R"({"sensors": {"ph": {"calibration": [{"volts": 2.0, "ph": 7.0}]}}})",
        "sensors.ph.calibration", "2 or 3 points"},
       {R"({"sensors": {"ph": {"calibration": [{"volts": 2.0, "ph": 7.0}, {"volts": 1.5, "ph": 4.0}]}}})",

@@ -39,6 +39,22 @@ TEST(Response, NothingLearnedIsConservativeAndWide) {
   EXPECT_GT(up.summary(5.0, 20).uncertainty_pct, 30);
 }
 
+// far_edge_risk is the chance of crossing the far edge a dose may take: the
+// model's own crossing probability for the dose it sends is that chance (to
+// the grid's resolution), and a bolder risk sends more.
+TEST(Response, TheFarEdgeRiskIsTheCrossingChanceOfTheDoseSent) {
+  const PumpResponse up(Pump::ph_up, {}, ResponsePrior{});
+  double previous_ms = 0;
+  for (const double risk : {0.005, kFarEdgeRisk, 0.1}) {
+    SCOPED_TRACE(risk);
+    const auto s = up.shape(4.54, 6.0, 6.35, 20, risk);
+    ASSERT_TRUE(s.far_edge_limited);
+    EXPECT_NEAR(up.crossing_risk(4.54, s.pulse_ms + 1, 6.35, 20), risk, 0.3 * risk);
+    EXPECT_GT(s.pulse_ms, previous_ms);
+    previous_ms = s.pulse_ms;
+  }
+}
+
 TEST(Response, LearnsFromSyntheticDosesAndGetsSure) {
   // A reservoir twice as hard to move as the prior: every dose took 2x the
   // prior's median.

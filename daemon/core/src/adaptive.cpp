@@ -48,9 +48,9 @@ ShapedDose Controller::shape_dose(const PumpResponse& model, Pump pump) const {
   const double v = decision_->volume_l;
   if (pump == Pump::ab_mix)
     return model.shape(decision_->tds_ppm, (b.tds_min_ppm + b.tds_max_ppm) / 2,
-                       b.tds_max_ppm - tds_far_guard(b), v);
+                       b.tds_max_ppm - tds_far_guard(b), v, cfg_.control.far_edge_risk);
   const double far = pump == Pump::ph_up ? b.ph_max - ph_far_guard(b) : b.ph_min + ph_far_guard(b);
-  return model.shape(decision_->ph, (b.ph_min + b.ph_max) / 2, far, v);
+  return model.shape(decision_->ph, (b.ph_min + b.ph_max) / 2, far, v, cfg_.control.far_edge_risk);
 }
 
 std::string Controller::record_shaping(const Now& now, const PumpResponse& model, Pump pump,

@@ -152,6 +152,7 @@ ControlConfig read_control(ObjectReader r, conductivity::TdsScale scale) {
   c.adaptive = r.boolean("adaptive", c.adaptive);
   c.reversal_hold_s = r.number("reversal_hold_s", c.reversal_hold_s, 60, 7 * 86400);
   c.prior_spread = r.number("prior_spread", c.prior_spread, 1.1, 16);
+  c.far_edge_risk = r.number("far_edge_risk", c.far_edge_risk, 0.001, 0.5);
   r.finish();
   return c;
 }

@@ -33,8 +33,7 @@ constexpr double kModelRel = 0.10;
 constexpr double kPhNoise = 0.015;
 constexpr double kTdsNoise = 4.0;
 
-constexpr double kFarEdgeRisk = 0.02;
-constexpr double kAbSpreadShare = 0.6;  // chance the far edge is crossed
+constexpr double kAbSpreadShare = 0.6;
 
 constexpr double kLn10 = std::numbers::ln10;
 constexpr double kKw = 1e-14;
@@ -354,9 +353,10 @@ double PumpResponse::crossing_risk(double now, double pulse_ms, double far, doub
   return risk;
 }
 
-ShapedDose PumpResponse::shape(double now, double target, double far, double volume_l) const {
+ShapedDose PumpResponse::shape(double now, double target, double far, double volume_l,
+                               double risk) const {
   const double centre = quantile_ms(now, target, volume_l, 0.5);
-  const double safe = quantile_ms(now, far, volume_l, kFarEdgeRisk);
+  const double safe = quantile_ms(now, far, volume_l, risk);
   ShapedDose d;
   d.far = far;
   d.pulse_ms = std::min(centre, safe);

@@ -159,6 +159,15 @@ int run_cli(const std::vector<std::string>& argv, const std::string& default_roo
     }
     const auto summaries = summarize(result);
     out << (a.csv ? table_csv(summaries) : table_text(summaries));
+    if (!a.csv) {
+      const auto bound = oracle_plus1_bound(result);
+      out << "\nWhat no policy can do: " << bound.beyond << " of these " << bound.runs
+          << " runs need three pH doses where the exact dose needs one,\n"
+             "for any controller that learns from settled readings and never takes a plant\n"
+             "of the issue's ranges more than 0.2 pH past the far edge: cycles <= oracle+1\n"
+             "is at most "
+          << std::round(bound.pct * 10) / 10 << " % (docs/performance.md).\n";
+    }
     if (a.by_plant) out << "\n" << table_by_plant(result);
     if (!a.runs_csv.empty()) write_file(a.runs_csv, runs_csv(result));
     if (!a.svg.empty()) write_file(a.svg, svg(result, summaries));

@@ -97,10 +97,14 @@ std::vector<RunSpec> default_runs(std::uint64_t seed) {
   // Random plants: every factor drawn at once, log-uniform for the ratios.
   auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
   auto log_uniform = [&](double lo, double hi) { return std::exp(uniform(std::log(lo), std::log(hi))); };
+  const PlantRanges ranges;
   for (int i = 0; i < 40; ++i) {
     PlantSpec p;
     p.name = "random " + std::to_string(i + 1);
-    p.strengths = {log_uniform(0.25, 4.0), log_uniform(0.5, 2.0), log_uniform(0.5, 2.0), log_uniform(0.5, 2.0)};
+    p.strengths = {log_uniform(ranges.buffer_min, ranges.buffer_max),
+                   log_uniform(ranges.bottle_min, ranges.bottle_max),
+                   log_uniform(ranges.bottle_min, ranges.bottle_max),
+                   log_uniform(ranges.bottle_min, ranges.bottle_max)};
     p.volume_l = uniform(10.0, 25.0);
     p.mix_tau_s = uniform(5.0, 60.0);
     p.noise_mv = uniform(3.0, 10.0);

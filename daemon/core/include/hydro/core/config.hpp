@@ -62,6 +62,10 @@ struct Band {
   double tds_min_ppm = 1050, tds_max_ppm = 1400;  // paper: TDS 1050-1400 ppm
 };
 
+// Adaptive dosing: the chance per dose of crossing the band's (guarded) far
+// edge that a dose may take (docs/control.md, "Trade-off of far_edge_risk").
+inline constexpr double kFarEdgeRisk = 0.02;
+
 struct ControlConfig {
   Band band;
   double mix_s = 60;       // wait after a dose before measuring again (paper: 60 s)
@@ -77,6 +81,7 @@ struct ControlConfig {
   bool adaptive = true;
   double reversal_hold_s = 1800;  // adaptive: reversal allowed after this long outside the band
   double prior_spread = 8;        // adaptive: x weaker/stronger than typical before any dose
+  double far_edge_risk = kFarEdgeRisk;  // adaptive: P(a dose crosses the far edge) allowed
 };
 
 struct PumpConfig {

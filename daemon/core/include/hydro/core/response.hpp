@@ -104,9 +104,10 @@ class PumpResponse {
   PumpResponse(Pump pump, const ResponseState& state, const ResponsePrior& prior);
 
   // The dose from `now` (pH or ppm) that puts the median prediction on
-  // `target` and keeps `far` uncrossed with probability 1 - kFarEdgeRisk
+  // `target` and keeps `far` uncrossed with probability 1 - risk
   // (pulse_ms and far_edge_limited only: predict() gives the rest).
-  [[nodiscard]] ShapedDose shape(double now, double target, double far, double volume_l) const;
+  [[nodiscard]] ShapedDose shape(double now, double target, double far, double volume_l,
+                                 double risk = kFarEdgeRisk) const;
   // The prediction (median, 95 %) for a given dose.
   [[nodiscard]] ShapedDose predict(double now, double pulse_ms, double volume_l) const;
   // The reading a dose reaches with probability q or less (in the pump's

@@ -21,6 +21,13 @@
 
 namespace hydro::bench {
 
+// The issue's ranges of reservoirs (issue 8): the random plants are drawn
+// from them, and the bound below holds over them.
+struct PlantRanges {
+  double buffer_min = 0.25, buffer_max = 4.0;  // x the fitted buffer totals
+  double bottle_min = 0.5, bottle_max = 2.0;   // x the fitted pH Up, pH Down and AB bottles
+};
+
 // The default set (>= 2000 runs): the calibrated plant and one variation at a
 // time over a grid of starts and the six Table II starts, plus seeded random
 // plants from random starts. Deterministic for a given seed.
@@ -120,6 +127,26 @@ struct Summary {
   std::vector<std::optional<int>> table2_refill_cycles;  // the same, after a refill (previous_tank)
 };
 std::vector<Summary> summarize(const BenchResult& r);
+
+// ---- what no policy can do (bound.cpp) ----
+
+// True when no controller that learns from settled readings can bring this
+// run's pH into the band in fewer than three pH doses without taking some
+// plant of `ranges` more than `overshoot_ph` past the band's far edge: after
+// any first dose that is safe on every such plant, a softer plant with a
+// weaker bottle reads the same, and the second dose this plant needs would
+// overshoot it.
+bool needs_three_ph_doses(const PlantSpec& plant, const StartSpec& start, const core::Band& band,
+                          double overshoot_ph = 0.2, const PlantRanges& ranges = {});
+// The most `cycles <= oracle+1` any such controller can reach on these runs
+// (headline runs only): a run with oracle 1 that needs three pH doses is
+// beyond oracle + 1 for every one of them.
+struct OracleBound {
+  int runs = 0;
+  int beyond = 0;  // runs no such controller brings in within oracle + 1
+  double pct = 100.0;
+};
+OracleBound oracle_plus1_bound(const BenchResult& r, const core::Band& band = {});
 
 std::string table_text(const std::vector<Summary>& s);
 std::string table_csv(const std::vector<Summary>& s);
