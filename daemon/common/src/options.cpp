@@ -28,6 +28,18 @@ bool looks_like_option(const std::string& arg) {
 
 }  // namespace
 
+std::string help_row(const std::string& left, const std::string& text, std::size_t column) {
+  std::string out = left;
+  if (out.size() + 2 > column)
+    out += "\n" + std::string(column, ' ');
+  else
+    out.resize(column, ' ');
+  std::string body = text;
+  for (std::size_t nl = body.find('\n'); nl != std::string::npos; nl = body.find('\n', nl + 1))
+    body.insert(nl + 1, column, ' ');
+  return out + body + "\n";
+}
+
 double parse_number(std::string_view text, double lo, double hi) {
   double value = 0.0;
   const char* end = text.data() + text.size();
@@ -228,20 +240,8 @@ std::string Parser::help() const {
   std::string out = "usage: " + usage_ + "\n";
   if (!description_.empty()) out += description_ + (description_.back() == '\n' ? "" : "\n");
   out += "\n";
-  auto line = [&](const std::string& lhs, const std::string& text) {
-    std::string l = "  " + lhs;
-    if (l.size() + 2 > column) {
-      out += l + "\n";
-      l.clear();
-    }
-    l.resize(column, ' ');
-    std::string body = text;
-    for (std::size_t nl = body.find('\n'); nl != std::string::npos; nl = body.find('\n', nl + 1))
-      body.insert(nl + 1, column, ' ');
-    out += l + body + "\n";
-  };
-  for (const Row& r : rows_) line(left(r), r.help);
-  line("--help", "this text");
+  for (const Row& r : rows_) out += help_row("  " + left(r), r.help, column);
+  out += help_row("  --help", "this text", column);
   if (!epilog_.empty()) out += "\n" + epilog_ + (epilog_.back() == '\n' ? "" : "\n");
   return out;
 }

@@ -61,17 +61,9 @@ const Command* find_command(const std::string& name) {
 std::string main_epilog() {
   constexpr std::size_t kColumn = 34;
   std::string out = "commands:\n";
-  for (const Command& c : kCommands) {
-    std::string left = "  " + std::string(c.name) + (*c.synopsis ? " " : "") + c.synopsis;
-    if (left.size() + 2 > kColumn)
-      left += "\n" + std::string(kColumn, ' ');
-    else
-      left.resize(kColumn, ' ');
-    std::string summary = c.summary;
-    for (auto nl = summary.find('\n'); nl != std::string::npos; nl = summary.find('\n', nl + 1))
-      summary.insert(nl + 1, kColumn, ' ');
-    out += left + summary + "\n";
-  }
+  for (const Command& c : kCommands)
+    out += options::help_row("  " + std::string(c.name) + (*c.synopsis ? " " : "") + c.synopsis,
+                             c.summary, kColumn);
   return out +
          "\n"
          "exit codes:\n"

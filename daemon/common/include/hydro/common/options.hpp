@@ -50,6 +50,11 @@ double parse_number(std::string_view text, double lo, double hi);
 // The same for a whole number.
 long long parse_integer(std::string_view text, long long lo, long long hi);
 
+// One row of a two-column help text: `left` (with its indent), then `text`
+// from `column` on, its continuation lines ('\n') indented to the column. A
+// left side too wide for the column puts the text on the next line.
+std::string help_row(const std::string& left, const std::string& text, std::size_t column);
+
 class Parser {
  public:
   using Setter = std::function<void(const std::string& value)>;
