@@ -16,7 +16,7 @@ endif()
 
 # Adaptive dosing in closed loop on the calibrated reservoir model.
 if(TARGET hydro::fis AND TARGET hydro::reservoir)
-  add_executable(test_core_adaptive adaptive_test.cpp)
+  add_executable(test_core_adaptive adaptive_test.cpp dose_step_test.cpp)
   target_link_libraries(test_core_adaptive PRIVATE hydro::core hydro::fis hydro::reservoir
                                                    GTest::gtest_main)
   hydro_warnings(test_core_adaptive)

@@ -141,6 +141,66 @@ TEST_F(Channel, SpikeFaultRelearnsTheNewLevel) {
   EXPECT_NEAR(*ch.value(), 8.0, 1e-9);
 }
 
+// A dose the controller started: the step it makes is expected, in its
+// direction and up to its reach; everything else is judged as ever.
+TEST_F(Channel, ExpectedStepAcceptsTheDoseAndStillFaultsOnTheRest) {
+  struct Case {
+    const char* what;
+    StepDirection direction;
+    std::optional<double> sample;  // fed fault_after times, 1 s apart, from a median of 6.0
+    SensorFault fault;             // after them
+  };
+  // Up by at most 2.0 (so up to 6 + 2 + the spike limit 1.0 = 9.0); down by at most 2.0.
+  const Case cases[] = {
+      {"the dosed step", StepDirection::up, 8.5, SensorFault::none},
+      {"the dosed step at the reach plus the spike limit", StepDirection::up, 9.0,
+       SensorFault::none},
+      {"beyond what the dose can do", StepDirection::up, 9.5, SensorFault::spike},
+      {"a jump against the dose", StepDirection::up, 4.5, SensorFault::spike},
+      {"a dose down", StepDirection::down, 3.5, SensorFault::none},
+      {"a jump up against a dose down", StepDirection::down, 7.5, SensorFault::spike},
+      {"NA while the dose mixes", StepDirection::up, std::nullopt, SensorFault::na},
+      {"out of range while the dose mixes", StepDirection::up, 14.5, SensorFault::range},
+  };
+  for (const auto& c : cases) {
+    ch.reset();
+    feed(6.0, 5);
+    ch.expect_step(t, {c.direction, 2.0, t + 60'000});
+    feed(c.sample, filter.fault_after);
+    EXPECT_EQ(ch.fault(), c.fault) << c.what;
+    if (c.fault == SensorFault::none) {
+      EXPECT_NEAR(*ch.value(), *c.sample, 1e-9) << c.what;
+    }
+  }
+}
+
+TEST_F(Channel, ExpectedStepEndsAndTheNormalRuleAppliesAgainstTheNewMedian) {
+  feed(6.0, 5);
+  ch.expect_step(t, {StepDirection::up, 2.0, t + 10'000});
+  feed(7.5, 5);  // the dose arrives within the window
+  EXPECT_TRUE(ch.healthy());
+  EXPECT_NEAR(*ch.value(), 7.5, 1e-9);
+  feed(7.5, 10);  // the window is over
+  feed(9.0, filter.fault_after);  // a further jump is a spike again
+  EXPECT_EQ(ch.fault(), SensorFault::spike);
+}
+
+TEST_F(Channel, ExpectedStepsAddUpFromTheFirstMedian) {
+  feed(6.0, 5);
+  ch.expect_step(t, {StepDirection::up, 1.0, t + 60'000});
+  ch.expect_step(t, {StepDirection::up, 1.5, t + 60'000});
+  feed(9.4, filter.fault_after);  // 6 + 1 + 1.5 + the spike limit 1.0 = 9.5
+  EXPECT_TRUE(ch.healthy());
+}
+
+TEST_F(Channel, NoStepExpectedWithoutADose) {
+  feed(6.0, 5);
+  ch.expect_step(t, {StepDirection::up, 0.0, t + 60'000});   // a dose that cannot move it
+  ch.expect_step(t, {StepDirection::up, 2.0, t});            // a window already over
+  feed(8.0, filter.fault_after);
+  EXPECT_EQ(ch.fault(), SensorFault::spike);
+}
+
 TEST_F(Channel, StuckValue) {
   feed(6.0, 599);
   EXPECT_TRUE(ch.healthy());

@@ -291,6 +291,7 @@ void Controller::send_pulse(const Now& now, Actions& out, Pump pump, int pulse_m
   if (pump == Pump::ph_up || pump == Pump::ph_down) ps_.last_ph_dose_ms = now.wall_ms;
   touch();
   inflight_ = Inflight{id, pump, pulse_ms, now.mono_ms, std::nullopt, manual, ml};
+  expect_dose_step(now, pump, pulse_ms);
   out.push_back(SendPulse{id, pump, pulse_ms, ml, std::move(reason)});
 }
 

@@ -20,6 +20,10 @@ inline constexpr double kLearnMinPh = 0.02;
 inline constexpr double kLearnMinPpm = 5.0;
 // The "FIS answer" of a trim dose inside the band: the model alone sizes it.
 inline constexpr double kTrimMs = std::numeric_limits<double>::min();
+// The share of the learned response's predictions a dose may go beyond: its
+// 1 - kFarTail reach is about the furthest a dose can plausibly move a
+// working probe (probe_suspect; the step a dose's channel expects).
+inline constexpr double kFarTail = 0.001;
 // A minimum pulse out of band may take this chance of passing the far edge.
 inline constexpr double kMinPulseRisk = 0.15;
 

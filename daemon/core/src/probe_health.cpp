@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <cmath>
 
+#include "controller_rules.hpp"
 #include "hydro/core/controller.hpp"
 #include "text.hpp"
 
 namespace hydro::core {
 
 using detail::fixed;
+using detail::kFarTail;
 
 double nernst_mv_per_ph(double temperature_c) {
   constexpr double kR = 8.314462618, kF = 96485.33212;
@@ -45,9 +47,6 @@ std::optional<std::string> implausible_ph_response(double before, double after, 
 
 // ---- the controller's side ----
 
-// The share of the model's predictions a working probe may read beyond.
-constexpr double kSuspectTail = 0.001;
-
 Controller::CommandResult Controller::set_probe_alarm(const Now& now, std::string_view code,
                                                      std::optional<std::string> message) {
   Actions out;
@@ -72,7 +71,7 @@ bool Controller::probe_response_plausible(const Now& now, Actions& out, const Ef
     // sized to cross the band with 2 % risk, so a real reservoir in the
     // prior's tail (soft water, a strong bottle) lands past the 95 % bound;
     // that is what adaptive dosing is for, not a probe fault.
-    const double far = model.reach(e.ph_before, e.ms[index(p)], e.volume_l, 1.0 - kSuspectTail);
+    const double far = model.reach(e.ph_before, e.ms[index(p)], e.volume_l, 1.0 - kFarTail);
     if (auto why = implausible_ph_response(e.ph_before, *ph, sign, far, cfg.suspect_min_ph)) {
       raise(now, out, std::string(kProbeSuspect),
             std::string(to_string(p)) + " " + std::to_string(e.ms[index(p)]) + " ms at pH " +

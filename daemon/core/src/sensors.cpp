@@ -121,6 +121,23 @@ void SensorChannel::reset() {
   consecutive_good_ = 0;
   fault_ = SensorFault::none;
   detail_.clear();
+  step_.reset();
+}
+
+void SensorChannel::expect_step(MonoMs now, const ExpectedStep& step) {
+  // Nothing to compare with yet: the spike rule is not armed either.
+  if (good_.empty() || !(step.max_step > 0) || step.until_ms <= now) return;
+  if (!step_ || step_->until_ms < now) step_ = StepWindow{window_median(), 0, 0, step.until_ms};
+  (step.direction == StepDirection::up ? step_->up : step_->down) += step.max_step;
+  step_->until_ms = std::max(step_->until_ms, step.until_ms);
+}
+
+bool SensorChannel::expected_step(MonoMs now, double v, double med) const {
+  if (!step_ || now > step_->until_ms) return false;
+  // Beyond what the dose could do, by more than the probe's own spike
+  // allowance, is still a spike; so is any jump against the dose.
+  if (v > med) return step_->up > 0 && v <= step_->from + step_->up + limits_.spike;
+  return step_->down > 0 && v >= step_->from - step_->down - limits_.spike;
 }
 
 void SensorChannel::set_fault(SensorFault kind, std::string detail) {
@@ -150,7 +167,7 @@ void SensorChannel::add(MonoMs now, std::optional<double> value) {
                    fmt(limits_.max) + "]");
   if (good_.size() >= 3) {
     const double med = window_median();
-    if (std::fabs(v - med) > limits_.spike)
+    if (std::fabs(v - med) > limits_.spike && !expected_step(now, v, med))
       return bad(SensorFault::spike,
                  "reading jumped to " + fmt(v) + " " + unit_ + " from a median of " + fmt(med));
   }

@@ -333,6 +333,8 @@ class Controller {
   bool fill_needed() const;
   void finish_fill(const Now&, Actions&, FillOutcome, std::string detail);
   void send_pulse(const Now&, Actions&, Pump, int pulse_ms, std::string reason, bool manual);
+  // dose_steps.cpp: tells the channels a pulse moves to expect its step.
+  void expect_dose_step(const Now&, Pump, int pulse_ms);
   void roll_day(const Now&);
   void update_condition_alarms(const Now&, Actions&);
   void raise(const Now&, Actions&, const std::string& code, std::string message,

@@ -97,6 +97,17 @@ inline constexpr std::array<Sensor, kSensorCount> kSensors{Sensor::ph, Sensor::t
 inline constexpr std::size_t index(Sensor s) { return static_cast<std::size_t>(s); }
 const char* to_string(Sensor s);
 
+// A step the controller itself is causing: a dose it has just started moves
+// this reading `direction`, by at most `max_step` (channel units) from the
+// median at the dose, until `until_ms` (the mix has settled). Without it a
+// large dose reads as a spike and raises a sensor alarm against the dose.
+enum class StepDirection : std::uint8_t { up, down };
+struct ExpectedStep {
+  StepDirection direction = StepDirection::up;
+  double max_step = 0;
+  MonoMs until_ms = 0;
+};
+
 // One sensor channel: median filter plus plausibility. Bad samples never enter
 // the median, so a single glitch cannot move a dose.
 class SensorChannel {
@@ -108,6 +119,12 @@ class SensorChannel {
   // No sample at all for stale_ms -> stale fault. `since` is when samples
   // could first be expected (start, or the link coming back).
   void check_stale(MonoMs now, MonoMs since, MonoMs stale_ms);
+  // Until step.until_ms a sample beyond the spike limit in step.direction,
+  // within max_step (plus the spike limit) of the median now, is the dose
+  // arriving, not a spike. A jump the other way, NA and out of range are as
+  // ever. Steps expected while one is pending add up (from the first one's
+  // median); the window ends at the latest until_ms.
+  void expect_step(MonoMs now, const ExpectedStep& step);
   void reset();
 
   [[nodiscard]] bool healthy() const { return fault_ == SensorFault::none; }
@@ -131,6 +148,15 @@ class SensorChannel {
   [[nodiscard]] double window_median() const;
   [[nodiscard]] double compute_median() const;
   void set_fault(SensorFault kind, std::string detail);
+  // True when v, further than the spike limit from med, is the expected step.
+  [[nodiscard]] bool expected_step(MonoMs now, double v, double med) const;
+
+  // The steps expected now, both ways, from the median when the first came.
+  struct StepWindow {
+    double from = 0;
+    double up = 0, down = 0;  // largest plausible move each way
+    MonoMs until_ms = 0;
+  };
 
   Plausibility limits_;
   FilterConfig filter_;
@@ -144,6 +170,7 @@ class SensorChannel {
   MonoMs stuck_since_ = 0;
   SensorFault fault_ = SensorFault::none;
   std::string detail_;
+  std::optional<StepWindow> step_;
 };
 
 }  // namespace hydro::core
