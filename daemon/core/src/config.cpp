@@ -203,7 +203,8 @@ DosingConfig read_dosing(ObjectReader r) {
   DosingConfig d;
   {
     auto pumps = r.object("pumps");
-    for (Pump p : kPumps) read_pump(pumps.object(to_string(p)), p, d.pumps[index(p)], d.bottles[index(p)]);
+    for (Pump p : kPumps)
+      read_pump(pumps.object(to_string(p)), p, d.pumps[index(p)], d.bottles[index(p)]);
     pumps.finish();
   }
   d.reversal_margin_ph = r.number("reversal_margin_ph", d.reversal_margin_ph, 0, 7);

@@ -52,9 +52,8 @@ void Controller::expect_dose_step(const Now& now, Pump pump, int pulse_ms) {
   // far tail: about the furthest this dose can move the reading.
   const PumpResponse model(pump, ps_.response, response_prior());
   const double reach = model.reach(*from, pulse_ms, volume_l, 1.0 - kFarTail);
-  channel.expect_step(now.mono_ms,
-                      {pump == Pump::ph_down ? StepDirection::down : StepDirection::up,
-                       std::fabs(reach - *from), until});
+  channel.expect_step(now.mono_ms, {pump == Pump::ph_down ? StepDirection::down : StepDirection::up,
+                                    std::fabs(reach - *from), until});
 }
 
 }  // namespace hydro::core

@@ -160,14 +160,16 @@ struct BottlePrior {
   [[nodiscard]] double at(int i, int steps) const { return centre * grid_value(i, steps, span); }
   [[nodiscard]] double log_p(double strength) const { return log_prior(strength / centre, sigma); }
 };
-BottlePrior bottle_prior(Pump pump, const ResponsePrior& prior, double sigma_unknown, double span_unknown) {
+BottlePrior bottle_prior(Pump pump, const ResponsePrior& prior, double sigma_unknown,
+                         double span_unknown) {
   const auto& known = prior.bottle[index(pump)];
   if (!known) return {1.0, sigma_unknown, span_unknown};
   const double stated = pump == Pump::ab_mix ? known->mg_per_l : known->mol_per_l;
   const double sigma = sigma_of_spread(known->spread);
   // The grid reaches x2 past the statement at least: a label can be wrong by
   // more than the grower thinks, and the doses must still find the truth.
-  return {stated / typical_strength(pump), sigma, std::min(span_unknown, std::exp(std::max(3.5 * sigma, std::log(2.0))))};
+  return {stated / typical_strength(pump), sigma,
+          std::min(span_unknown, std::exp(std::max(3.5 * sigma, std::log(2.0))))};
 }
 
 }  // namespace
@@ -205,7 +207,9 @@ void PumpResponse::init_ph(const ResponseState& state, const ResponsePrior& prio
   const BottlePrior own_bottle = bottle_prior(pump, prior, 0.55 * sigma, kStrengthSpan);
   const BottlePrior other_bottle = bottle_prior(other_pump, prior, 0.55 * sigma, kStrengthSpan);
   constexpr auto kNq = static_cast<std::size_t>(kStrengthSteps), kNc = static_cast<std::size_t>(kBufferSteps);
-  auto strength_of = [](const BottlePrior& bp, std::size_t i) { return bp.at(static_cast<int>(i), kStrengthSteps); };
+  auto strength_of = [](const BottlePrior& bp, std::size_t i) {
+    return bp.at(static_cast<int>(i), kStrengthSteps);
+  };
   auto buffer = [](std::size_t j) { return grid_value(static_cast<int>(j), kBufferSteps, kBufferSpan); };
   // ll[i][j]: log-likelihood of doses at bottle strength i, buffer j.
   auto table = [&](Pump p, const std::vector<Seen>& seen, double q0, const BottlePrior& bp) {
@@ -227,7 +231,8 @@ void PumpResponse::init_ph(const ResponseState& state, const ResponsePrior& prio
     if (h.other_now.empty() && h.other_before.empty()) return 0.0;
     std::vector<double> terms;
     for (std::size_t k = 0; k < kNq; ++k)
-      terms.push_back(other_bottle.log_p(strength_of(other_bottle, k)) + other_now[k][j] + other_before[k][m]);
+      terms.push_back(other_bottle.log_p(strength_of(other_bottle, k)) + other_now[k][j] +
+                      other_before[k][m]);
     return log_sum_exp(terms);
   };
   // After a refill the previous water's buffer m is unknown too, near this
@@ -254,7 +259,8 @@ void PumpResponse::init_ph(const ResponseState& state, const ResponsePrior& prio
       }
       const double q = strength_of(own_bottle, i);
       points_.push_back({inv_q0 / q, c, 0.0});
-      log_w.push_back(own_bottle.log_p(q) + log_prior(c, s_buffer) + shared + before + own_now[i][j]);
+      log_w.push_back(own_bottle.log_p(q) + log_prior(c, s_buffer) + shared + before +
+                      own_now[i][j]);
     }
   }
 }

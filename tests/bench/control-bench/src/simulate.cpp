@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <random>
 #include <map>
+#include <random>
 #include <thread>
 
 #include "hydro/bench/bench.hpp"
@@ -25,8 +25,8 @@ bool same_policy(const PolicySpec& a, const PolicySpec& b, const std::string& ro
       return nlohmann::json();  // unavailable: never shared
     }
     if (!p.overrides.is_null()) j.merge_patch(p.overrides);
-    return nlohmann::json{{"config", j}, {"rule", p.rule},
-                          {"bottles", p.bottles_stated_spread.value_or(0.0)}};
+    return nlohmann::json{
+        {"config", j}, {"rule", p.rule}, {"bottles", p.bottles_stated_spread.value_or(0.0)}};
   };
   const auto ja = merged(a);
   return !ja.is_null() && ja == merged(b);
@@ -47,8 +47,8 @@ RunResult run_one(const Policy& policy, const RunSpec& run, const RunOptions& op
   return run_closed_loop(config, policy.dose_function(), run, options);
 }
 
-std::array<std::optional<core::KnownBottle>, core::kPumpCount> stated_bottles(const PlantSpec& plant,
-                                                                               double spread) {
+std::array<std::optional<core::KnownBottle>, core::kPumpCount> stated_bottles(
+    const PlantSpec& plant, double spread) {
   // A label is not exact: each stated strength is off by a factor within
   // spread^(+-1/2) (about 1 sigma), the same for every run on this plant.
   std::uint64_t h = 1469598103934665603ULL;  // FNV-1a of the plant's name

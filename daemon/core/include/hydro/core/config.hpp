@@ -98,7 +98,7 @@ struct PumpConfig {
 struct KnownBottle {
   double mol_per_l = 0;  // pH Up: strong base, pH Down: strong acid (mol per litre of bottle)
   double mg_per_l = 0;   // AB mix: dissolved solids (mg per litre of concentrate)
-  double spread = 1.2;   // x weaker or stronger at ~2 sigma: the label's and ml_per_s's error together
+  double spread = 1.2;   // x weaker/stronger at ~2 sigma: the label's and ml_per_s's error
 };
 
 struct DosingConfig {

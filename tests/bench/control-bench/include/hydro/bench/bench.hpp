@@ -72,8 +72,8 @@ struct PolicySpec {
   std::optional<double> bottles_stated_spread;
 };
 // The bottles a grower would state for this plant (bottles_stated_spread).
-std::array<std::optional<core::KnownBottle>, core::kPumpCount> stated_bottles(const PlantSpec& plant,
-                                                                               double spread);
+std::array<std::optional<core::KnownBottle>, core::kPumpCount> stated_bottles(
+    const PlantSpec& plant, double spread);
 // Reads the policy list (tests/bench/control-bench/policies.json). Throws
 // std::runtime_error naming the bad entry.
 std::vector<PolicySpec> load_policies(const std::string& file);
