@@ -5,12 +5,14 @@
 
 #include <cmath>
 #include <fstream>
+#include <iostream>
 #include <random>
 #include <sstream>
 
+#include "demo_timing.hpp"
+#include "hydro/cli/fis_cmd.hpp"
 #include "hydro/common/config_reader.hpp"
 #include "hydro/config/hydrod.hpp"
-#include "hydro/cli/fis_cmd.hpp"
 #include "tune_fit.hpp"
 
 namespace {
@@ -153,6 +155,42 @@ TEST(TuneFis, TunedPlainFisNeverCrossesTheBandOnTheFittedPlant) {
   const Figures again = evaluate(cfg, r.fis, plant);
   EXPECT_EQ(again.cycles_total, r.after.cycles_total);
   EXPECT_EQ(again.overshoot_runs, 0);
+}
+
+// The plants `fis tune` fitted from the soft-water history of
+// FisTuneEndToEnd.TunesFromARealHistory in repeated runs (the fit moves with
+// the probe's noise). On each, the tuned FIS must do no worse than the
+// shipped one on any count: a FIS that ends in band less often but reverses
+// less is not "tuned". Before the tuner held each count to the shipped
+// FIS's, buffers 0.49 with pH Up 0.98 gave up a run in band (10 -> 9) for
+// fewer reversals, and the end-to-end test failed on it.
+TEST(TuneFis, TheTunedFisIsNoWorseOnAnyCount) {
+  hydro::config::Issues issues;
+  json root = hydro::apptest::shipped_at_demo_timing();
+  root["serial"] = {{"port", "/dev/ttyACM0"}};  // what the rig adds; the tuner opens nothing
+  const auto cfg = hydro::app::parse_config(root, issues);
+  ASSERT_TRUE(cfg) << issues.errors().front().str();
+  const json& fis = root.at("fis");
+  for (const auto& [buffers, ph_up] : {std::pair{0.46, 0.94}, {0.49, 0.98}, {0.53, 1.04}}) {
+    FittedPlant plant;
+    plant.strengths.buffer_scale = buffers;
+    plant.strengths.ph_up_strength = ph_up;
+    plant.ph_up_cycles = 2;
+    const TuneResult r = tune_fis(*cfg, fis, plant);
+    const std::string where =
+        "buffers " + std::to_string(buffers) + ", pH Up " + std::to_string(ph_up);
+    EXPECT_GE(r.after.in_band, r.before.in_band) << where;
+    EXPECT_LE(r.after.reversal_runs, r.before.reversal_runs) << where;
+    EXPECT_LE(r.after.overshoot_runs, r.before.overshoot_runs) << where;
+    if (r.after.in_band == r.before.in_band && r.after.reversal_runs == r.before.reversal_runs &&
+        r.after.overshoot_runs == r.before.overshoot_runs) {
+      EXPECT_LE(r.after.cycles_total, r.before.cycles_total) << where;
+    }
+    std::cout << where << ": in band " << r.before.in_band << " -> " << r.after.in_band
+              << ", reversals " << r.before.reversal_runs << " -> " << r.after.reversal_runs
+              << ", crossings " << r.before.overshoot_runs << " -> " << r.after.overshoot_runs
+              << ", cycles " << r.before.cycles_total << " -> " << r.after.cycles_total << "\n";
+  }
 }
 
 TEST(TuneFis, AFisWithoutThePhOutputIsAnError) {

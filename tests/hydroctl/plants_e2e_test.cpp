@@ -12,37 +12,22 @@
 #include <regex>
 #include <string>
 
+#include "demo_timing.hpp"
 #include "e2e_rig.hpp"
-#include "hydroctl_process.hpp"
 #include "hydro/common/config_reader.hpp"
+#include "hydroctl_process.hpp"
 
 namespace {
 
 using hydro::apptest::HydrodProcess;
 using hydro::apptest::Rig;
-using hydro::ctltest::Ran;
-using hydro::ctltest::hydroctl;
+using hydro::apptest::shipped_at_demo_timing;
 using hydro::apptest::start_sim;
+using hydro::ctltest::hydroctl;
+using hydro::ctltest::Ran;
 using nlohmann::json;
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
-
-// config/hydroctl.json without what the rig sets (paths, log), with the
-// timing of config/demo.json (scripts/demo.sh): mixing in seconds.
-json shipped_at_demo_timing() {
-  json c = hydro::config::load_json_file(std::string(HYDRO_SOURCE_DIR) + "/config/hydroctl.json");
-  for (const char* k : {"state_dir", "socket", "serial", "log"}) c.erase(k);
-  const json demo = hydro::config::load_json_file(std::string(HYDRO_SOURCE_DIR) + "/config/demo.json");
-  c["sampling"] = demo["sampling"];
-  c.merge_patch({{"sensors", demo["sensors"]},
-                 {"control",
-                  {{"mix_s", demo["control"]["mix_s"]},
-                   {"recheck_s", demo["control"]["recheck_s"]},
-                   {"settle_samples", demo["control"]["settle_samples"]}}},
-                 {"level", {{"mix_after_fill_s", demo["level"]["mix_after_fill_s"]}}},
-                 {"history", {{"flush_interval_s", 2}}}});
-  return c;
-}
 
 bool in_band(const json& s) {
   return s["ph"].is_number() && s["tds_ppm"].is_number() && s["ph"] >= 5.5 && s["ph"] <= 6.5 &&

@@ -138,22 +138,33 @@ double score(const Figures& f) {
   return 1e4 * failures + f.cycles_total;
 }
 
+// A tuned FIS must be no worse than the one it replaces on every count:
+// the score alone would trade a run that no longer ends in band for two
+// that no longer reverse.
+bool no_worse(const Figures& f, const Figures& base) {
+  return f.in_band >= base.in_band && f.reversal_runs <= base.reversal_runs &&
+         f.overshoot_runs <= base.overshoot_runs;
+}
+
 // One pH output: a coarse grid of (scale, shape), then finer ones around
-// the best. Ties go to the smaller change.
+// the best, each scored on every start (a pH Up change also moves the
+// alkaline runs that overshoot). Ties go to the smaller change.
 OutputTuning tune_output(const app::HydrodConfig& config, json& fis, const std::string& name,
-                         const std::vector<double>& starts, const FittedPlant& plant, const TuneOptions& o) {
+                         const FittedPlant& plant, const TuneOptions& o) {
   OutputTuning t{name, true, {}, {}};
   const json* out = output_named(fis, name);
   if (out == nullptr) throw TuneError("the FIS has no output '" + name + "'");
   const double hi = out->at("max").get<double>();
   t.knots_before = t.knots_after = knots(*out);
   if (t.knots_before.empty()) throw TuneError("output '" + name + "' has no breakpoint inside its universe");
+  const Figures base = evaluate(config, fis, plant, o);
   const auto cost = [&](double kl, double kh) -> std::optional<double> {
     const auto y = moved(t.knots_before, kl, kh, hi);  // kl: scale, kh: shape
     if (!y) return std::nullopt;
-    const json f = with_knots(fis, name, t.knots_before, *y);
+    const Figures f = evaluate(config, with_knots(fis, name, t.knots_before, *y), plant, o);
+    if (!no_worse(f, base)) return std::nullopt;
     const double change = std::abs(std::log(kl)) + std::abs(std::log(kh));
-    return score(run_starts(run_config(config, f, plant.volume_l), plant, starts, o)) + 1e-3 * change;
+    return score(f) + 1e-3 * change;
   };
   double best_kl = 1, best_kh = 1;
   double best = cost(1, 1).value_or(std::numeric_limits<double>::infinity());
@@ -191,17 +202,16 @@ TuneResult tune_fis(const app::HydrodConfig& config, const json& fis_json, const
   TuneResult r;
   r.fis = fis_json;
   r.before = evaluate(config, fis_json, plant, options);
-  const std::pair<const char*, std::pair<int, const std::vector<double>*>> outputs[] = {
-      {"ph_up", {plant.ph_up_cycles, &options.acid_starts}},
-      {"ph_down", {plant.ph_down_cycles, &options.alkaline_starts}}};
-  for (const auto& [name, what] : outputs) {
-    if (what.first == 0) {  // nothing learned about this bottle: its terms stay
+  const std::pair<const char*, int> outputs[] = {{"ph_up", plant.ph_up_cycles},
+                                                 {"ph_down", plant.ph_down_cycles}};
+  for (const auto& [name, cycles] : outputs) {
+    if (cycles == 0) {  // nothing learned about this bottle: its terms stay
       const json* out = output_named(r.fis, name);
       if (out == nullptr) throw TuneError(std::string("the FIS has no output '") + name + "'");
       r.outputs.push_back({name, false, knots(*out), knots(*out)});
       continue;
     }
-    r.outputs.push_back(tune_output(config, r.fis, name, *what.second, plant, options));
+    r.outputs.push_back(tune_output(config, r.fis, name, plant, options));
   }
   r.after = evaluate(config, r.fis, plant, options);
   return r;
