@@ -4,7 +4,6 @@
 // rearranging the degree of membership of the fuzzy set".
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <memory>
 #include <set>
 
@@ -167,7 +166,7 @@ OutputTuning tune_output(const app::HydrodConfig& config, json& fis, const std::
     return score(f) + 1e-3 * change;
   };
   double best_kl = 1, best_kh = 1;
-  double best = cost(1, 1).value_or(std::numeric_limits<double>::infinity());
+  double best = score(base);  // the untouched FIS: scale 1, shape 1
   auto search = [&](double centre_kl, double centre_kh, double ratio, int half) {
     const double cl = centre_kl, ch = centre_kh;
     for (int i = -half; i <= half; ++i)
