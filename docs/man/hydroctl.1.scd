@@ -93,7 +93,8 @@ avrdude -p atmega2560 -c wiring -P PORT -b 115200 -D \\
 	dose cycles of a hydrod history file _DB_, then move the breakpoints of
 	the FIS's pH outputs so that the plain FIS (*control.adaptive* false)
 	reaches the band on that reservoir in the fewest cycles without crossing
-	it. Prints the fitted reservoir and before/after figures (runs in band,
+	it, and does no worse than the FIS it replaces on any of the figures
+	below. Prints the fitted reservoir and before/after figures (runs in band,
 	cycles, reversals, band crossings) and, with *--out*, writes _FILE_: the
 	config with the tuned *fis* section and *control.adaptive* false.
 	*--config* is the config the history was recorded with (default
