@@ -147,42 +147,45 @@ bool no_worse(const Figures& f, const Figures& base) {
 
 // One pH output: a coarse grid of (scale, shape), then finer ones around
 // the best, each scored on every start (a pH Up change also moves the
-// alkaline runs that overshoot). Ties go to the smaller change.
+// alkaline runs that overshoot). Ties go to the smaller change. `figures`:
+// in, those of `fis` as it is; out, those of the tuned one.
 OutputTuning tune_output(const app::HydrodConfig& config, json& fis, const std::string& name,
-                         const FittedPlant& plant, const TuneOptions& o) {
+                         const FittedPlant& plant, const TuneOptions& o, Figures& figures) {
   OutputTuning t{name, true, {}, {}};
   const json* out = output_named(fis, name);
   if (out == nullptr) throw TuneError("the FIS has no output '" + name + "'");
   const double hi = out->at("max").get<double>();
   t.knots_before = t.knots_after = knots(*out);
   if (t.knots_before.empty()) throw TuneError("output '" + name + "' has no breakpoint inside its universe");
-  const Figures base = evaluate(config, fis, plant, o);
-  const auto cost = [&](double kl, double kh) -> std::optional<double> {
-    const auto y = moved(t.knots_before, kl, kh, hi);  // kl: scale, kh: shape
-    if (!y) return std::nullopt;
-    const Figures f = evaluate(config, with_knots(fis, name, t.knots_before, *y), plant, o);
-    if (!no_worse(f, base)) return std::nullopt;
-    const double change = std::abs(std::log(kl)) + std::abs(std::log(kh));
-    return score(f) + 1e-3 * change;
+  struct Candidate {
+    double kl, kh;  // scale, shape
+    double score;
+    Figures figures;
   };
-  double best_kl = 1, best_kh = 1;
-  double best = score(base);  // the untouched FIS: scale 1, shape 1
+  const Figures base = figures;
+  Candidate best{1, 1, score(base), base};  // the untouched FIS
+  const auto consider = [&](double kl, double kh) {
+    const auto y = moved(t.knots_before, kl, kh, hi);
+    if (!y) return;
+    const Figures f = evaluate(config, with_knots(fis, name, t.knots_before, *y), plant, o);
+    if (!no_worse(f, base)) return;
+    const double s = score(f) + 1e-3 * (std::abs(std::log(kl)) + std::abs(std::log(kh)));
+    if (s < best.score) best = {kl, kh, s, f};
+  };
   auto search = [&](double centre_kl, double centre_kh, double ratio, int half) {
-    const double cl = centre_kl, ch = centre_kh;
     for (int i = -half; i <= half; ++i)
-      for (int j = -half; j <= half; ++j) {
-        const double kl = cl * std::pow(ratio, i), kh = ch * std::pow(ratio, j);
-        if (const auto c = cost(kl, kh); c && *c < best) best = *c, best_kl = kl, best_kh = kh;
-      }
+      for (int j = -half; j <= half; ++j)
+        consider(centre_kl * std::pow(ratio, i), centre_kh * std::pow(ratio, j));
   };
   // scale 0.08 .. 1.2, shape 0.25 .. 4 (ratio 1.6 apart), then finer around the best
   search(0.31, 1.0, 1.6, 3);
-  search(best_kl, best_kh, 1.25, 1);
-  search(best_kl, best_kh, 1.1, 1);
-  const auto y = moved(t.knots_before, best_kl, best_kh, hi);
-  if (!y) throw TuneError("output '" + name + "': its breakpoints cannot be moved and stay increasing");
-  t.knots_after = *y;
-  fis = with_knots(fis, name, t.knots_before, t.knots_after);
+  search(best.kl, best.kh, 1.25, 1);
+  search(best.kl, best.kh, 1.1, 1);
+  if (best.kl != 1 || best.kh != 1) {  // a moved FIS won: moved() gave it
+    t.knots_after = *moved(t.knots_before, best.kl, best.kh, hi);
+    fis = with_knots(fis, name, t.knots_before, t.knots_after);
+  }
+  figures = best.figures;
   return t;
 }
 
@@ -200,7 +203,7 @@ TuneResult tune_fis(const app::HydrodConfig& config, const json& fis_json, const
                     const TuneOptions& options) {
   TuneResult r;
   r.fis = fis_json;
-  r.before = evaluate(config, fis_json, plant, options);
+  r.before = r.after = evaluate(config, fis_json, plant, options);
   const std::pair<const char*, int> outputs[] = {{"ph_up", plant.ph_up_cycles},
                                                  {"ph_down", plant.ph_down_cycles}};
   for (const auto& [name, cycles] : outputs) {
@@ -210,9 +213,8 @@ TuneResult tune_fis(const app::HydrodConfig& config, const json& fis_json, const
       r.outputs.push_back({name, false, knots(*out), knots(*out)});
       continue;
     }
-    r.outputs.push_back(tune_output(config, r.fis, name, plant, options));
+    r.outputs.push_back(tune_output(config, r.fis, name, plant, options, r.after));
   }
-  r.after = evaluate(config, r.fis, plant, options);
   return r;
 }
 
