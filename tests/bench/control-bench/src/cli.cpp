@@ -164,7 +164,9 @@ int run_cli(const std::vector<std::string>& argv, const std::string& default_roo
       out << "\nWhat no policy can do: " << bound.beyond << " of these " << bound.runs
           << " runs need three pH doses where the exact dose needs one,\n"
              "for any controller that learns from settled readings and never takes a plant\n"
-             "of the issue's ranges more than 0.2 pH past the far edge: cycles <= oracle+1\n"
+             "of the issue's ranges more than "
+          << kOvershootGoalPh
+          << " pH past the far edge: cycles <= oracle+1\n"
              "is at most "
           << std::round(bound.pct * 10) / 10 << " % (docs/performance.md).\n";
     }

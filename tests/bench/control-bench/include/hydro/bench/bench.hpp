@@ -27,6 +27,8 @@ struct PlantRanges {
   double buffer_min = 0.25, buffer_max = 4.0;  // x the fitted buffer totals
   double bottle_min = 0.5, bottle_max = 2.0;   // x the fitted pH Up, pH Down and AB bottles
 };
+// Issue 8's limit on overshoot: never more than this past the band's far edge.
+inline constexpr double kOvershootGoalPh = 0.2;
 
 // The default set (>= 2000 runs): the calibrated plant and one variation at a
 // time over a grid of starts and the six Table II starts, plus seeded random
@@ -137,7 +139,7 @@ std::vector<Summary> summarize(const BenchResult& r);
 // weaker bottle reads the same, and the second dose this plant needs would
 // overshoot it.
 bool needs_three_ph_doses(const PlantSpec& plant, const StartSpec& start, const core::Band& band,
-                          double overshoot_ph = 0.2, const PlantRanges& ranges = {});
+                          double overshoot_ph = kOvershootGoalPh, const PlantRanges& ranges = {});
 // The most `cycles <= oracle+1` any such controller can reach on these runs
 // (headline runs only): a run with oracle 1 that needs three pH doses is
 // beyond oracle + 1 for every one of them.
