@@ -33,6 +33,7 @@ constexpr double kModelRel = 0.10;
 constexpr double kPhNoise = 0.015;
 constexpr double kTdsNoise = 4.0;
 
+// AB mix's share of the prior's spread: one unknown, where a pH pump has two.
 constexpr double kAbSpreadShare = 0.6;
 
 constexpr double kLn10 = std::numbers::ln10;
