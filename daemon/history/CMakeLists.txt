@@ -13,10 +13,11 @@ target_link_libraries(hydro_history_read PUBLIC hydro::common nlohmann_json::nlo
                                           PRIVATE SQLite::SQLite3)
 hydro_warnings(hydro_history_read)
 
-# The writer, and the daemon's QueryWorker. No Asio: the app drives flush()
-# from its timer, and QueryWorker answers queries on a thread of its own.
+# The writer, and the daemon's workers. No Asio: the app drives flush() from
+# its timer; Writer writes and QueryWorker answers queries, each on a thread
+# of its own, and hand results back through a callback the app posts.
 add_library(hydro_history src/history.cpp src/query_worker.cpp src/retention.cpp
-                          src/retention_worker.cpp)
+                          src/retention_worker.cpp src/writer.cpp)
 add_library(hydro::history ALIAS hydro_history)
 target_include_directories(hydro_history PUBLIC include PRIVATE src)
 target_link_libraries(hydro_history PUBLIC hydro::history_read hydro::common hydro::config

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <deque>
+#include <functional>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -55,9 +57,26 @@ class FakeLink final : public link::PulsePort {
 class FakeJournal final : public history::Journal {
  public:
   explicit FakeJournal(Log& log) : log_(log) {}
-  void dose_pending(const history::DoseRecord& d) override {
-    if (fail_pending) throw std::runtime_error("disk full");
-    log_.add("pending " + std::to_string(d.id) + " " + d.pump);
+  // As History does (the record written before it returns), unless
+  // hold_pending: then as Writer does, later, when the test calls write_held().
+  void dose_pending(const history::DoseRecord& d, Recorded done) override {
+    auto write = [this, d, done = std::move(done)] {
+      if (fail_pending) {
+        done("disk full");
+        return;
+      }
+      log_.add("pending " + std::to_string(d.id) + " " + d.pump);
+      done("");
+    };
+    if (hold_pending)
+      held.push_back(std::move(write));
+    else
+      write();
+  }
+  void write_held() {
+    auto h = std::move(held);
+    held.clear();
+    for (auto& w : h) w();
   }
   void dose_sent(std::int64_t id, std::int64_t) override { log_.add("sent " + std::to_string(id)); }
   void dose_done(std::int64_t id, std::int64_t) override { log_.add("done " + std::to_string(id)); }
@@ -115,6 +134,8 @@ class FakeJournal final : public history::Journal {
   }
 
   bool fail_pending = false;
+  bool hold_pending = false;
+  std::vector<std::function<void()>> held;
   std::vector<json> events;
   json state = json::object();
 
@@ -185,6 +206,78 @@ TEST_F(ExecutorTest, NoRecordNoPulseAndTheCoreIsTold) {
   dose(300);
   ASSERT_EQ(link_.pulses.size(), 1u);
   EXPECT_EQ(link_.pulses.front().pulse_ms, 300);
+}
+
+// The alarm the core raised last (empty if none).
+std::string last_alarm_message(const core::Controller& c, const core::Now& n) {
+  const auto st = c.status(n);
+  return st.alarms.empty() ? "" : st.alarms.back().message;
+}
+
+TEST_F(ExecutorTest, ADoseThatCannotBeRecordedIsHydrodsRefusalNotTheFirmwares) {
+  journal_.fail_pending = true;
+  std::optional<Executor::Fate> fate;
+  auto r = controller_.manual_dose(now_, core::Pump::ph_up, 500);
+  ASSERT_TRUE(r.ok);
+  executor_.on_settled(1, [&](const Executor::Fate& f) { fate = f; });
+  executor_.apply(r.actions);
+  ASSERT_TRUE(fate);
+  EXPECT_EQ(fate->kind, Executor::Fate::Kind::refused);
+  EXPECT_NE(fate->detail.find("disk full"), std::string::npos) << fate->detail;
+  const auto msg = last_alarm_message(controller_, now_);
+  EXPECT_EQ(msg.rfind("hydrod did not send PULSE ph_up 500 ms", 0), 0u) << msg;
+}
+
+// The record is written off the loop: a STOP (pause) that comes while it is
+// being written must not be followed by that dose's PULSE.
+TEST_F(ExecutorTest, AStopWhileTheRecordIsWrittenCancelsThePulse) {
+  journal_.hold_pending = true;
+  std::optional<Executor::Fate> fate;
+  auto r = controller_.manual_dose(now_, core::Pump::ph_up, 500);
+  ASSERT_TRUE(r.ok);
+  executor_.on_settled(1, [&](const Executor::Fate& f) { fate = f; });
+  executor_.apply(r.actions);
+  EXPECT_TRUE(link_.pulses.empty());
+  EXPECT_FALSE(fate);
+  executor_.apply({core::SendStop{"paused by operator"}});
+  journal_.write_held();
+  EXPECT_TRUE(link_.pulses.empty()) << "a PULSE went out after the STOP";
+  ASSERT_TRUE(fate);
+  EXPECT_EQ(fate->kind, Executor::Fate::Kind::refused);
+  EXPECT_GE(log_.at("rejected 1 stopped: paused by operator"), 0);
+  EXPECT_EQ(journal_.finished(1)["outcome"], "rejected");
+  // A cancellation is no fault: no alarm, and today's total is refunded.
+  EXPECT_TRUE(controller_.status(now_).alarms.empty());
+  EXPECT_EQ(controller_.status(now_).pumps[core::index(core::Pump::ph_up)].today.ms, 0);
+}
+
+TEST_F(ExecutorTest, TheDosesFateIsKnownOnlyOnceTheFirmwareAnswers) {
+  std::optional<Executor::Fate> fate;
+  auto r = controller_.manual_dose(now_, core::Pump::ph_up, 500);
+  ASSERT_TRUE(r.ok);
+  executor_.on_settled(1, [&](const Executor::Fate& f) { fate = f; });
+  executor_.apply(r.actions);
+  EXPECT_FALSE(fate) << "settled before the firmware answered";
+  link::Error e;
+  e.kind = link::Error::Kind::refused;
+  e.code = "failsafe";
+  e.message = "ERR PULSE failsafe";
+  bool failsafe_seen = false;
+  executor_.on_failsafe_refusal([&] { failsafe_seen = true; });
+  link_.answer(e);
+  ASSERT_TRUE(fate);
+  EXPECT_EQ(fate->kind, Executor::Fate::Kind::refused);
+  EXPECT_TRUE(failsafe_seen);
+  EXPECT_EQ(last_alarm_message(controller_, now_).rfind("firmware refused PULSE", 0), 0u);
+
+  fate.reset();
+  auto again = controller_.manual_dose(now_, core::Pump::ph_up, 300);
+  ASSERT_TRUE(again.ok) << again.error;
+  executor_.on_settled(2, [&](const Executor::Fate& f) { fate = f; });
+  executor_.apply(again.actions);
+  link_.answer(link::PulseReply{link::Channel::ph_up, 300});
+  ASSERT_TRUE(fate);
+  EXPECT_EQ(fate->kind, Executor::Fate::Kind::running);
 }
 
 TEST_F(ExecutorTest, ALostReplyStaysCountedAsInterrupted) {

@@ -93,12 +93,12 @@ TEST(ProbeHealth, AResponseAgainstTheDoseHoldsPhDosingUntilAcked) {
 TEST(ProbeHealth, AppAlarmsRaiseAndClearByCode) {
   Rig r;
   r.start();
-  auto res = r.c.set_probe_alarm(r.now, kProbeWorn, "slope 80 %");
+  auto res = r.c.set_app_alarm(r.now, kProbeWorn, "slope 80 %");
   r.handle(res.actions);
   EXPECT_TRUE(r.alarm_raised(std::string(kProbeWorn)));
   EXPECT_TRUE(r.open_alarm(std::string(kProbeWorn)));
-  EXPECT_TRUE(r.c.set_probe_alarm(r.now, kProbeWorn, "again").actions.empty());  // once per code
-  r.handle(r.c.set_probe_alarm(r.now, kProbeWorn, std::nullopt).actions);
+  EXPECT_TRUE(r.c.set_app_alarm(r.now, kProbeWorn, "again").actions.empty());  // once per code
+  r.handle(r.c.set_app_alarm(r.now, kProbeWorn, std::nullopt).actions);
   EXPECT_FALSE(r.open_alarm(std::string(kProbeWorn)));
   EXPECT_FALSE(r.c.status(r.now).pumps[index(Pump::ph_up)].locked_out);
 }

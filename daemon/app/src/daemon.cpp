@@ -1,5 +1,6 @@
 #include "hydro/app/daemon.hpp"
 
+#include <boost/asio/post.hpp>
 #include <spdlog/spdlog.h>
 
 #include <cmath>
@@ -23,6 +24,8 @@ namespace {
 constexpr milliseconds kTickInterval{100};
 constexpr milliseconds kShutdownLinkTimeout{3000};
 constexpr milliseconds kRetentionInterval{std::chrono::hours(24)};
+constexpr const char* kFailsafeAlarm = "firmware_failsafe";
+constexpr std::chrono::seconds kFailsafeRetry{5};  // CLEAR again after it failed
 
 milliseconds seconds_ms(double s) { return milliseconds(std::llround(s * 1000.0)); }
 
@@ -38,7 +41,8 @@ Daemon::Daemon(asio::io_context& io, std::string config_file, Overrides override
       tick_timer_(io),
       flush_timer_(io),
       retention_timer_(io),
-      stop_timer_(io) {}
+      stop_timer_(io),
+      failsafe_timer_(io) {}
 
 Daemon::~Daemon() = default;
 
@@ -48,16 +52,21 @@ void Daemon::start() {
   std::filesystem::create_directories(dir, ec);
   if (ec) throw std::runtime_error("state_dir " + dir + ": " + ec.message());
 
-  history_ = std::make_unique<history::History>(config_.history, dir);
+  history_ = std::make_unique<history::Writer>(
+      std::make_unique<history::History>(config_.history, dir),
+      [this](std::function<void()> f) { asio::post(io_, std::move(f)); },
+      [](const char* what, const std::string& error) {
+        spdlog::error("history: {}: {}", what, error);
+      });
   spdlog::info("history: {}", history_->path());
   const auto n = system_now();
   // Read before the core's first event. Absent (a new database, or one from
   // before this was kept): what is there now counts as handed to MQTT.
-  std::int64_t handed = 0;
-  if (auto saved = history_->load_state(kMqttHandedKey); saved && saved->is_number_integer())
-    handed = saved->get<std::int64_t>();
-  else
-    handed = history_->max_event_seq();
+  const std::int64_t handed = history_->call([](history::History& h) {
+    if (auto saved = h.load_state(kMqttHandedKey); saved && saved->is_number_integer())
+      return saved->get<std::int64_t>();
+    return h.max_event_seq();
+  });
 
   link_ = std::make_unique<link::Link>(
       io_, config_.serial,
@@ -82,7 +91,7 @@ void Daemon::start() {
           grower_->update_probe_health(now, false);
         });
   every(flush_timer_, [this] { return seconds_ms(config_.history.flush_interval_s); },
-        [this] { record("flush", [&] { history_->flush(); }); });
+        [this] { history_->flush(); });
   every(retention_timer_, [] { return kRetentionInterval; }, [this] { start_retention(); });
   retention_ = std::make_unique<history::RetentionWorker>(history_->path());
   start_retention();
@@ -91,9 +100,11 @@ void Daemon::start() {
 
 // The core from its saved state, with every dose a crash interrupted counted.
 void Daemon::restore_core(const core::Now& n) {
-  auto restored = restore_from(*history_, n.wall_ms);
+  // Start-up reads wait for the writer (the loop is not running yet).
+  auto restored = history_->call([&](history::History& h) { return restore_from(h, n.wall_ms); });
   calibration_ = std::make_unique<CalibrationService>(config_.controller.sensors, *history_);
-  calibration_->restore(history_->load_state(CalibrationService::kStateKey));
+  calibration_->restore(history_->call(
+      [](history::History& h) { return h.load_state(CalibrationService::kStateKey); }));
   controller_ = std::make_unique<core::Controller>(
       calibration_->effective(config_.controller),
       [this](double ph, double tds_ppm) {
@@ -104,6 +115,9 @@ void Daemon::restore_core(const core::Now& n) {
       std::move(restored.state));
   executor_ = std::make_unique<Executor>(*controller_, *link_, *history_, system_now);
   executor_->on_status_change([this] { notify_status(); });
+  executor_->on_failsafe_refusal([this] {
+    if (!failsafe_latched_) recover_failsafe("a PULSE was refused as failsafe");
+  });
   executor_->apply(controller_->on_start(n, restored.pending));
   grower_ = std::make_unique<Grower>(config_, *controller_, *executor_, *history_, *calibration_);
   grower_->restore();
@@ -171,7 +185,7 @@ void Daemon::sample() {
     executor_->apply(controller_->on_sample(system_now(), raw_sample(v)), arrived);
     const auto n = system_now();
     const auto row = reading_row(controller_->status(n), v, n.wall_ms);
-    record("reading", [&] { history_->add_reading(row); });
+    history_->add_reading(row);
     if (telemetry_) telemetry_->publish_state(state_json());
   });
 }
@@ -179,20 +193,22 @@ void Daemon::sample() {
 void Daemon::on_link_up(const link::HelloInfo& hello, const link::StatusInfo& status) {
   spdlog::info("link up: {} on {} (reset cause {})", hello.fw, link_->health()["device"].dump(),
                hello.reset_cause);
+  failsafe_latched_ = false;
+  failsafe_timer_.cancel();
   if (status.failsafe) {
-    // Every relay is already off; the latch only records that the host was
-    // silent. Dosing cannot resume until it is cleared.
-    spdlog::warn("firmware reports a latched FAILSAFE; clearing it");
-    link_->clear([](link::Result<link::Done> r) {
-      if (!r) spdlog::error("CLEAR failed: {}", r.error().message);
-    });
+    recover_failsafe("latched when the link came up");
+    return;
   }
-  executor_->apply(controller_->on_link(system_now(), true));
+  const auto n = system_now();
+  executor_->apply(controller_->set_app_alarm(n, kFailsafeAlarm, std::nullopt).actions);
+  executor_->apply(controller_->on_link(n, true));
   notify_status();
 }
 
 void Daemon::on_link_down(const std::string& reason) {
   spdlog::warn("link down: {}", reason);
+  failsafe_latched_ = false;  // a new link's STATUS tells afresh
+  failsafe_timer_.cancel();
   executor_->interrupt_running("link lost before the pulse finished: " + reason);
   executor_->apply(controller_->on_link(system_now(), false));
   notify_status();
@@ -207,7 +223,43 @@ void Daemon::on_link_event(const link::Event& event) {
   } else if (const auto* fs = std::get_if<link::FailsafeEvent>(&event)) {
     spdlog::error("firmware entered FAILSAFE: {}", fs->reason);
     executor_->interrupt_running("firmware failsafe: " + fs->reason);
+    recover_failsafe("entered while the link was up (" + fs->reason +
+                     "): hydrod was silent past the firmware's host timeout");
   }
+}
+
+// The latch means the firmware turned every relay off because it heard
+// nothing from hydrod for the host timeout: the loop stalled (SIGSTOP, a
+// blocked disk) while the link stayed up. That is over once this runs, the
+// doses it cut are counted as interrupted, and the cycle measures afresh
+// before it doses again, so clearing it is safe. Until CLEAR is confirmed
+// the core sees the link as down, so no dose is planned or answered ok;
+// if CLEAR fails, alarm firmware_failsafe says so, and it is tried again.
+void Daemon::recover_failsafe(const std::string& why) {
+  failsafe_latched_ = true;
+  executor_->apply(controller_->on_link(system_now(), false));
+  notify_status();
+  spdlog::warn("firmware FAILSAFE {}; sending CLEAR", why);
+  link_->clear([this, why](link::Result<link::Done> r) {
+    if (stopping_ || !failsafe_latched_) return;
+    const auto n = system_now();
+    if (!r) {
+      const auto msg = "the firmware is latched in FAILSAFE (" + why + ") and CLEAR failed: " +
+                       r.error().message + "; no dosing until it is cleared";
+      spdlog::error("{}", msg);
+      executor_->apply(controller_->set_app_alarm(n, kFailsafeAlarm, msg).actions);
+      failsafe_timer_.expires_after(kFailsafeRetry);
+      failsafe_timer_.async_wait([this, why](const boost::system::error_code& ec) {
+        if (!ec && failsafe_latched_ && link_->up()) recover_failsafe(why);
+      });
+      return;
+    }
+    spdlog::warn("FAILSAFE cleared; dosing resumes after a fresh reading");
+    failsafe_latched_ = false;
+    executor_->apply(controller_->set_app_alarm(n, kFailsafeAlarm, std::nullopt).actions);
+    executor_->apply(controller_->on_link(n, true));
+    notify_status();
+  });
 }
 
 // ---- status ----
@@ -265,7 +317,8 @@ void Daemon::shutdown(std::function<void()> done) {
   if (stopping_) return;
   stopping_ = true;
   spdlog::info("shutting down: STOP to the firmware, flushing history");
-  for (auto* t : {&sample_timer_, &tick_timer_, &flush_timer_, &retention_timer_}) t->cancel();
+  for (auto* t : {&sample_timer_, &tick_timer_, &flush_timer_, &retention_timer_, &failsafe_timer_})
+    t->cancel();
   if (dispatcher_) dispatcher_->stop();
   if (server_) server_->stop();
   auto finished = std::make_shared<bool>(false);
@@ -275,7 +328,7 @@ void Daemon::shutdown(std::function<void()> done) {
     stop_timer_.cancel();
     executor_->interrupt_running("daemon stopped");
     executor_->save_state_if_changed();
-    record("flush", [&] { history_->flush(); });
+    history_->flush();
     if (telemetry_) telemetry_->stop();
     done();
   };

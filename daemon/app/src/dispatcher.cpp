@@ -23,17 +23,27 @@ json Dispatcher::dispatch(const ParsedRequest& parsed) {
 void Dispatcher::handle_async(const json& request, ControlServer::Reply reply) {
   const auto parsed = parse_request(request, p_.clock().wall_ms);
   const auto* history = parsed.command ? std::get_if<HistoryCmd>(&*parsed.command) : nullptr;
-  if (history == nullptr || stopping_) {
+  const auto* dose = parsed.command ? std::get_if<DoseCmd>(&*parsed.command) : nullptr;
+  if (stopping_ || (history == nullptr && dose == nullptr)) {
     reply(dispatch(parsed));
-    return;
+  } else if (history != nullptr) {
+    query(parsed.id, *history, std::move(reply));
+  } else if (auto refused = this->dose(parsed.id, *dose, &reply); !refused.is_null()) {
+    reply(std::move(refused));
   }
-  query(parsed.id, *history, std::move(reply));
 }
 
 void Dispatcher::query(const json& id, const HistoryCmd& cmd, ControlServer::Reply reply) {
   // The worker reads on its own connection: buffered readings must be in
-  // the file first (one short transaction, here on the loop).
-  record("flush before a query", [&] { p_.history.flush(); });
+  // the file first, so the query is submitted once the writer has them.
+  p_.history.flush();
+  p_.history.after_queued([this, alive = std::weak_ptr<bool>(alive_), id, cmd,
+                           reply = std::move(reply)]() mutable {
+    if (!alive.expired()) submit_query(id, cmd, std::move(reply));
+  });
+}
+
+void Dispatcher::submit_query(const json& id, const HistoryCmd& cmd, ControlServer::Reply reply) {
   auto& io = p_.io;
   const bool queued = p_.queries.submit(
       cmd.query, [&io, alive = std::weak_ptr<bool>(alive_), id,
@@ -96,24 +106,42 @@ json Dispatcher::execute(const json& id, const Command& command) {
       command);
 }
 
-json Dispatcher::dose(const json& id, const DoseCmd& cmd) {
+json Dispatcher::dose(const json& id, const DoseCmd& cmd, ControlServer::Reply* settled) {
   const auto n = p_.clock();
   auto r = cmd.pulse_ms ? p_.controller.manual_dose(n, cmd.pump, *cmd.pulse_ms)
                         : p_.controller.manual_dose_ml(n, cmd.pump, *cmd.volume_ml);
   json result = {{"pump", core::to_string(cmd.pump)}, {"queued", true}};
+  std::optional<std::int64_t> dose_id;
   for (const auto& a : r.actions) {
     if (const auto* p = std::get_if<core::SendPulse>(&a)) {
       result = dose_json(*p);
       result.erase("reason");
+      dose_id = p->dose_id;
     }
   }
-  return command_result(id, std::move(r), std::move(result));
+  if (!r.ok || settled == nullptr || !dose_id) return command_result(id, std::move(r), result);
+  // A dose that will not run is never answered ok: the reply waits for the
+  // firmware's answer to its PULSE (or the reason it was never sent).
+  p_.executor.on_settled(*dose_id, [alive = std::weak_ptr<bool>(alive_), id, result,
+                                    reply = std::move(*settled)](const Executor::Fate& f) mutable {
+    if (alive.expired()) return;
+    using Kind = Executor::Fate::Kind;
+    if (f.kind == Kind::refused) {
+      reply(error_reply(id, "refused", "the dose was not pumped: " + f.detail));
+      return;
+    }
+    // Lost after the PULSE left: it may have run, so it is counted as dosed.
+    if (f.kind == Kind::unknown) result["outcome_unknown"] = f.detail;
+    reply(ok_reply(id, std::move(result)));
+  });
+  p_.executor.apply(r.actions);
+  return nullptr;
 }
 
 json Dispatcher::ack(const json& id, const AckCmd& cmd) {
   const auto n = p_.clock();
   auto r = p_.controller.ack_alarm(n, cmd.alarm_id);
-  if (r.ok) record("ack", [&] { p_.history.alarm_acked(cmd.alarm_id, n.wall_ms, "operator"); });
+  if (r.ok) p_.history.alarm_acked(cmd.alarm_id, n.wall_ms, "operator");
   return command_result(id, std::move(r), {{"alarm_id", cmd.alarm_id}, {"acked", true}});
 }
 

@@ -87,21 +87,67 @@ void Executor::send_pulse(const core::SendPulse& pulse) {
   rec.volume_ml = pulse.volume_ml;
   rec.reason = pulse.reason;
   rec.created_ms = clock_().wall_ms;
-  if (!record("dose pending", [&] { journal_.dose_pending(rec); })) {
+  recording_.push_back({pulse.dose_id, {}});
+  journal_.dose_pending(rec, [this, pulse, arrived = reading_arrived_](std::string error) {
+    recorded(pulse, error, arrived);
+  });
+}
+
+// The dose's record is durable (or could not be written): only now may its
+// PULSE leave, unless a STOP or the link's loss came in the meantime.
+void Executor::recorded(const core::SendPulse& pulse, const std::string& error,
+                        std::optional<steady_clock::time_point> arrived) {
+  std::string cancelled;
+  std::erase_if(recording_, [&](const Recording& r) {
+    if (r.dose_id != pulse.dose_id) return false;
+    cancelled = r.cancelled;
+    return true;
+  });
+  if (!error.empty()) {
     // No record, no dose: a crash now would leave a dose nobody knows of.
-    apply(controller_.on_pulse_rejected(clock_(), pulse.dose_id,
-                                        "cannot record the dose in history"));
+    spdlog::error("history: dose pending: {}", error);
+    refuse(pulse, "cannot record the dose in history: " + error,
+           core::Controller::Refusal::daemon);
     return;
   }
-  spdlog::info("PULSE {} {} ms ({:.2f} ml): {}", rec.pump, pulse.pulse_ms, pulse.volume_ml,
-               pulse.reason);
+  if (!cancelled.empty()) {
+    spdlog::info("PULSE {} {} ms not sent: {}", core::to_string(pulse.pump), pulse.pulse_ms,
+                 cancelled);
+    record("dose rejected",
+           [&] { journal_.dose_rejected(pulse.dose_id, clock_().wall_ms, cancelled); });
+    dose_finished(pulse, "rejected", cancelled);
+    refuse(pulse, cancelled, core::Controller::Refusal::cancelled);
+    return;
+  }
+  spdlog::info("PULSE {} {} ms ({:.2f} ml): {}", core::to_string(pulse.pump), pulse.pulse_ms,
+               pulse.volume_ml, pulse.reason);
   link_.pulse(core::channel(pulse.pump), pulse.pulse_ms,
               [this, pulse](link::Result<link::PulseReply> r) { pulse_result(pulse, r); });
-  if (reading_arrived_) {
+  if (arrived) {
     const auto ms =
-        std::chrono::duration<double, std::milli>(steady_clock::now() - *reading_arrived_).count();
+        std::chrono::duration<double, std::milli>(steady_clock::now() - *arrived).count();
     last_reading_to_pulse_ms_ = ms;
     spdlog::debug("reading -> PULSE written: {:.3f} ms", ms);
+  }
+}
+
+void Executor::refuse(const core::SendPulse& pulse, const std::string& why,
+                      core::Controller::Refusal by) {
+  settle(pulse.dose_id, {Fate::Kind::refused, why});
+  apply(controller_.on_pulse_rejected(clock_(), pulse.dose_id, why, by));
+}
+
+void Executor::on_settled(std::int64_t dose_id, Settled done) {
+  settled_.emplace_back(dose_id, std::move(done));
+}
+
+void Executor::settle(std::int64_t dose_id, const Fate& fate) {
+  for (auto it = settled_.begin(); it != settled_.end(); ++it) {
+    if (it->first != dose_id) continue;
+    auto done = std::move(it->second);
+    settled_.erase(it);
+    done(fate);
+    return;
   }
 }
 
@@ -110,6 +156,7 @@ void Executor::pulse_result(const core::SendPulse& pulse, const link::Result<lin
   if (r) {
     record("dose sent", [&] { journal_.dose_sent(pulse.dose_id, n.wall_ms); });
     running_[core::index(pulse.pump)] = pulse;
+    settle(pulse.dose_id, {Fate::Kind::running, {}});
     json event = dose_json(pulse);
     event["type"] = "dose_started";
     emit(std::move(event));
@@ -126,12 +173,14 @@ void Executor::pulse_result(const core::SendPulse& pulse, const link::Result<lin
     record("dose interrupted",
            [&] { journal_.dose_interrupted(pulse.dose_id, n.wall_ms, err.message); });
     dose_finished(pulse, "interrupted", err.message);
+    settle(pulse.dose_id, {Fate::Kind::unknown, err.message});
     return;
   }
   spdlog::warn("PULSE {} {} ms rejected: {}", pump, pulse.pulse_ms, err.message);
   record("dose rejected", [&] { journal_.dose_rejected(pulse.dose_id, n.wall_ms, err.message); });
   dose_finished(pulse, "rejected", err.message);
-  apply(controller_.on_pulse_rejected(n, pulse.dose_id, err.message));
+  if (err.code == "failsafe" && failsafe_refusal_) failsafe_refusal_();
+  refuse(pulse, err.message, core::Controller::Refusal::firmware);
 }
 
 void Executor::pulse_done(core::Pump pump, int pulse_ms, core::Controller::DoneEnd end) {
@@ -148,6 +197,7 @@ void Executor::pulse_done(core::Pump pump, int pulse_ms, core::Controller::DoneE
 }
 
 void Executor::interrupt_running(const std::string& why) {
+  cancel_recording(why);
   for (auto& running : running_) {
     if (!running) continue;
     const auto dose = *running;
@@ -156,6 +206,11 @@ void Executor::interrupt_running(const std::string& why) {
            [&] { journal_.dose_interrupted(dose.dose_id, clock_().wall_ms, why); });
     dose_finished(dose, "interrupted", why);
   }
+}
+
+void Executor::cancel_recording(const std::string& why) {
+  for (auto& r : recording_)
+    if (r.cancelled.empty()) r.cancelled = why;
 }
 
 void Executor::dose_finished(const core::SendPulse& pulse, const char* outcome,

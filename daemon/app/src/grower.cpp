@@ -36,7 +36,7 @@ json stage_json(const crops::Stage& s, conductivity::TdsScale scale) {
 }  // namespace
 
 Grower::Grower(const HydrodConfig& config, core::Controller& controller, Executor& executor,
-               history::History& history, const CalibrationService& calibration)
+               history::Writer& history, const CalibrationService& calibration)
     : config_(config),
       controller_(controller),
       executor_(executor),
@@ -48,7 +48,8 @@ void Grower::save(const char* key, const json& value) {
 }
 
 void Grower::restore() {
-  if (auto saved = history_.load_state(kProfileKey)) {
+  // At start-up, before the loop runs: it waits for the writer.
+  if (auto saved = history_.call([](history::History& h) { return h.load_state(kProfileKey); })) {
     try {
       profile_state_ = core::profile_state_from_json(*saved);
     } catch (const std::exception& e) {
@@ -145,7 +146,7 @@ void Grower::update_probe_health(const core::Now& n, bool force) {
     auto& was = probe_alarm_raised_[a.code];
     if (was == raised) continue;
     was = raised;
-    executor_.apply(controller_.set_probe_alarm(n, a.code, a.message).actions);
+    executor_.apply(controller_.set_app_alarm(n, a.code, a.message).actions);
   }
 }
 

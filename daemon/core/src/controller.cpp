@@ -145,7 +145,7 @@ Actions Controller::on_pulse_accepted(const Now& now, std::int64_t dose_id) {
 }
 
 Actions Controller::on_pulse_rejected(const Now& now, std::int64_t dose_id,
-                                      const std::string& reason) {
+                                      const std::string& reason, Refusal by) {
   Actions out;
   if (inflight_ && inflight_->dose_id == dose_id) {
     const Inflight f = *inflight_;
@@ -159,13 +159,15 @@ Actions Controller::on_pulse_rejected(const Now& now, std::int64_t dose_id,
     }
     if (effect_) effect_->dosed[index(f.pump)] = false;
     touch();
-    // A refusal means the plan and the firmware disagree (caps, interlock):
+    // A refusal means the plan and the firmware (or the disk) disagree:
     // stop this cycle's remaining doses and tell the grower.
     queue_.clear();
-    raise(now, out, "pulse_rejected",
-          std::string("firmware refused PULSE ") + to_string(f.pump) + " " +
-              std::to_string(f.pulse_ms) + " ms: " + reason,
-          true);
+    if (by != Refusal::cancelled)
+      raise(now, out, "pulse_rejected",
+            std::string(by == Refusal::firmware ? "firmware refused PULSE "
+                                                : "hydrod did not send PULSE ") +
+                to_string(f.pump) + " " + std::to_string(f.pulse_ms) + " ms: " + reason,
+            true);
     if (state_ == CycleState::filling) finish_fill(now, out, FillOutcome::stopped, "water pulse refused: " + reason);
   }
   advance(now, out);

@@ -47,7 +47,7 @@ std::optional<std::string> implausible_ph_response(double before, double after, 
 
 // ---- the controller's side ----
 
-Controller::CommandResult Controller::set_probe_alarm(const Now& now, std::string_view code,
+Controller::CommandResult Controller::set_app_alarm(const Now& now, std::string_view code,
                                                      std::optional<std::string> message) {
   Actions out;
   if (message)

@@ -78,6 +78,10 @@ CREATE TABLE kv (
 };
 static_assert(std::size(kMigrations) == History::kSchemaVersion);
 
+// Text from outside (an alarm message quoting a payload) may not be valid
+// UTF-8: stored with U+FFFD in its place rather than thrown on.
+std::string stored_text(const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace); }
+
 std::string join_faults(const std::vector<std::string>& faults) {
   std::string out;
   for (const auto& f : faults) {
@@ -197,6 +201,16 @@ void History::dose_pending(const DoseRecord& d) {
   });
 }
 
+void History::dose_pending(const DoseRecord& d, Recorded done) {
+  std::string error;
+  try {
+    dose_pending(d);
+  } catch (const HistoryError& e) {
+    error = e.what();
+  }
+  done(std::move(error));
+}
+
 void Impl::dose_transition(std::int64_t id, DoseState to, std::int64_t wall_ms,
                            std::string_view error) {
   const char* time_col = to == DoseState::sent ? "sent_ms" : "finished_ms";
@@ -261,6 +275,17 @@ std::int64_t History::max_event_seq() {
   return q.step() ? q.int64(0) : 0;
 }
 
+namespace {
+std::int64_t next_id(sql::Db& db, const char* table) {
+  sql::Stmt q(db, "SELECT seq FROM sqlite_sequence WHERE name=?");
+  q.bind(1, table);
+  return (q.step() ? q.int64(0) : 0) + 1;
+}
+}  // namespace
+
+std::int64_t History::next_event_seq() { return next_id(impl_->db, "events"); }
+std::int64_t History::next_fill_id() { return next_id(impl_->db, "fills"); }
+
 std::int64_t History::max_dose_id() {
   sql::Stmt q(impl_->db, "SELECT COALESCE(MAX(id), 0) FROM doses");
   return q.step() ? q.int64(0) : 0;
@@ -315,16 +340,22 @@ void History::cycle_event(std::int64_t wall_ms, std::string_view from_state,
 
 std::int64_t History::fill_started(std::int64_t wall_ms, std::optional<double> start_volume_l,
                                    std::string_view reason) {
-  std::int64_t id = 0;
-  impl_->durable([&] {
-    sql::Stmt(impl_->db, "INSERT INTO fills(started_ms, start_volume_l, reason) VALUES (?,?,?)")
-        .bind(1, wall_ms)
-        .bind(2, start_volume_l)
-        .bind(3, reason)
-        .run();
-    id = impl_->db.last_insert_rowid();
-  });
+  const auto id = next_fill_id();
+  fill_started(id, wall_ms, start_volume_l, reason);
   return id;
+}
+
+void History::fill_started(std::int64_t id, std::int64_t wall_ms,
+                           std::optional<double> start_volume_l, std::string_view reason) {
+  impl_->durable([&] {
+    sql::Stmt(impl_->db,
+              "INSERT INTO fills(id, started_ms, start_volume_l, reason) VALUES (?,?,?,?)")
+        .bind(1, id)
+        .bind(2, wall_ms)
+        .bind(3, start_volume_l)
+        .bind(4, reason)
+        .run();
+  });
 }
 
 void History::fill_finished(std::int64_t fill_id, std::int64_t wall_ms,
@@ -353,22 +384,31 @@ void History::fill_finished(std::int64_t fill_id, std::int64_t wall_ms,
   });
 }
 
-json History::append_event(std::int64_t wall_ms, json event) {
+void check_event(const json& event) {
   if (!event.is_object() || !event.contains("type") || !event["type"].is_string() ||
       event["type"].get_ref<const std::string&>().empty()) {
     throw HistoryError("event must be a JSON object with a non-empty string \"type\"");
   }
+}
+
+json History::append_event(std::int64_t wall_ms, json event) {
+  return append_event(wall_ms, std::move(event), next_event_seq());
+}
+
+json History::append_event(std::int64_t wall_ms, json event, std::int64_t seq) {
+  check_event(event);
   // seq and time come from the columns, so the stored body cannot disagree.
   event.erase("seq");
   event.erase("time");
   impl_->durable([&] {
-    sql::Stmt(impl_->db, "INSERT INTO events(t_ms, type, body) VALUES (?,?,?)")
-        .bind(1, wall_ms)
-        .bind(2, event["type"].get_ref<const std::string&>())
-        .bind(3, event.dump())
+    sql::Stmt(impl_->db, "INSERT INTO events(seq, t_ms, type, body) VALUES (?,?,?,?)")
+        .bind(1, seq)
+        .bind(2, wall_ms)
+        .bind(3, event["type"].get_ref<const std::string&>())
+        .bind(4, stored_text(event))
         .run();
-    event["seq"] = impl_->db.last_insert_rowid();
   });
+  event["seq"] = seq;
   event["time"] = iso8601_utc(wall_ms);
   return event;
 }
@@ -387,7 +427,7 @@ void History::save_state(std::string_view key, const json& value) {
               "INSERT INTO kv(key, value, updated_ms) VALUES (?,?,strftime('%s','now')*1000) "
               "ON CONFLICT(key) DO UPDATE SET value=excluded.value, updated_ms=excluded.updated_ms")
         .bind(1, key)
-        .bind(2, value.dump())
+        .bind(2, stored_text(value))
         .run();
   });
 }

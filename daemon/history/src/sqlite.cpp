@@ -55,18 +55,23 @@ Db::Db(const std::string& path, Mode mode) : path_(path) {
 
 Db::~Db() { sqlite3_close(db_); }
 
+namespace {
+bool is_busy(int code) { return (code & 0xff) == SQLITE_BUSY || (code & 0xff) == SQLITE_LOCKED; }
+}  // namespace
+
 void Db::fail(std::string_view what) const {
   throw HistoryError("history database " + path_ + ": " + std::string(what) + ": " +
-                     sqlite3_errmsg(db_));
+                         sqlite3_errmsg(db_),
+                     is_busy(sqlite3_errcode(db_)));
 }
 
 void Db::exec(std::string_view sql) {
   const std::string s(sql);
   char* err = nullptr;
-  if (sqlite3_exec(db_, s.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
+  if (const int rc = sqlite3_exec(db_, s.c_str(), nullptr, nullptr, &err); rc != SQLITE_OK) {
     std::string msg = err ? err : sqlite3_errmsg(db_);
     sqlite3_free(err);
-    throw HistoryError("history database " + path_ + ": " + msg);
+    throw HistoryError("history database " + path_ + ": " + msg, is_busy(rc));
   }
 }
 

@@ -27,6 +27,7 @@
 #include "hydro/app/reload.hpp"
 #include "hydro/core/controller.hpp"
 #include "hydro/history/history.hpp"
+#include "hydro/history/writer.hpp"
 #include "hydro/history/query_worker.hpp"
 #include "hydro/history/retention_worker.hpp"
 #include "hydro/history/retention_worker.hpp"
@@ -70,6 +71,7 @@ class Daemon {
   void on_link_up(const link::HelloInfo& hello, const link::StatusInfo& status);
   void on_link_down(const std::string& reason);
   void on_link_event(const link::Event& event);
+  void recover_failsafe(const std::string& why);
   void start_retention();
   void every(boost::asio::steady_timer& timer, std::function<std::chrono::milliseconds()> period,
              std::function<void()> job);
@@ -79,7 +81,7 @@ class Daemon {
   Overrides overrides_;
   HydrodConfig config_;
 
-  std::unique_ptr<history::History> history_;
+  std::unique_ptr<history::Writer> history_;  // owns the History, on its own thread
   std::unique_ptr<CalibrationService> calibration_;
   std::unique_ptr<core::Controller> controller_;
   std::unique_ptr<link::Link> link_;
@@ -92,7 +94,10 @@ class Daemon {
   std::unique_ptr<history::RetentionWorker> retention_;
 
   boost::asio::steady_timer sample_timer_, tick_timer_, flush_timer_, retention_timer_,
-      stop_timer_;
+      stop_timer_, failsafe_timer_;
+  // The firmware is latched in FAILSAFE while the link is up; the core sees
+  // the link as down until CLEAR is confirmed.
+  bool failsafe_latched_ = false;
   bool read_in_flight_ = false;
   std::string last_status_line_;
   std::function<void(const std::string&)> status_listener_;

@@ -20,7 +20,7 @@
 #include "hydro/app/grower.hpp"
 #include "hydro/app/requests.hpp"
 #include "hydro/core/controller.hpp"
-#include "hydro/history/history.hpp"
+#include "hydro/history/writer.hpp"
 #include "hydro/history/query_worker.hpp"
 
 namespace hydro::app {
@@ -35,7 +35,7 @@ struct DispatcherParts {
   Executor& executor;
   CalibrationService& calibration;
   Grower& grower;
-  history::History& history;
+  history::Writer& history;
   history::QueryWorker& queries;
   std::function<core::Now()> clock;
   std::function<nlohmann::json()> state;             // the `status` result
@@ -55,10 +55,14 @@ class Dispatcher {
  private:
   nlohmann::json dispatch(const ParsedRequest& parsed);
   void query(const nlohmann::json& id, const HistoryCmd& cmd, ControlServer::Reply reply);
+  void submit_query(const nlohmann::json& id, const HistoryCmd& cmd, ControlServer::Reply reply);
   nlohmann::json execute(const nlohmann::json& id, const Command& command);
   nlohmann::json command_result(const nlohmann::json& id, core::Controller::CommandResult r,
                                 nlohmann::json result);
-  nlohmann::json dose(const nlohmann::json& id, const DoseCmd& cmd);
+  // The dose's reply waits for its fate when `settled` is given (the
+  // control socket): ok only once the firmware took the PULSE.
+  nlohmann::json dose(const nlohmann::json& id, const DoseCmd& cmd,
+                      ControlServer::Reply* settled = nullptr);
   nlohmann::json ack(const nlohmann::json& id, const AckCmd& cmd);
   nlohmann::json set_band(const nlohmann::json& id, const SetBandCmd& cmd);
   nlohmann::json calibrate(const nlohmann::json& id, const CalibrateCmd& cmd);

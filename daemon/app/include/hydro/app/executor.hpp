@@ -14,6 +14,8 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "hydro/core/controller.hpp"
 #include "hydro/history/journal.hpp"
@@ -48,6 +50,16 @@ class Executor {
   // existed, and any a kill -9 cut between the history write and paho).
   void publish_from(Publish publish, std::int64_t handed_seq);
 
+  // `done` once the dose's fate is known: the firmware took its PULSE, or it
+  // was never sent or refused, or the reply was lost (it may have run, and
+  // stays counted). Register before applying the actions that plan it.
+  struct Fate {
+    enum class Kind { running, refused, unknown } kind;
+    std::string detail;  // why, unless running
+  };
+  using Settled = std::function<void(const Fate&)>;
+  void on_settled(std::int64_t dose_id, Settled done);
+
   // The core's PersistentState, saved whenever its revision moved.
   void save_state_if_changed();
 
@@ -57,11 +69,19 @@ class Executor {
   [[nodiscard]] std::optional<double> last_reading_to_pulse_ms() const {
     return last_reading_to_pulse_ms_;
   }
+  // Called when the firmware refuses a PULSE because it is latched in
+  // FAILSAFE (its event may have been missed): the daemon recovers it.
+  void on_failsafe_refusal(std::function<void()> fn) { failsafe_refusal_ = std::move(fn); }
   // Called after actions that change the status line (alarms, cycle).
   void on_status_change(std::function<void()> fn) { status_changed_ = std::move(fn); }
 
  private:
   void send_pulse(const core::SendPulse& pulse);
+  void recorded(const core::SendPulse& pulse, const std::string& error,
+                std::optional<std::chrono::steady_clock::time_point> arrived);
+  void refuse(const core::SendPulse& pulse, const std::string& why, core::Controller::Refusal by);
+  void settle(std::int64_t dose_id, const Fate& fate);
+  void cancel_recording(const std::string& why);
   void pulse_result(const core::SendPulse& pulse, const link::Result<link::PulseReply>& r);
   void dose_finished(const core::SendPulse& pulse, const char* outcome, const std::string& error);
   bool apply_one(const core::Action& action);
@@ -76,6 +96,15 @@ class Executor {
   std::optional<std::uint64_t> saved_revision_;
   // The dose each pump is running (PULSE accepted, DONE not yet seen).
   std::array<std::optional<core::SendPulse>, core::kPumpCount> running_{};
+  // Doses whose pending record is being written; a STOP or the link's loss
+  // meanwhile cancels them (their PULSE must not follow the STOP).
+  struct Recording {
+    std::int64_t dose_id;
+    std::string cancelled;  // why, once cancelled
+  };
+  std::vector<Recording> recording_;
+  std::vector<std::pair<std::int64_t, Settled>> settled_;
+  std::function<void()> failsafe_refusal_;
   std::optional<std::int64_t> fill_id_;
   std::optional<std::chrono::steady_clock::time_point> reading_arrived_;
   std::optional<double> last_reading_to_pulse_ms_;

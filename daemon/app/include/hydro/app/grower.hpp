@@ -17,14 +17,14 @@
 #include "hydro/config/hydrod.hpp"
 #include "hydro/core/controller.hpp"
 #include "hydro/core/profiles.hpp"
-#include "hydro/history/history.hpp"
+#include "hydro/history/writer.hpp"
 
 namespace hydro::app {
 
 class Grower {
  public:
   Grower(const HydrodConfig& config, core::Controller& controller, Executor& executor,
-         history::History& history, const CalibrationService& calibration);
+         history::Writer& history, const CalibrationService& calibration);
 
   // The operator's profile choice saved by the last run.
   void restore();
@@ -44,7 +44,7 @@ class Grower {
   const HydrodConfig& config_;
   core::Controller& controller_;
   Executor& executor_;
-  history::History& history_;
+  history::Writer& history_;
   const CalibrationService& calibration_;
   core::ProfileState profile_state_;
   std::optional<std::int64_t> profile_day_;  // the local day the profile was decided for

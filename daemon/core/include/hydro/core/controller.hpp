@@ -212,9 +212,14 @@ class Controller {
   Actions on_sample(const Now&, const RawSample&);
   Actions on_link(const Now&, bool up);
   Actions on_pulse_accepted(const Now&, std::int64_t dose_id);
-  // Only for a definitive refusal (ERR/NAK reply: nothing ran); the dose is
-  // refunded. A timeout is not a rejection: report the link instead.
-  Actions on_pulse_rejected(const Now&, std::int64_t dose_id, const std::string& reason);
+  // Only for a definitive refusal (nothing ran); the dose is refunded. A
+  // timeout is not a rejection: report the link instead. Who refused names
+  // the alarm: the firmware (ERR/NAK) or hydrod (the dose could not be
+  // recorded) raise pulse_rejected; a dose cancelled before its PULSE left
+  // (a STOP, the link lost meanwhile) raises none.
+  enum class Refusal { firmware, daemon, cancelled };
+  Actions on_pulse_rejected(const Now&, std::int64_t dose_id, const std::string& reason,
+                            Refusal by = Refusal::firmware);
   // How the firmware says a relay went off (DONE end=..., commands.def).
   using DoneEnd = protocol::PulseEnd;
   // A DONE that matches no pulse in flight is counted and reported at most
@@ -246,10 +251,11 @@ class Controller {
   // restores the band at start. Doses still follow the normal policy: the
   // band only gates the FIS (profiles.cpp).
   CommandResult set_profile_band(const Now&, std::optional<Band> band, const std::string& label);
-  // Probe-health alarms the app judges (probe_worn, calibration_due:
-  // hydro/core/probe_health.hpp): raised with `message`, cleared without.
+  // Alarms the app judges: probe health (probe_worn, calibration_due:
+  // hydro/core/probe_health.hpp) and the firmware's FAILSAFE latch
+  // (firmware_failsafe): raised with `message`, cleared without.
   // Not latched; acknowledging silences them.
-  CommandResult set_probe_alarm(const Now&, std::string_view code, std::optional<std::string> message);
+  CommandResult set_app_alarm(const Now&, std::string_view code, std::optional<std::string> message);
   // Forgets what the doses taught about one pump (a new bottle), or about all
   // of them (nullopt: the tank was refilled). `why` goes into the cycle event.
   // `refill`: the tank was emptied and refilled (every pump): the bottles'

@@ -41,6 +41,10 @@ struct RetentionStats {
 
 struct Impl;
 
+// Throws HistoryError unless `event` is an object with a non-empty string
+// "type": what append_event stores.
+void check_event(const nlohmann::json& event);
+
 class History final : public Journal {
  public:
   static constexpr int kSchemaVersion = history::kSchemaVersion;
@@ -65,7 +69,8 @@ class History final : public Journal {
 
   // ---- doses: durable at once ----
   // Before the PULSE is sent; the record's state must be pending.
-  void dose_pending(const DoseRecord& dose) override;
+  void dose_pending(const DoseRecord& dose);
+  void dose_pending(const DoseRecord& dose, Recorded done) override;
   void dose_sent(std::int64_t dose_id, std::int64_t wall_ms) override;
   void dose_done(std::int64_t dose_id, std::int64_t wall_ms) override;
   void dose_rejected(std::int64_t dose_id, std::int64_t wall_ms, const std::string& error) override;
@@ -86,6 +91,9 @@ class History final : public Journal {
                    std::string_view detail) override;
   std::int64_t fill_started(std::int64_t wall_ms, std::optional<double> start_volume_l,
                             std::string_view reason) override;  // returns the fill id
+  // With the id given (Writer allocates ids ahead of the write).
+  void fill_started(std::int64_t fill_id, std::int64_t wall_ms,
+                    std::optional<double> start_volume_l, std::string_view reason);
   // outcome: core::FillOutcome's names, or "interrupted" (a restart cut it).
   void fill_finished(std::int64_t fill_id, std::int64_t wall_ms,
                      std::optional<double> end_volume_l, std::string_view outcome) override;
@@ -95,9 +103,16 @@ class History final : public Journal {
   // reused) and time; returns it with "seq" and "time" set. `event` must be
   // an object with a non-empty string "type".
   nlohmann::json append_event(std::int64_t wall_ms, nlohmann::json event) override;
+  // With the seq given (Writer allocates seqs ahead of the write); it must
+  // be above every seq used before.
+  nlohmann::json append_event(std::int64_t wall_ms, nlohmann::json event, std::int64_t seq);
   // Events with seq > after_seq, oldest first (telemetry replay after an outage).
   std::vector<nlohmann::json> events_after(std::int64_t after_seq, std::size_t limit) override;
   std::int64_t max_event_seq();  // 0 if none
+  // The ids the next inserts would get: above every id ever used, even of
+  // rows deleted since (AUTOINCREMENT's counters).
+  std::int64_t next_event_seq();
+  std::int64_t next_fill_id();
 
   // ---- the core's PersistentState (and any other small JSON blob) ----
   void save_state(std::string_view key, const nlohmann::json& value) override;

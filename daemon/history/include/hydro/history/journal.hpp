@@ -7,6 +7,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -20,7 +21,11 @@ class Journal {
  public:
   virtual ~Journal() = default;
 
-  virtual void dose_pending(const DoseRecord& dose) = 0;
+  // Once the pending dose is durable (error empty) or cannot be recorded
+  // (error says why); only then may its PULSE be sent. History calls it
+  // before returning, Writer later, on the loop.
+  using Recorded = std::function<void(std::string error)>;
+  virtual void dose_pending(const DoseRecord& dose, Recorded done) = 0;
   virtual void dose_sent(std::int64_t dose_id, std::int64_t wall_ms) = 0;
   virtual void dose_done(std::int64_t dose_id, std::int64_t wall_ms) = 0;
   virtual void dose_rejected(std::int64_t dose_id, std::int64_t wall_ms,

@@ -25,7 +25,14 @@ inline constexpr int kSchemaVersion = 1;
 // A database failure, naming the file and SQLite's message.
 class HistoryError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit HistoryError(const std::string& what, bool busy = false)
+      : std::runtime_error(what), busy_(busy) {}
+  // Another connection held the lock past the busy timeout: the same write
+  // may succeed later.
+  [[nodiscard]] bool busy() const { return busy_; }
+
+ private:
+  bool busy_ = false;
 };
 
 enum class DoseState { pending, sent, done, rejected, interrupted };
