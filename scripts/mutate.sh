@@ -9,6 +9,14 @@
 #
 #   scripts/mutate.sh                 every mutation
 #   scripts/mutate.sh 'fw-|clock'     those whose name matches the regex
+#   scripts/mutate.sh --check [REGEX] no build, seconds (ctest: repo.mutations_apply):
+#                                     every record still applies to this tree
+#
+# --check fails when a record's file is gone, its `from` text does not occur
+# exactly once or equals `to`, a `tests` target is no test executable, or its
+# `expect` is no TEST/TEST_F in tests/: a refactor that moves a guarded rule
+# then fails CI until the record follows it. $HYDRO_MUTATE_LIST names another
+# list (default scripts/mutations.txt; its file paths are still from the root).
 #
 # The scratch copy lives in $HYDRO_MUTATE_DIR (default
 # /tmp/hydroctl-mutate-<uid>) and is kept between runs: the same paths make
@@ -19,7 +27,9 @@
 set -euo pipefail
 
 repo=$(cd "$(dirname "$0")/.." && pwd)
-list="$repo/scripts/mutations.txt"
+list=${HYDRO_MUTATE_LIST:-$repo/scripts/mutations.txt}
+check_only=false
+if [ "${1:-}" = --check ]; then check_only=true; shift; fi
 filter=${1:-}
 scratch=${HYDRO_MUTATE_DIR:-/tmp/hydroctl-mutate-$(id -u)}
 src="$scratch/src"
@@ -62,18 +72,55 @@ parse_list() {
 }
 
 # Replaces the one occurrence of FROM by TO in FILE ("\n" = line break).
-# Exit 3 when FROM does not occur exactly once.
+# Exit 3 when FILE cannot be read, FROM does not occur exactly once or TO is
+# the same text. With --dry-run first, changes nothing and takes any number of
+# FILE FROM TO triples (one python start for the whole list: --check is quick);
+# its messages then start with the triple's number from 0 and a colon.
 apply_mutation() {
-  python3 - "$1" "$2" "$3" <<'EOF'
+  python3 - "$@" <<'EOF'
 import sys
-path, old, new = sys.argv[1], sys.argv[2].replace("\\n", "\n"), sys.argv[3].replace("\\n", "\n")
-text = open(path, encoding="utf-8").read()
-n = text.count(old)
-if n != 1:
-    print(f"'{old}' occurs {n} times in {path}", file=sys.stderr)
-    sys.exit(3)
-open(path, "w", encoding="utf-8").write(text.replace(old, new))
+args = sys.argv[1:]
+dry = args[:1] == ["--dry-run"]
+args = args[1:] if dry else args
+status = 0
+for k in range(0, len(args) - 2, 3):
+    path, old, new = args[k], args[k + 1].replace("\\n", "\n"), args[k + 2].replace("\\n", "\n")
+    where = f"{k // 3}: " if dry else ""
+    try:
+        text = open(path, encoding="utf-8").read()
+    except OSError as e:
+        print(f"{where}cannot read {path}: {e.strerror}", file=sys.stderr)
+        status = 3
+        continue
+    n = text.count(old)
+    if n != 1:
+        print(f"{where}'{args[k + 1]}' occurs {n} times in {path}", file=sys.stderr)
+        status = 3
+    elif old == new:
+        print(f"{where}'to' is the same text as 'from': the mutation changes nothing", file=sys.stderr)
+        status = 3
+    elif not dry:
+        open(path, "w", encoding="utf-8").write(text.replace(old, new))
+sys.exit(status)
 EOF
+}
+
+# --check of record I (its apply problems given): prints what no longer fits
+# the tree, a line a problem.
+check_record() {
+  local i=$1 t suite case_name
+  [ -z "${2:-}" ] || printf '%s\n' "$2"
+  for t in ${tests[i]}; do
+    grep -rqzE --include=CMakeLists.txt "add_executable\([[:space:]]*${t}[[:space:]]" "$repo/tests" ||
+      echo "tests: '$t' is no add_executable in tests/"
+  done
+  [ -n "${expects[i]}" ] || return 0
+  suite=${expects[i]%%.*} case_name=${expects[i]#*.}
+  if ! [[ ${expects[i]} =~ ^[A-Za-z0-9_]+\.[A-Za-z0-9_]+$ ]] ||
+     ! grep -rqzE --include='*.cpp' \
+       "TEST(_F)?\([[:space:]]*${suite}[[:space:]]*,[[:space:]]*${case_name}[[:space:]]*\)" "$repo/tests"; then
+    echo "expect: '${expects[i]}' is no TEST(Suite, Name) or TEST_F in tests/"
+  fi
 }
 
 copy_tree() {
@@ -134,11 +181,31 @@ for i in "${!names[@]}"; do
 done
 [ ${#selected[@]} -gt 0 ] || { echo "mutate.sh: no mutation matches '$filter'" >&2; exit 2; }
 
+if $check_only; then
+  triples=()
+  for i in "${selected[@]}"; do triples+=("$repo/${files[i]}" "${froms[i]}" "${tos[i]}"); done
+  applies=$(apply_mutation --dry-run "${triples[@]}" 2>&1 || true)
+  stale=0 k=0
+  for i in "${selected[@]}"; do
+    problems=$(check_record "$i" "$(printf '%s\n' "$applies" | sed -n "s/^$k: //p")")
+    k=$((k + 1))
+    [ -z "$problems" ] && continue
+    stale=$((stale + 1))
+    printf '%s\n' "$problems" | sed "s|^|STALE ${names[i]} (${files[i]}): |"
+  done
+  echo "mutate.sh --check: $((${#selected[@]} - stale)) of ${#selected[@]} records apply ($list)"
+  [ "$stale" -eq 0 ] || { echo "mutate.sh: move the stale records to where their rules are now" >&2; exit 1; }
+  exit 0
+fi
+
 all_targets=$(for i in "${selected[@]}"; do echo "${tests[i]}"; done | tr ' ' '\n' | sort -u | paste -sd' ' -)
 echo "mutate.sh: ${#selected[@]} mutations, scratch $scratch, tests: $all_targets"
 copy_tree
+# ccache (if installed) makes rebuilding a restored original a cache hit.
+launcher=()
+command -v ccache >/dev/null && launcher=(-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 cmake -S "$src" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHYDRO_BUILD_FIRMWARE=OFF \
-      -DHYDRO_WERROR=OFF >"$logs/configure.log" 2>&1 ||
+      -DHYDRO_WERROR=OFF "${launcher[@]}" >"$logs/configure.log" 2>&1 ||
   { cat "$logs/configure.log"; echo "mutate.sh: configure failed" >&2; exit 1; }
 cmake --build "$build" -j "$jobs" --target $all_targets >"$logs/baseline-build.log" 2>&1 ||
   { tail -n 40 "$logs/baseline-build.log"; echo "mutate.sh: the unmutated tree does not build" >&2; exit 1; }

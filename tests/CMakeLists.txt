@@ -44,3 +44,11 @@ add_test(NAME repo.test_floor
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_test_floor.sh ${CMAKE_CTEST_COMMAND}
                  ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/test-floor.txt "${partial_build}")
 set_tests_properties(repo.test_floor PROPERTIES SKIP_RETURN_CODE 77)
+
+# Every record of scripts/mutations.txt still applies to the tree (its text
+# occurs once where the rule lives, its tests exist): no build, seconds. The
+# mutations themselves (minutes) run in scripts/mutate.sh.
+add_test(NAME repo.mutations_apply COMMAND ${PROJECT_SOURCE_DIR}/scripts/mutate.sh --check)
+# ... and that check fails on a record a refactor left behind.
+add_test(NAME repo.mutations_check_catches_rot
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mutations_check_test.sh ${PROJECT_SOURCE_DIR})
