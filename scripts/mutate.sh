@@ -201,6 +201,9 @@ fi
 all_targets=$(for i in "${selected[@]}"; do echo "${tests[i]}"; done | tr ' ' '\n' | sort -u | paste -sd' ' -)
 echo "mutate.sh: ${#selected[@]} mutations, scratch $scratch, tests: $all_targets"
 copy_tree
+# A run stopped mid-mutation (Ctrl-C, kill) left objects built from the mutant,
+# newer than the original the copy restored: make would keep them.
+[ ! -f "$scratch/mutated" ] || touch "$src/$(cat "$scratch/mutated")"
 # ccache (if installed) makes rebuilding a restored original a cache hit.
 launcher=()
 command -v ccache >/dev/null && launcher=(-DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
@@ -227,6 +230,7 @@ for i in "${selected[@]}"; do
     survivors=$((survivors + 1))
     continue
   fi
+  echo "${files[i]}" >"$scratch/mutated"
   if ! cmake --build "$build" -j "$jobs" --target ${tests[i]} >"$logs/$name.build.log" 2>&1; then
     by=$(static_assert_kill "$logs/$name.build.log")
     if [ -n "$by" ]; then
@@ -248,6 +252,7 @@ for i in "${selected[@]}"; do
   fi
   # Written anew (not cp -p): a fresh mtime makes make rebuild the original.
   cat "$scratch/original" >"$file"
+  rm -f "$scratch/mutated"
   results+=("$(printf '%-30s %-9s %4ss  %s' "$name" "$outcome" $((SECONDS - t0)) "$by")")
 done
 # Leave the scratch build matching the tree.
