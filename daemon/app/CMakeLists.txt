@@ -20,6 +20,7 @@ add_library(hydro_app
   src/restore.cpp
   src/grower.cpp
   src/instance.cpp
+  src/loop_lag.cpp
   src/probe_health.cpp
   src/service.cpp)
 add_library(hydro::app ALIAS hydro_app)

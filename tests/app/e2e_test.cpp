@@ -207,6 +207,42 @@ TEST(EndToEnd, PulledLinkNeitherCrashesNorDosesAndReconnects) {
   rig.stop_hydrod();
 }
 
+// Issue 20: a stall past the firmware's 5 s host timeout (SIGSTOP here; a
+// blocked disk or a flood of commands alike) latches FAILSAFE while the link
+// stays up. hydrod must clear it and dose again; before, every later PULSE
+// got "ERR PULSE failsafe" while `dose` answered ok.
+TEST(EndToEnd, AStallPastTheHostTimeoutIsRecoveredAndTheNextDosePumps) {
+  Rig rig(start_sim({"--ph", "6.0", "--tds-ppm", "1200"}));
+  auto& d = rig.start_hydrod();
+  json last;
+  ASSERT_TRUE(d.wait_for([](const json& s) { return s["link"]["up"] == true; }, 30s, &last))
+      << last.dump(2);
+  ASSERT_EQ(::kill(d.pid(), SIGSTOP), 0);
+  std::this_thread::sleep_for(6500ms);
+  ASSERT_EQ(::kill(d.pid(), SIGCONT), 0);
+  // The firmware latched (its log says so), and hydrod cleared it.
+  for (int i = 0; i < 100 && d.log().find("FAILSAFE cleared") == std::string::npos; ++i)
+    std::this_thread::sleep_for(100ms);
+  ASSERT_NE(d.log().find("FAILSAFE cleared"), std::string::npos) << d.log();
+  const double before = on_time_ms(rig.sim(), "ph_up");
+  json dose;
+  // The cycle measures afresh first: until then a dose is refused, by name.
+  for (int i = 0; i < 60; ++i) {
+    dose = d.request({{"cmd", "dose"}, {"pump", "ph_up"}, {"ms", 200}});
+    if (dose["ok"] == true) break;
+    EXPECT_FALSE(dose["error"]["message"].get<std::string>().empty()) << dose;
+    std::this_thread::sleep_for(500ms);
+  }
+  ASSERT_EQ(dose["ok"], true) << dose << d.log();
+  // ok means the firmware took the PULSE: the relay runs.
+  for (int i = 0; i < 50 && on_time_ms(rig.sim(), "ph_up") < before + 150; ++i)
+    std::this_thread::sleep_for(100ms);
+  EXPECT_GE(on_time_ms(rig.sim(), "ph_up"), before + 150) << d.log();
+  EXPECT_FALSE(has_alarm(d.status(), "firmware_failsafe")) << d.status().dump(2);
+  EXPECT_FALSE(has_alarm(d.status(), "pulse_rejected")) << d.status().dump(2);
+  rig.stop_hydrod();
+}
+
 TEST(EndToEnd, SighupWithABrokenConfigKeepsTheOldOne) {
   Rig rig(start_sim({"--ph", "6.0", "--tds-ppm", "1200"}));
   auto& d = rig.start_hydrod();

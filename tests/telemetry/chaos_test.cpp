@@ -1,13 +1,17 @@
 // Chaos: hydrod on mega-sim (the real firmware) with its mosquitto, hit in
-// random order by kill -9 (also mid-PULSE), Mega resets, pulled links and
-// broker restarts. After every round the invariants are checked:
+// random order by kill -9 (also mid-PULSE), Mega resets, pulled links,
+// broker restarts, stalls (SIGSTOP for 6-10 s: past the firmware's host
+// timeout, so it latches FAILSAFE) and another process holding the history's
+// write lock for 10 s. After every round the invariants are checked:
 //   - every relay activation mega-sim counted is a dose in the ledger, and no
 //     pump ran longer than the ledger says (interrupted doses count in full);
 //   - no daily cap exceeded;
 //   - the SQLite history passes integrity_check;
 //   - after a kill, every relay is off within the firmware's host timeout
 //     (simulated time);
-//   - no MQTT event lost: every event in the history reaches a subscriber.
+//   - no MQTT event lost: every event in the history reaches a subscriber;
+//   - after a stall, a manual dose pumps, or is refused with a reason: never
+//     ok with nothing pumped.
 // HYDRO_CHAOS_SEED and HYDRO_CHAOS_ROUNDS repeat or lengthen a run
 // (scripts/chaos.sh); ctest runs a short one.
 #include <sqlite3.h>
@@ -108,6 +112,37 @@ class Chaos {
     std::this_thread::sleep_for(3s);
     fs::create_symlink(sim_.pty_path(), dir_.path / "ttyMEGA");
   }
+  void stall(std::chrono::milliseconds for_ms) {
+    d_->signal(SIGSTOP);
+    std::this_thread::sleep_for(for_ms);
+    d_->signal(SIGCONT);
+  }
+  void lock_history(std::chrono::seconds for_s) {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(d_->db_path().c_str(), &db), SQLITE_OK);
+    sqlite3_busy_timeout(db, 5000);
+    ASSERT_EQ(sqlite3_exec(db, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr), SQLITE_OK);
+    std::this_thread::sleep_for(for_s);
+    EXPECT_EQ(sqlite3_exec(db, "COMMIT", nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(db);
+  }
+  // A manual dose either runs (the relay's on-time grows) or is refused with
+  // a reason. The cycle may hold the pump (busy, locked out) for a while.
+  void check_a_dose_is_honest() {
+    const double before = sim_.state()["on_time_ms"]["ph_down"].get<double>();
+    const auto r = d_->request({{"cmd", "dose"}, {"pump", "ph_down"}, {"ms", 100}});
+    if (r["ok"] != true) {
+      EXPECT_FALSE(r["error"]["message"].get<std::string>().empty()) << r;
+      return;
+    }
+    ++honest_doses_;
+    double after = before;
+    for (int i = 0; i < 50 && after < before + 80; ++i) {
+      std::this_thread::sleep_for(100ms);
+      after = sim_.state()["on_time_ms"]["ph_down"].get<double>();
+    }
+    EXPECT_GE(after, before + 80) << "dose answered ok but nothing pumped: " << r;
+  }
   void restart_broker() {
     broker_.stop();
     std::this_thread::sleep_for(2s);
@@ -167,6 +202,7 @@ class Chaos {
   int kills_mid_pulse_ = 0;
   double worst_off_s_ = 0;
   int total_doses_ = 0;
+  int honest_doses_ = 0;
 };
 
 TEST(Chaos, RandomKillsResetsPullsAndBrokerRestartsKeepEveryInvariant) {
@@ -180,22 +216,27 @@ TEST(Chaos, RandomKillsResetsPullsAndBrokerRestartsKeepEveryInvariant) {
     c.sim_.control({{"cmd", "set"}, {"ph", round % 2 == 0 ? 8.8 : 4.4}, {"tds_ppm", 400}});
     std::this_thread::sleep_for(std::chrono::seconds(2 + rng() % 6));
     const char* what = nullptr;
-    switch (rng() % 5) {
+    bool stalled = false;
+    switch (rng() % 7) {
       case 0: what = "kill -9"; c.kill9(false); break;
       case 1: what = "kill -9 mid-PULSE"; c.kill9(true); break;
       case 2: what = "Mega reset"; c.reset_mega(); break;
       case 3: what = "link pulled"; c.pull_link(); break;
+      case 4: what = "stall"; stalled = true; c.stall(std::chrono::milliseconds(6000 + rng() % 4001)); break;
+      case 5: what = "history locked"; c.lock_history(10s); break;
       default: what = "broker restart"; c.restart_broker(); break;
     }
     ++done[what];
     c.check_invariants(round);
+    if (stalled) c.check_a_dose_is_honest();
     if (::testing::Test::HasFatalFailure()) return;
   }
   std::cout << "chaos: seed " << seed << ", " << rounds << " rounds:";
   for (const auto& [what, n] : done) std::cout << " " << what << " x" << n << ";";
   std::cout << " " << c.total_doses_ << " doses, " << c.received_.size() << " events received, "
             << c.kills_mid_pulse_ << " kills with a relay on, relays off after at most "
-            << c.worst_off_s_ << " s (simulated)\n";
+            << c.worst_off_s_ << " s (simulated), " << c.honest_doses_
+            << " doses after a stall pumped\n";
   EXPECT_EQ(c.d_->stop(), 0);
 }
 

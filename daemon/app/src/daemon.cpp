@@ -42,7 +42,8 @@ Daemon::Daemon(asio::io_context& io, std::string config_file, Overrides override
       flush_timer_(io),
       retention_timer_(io),
       stop_timer_(io),
-      failsafe_timer_(io) {}
+      failsafe_timer_(io),
+      lag_timer_(io) {}
 
 Daemon::~Daemon() = default;
 
@@ -95,6 +96,7 @@ void Daemon::start() {
   every(retention_timer_, [] { return kRetentionInterval; }, [this] { start_retention(); });
   retention_ = std::make_unique<history::RetentionWorker>(history_->path());
   start_retention();
+  watch_lag();
   notify_status();
 }
 
@@ -154,6 +156,16 @@ void Daemon::start_services() {
 // Off the loop, on its own connection (history::RetentionWorker).
 void Daemon::start_retention() {
   retention_->start(config_.history, system_now().wall_ms, log_retention);
+}
+
+void Daemon::watch_lag() {
+  lag_timer_.expires_after(LoopLag::kPeriod);
+  const auto due = lag_timer_.expiry();
+  lag_timer_.async_wait([this, due](const boost::system::error_code& ec) {
+    if (ec || stopping_) return;
+    loop_lag_.record(std::chrono::duration<double, std::milli>(steady_clock::now() - due).count());
+    watch_lag();
+  });
 }
 
 void Daemon::every(asio::steady_timer& timer, std::function<milliseconds()> period,
@@ -273,6 +285,7 @@ json Daemon::state_json() {
                            telemetry_ ? telemetry_->health() : json());
   s["profile"] = grower_->profile_json(n);
   s["probe_health"] = grower_->probe_health_json(n);
+  s["loop"] = loop_lag_.to_json();
   return s;
 }
 
@@ -317,7 +330,8 @@ void Daemon::shutdown(std::function<void()> done) {
   if (stopping_) return;
   stopping_ = true;
   spdlog::info("shutting down: STOP to the firmware, flushing history");
-  for (auto* t : {&sample_timer_, &tick_timer_, &flush_timer_, &retention_timer_, &failsafe_timer_})
+  for (auto* t : {&sample_timer_, &tick_timer_, &flush_timer_, &retention_timer_,
+                  &failsafe_timer_, &lag_timer_})
     t->cancel();
   if (dispatcher_) dispatcher_->stop();
   if (server_) server_->stop();

@@ -28,6 +28,7 @@
 #include "hydro/core/controller.hpp"
 #include "hydro/history/history.hpp"
 #include "hydro/history/writer.hpp"
+#include "hydro/app/loop_lag.hpp"
 #include "hydro/history/query_worker.hpp"
 #include "hydro/history/retention_worker.hpp"
 #include "hydro/history/retention_worker.hpp"
@@ -73,6 +74,7 @@ class Daemon {
   void on_link_event(const link::Event& event);
   void recover_failsafe(const std::string& why);
   void start_retention();
+  void watch_lag();
   void every(boost::asio::steady_timer& timer, std::function<std::chrono::milliseconds()> period,
              std::function<void()> job);
 
@@ -94,7 +96,8 @@ class Daemon {
   std::unique_ptr<history::RetentionWorker> retention_;
 
   boost::asio::steady_timer sample_timer_, tick_timer_, flush_timer_, retention_timer_,
-      stop_timer_, failsafe_timer_;
+      stop_timer_, failsafe_timer_, lag_timer_;
+  LoopLag loop_lag_;
   // The firmware is latched in FAILSAFE while the link is up; the core sees
   // the link as down until CLEAR is confirmed.
   bool failsafe_latched_ = false;
