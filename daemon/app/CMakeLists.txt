@@ -21,6 +21,7 @@ add_library(hydro_app
   src/grower.cpp
   src/instance.cpp
   src/loop_lag.cpp
+  src/rate_limit.cpp
   src/probe_health.cpp
   src/service.cpp)
 add_library(hydro::app ALIAS hydro_app)

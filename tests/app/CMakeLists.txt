@@ -2,7 +2,7 @@ add_executable(test_app_unit config_test.cpp control_server_test.cpp requests_te
                              calibration_test.cpp command_table_test.cpp
                              remote_commands_test.cpp vocabulary_test.cpp
                              executor_test.cpp reload_test.cpp instance_test.cpp grower_test.cpp
-                             loop_lag_test.cpp)
+                             loop_lag_test.cpp rate_limit_test.cpp)
 target_link_libraries(test_app_unit PRIVATE hydro::app GTest::gtest_main)
 target_compile_definitions(test_app_unit PRIVATE HYDRO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 hydro_warnings(test_app_unit)

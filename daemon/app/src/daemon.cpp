@@ -196,7 +196,7 @@ void Daemon::sample() {
     calibration_->add_raw(v.ph_raw, v.tds_raw);
     executor_->apply(controller_->on_sample(system_now(), raw_sample(v)), arrived);
     const auto n = system_now();
-    const auto row = reading_row(controller_->status(n), v, n.wall_ms);
+    const auto row = reading_row(controller_->status(n, core::Controller::Detail::brief), v, n.wall_ms);
     history_->add_reading(row);
     if (telemetry_) telemetry_->publish_state(state_json());
   });
@@ -290,7 +290,8 @@ json Daemon::state_json() {
 }
 
 std::string Daemon::status_line() {
-  return app::status_line(controller_->status(system_now()), link_ && link_->up());
+  return app::status_line(controller_->status(system_now(), core::Controller::Detail::brief),
+                          link_ && link_->up());
 }
 
 void Daemon::notify_status() {

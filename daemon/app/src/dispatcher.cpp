@@ -2,6 +2,8 @@
 
 #include <boost/asio/post.hpp>
 
+#include <fmt/format.h>
+
 #include "hydro/common/reply.hpp"
 #include "record.hpp"
 
@@ -11,7 +13,14 @@ namespace asio = boost::asio;
 using nlohmann::json;
 
 json Dispatcher::handle(const json& request, const Origin& origin) {
-  return dispatch(parse_request(request, p_.clock().wall_ms, origin));
+  const auto n = p_.clock();
+  auto parsed = parse_request(request, n.wall_ms, origin);
+  if (origin.remote && parsed.command && !remote_limit_.allow(n.mono_ms))
+    return error_reply(parsed.id, "refused",
+                       fmt::format("too many remote commands: at most {:g} a second (bursts of "
+                                   "{:g}); this one was not run",
+                                   remote_limit_.per_s(), remote_limit_.burst()));
+  return dispatch(parsed);
 }
 
 json Dispatcher::dispatch(const ParsedRequest& parsed) {
@@ -148,7 +157,7 @@ json Dispatcher::ack(const json& id, const AckCmd& cmd) {
 json Dispatcher::set_band(const json& id, const SetBandCmd& cmd) {
   const auto n = p_.clock();
   auto r = p_.controller.set_band(n, cmd.change);
-  const auto band = p_.controller.status(n).band;
+  const auto band = p_.controller.band();
   return command_result(id, std::move(r),
                         {{"ph_min", band.ph_min},
                          {"ph_max", band.ph_max},
@@ -159,7 +168,7 @@ json Dispatcher::set_band(const json& id, const SetBandCmd& cmd) {
 json Dispatcher::calibrate(const json& id, const CalibrateCmd& cmd) {
   const auto n = p_.clock();
   // A temperature counts as measured only when the sensor is in use.
-  const auto st = p_.controller.status(n);
+  const auto st = p_.controller.status(n, core::Controller::Detail::brief);
   const bool measured = st.temperature_c && st.sensors[core::index(core::Sensor::temperature)].used;
   const CalibrationMoment moment{p_.link_up(), st.temperature_c, measured, n.wall_ms};
   auto answer = p_.calibration.handle(id, cmd, moment);

@@ -84,7 +84,7 @@ void Grower::apply_profile(const core::Now& n, bool force) {
                   {"from", d.from ? json(*d.from) : json(nullptr)},
                   {"to", d.active ? json(to) : json(nullptr)},
                   {"source", d.active ? json(core::to_string(d.active->source)) : json(nullptr)},
-                  {"band", band_json(controller_.status(n).band, cfg.sensors.tds_scale)}};
+                  {"band", band_json(controller_.band(), cfg.sensors.tds_scale)}};
     executor_.emit(std::move(event));
   }
   executor_.apply(r.actions);
@@ -133,8 +133,7 @@ json Grower::profile_command(const json& id, const ProfileCmd& cmd, const core::
       break;
   }
   apply_profile(n, true);
-  const auto st = controller_.status(n);
-  return ok_reply(id, {{"active", profile_json(n)}, {"band", band_json(st.band, scale)}});
+  return ok_reply(id, {{"active", profile_json(n)}, {"band", band_json(controller_.band(), scale)}});
 }
 
 void Grower::update_probe_health(const core::Now& n, bool force) {

@@ -221,7 +221,7 @@ PersistentState persistent_state_from_json(const json& j) {
   return s;
 }
 
-Status Controller::status(const Now& now) const {
+Status Controller::status(const Now& now, Detail detail) const {
   Status s;
   const bool temp_sensor = cfg_.sensors.temperature_sensor != TemperatureSensor::fixed;
   s.ph = ph_.value();
@@ -270,7 +270,7 @@ Status Controller::status(const Now& now) const {
   s.alarm_active = std::any_of(s.alarms.begin(), s.alarms.end(),
                                [](const Alarm& a) { return !a.acked; });
   s.unmatched_done = unmatched_done_;
-  fill_response_status(s);
+  if (detail == Detail::full) fill_response_status(s);
   return s;
 }
 

@@ -18,6 +18,7 @@
 #include "hydro/app/control_server.hpp"
 #include "hydro/app/executor.hpp"
 #include "hydro/app/grower.hpp"
+#include "hydro/app/rate_limit.hpp"
 #include "hydro/app/requests.hpp"
 #include "hydro/core/controller.hpp"
 #include "hydro/history/writer.hpp"
@@ -71,6 +72,10 @@ class Dispatcher {
 
   DispatcherParts p_;
   bool stopping_ = false;
+  // MQTT and Blynk together: a grower's dashboard sends a command now and
+  // then; a retained or replayed backlog, or a script gone wrong, is cut off.
+  static constexpr double kRemotePerS = 10, kRemoteBurst = 20;
+  RateLimit remote_limit_{kRemotePerS, kRemoteBurst};
   // Results the worker posts to the loop check this first: the dispatcher
   // may be gone by the time they run.
   std::shared_ptr<bool> alive_ = std::make_shared<bool>(true);

@@ -268,7 +268,15 @@ class Controller {
   // is finished under the new limits; sensor filters restart.
   Actions reconfigure(const Now&, ControllerConfig config);
 
-  [[nodiscard]] Status status(const Now&) const;
+  // `full` adds what adaptive dosing learned (Status::response): a
+  // millisecond of likelihood sums, which a status line, a reading row or a
+  // command's reply need not pay for, 1,500 times in an MQTT flood.
+  enum class Detail { full, brief };
+  [[nodiscard]] Status status(const Now&, Detail detail = Detail::full) const;
+  // The band in force (operator's, the crop profile's, or the config's).
+  [[nodiscard]] const Band& band() const {
+    return ps_.band ? *ps_.band : profile_band_ ? *profile_band_ : cfg_.control.band;
+  }
   [[nodiscard]] const PersistentState& persistent() const { return ps_; }
   // Increments whenever persistent() changes; store it when it moved.
   [[nodiscard]] std::uint64_t persistent_revision() const { return revision_; }
@@ -352,9 +360,6 @@ class Controller {
   std::int64_t fill_ms_last_hour(const Now&) const;
   std::optional<std::string> manual_check(Pump, int pulse_ms) const;
   double temperature_for_compensation() const;
-  const Band& band() const {
-    return ps_.band ? *ps_.band : profile_band_ ? *profile_band_ : cfg_.control.band;
-  }
   void touch() { ++revision_; }
 
   ControllerConfig cfg_;

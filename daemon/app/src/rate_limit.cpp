@@ -1,0 +1,20 @@
+#include "hydro/app/rate_limit.hpp"
+
+#include <algorithm>
+
+namespace hydro::app {
+
+bool RateLimit::allow(std::int64_t mono_ms) {
+  if (started_) {
+    // A clock that went back refills nothing.
+    const auto dt_ms = std::max<std::int64_t>(0, mono_ms - last_ms_);
+    tokens_ = std::min(burst_, tokens_ + per_s_ * static_cast<double>(dt_ms) / 1000.0);
+  }
+  started_ = true;
+  last_ms_ = mono_ms;
+  if (tokens_ < 1.0) return false;
+  tokens_ -= 1.0;
+  return true;
+}
+
+}  // namespace hydro::app
