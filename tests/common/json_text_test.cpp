@@ -56,4 +56,72 @@ TEST(JsonText, GoodInputParses) {
   EXPECT_EQ(commented.value["a"], 1);
 }
 
+// Issue 20, item 1: outside bytes echoed into an error or cut in a name must
+// never make the reply, the state or a log line throw or break.
+TEST(JsonText, AParseErrorEchoesOnlyPrintableValidText) {
+  for (const std::string& bad : {std::string("\xff"), std::string("{\"a\":\"\xc3\"}"),
+                                std::string("{\"a\":\"x\ny\"}"), std::string("\0{", 2),
+                                std::string("\xed\xa0\x80"), std::string("\xc0\xaf")}) {
+    const auto r = parse(bad);
+    ASSERT_FALSE(r.ok());
+    const std::string m = r.error->str();
+    EXPECT_NO_THROW((void)nlohmann::json(m).dump()) << m;  // valid UTF-8
+    EXPECT_EQ(m.find_first_of(std::string("\n\0", 2)), std::string::npos) << m;
+  }
+  // nlohmann stops at a NUL as at the end: what follows must not be dropped unread.
+  EXPECT_EQ(parse(std::string("{}\0{\"cmd\":\"x\"}", 14)).error->str(),
+            "line 1, column 3: NUL byte in JSON text");
+  EXPECT_EQ(parse(std::string("\0", 1)).error->str(), "line 1, column 1: NUL byte in JSON text");
+  EXPECT_EQ(parse("\xff").error->str(),
+            "line 1, column 1: syntax error while parsing value - invalid literal; last read: "
+            "'\\xff'");
+}
+
+TEST(JsonText, DumpReplacesInvalidUtf8InsteadOfThrowing) {
+  const nlohmann::json j = {{"error", std::string("abc\xff")}, {"cut", std::string("\xe2\x82")}};
+  EXPECT_THROW((void)j.dump(), nlohmann::json::type_error);  // what hydrod did
+  EXPECT_EQ(hydro::json_text::dump(j), "{\"cut\":\"\xef\xbf\xbd\",\"error\":\"abc\xef\xbf\xbd\"}");
+  EXPECT_EQ(hydro::json_text::dump(nlohmann::json{{"a", 1}}, 1), "{\n \"a\": 1\n}");
+}
+
+TEST(JsonText, Utf8PrefixNeverCutsACharacter) {
+  using hydro::json_text::utf8_prefix;
+  const std::string name = std::string(31, 'a') + "\xe2\x82\xac";  // 31 x a, then the euro sign
+  EXPECT_EQ(utf8_prefix(name, 32), std::string(31, 'a'));
+  EXPECT_EQ(utf8_prefix(name, 34), name);
+  EXPECT_EQ(utf8_prefix(name, 100), name);
+  EXPECT_EQ(utf8_prefix("\xf0\x9f\x8c\xb1x", 3), "");
+  EXPECT_EQ(utf8_prefix("\xf0\x9f\x8c\xb1x", 4), "\xf0\x9f\x8c\xb1");
+  EXPECT_EQ(utf8_prefix("ab\xff" "cd", 3), "ab\xff");  // an invalid byte is one unit
+}
+
+TEST(JsonText, PrintableKeepsCharactersAndEscapesTheRest) {
+  using hydro::json_text::printable;
+  const struct {
+    std::string in;
+    std::size_t max;
+    std::string out;
+  } cases[] = {
+      {"plain text", 200, "plain text"},
+      {"gr\xc3\xbcn \xe2\x82\xac \xf0\x9f\x8c\xb1", 200, "gr\xc3\xbcn \xe2\x82\xac \xf0\x9f\x8c\xb1"},
+      {"a\nERROR forged\r\x1b[31m\x7f", 200, "a\\x0aERROR forged\\x0d\\x1b[31m\\x7f"},
+      {std::string("nul\0byte", 8), 200, "nul\\x00byte"},
+      {"abc\xff", 200, "abc\\xff"},
+      {"\xfe\xff", 200, "\\xfe\\xff"},
+      {"lone \x80 continuation", 200, "lone \\x80 continuation"},
+      {"truncated \xe2\x82", 200, "truncated \\xe2\\x82"},
+      {"overlong \xc0\xaf \xe0\x80\xaf", 200, "overlong \\xc0\\xaf \\xe0\\x80\\xaf"},
+      {"surrogate \xed\xa0\x80", 200, "surrogate \\xed\\xa0\\x80"},
+      {"beyond \xf4\x90\x80\x80", 200, "beyond \\xf4\\x90\\x80\\x80"},
+      {"c1 \xc2\x85 next", 200, "c1 \\xc2\\x85 next"},
+      {std::string(31, 'a') + "\xe2\x82\xac", 32, std::string(31, 'a') + "..."},
+      {std::string(40, 'x'), 32, std::string(32, 'x') + "..."},
+      {std::string(32, 'x'), 32, std::string(32, 'x')},
+  };
+  for (const auto& c : cases) {
+    EXPECT_EQ(printable(c.in, c.max), c.out) << c.in;
+    EXPECT_NO_THROW((void)nlohmann::json(printable(c.in, c.max)).dump()) << c.in;
+  }
+}
+
 }  // namespace

@@ -447,6 +447,84 @@ TEST_F(MqttCommands, StampedTooLongAgoAreRefused) {
   EXPECT_EQ(handler.calls[0], (json{{"id", "fresh"}, {"cmd", "pause"}}));  // ts is not passed on
 }
 
+// Issue 20, item 1: one payload aborted hydrod (nlohmann type_error 316 on
+// the reply, then on every state publish). The exact repros of the issue: a
+// lone 0xff, and a pump name whose error cut "<31 x a>€" inside the euro sign.
+TEST_F(MqttCommands, HostileUtf8GetsANamedErrorAndTheStateIsStillPublished) {
+  Rig rig(m, state.path, handler.fn());
+  ASSERT_TRUE(cli.wait("hydroctl/t1/availability"));
+  cli.subscribe("hydroctl/t1/state");
+  const struct {
+    std::string payload, code, message;
+  } cases[] = {
+      {"\xff", "bad_request", "payload is not valid JSON: line 1, column 1: syntax error while "
+                              "parsing value - invalid literal; last read: '\\xff'"},
+      {R"({"cmd":"dose","pump":")" + std::string(31, 'a') + "\xe2\x82\xac" + R"(","ms":100})",
+       "bad_request", "pump: must be one of ph_up, ph_down, ab_mix, got \"" + std::string(31, 'a') +
+                          "...\""},
+      {"{\"cmd\":\"\xc3\"}", "bad_request", "ill-formed UTF-8 byte"},
+      {"{\"id\":\"a\xed\xa0\x80\",\"cmd\":\"pause\"}", "bad_request", "ill-formed UTF-8 byte"},
+      {std::string("{\"cmd\":\"pause\"}\0\n", 17), "bad_request", "column 16: NUL byte"},
+  };
+  for (const auto& c : cases) {
+    cli.publish("hydroctl/t1/cmd", c.payload);
+    const auto msg = cli.wait("hydroctl/t1/cmd/result");
+    ASSERT_TRUE(msg) << "no reply to " << c.payload;
+    const json r = json::parse((*msg)->to_string());  // strict: valid UTF-8
+    EXPECT_EQ(r["error"]["code"], c.code) << r;
+    EXPECT_NE(r["error"]["message"].get<std::string>().find(c.message), std::string::npos) << r;
+  }
+  EXPECT_EQ(handler.count(), 0u);
+  // The state carries the telemetry's health, as hydrod's does: the last
+  // error went in there and must serialise too.
+  rig.io.run([&] {
+    json s = sample_state();
+    s["telemetry"] = rig.tel->health();
+    rig.tel->publish_state(s);
+  });
+  const json st = wait_json(cli, "hydroctl/t1/state");
+  EXPECT_EQ(st["telemetry"]["commands"]["rejected"], std::size(cases));
+  EXPECT_TRUE(rig.connected());
+}
+
+// Issue 20, item 8: QoS 1 delivers at least once, and a sender retries; the
+// same id doses once, and the repeat is answered with the first reply.
+TEST_F(MqttCommands, TheSameIdRunsOnce) {
+  Rig rig(m, state.path, handler.fn());
+  ASSERT_TRUE(cli.wait("hydroctl/t1/availability"));
+  const std::string dose = R"({"id":"d-1","cmd":"dose","pump":"ph_up","ms":500})";
+  cli.publish("hydroctl/t1/cmd", dose);
+  const json first = wait_json(cli, "hydroctl/t1/cmd/result");
+  EXPECT_TRUE(first["ok"].get<bool>()) << first;
+  cli.publish("hydroctl/t1/cmd", dose);
+  const json again = wait_json(cli, "hydroctl/t1/cmd/result");
+  EXPECT_EQ(again["ok"], false) << again;
+  EXPECT_EQ(again["id"], "d-1");
+  EXPECT_EQ(again["error"]["code"], "duplicate") << again;
+  EXPECT_NE(again["error"]["message"].get<std::string>().find("already ran"), std::string::npos);
+  EXPECT_EQ(again["original"], first);
+  EXPECT_EQ(handler.count(), 1u);
+  // An integer id, and another id, run; a request that was not understood
+  // leaves its id free for the corrected one.
+  cli.publish("hydroctl/t1/cmd", R"({"id":7,"cmd":"pause"})");
+  EXPECT_TRUE(wait_json(cli, "hydroctl/t1/cmd/result")["ok"].get<bool>());
+  cli.publish("hydroctl/t1/cmd", R"({"id":"7","cmd":"pause"})");
+  EXPECT_TRUE(wait_json(cli, "hydroctl/t1/cmd/result")["ok"].get<bool>());
+  cli.publish("hydroctl/t1/cmd", R"({"id":7,"cmd":"pause"})");
+  EXPECT_EQ(wait_json(cli, "hydroctl/t1/cmd/result")["error"]["code"], "duplicate");
+  cli.publish("hydroctl/t1/cmd", R"({"id":"d-2","cmd":"dose","pump":"ph_up","ms":"500"})");
+  EXPECT_EQ(wait_json(cli, "hydroctl/t1/cmd/result")["error"]["code"], "bad_request");
+  cli.publish("hydroctl/t1/cmd", R"({"id":"d-2","cmd":"dose","pump":"ph_up","ms":500})");
+  EXPECT_TRUE(wait_json(cli, "hydroctl/t1/cmd/result")["ok"].get<bool>());
+  // Home Assistant's pause button sends the same payload at every press.
+  for (int press = 0; press < 2; ++press) {
+    cli.publish("hydroctl/t1/cmd", R"({"id":"ha-pause","cmd":"pause"})");
+    EXPECT_TRUE(wait_json(cli, "hydroctl/t1/cmd/result")["ok"].get<bool>()) << press;
+  }
+  EXPECT_EQ(handler.count(), 6u);
+  EXPECT_EQ(rig.health()["commands"]["rejected"], 3);
+}
+
 // ---- TLS and authentication ----
 
 struct TlsRig {

@@ -198,15 +198,71 @@ INSTANTIATE_TEST_SUITE_P(
     [](const auto& i) { return hydro::test::param_name(i.param.payload, i.index); });
 
 TEST(CommandValidation, StalenessNeedsRetainOrAnOldStamp) {
-  EXPECT_EQ(command_staleness(false, std::nullopt, 1000, 10), std::nullopt);
-  EXPECT_EQ(command_staleness(false, 995.0, 1000, 10), std::nullopt);
-  EXPECT_EQ(command_staleness(false, 1010.0, 1000, 10), std::nullopt);
-  EXPECT_NE(command_staleness(true, std::nullopt, 1000, 10)->find("retained command not executed"),
+  const Freshness mqtt{10, 0};
+  EXPECT_EQ(command_staleness(Delivery(), 1000, mqtt), std::nullopt);
+  EXPECT_EQ(command_staleness(Delivery(false, 995.0), 1000, mqtt), std::nullopt);
+  EXPECT_EQ(command_staleness(Delivery(false, 1010.0), 1000, mqtt), std::nullopt);
+  EXPECT_NE(command_staleness(Delivery(true), 1000, mqtt)->find("retained command not executed"),
             std::string::npos);
-  EXPECT_EQ(*command_staleness(false, 971.0, 1000, 10),
+  EXPECT_EQ(*command_staleness(Delivery(false, 971.0), 1000, mqtt),
             "command stamped ts=971.0 is 29 s old; commands older than mqtt.max_command_age_s (10 "
             "s) are not executed");
-  EXPECT_TRUE(command_staleness(false, 1011.0, 1000, 10));  // a clock far ahead
+  EXPECT_TRUE(command_staleness(Delivery(false, 1011.0), 1000, mqtt));  // a clock far ahead
+  // MQTT has no sync window: a command just after subscribing runs.
+  EXPECT_EQ(command_staleness(Delivery(false, std::nullopt, 0.1), 1000, mqtt), std::nullopt);
+}
+
+// Blynk writes carry no stamp; a write just after subscribing is the server's
+// state sync (issue 20, item 5).
+TEST(CommandValidation, ABlynkWriteInTheSyncWindowOrRetainedIsStale) {
+  const Freshness blynk{10, 5};
+  EXPECT_EQ(*command_staleness(Delivery(false, std::nullopt, 0.5), 1000, blynk),
+            "write not executed: it came 0.5 s after subscribing, within blynk.sync_window_s (5 s), "
+            "when the server replays stored values (its state sync at connect), not a new command; "
+            "send it again");
+  EXPECT_EQ(command_staleness(Delivery(false, std::nullopt, 5.0), 1000, blynk), std::nullopt);
+  EXPECT_NE(command_staleness(Delivery(true, std::nullopt, 60), 1000, blynk)->find("retained"),
+            std::string::npos);
+  const Freshness off{10, 0};
+  EXPECT_EQ(command_staleness(Delivery(false, std::nullopt, 0), 1000, off), std::nullopt);
+}
+
+// Issue 20, item 8: QoS 1 redelivers, a sender retries; an id runs once.
+TEST(RecentCommands, AnIdRunsOnceWithinTheWindowAndTheMemoryIsBounded) {
+  RecentCommands recent(3, 600);
+  const nlohmann::json ok = {{"id", "a"}, {"ok", true}, {"result", {{"dose_id", 7}}}};
+  EXPECT_FALSE(recent.duplicate("a", 100));
+  recent.ran("a", ok, 100);
+  const auto dup = recent.duplicate("a", 102.5);
+  ASSERT_TRUE(dup);
+  EXPECT_EQ((*dup)["ok"], false);
+  EXPECT_EQ((*dup)["id"], "a");
+  EXPECT_EQ((*dup)["error"]["code"], "duplicate");
+  EXPECT_EQ((*dup)["error"]["message"],
+            "command id \"a\" already ran 2.5 s ago and is not run again (ids are remembered for "
+            "600 s); its reply is in \"original\"");
+  EXPECT_EQ((*dup)["original"], ok);
+  // 1 and "1" are different ids; the window passes.
+  EXPECT_FALSE(recent.duplicate(1, 103));
+  EXPECT_FALSE(recent.duplicate("a", 701));
+  // Refused by the daemon: remembered; not understood: not (a corrected one may follow).
+  recent.ran(2, error_reply(2, "refused", "daily cap"), 800);
+  EXPECT_TRUE(recent.duplicate(2, 801));
+  recent.ran(3, error_reply(3, "bad_request", "ms: must be an integer"), 800);
+  recent.ran(4, error_reply(4, "unknown_command", "unknown command"), 800);
+  EXPECT_FALSE(recent.duplicate(3, 801));
+  EXPECT_FALSE(recent.duplicate(4, 801));
+  // At most `capacity` ids: the oldest goes first.
+  for (int id = 10; id < 20; ++id) recent.ran(id, ok, 900);
+  EXPECT_EQ(recent.size(), 3u);
+  EXPECT_FALSE(recent.duplicate(16, 901));
+  EXPECT_TRUE(recent.duplicate(19, 901));
+  // No id, or one of hydrod's button ids (the same at every press): never a duplicate.
+  for (const nlohmann::json& id : {nlohmann::json(), nlohmann::json("ha-pause"),
+                                  nlohmann::json("blynk-dose_up")}) {
+    recent.ran(id, ok, 900);
+    EXPECT_FALSE(recent.duplicate(id, 901)) << id;
+  }
 }
 
 TEST(CommandValidation, OversizedPayloadIsRejectedBeforeParsing) {
@@ -291,6 +347,16 @@ TEST(BlynkPayloads, DownlinkWritesBecomeCommands) {
   EXPECT_FALSE(blynk_downlink_command({K::dose_ms, "ph_up"}, "d", "abc").request);
   EXPECT_FALSE(blynk_downlink_command({K::dose_ms, "ph_up"}, "d", "").request);
   EXPECT_FALSE(blynk_downlink_command({K::dose_ms, "ph_up"}, "d", "5 0").request);
+  // Issue 20, item 1: the value is echoed printable, valid UTF-8 and on one line.
+  for (const std::string& bad : {std::string("abc\xff"), std::string("1\n2"), std::string("5\0", 2),
+                                std::string(31, '1') + "\xe2\x82\xac"}) {
+    const auto dc = blynk_downlink_command({K::dose_ms, "ph_up"}, "d", bad);
+    ASSERT_FALSE(dc.request);
+    EXPECT_NO_THROW((void)error_reply("blynk-d", "bad_request", dc.error).dump()) << dc.error;
+    EXPECT_EQ(dc.error.find_first_of(std::string("\n\0", 2)), std::string::npos) << dc.error;
+  }
+  EXPECT_EQ(blynk_downlink_command({K::dose_ms, "ph_up"}, "d", "abc\xff").error,
+            "datastream d: value \"abc\\xff\" is not a number");
   // A fraction passes the envelope and reaches the dispatcher, which
   // rejects it for ms (tests/app/remote_commands_test.cpp, "ms":500.5).
   auto frac = blynk_downlink_command({K::dose_ms, "ph_up"}, "d", "500.5");

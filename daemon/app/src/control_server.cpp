@@ -210,7 +210,7 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
   }
 
   void send(const json& message) {
-    send_line(message.dump(-1, ' ', false, json::error_handler_t::replace));
+    send_line(json_text::dump(message));
   }
 
   void send_line(std::string line) {

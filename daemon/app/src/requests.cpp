@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <variant>
 
+#include "hydro/common/json_text.hpp"
 #include "hydro/common/limits.hpp"
 
 namespace hydro::app {
@@ -97,7 +98,7 @@ void read_field(const ops::Field& f, config::ObjectReader& r, const Origin& orig
       if (p && (!dosing_only || core::is_dosing_pump(*p)))
         args.set(f, *p);
       else
-        r.error(f.name, "must be one of " + pump_list(dosing_only) + ", got \"" + name.substr(0, 32) +
+        r.error(f.name, "must be one of " + pump_list(dosing_only) + ", got \"" + json_text::printable(name, 32) +
                             "\"" + (p && origin.remote ? " (water is never pumped remotely)" : ""));
       return;
     }
@@ -268,7 +269,7 @@ ParsedRequest parse_request(const json& request, std::int64_t now_ms, const Orig
   const ops::Command* row = ops::find(cmd);
   if (row == nullptr || (origin.remote && !row->remote))
     return failure(id, "unknown_command",
-                   "unknown command \"" + cmd.substr(0, 32) + "\"" +
+                   "unknown command \"" + json_text::printable(cmd, 32) + "\"" +
                        (row != nullptr ? " for a remote request" : "") + " (expected " +
                        command_list(origin.remote) + ")");
   const Builder build = kRows[static_cast<std::size_t>(row - ops::kCommands.data())].build;

@@ -1,5 +1,6 @@
 #include "hydro/common/json_text.hpp"
 
+#include <cstdio>
 #include <iterator>
 #include <utility>
 
@@ -93,6 +94,28 @@ class Builder : public nlohmann::detail::json_sax_dom_parser<json> {
   std::string message_;
 };
 
+// The length of the valid UTF-8 character (RFC 3629: no overlong forms, no
+// surrogates, nothing past U+10FFFF) starting at text[i], or 0.
+std::size_t char_length(std::string_view text, std::size_t i) {
+  const auto at = [&](std::size_t k) { return static_cast<unsigned char>(text[i + k]); };
+  const unsigned char b = at(0);
+  if (b < 0x80) return 1;
+  std::size_t n = 0;
+  unsigned char lo = 0x80, hi = 0xbf;  // the range of the second byte
+  if (b >= 0xc2 && b <= 0xdf) n = 2;
+  else if (b == 0xe0) n = 3, lo = 0xa0;
+  else if (b == 0xed) n = 3, hi = 0x9f;
+  else if (b >= 0xe1 && b <= 0xef) n = 3;
+  else if (b == 0xf0) n = 4, lo = 0x90;
+  else if (b == 0xf4) n = 4, hi = 0x8f;
+  else if (b >= 0xf1 && b <= 0xf3) n = 4;
+  else return 0;
+  if (i + n > text.size() || at(1) < lo || at(1) > hi) return 0;
+  for (std::size_t k = 2; k < n; ++k)
+    if (at(k) < 0x80 || at(k) > 0xbf) return 0;
+  return n;
+}
+
 Error located(std::string_view text, std::size_t end, std::string message) {
   Error e;
   e.message = std::move(message);
@@ -116,6 +139,12 @@ std::string Error::str() const {
 
 Parsed parse(std::string_view text, const Options& options) {
   Parsed out;
+  // nlohmann's lexer takes a NUL for the end of the input, so whatever
+  // followed one would be dropped unread; JSON text never holds a raw NUL.
+  if (const auto nul = text.find('\0'); nul != std::string_view::npos) {
+    out.error = located(text, nul, "NUL byte in JSON text");
+    return out;
+  }
   Builder builder(out.value, options.max_depth);
   const char* furthest = text.data();
   const bool ok = json::sax_parse(Tracked(text.data(), &furthest),
@@ -127,8 +156,49 @@ Parsed parse(std::string_view text, const Options& options) {
   const std::size_t after =
       builder.byte() ? *builder.byte() : static_cast<std::size_t>(furthest - text.data());
   out.error = located(text, after == 0 ? 0 : after - 1,
-                      builder.message().empty() ? "invalid JSON" : builder.message());
+                      builder.message().empty() ? "invalid JSON" : printable(builder.message(), 256));
   out.value = nullptr;
+  return out;
+}
+
+std::string dump(const json& value, int indent) {
+  return value.dump(indent, ' ', false, json::error_handler_t::replace);
+}
+
+std::string_view utf8_prefix(std::string_view text, std::size_t max_bytes) {
+  std::size_t end = 0;
+  while (end < text.size()) {
+    const std::size_t n = std::max<std::size_t>(char_length(text, end), 1);
+    if (end + n > max_bytes) break;
+    end += n;
+  }
+  return text.substr(0, end);
+}
+
+std::string printable(std::string_view text, std::size_t max_bytes) {
+  std::string out;
+  std::size_t i = 0;
+  while (i < text.size()) {
+    const std::size_t n = char_length(text, i);
+    if (i + std::max<std::size_t>(n, 1) > max_bytes) {
+      out += "...";
+      break;
+    }
+    const auto b = static_cast<unsigned char>(text[i]);
+    // C0 controls, DEL and the C1 controls (U+0080..U+009F, C2 80..C2 9F).
+    const bool control = n == 1 ? (b < 0x20 || b == 0x7f)
+                                : n == 2 && b == 0xc2 && static_cast<unsigned char>(text[i + 1]) < 0xa0;
+    if (n == 0 || control) {
+      for (std::size_t k = 0; k < std::max<std::size_t>(n, 1); ++k) {
+        char hex[8];
+        std::snprintf(hex, sizeof hex, "\\x%02x", static_cast<unsigned char>(text[i + k]));
+        out += hex;
+      }
+    } else {
+      out.append(text.substr(i, n));
+    }
+    i += std::max<std::size_t>(n, 1);
+  }
   return out;
 }
 

@@ -233,6 +233,7 @@ BlynkConfig parse_blynk(ObjectReader r) {
   b.template_id = r.string("template_id", "");
   b.interval_s = static_cast<int>(r.integer("interval_s", b.interval_s, 1, 86400));
   b.max_messages_per_s = r.number("max_messages_per_s", b.max_messages_per_s, 0.1, 100);
+  b.sync_window_s = r.number("sync_window_s", b.sync_window_s, 0, 60);
 
   static const std::regex ds_re("^[A-Za-z0-9_\\-]{1,64}$");
   if (ObjectReader ds = r.object("datastreams"); ds.present()) {

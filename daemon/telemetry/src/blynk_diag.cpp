@@ -2,31 +2,12 @@
 
 #include "hydro/common/json_text.hpp"
 
-#include <cstdio>
 
 namespace hydro::telemetry {
 namespace {
 
-// Printable ASCII kept, everything else (newlines, escapes, UTF-8 bytes) as
-// \xNN, so a message can neither forge log lines nor run past the bound.
-std::string printable(std::string_view s) {
-  std::string out;
-  for (const char c : s) {
-    if (out.size() >= kMaxDiagTextChars) {
-      out += "...";
-      break;
-    }
-    const auto u = static_cast<unsigned char>(c);
-    if (u >= 0x20 && u < 0x7f) {
-      out += c;
-    } else {
-      char hex[8];
-      std::snprintf(hex, sizeof hex, "\\x%02x", u);
-      out += hex;
-    }
-  }
-  return out;
-}
+// Bounded and unable to forge log lines (hydro::json_text::printable).
+std::string printable(std::string_view s) { return json_text::printable(s, kMaxDiagTextChars); }
 
 BlynkDiag::Level parse_level(std::string_view s) {
   if (s == "error" || s == "err" || s == "critical" || s == "fatal") return BlynkDiag::Level::error;

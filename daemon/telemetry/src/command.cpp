@@ -1,6 +1,7 @@
 #include "hydro/telemetry/command.hpp"
 
 #include "hydro/common/json_text.hpp"
+#include "hydro/common/reply.hpp"
 
 #include <cmath>
 #include <sstream>
@@ -24,18 +25,81 @@ CommandVerdict reject(CommandVerdict v, std::string message) {
 
 }  // namespace
 
-std::optional<std::string> command_staleness(bool retained, const std::optional<double>& sent_at_s,
-                                             double now_s, double max_age_s) {
-  if (retained)
+std::optional<std::string> command_staleness(const Delivery& delivery, double now_s,
+                                             const Freshness& rules) {
+  if (delivery.retained)
     return std::string(
         "retained command not executed: a retained message on a command topic would run again "
         "at every restart (publish commands with retain=false; clear it with an empty retained "
         "message)");
-  if (sent_at_s && std::abs(now_s - *sent_at_s) > max_age_s)
-    return "command stamped ts=" + json(*sent_at_s).dump() + " is " + fmt(now_s - *sent_at_s) +
-           " s old; commands older than mqtt.max_command_age_s (" + fmt(max_age_s) +
+  if (const auto& sent = delivery.sent_at_s; sent && std::abs(now_s - *sent) > rules.max_age_s)
+    return "command stamped ts=" + json_text::dump(*sent) + " is " + fmt(now_s - *sent) +
+           " s old; commands older than mqtt.max_command_age_s (" + fmt(rules.max_age_s) +
            " s) are not executed";
+  if (delivery.since_subscribe_s < rules.sync_window_s)
+    return "write not executed: it came " + fmt(delivery.since_subscribe_s) +
+           " s after subscribing, within blynk.sync_window_s (" + fmt(rules.sync_window_s) +
+           " s), when the server replays stored values (its state sync at connect), not a new "
+           "command; send it again";
   return std::nullopt;
+}
+
+bool RecentCommands::deduplicated(const json& id) {
+  if (id.is_number_integer()) return true;
+  if (!id.is_string()) return false;
+  const auto& s = id.get_ref<const std::string&>();
+  return !s.starts_with("ha-") && !s.starts_with("blynk-");
+}
+
+void RecentCommands::expire(double now_s) {
+  while (!entries_.empty() && now_s - entries_.front().at_s > window_s_) entries_.pop_front();
+}
+
+std::optional<json> RecentCommands::duplicate(const json& id, double now_s) {
+  if (!deduplicated(id)) return std::nullopt;
+  expire(now_s);
+  for (const auto& e : entries_) {
+    if (e.id != id) continue;
+    json r = error_reply(id, "duplicate",
+                         "command id " + json_text::dump(id) + " already ran " +
+                             fmt(std::round((now_s - e.at_s) * 10) / 10) +
+                             " s ago and is not run again (ids are remembered for " +
+                             fmt(window_s_) + " s); its reply is in \"original\"");
+    r["original"] = e.reply;
+    return r;
+  }
+  return std::nullopt;
+}
+
+void RecentCommands::ran(const json& id, const json& reply, double now_s) {
+  if (!deduplicated(id)) return;
+  if (reply.value("ok", false) == false) {
+    const auto code = reply.contains("error") ? reply["error"].value("code", "") : "";
+    if (code == "bad_request" || code == "unknown_command") return;
+  }
+  expire(now_s);
+  if (entries_.size() >= capacity_) entries_.pop_front();
+  entries_.push_back({id, reply, now_s});
+}
+
+void CommandCounts::refused(std::string why) {
+  ++rejected_;
+  last_error_ = std::move(why);
+}
+
+void CommandCounts::answered(const json& reply) {
+  if (reply.value("ok", false)) {
+    ++accepted_;
+    return;
+  }
+  ++rejected_;
+  last_error_ = reply.contains("error") ? json_text::dump(reply["error"]) : "failed";
+}
+
+json CommandCounts::health() const {
+  return {{"accepted", accepted_},
+          {"rejected", rejected_},
+          {"last_error", last_error_.empty() ? json() : json(last_error_)}};
 }
 
 CommandVerdict validate_command_text(std::string_view payload) {

@@ -1,5 +1,7 @@
 #include "hydro/telemetry/payloads.hpp"
 
+#include "hydro/common/json_text.hpp"
+
 #include <array>
 #include <charconv>
 #include <cmath>
@@ -226,7 +228,7 @@ DownlinkCommand blynk_downlink_command(const BlynkControl& control, std::string_
   auto [ptr, ec] = std::from_chars(payload.data(), end, value);
   if (payload.empty() || ec != std::errc() || ptr != end || !std::isfinite(value))
     return {std::nullopt, "datastream " + std::string(datastream) + ": value \"" +
-                              std::string(payload.substr(0, 32)) + "\" is not a number"};
+                              json_text::printable(payload, 32) + "\" is not a number"};
   // Integers stay integers so the validator can tell 500 from 500.5.
   const json number = std::floor(value) == value && std::fabs(value) < 9e15
                           ? json(static_cast<std::int64_t>(value))

@@ -1,5 +1,6 @@
 #include "hydro/telemetry/telemetry.hpp"
 
+#include "hydro/common/json_text.hpp"
 #include "hydro/common/reply.hpp"
 #include "hydro/telemetry/blynk_diag.hpp"
 #include "hydro/telemetry/command.hpp"
@@ -67,7 +68,7 @@ class Telemetry::Impl : public std::enable_shared_from_this<Impl> {
   void mqtt_message(const std::string& topic, const std::string& payload, bool retained);
   [[nodiscard]] std::vector<Publication> discovery() const;
   void clear_stale_retained(const std::vector<Publication>& discovery);
-  bool refuse_stale(const json& id, bool retained, const std::optional<double>& sent_at_s);
+  bool refuse_stale(const json& id, const Delivery& delivery);
   void send_state();
   void arm_state_timer();
   void reply(const json& r);
@@ -75,13 +76,14 @@ class Telemetry::Impl : public std::enable_shared_from_this<Impl> {
   void ha_dose_amount(const std::string& payload);
   // Blynk side
   void blynk_connected();
-  void blynk_message(const std::string& topic, const std::string& payload);
+  void blynk_message(const std::string& topic, const std::string& payload, bool retained);
   void blynk_diag(const std::string& payload);
   void blynk_enqueue(std::string topic, std::string payload);
   void blynk_drain();
   void arm_blynk_timer();
   // Both
   json execute(const CommandVerdict& v, const char* source);
+  std::optional<std::string> stale(const Delivery& delivery, double sync_window_s) const;
 
   boost::asio::io_context& io_;
   TelemetryConfig cfg_;
@@ -97,15 +99,15 @@ class Telemetry::Impl : public std::enable_shared_from_this<Impl> {
   bool deferred_ = false;
   boost::asio::steady_timer state_timer_;
   boost::asio::steady_timer deferred_timer_;
-  std::int64_t commands_accepted_ = 0;
-  std::int64_t commands_rejected_ = 0;
-  std::string last_command_error_;
+  CommandCounts commands_;
+  RecentCommands recent_commands_;
 
   std::shared_ptr<Link> blynk_;
   boost::asio::steady_timer blynk_timer_;
   boost::asio::steady_timer blynk_send_timer_;
   std::deque<Publication> blynk_queue_;
   Clock::time_point blynk_next_send_{};
+  Clock::time_point blynk_subscribed_at_{};
   bool blynk_draining_ = false;
   json blynk_last_command_;
   DiagLimiter blynk_diag_limiter_;
@@ -135,7 +137,7 @@ void Telemetry::Impl::start() {
     blynk_ = Link::create(io_, std::move(o),
                           {guarded([](Impl& s) { s.blynk_connected(); }),
                            guarded([](Impl& s, const std::string& t, const std::string& p,
-                                      bool /*retained*/) { s.blynk_message(t, p); })});
+                                      bool retained) { s.blynk_message(t, p, retained); })});
     blynk_->start();
     arm_blynk_timer();
   }
@@ -166,7 +168,7 @@ void Telemetry::Impl::mqtt_connected() {
   if (cfg_.mqtt.homeassistant.enabled) {
     mqtt_->subscribe(topics_.ha_status, 1);
     for (const auto& p : configs) mqtt_->publish(p.topic, p.payload, 1, true);
-    mqtt_->publish(topics_.ha_dose_amount_state, json(dose_amount_).dump(), 1, true);
+    mqtt_->publish(topics_.ha_dose_amount_state, json_text::dump(dose_amount_), 1, true);
   }
   if (!latest_state_.is_null()) send_state();
 }
@@ -198,16 +200,27 @@ void Telemetry::Impl::clear_stale_retained(const std::vector<Publication>& disco
     if (auto e = save_retained_record(file, now); !e.empty()) spdlog::warn("mqtt: {}", e);
 }
 
+namespace {
+double seconds_since_epoch() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+double steady_s() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
+}  // namespace
+
 // A retained command would run again at every restart and resubscribe; one
-// stamped longer ago than max_command_age_s was meant for another moment.
-bool Telemetry::Impl::refuse_stale(const json& id, bool retained,
-                                   const std::optional<double>& sent_at_s) {
-  const double now_s =
-      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-  const auto why = command_staleness(retained, sent_at_s, now_s, cfg_.mqtt.max_command_age_s);
+// stamped longer ago than max_command_age_s was meant for another moment, as
+// is a Blynk write replayed at connect. The one guard of MQTT and Blynk.
+std::optional<std::string> Telemetry::Impl::stale(const Delivery& delivery,
+                                                  double sync_window_s) const {
+  return command_staleness(
+      delivery, seconds_since_epoch(),
+      Freshness{cfg_.mqtt.max_command_age_s, sync_window_s});
+}
+
+bool Telemetry::Impl::refuse_stale(const json& id, const Delivery& delivery) {
+  const auto why = stale(delivery, 0);
   if (!why) return false;
-  ++commands_rejected_;
-  last_command_error_ = *why;
+  commands_.refused(*why);
   spdlog::warn("mqtt: refused command: {}", *why);
   reply(error_reply(id, "refused", *why));
   return true;
@@ -219,29 +232,40 @@ void Telemetry::Impl::mqtt_message(const std::string& topic, const std::string& 
     if (payload == "online") {
       spdlog::info("mqtt: Home Assistant is online, re-sending discovery");
       for (const auto& p : discovery()) mqtt_->publish(p.topic, p.payload, 1, true);
-      mqtt_->publish(topics_.ha_dose_amount_state, json(dose_amount_).dump(), 1, true);
+      mqtt_->publish(topics_.ha_dose_amount_state, json_text::dump(dose_amount_), 1, true);
       if (!latest_state_.is_null()) send_state();
     }
     return;
   }
   if (topic == topics_.cmd) {
     const CommandVerdict v = validate_command_text(payload);
-    if (refuse_stale(v.id, retained, v.sent_at_s)) return;
+    if (refuse_stale(v.id, Delivery(retained, v.sent_at_s))) return;
     if (!cfg_.mqtt.commands_enabled) {
-      ++commands_rejected_;
-      last_command_error_ = "commands are disabled";
+      commands_.refused("commands are disabled");
       reply(error_reply(v.id, "refused",
                         "MQTT commands are disabled (set mqtt.commands_enabled to true)"));
       return;
     }
-    reply(execute(v, "mqtt"));
+    // QoS 1 is at least once: a command id seen lately is answered, not run again.
+    if (v.ok()) {
+      if (auto dup = recent_commands_.duplicate(v.id, steady_s())) {
+        commands_.refused(dup->at("error").at("message").get<std::string>());
+        spdlog::warn("mqtt: {}", (*dup)["error"]["message"].get<std::string>());
+        reply(*dup);
+        return;
+      }
+    }
+    const json r = execute(v, "mqtt");
+    if (v.ok()) recent_commands_.ran(v.id, r, steady_s());
+    reply(r);
     return;
   }
   if (topic.rfind(topics_.ha_dose_prefix, 0) == 0) {
-    if (refuse_stale("ha-dose-" + topic.substr(topics_.ha_dose_prefix.size(), 16), retained,
-                     std::nullopt))
+    const std::string pump = topic.substr(topics_.ha_dose_prefix.size());
+    if (refuse_stale("ha-dose-" + std::string(json_text::utf8_prefix(pump, 16)),
+                     Delivery(retained)))
       return;
-    ha_dose(topic.substr(topics_.ha_dose_prefix.size()));
+    ha_dose(pump);
     return;
   }
   if (topic == topics_.ha_dose_amount_cmd) ha_dose_amount(payload);
@@ -249,12 +273,14 @@ void Telemetry::Impl::mqtt_message(const std::string& topic, const std::string& 
 
 void Telemetry::Impl::ha_dose(const std::string& pump) {
   const bool ms = cfg_.mqtt.homeassistant.dose_unit == "ms";
-  json request = {{"id", "ha-dose-" + pump.substr(0, 16)}, {"cmd", "dose"}, {"pump", pump}};
+  json request = {{"id", "ha-dose-" + std::string(json_text::utf8_prefix(pump, 16))},
+                  {"cmd", "dose"},
+                  {"pump", pump}};
   if (ms) request["ms"] = static_cast<std::int64_t>(std::llround(dose_amount_));
   else request["ml"] = dose_amount_;
   const CommandVerdict v = validate_command(request);
   if (!cfg_.mqtt.commands_enabled) {
-    ++commands_rejected_;
+    commands_.refused("commands are disabled");
     reply(error_reply(v.id, "refused", "MQTT commands are disabled (set mqtt.commands_enabled to true)"));
     return;
   }
@@ -271,22 +297,22 @@ void Telemetry::Impl::ha_dose_amount(const std::string& payload) {
   const json id = "ha-dose-amount";
   if (payload.empty() || ec != std::errc() || ptr != end || !std::isfinite(v) || v < lo || v > hi) {
     reply(error_reply(id, "bad_request", "dose amount must be a number within [" +
-                                             json(lo).dump() + ", " + json(hi).dump() + "]"));
+                                             json_text::dump(lo) + ", " + json_text::dump(hi) +
+                                             "]"));
     return;
   }
   dose_amount_ = v;
-  mqtt_->publish(topics_.ha_dose_amount_state, json(v).dump(), 1, true);
+  mqtt_->publish(topics_.ha_dose_amount_state, json_text::dump(v), 1, true);
   reply({{"id", id}, {"ok", true}, {"result", {{"amount", v}, {"unit", ms ? "ms" : "ml"}}}});
 }
 
 void Telemetry::Impl::reply(const json& r) {
-  if (mqtt_) mqtt_->publish(topics_.cmd_result, r.dump(), 1, false);
+  if (mqtt_) mqtt_->publish(topics_.cmd_result, json_text::dump(r), 1, false);
 }
 
 json Telemetry::Impl::execute(const CommandVerdict& v, const char* source) {
   if (!v.ok()) {
-    ++commands_rejected_;
-    last_command_error_ = v.error_message;
+    commands_.refused(v.error_message);
     spdlog::warn("{}: rejected command: {}", source, v.error_message);
     return error_reply(v.id, v.error_code, v.error_message);
   }
@@ -300,10 +326,9 @@ json Telemetry::Impl::execute(const CommandVerdict& v, const char* source) {
   if (!r.is_object()) r = error_reply(v.id, "internal", "command handler returned no object");
   r["id"] = v.id;
   const bool ok = r.value("ok", false);
-  (ok ? commands_accepted_ : commands_rejected_)++;
-  if (!ok) last_command_error_ = r.contains("error") ? r["error"].dump() : "failed";
-  spdlog::info("{}: command {} -> {}", source, v.request->value("cmd", json()).dump(),
-               ok ? "ok" : r.dump());
+  commands_.answered(r);
+  spdlog::info("{}: command {} -> {}", source, json_text::dump(v.request->value("cmd", json())),
+               ok ? "ok" : json_text::dump(r));
   return r;
 }
 
@@ -328,7 +353,7 @@ void Telemetry::Impl::send_state() {
   // State is retained and latest-wins, so it is never buffered offline: the
   // offline buffer is left entirely to events (see docs/mqtt.md).
   if (!mqtt_->connected()) return;
-  mqtt_->publish(topics_.state, latest_state_.dump(), 1, true);
+  mqtt_->publish(topics_.state, json_text::dump(latest_state_), 1, true);
   published_state_ = latest_state_;
   published_at_ = Clock::now();
 }
@@ -343,28 +368,32 @@ void Telemetry::Impl::arm_state_timer() {
 }
 
 bool Telemetry::Impl::publish_event(const json& event) {
-  return mqtt_ && mqtt_->publish_bounded(topics_.event, event.dump());
+  return mqtt_ && mqtt_->publish_bounded(topics_.event, json_text::dump(event));
 }
 
 // ---- Blynk ----
 
 void Telemetry::Impl::blynk_connected() {
   blynk_->subscribe("downlink/#", 1);
+  blynk_subscribed_at_ = Clock::now();
   const json info = {{"type", cfg_.blynk.template_id},
                      {"tmpl", cfg_.blynk.template_id},
                      {"ver", HYDRO_VERSION},
                      {"build", __DATE__ " " __TIME__},
                      {"rxbuff", kMaxCommandBytes}};
-  blynk_enqueue("info/mcu", info.dump());
+  blynk_enqueue("info/mcu", json_text::dump(info));
   if (!latest_state_.is_null())
-    blynk_enqueue("batch_ds", blynk_batch(latest_state_, cfg_.blynk.datastreams).dump());
+    blynk_enqueue("batch_ds", json_text::dump(blynk_batch(latest_state_, cfg_.blynk.datastreams)));
 }
 
-void Telemetry::Impl::blynk_message(const std::string& topic, const std::string& payload) {
+void Telemetry::Impl::blynk_message(const std::string& topic, const std::string& payload,
+                                    bool retained) {
   if (topic == "downlink/redirect") {
     const bool tls = cfg_.blynk.connection.url.rfind("ssl://", 0) == 0;
     if (auto url = parse_redirect(payload, tls, 8883)) blynk_->redirect(*url);
-    else blynk_->set_error("ignored downlink/redirect with unusable server \"" + payload.substr(0, 64) + "\"");
+    else
+      blynk_->set_error("ignored downlink/redirect with unusable server \"" +
+                        json_text::printable(payload, 64) + "\"");
     return;
   }
   if (topic == "downlink/diag") {
@@ -376,14 +405,18 @@ void Telemetry::Impl::blynk_message(const std::string& topic, const std::string&
   const std::string name = topic.substr(ds_prefix.size());
   auto it = cfg_.blynk.controls.find(name);
   if (it == cfg_.blynk.controls.end()) {
-    spdlog::debug("blynk: write to unmapped datastream {} ignored", name);
+    spdlog::debug("blynk: write to unmapped datastream {} ignored", json_text::printable(name, 64));
     return;
   }
   const DownlinkCommand dc = blynk_downlink_command(it->second, name, payload);
+  const auto since = std::chrono::duration<double>(Clock::now() - blynk_subscribed_at_).count();
   json r;
-  if (!dc.request) {
-    ++commands_rejected_;
-    last_command_error_ = dc.error;
+  if (auto why = stale(Delivery(retained, std::nullopt, since), cfg_.blynk.sync_window_s)) {
+    commands_.refused(*why);
+    spdlog::warn("blynk: refused write to {}: {}", name, *why);
+    r = error_reply("blynk-" + name, "refused", *why);
+  } else if (!dc.request) {
+    commands_.refused(dc.error);
     spdlog::warn("blynk: rejected command: {}", dc.error);
     r = error_reply("blynk-" + name, "bad_request", dc.error);
   } else {
@@ -395,8 +428,7 @@ void Telemetry::Impl::blynk_message(const std::string& topic, const std::string&
 void Telemetry::Impl::blynk_diag(const std::string& payload) {
   const BlynkDiag d = parse_blynk_diag(payload);
   blynk_last_diag_ = {{"level", level_name(d.level)}, {"text", d.text}};
-  const double now_s = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
-  const auto v = blynk_diag_limiter_.admit(now_s);
+  const auto v = blynk_diag_limiter_.admit(steady_s());
   if (!v.log) return;
   const auto level = d.level == BlynkDiag::Level::error  ? spdlog::level::err
                      : d.level == BlynkDiag::Level::info ? spdlog::level::info
@@ -445,7 +477,8 @@ void Telemetry::Impl::arm_blynk_timer() {
   blynk_timer_.async_wait(guarded([](Impl& s, const boost::system::error_code& ec) {
     if (ec) return;
     if (!s.latest_state_.is_null())
-      s.blynk_enqueue("batch_ds", blynk_batch(s.latest_state_, s.cfg_.blynk.datastreams).dump());
+      s.blynk_enqueue("batch_ds",
+                      json_text::dump(blynk_batch(s.latest_state_, s.cfg_.blynk.datastreams)));
     s.arm_blynk_timer();
   }));
 }
@@ -460,11 +493,7 @@ json Telemetry::Impl::health() const {
   b["last_diag"] = blynk_last_diag_;
   b["diag_not_logged"] = blynk_diag_limiter_.suppressed_total();
   // Commands from MQTT, Home Assistant and Blynk share one pipeline and one count.
-  const json commands = {
-      {"accepted", commands_accepted_},
-      {"rejected", commands_rejected_},
-      {"last_error", last_command_error_.empty() ? json() : json(last_command_error_)}};
-  return {{"mqtt", m}, {"blynk", b}, {"commands", commands}};
+  return {{"mqtt", m}, {"blynk", b}, {"commands", commands_.health()}};
 }
 
 // ---- facade ----

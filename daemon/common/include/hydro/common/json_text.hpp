@@ -38,7 +38,27 @@ struct Parsed {
   [[nodiscard]] bool ok() const { return !error.has_value(); }
 };
 
-// Never throws on any input (only std::bad_alloc).
+// Never throws on any input (only std::bad_alloc). The error's message is
+// printable() text: nlohmann quotes the bytes it last read, which may be
+// anything the sender put there.
 Parsed parse(std::string_view text, const Options& options = {});
+
+// The one way JSON becomes text in hydrod (replies, MQTT and Blynk payloads,
+// log lines). nlohmann's plain dump() throws type_error 316 on a string that
+// is not valid UTF-8, which would take the daemon down for one outside byte;
+// here such a byte becomes U+FFFD. indent as nlohmann's (-1: one line).
+std::string dump(const nlohmann::json& value, int indent = -1);
+
+// The longest prefix of `text` of at most max_bytes that does not end inside
+// a UTF-8 character: where a name is cut for a message, the message stays
+// valid UTF-8.
+std::string_view utf8_prefix(std::string_view text, std::size_t max_bytes);
+
+// Outside text fit to echo into a message, a log line or a JSON string:
+// valid UTF-8 characters are kept, control characters (newline, NUL, ESC,
+// DEL, ...) and bytes that are not valid UTF-8 are written as \xNN, so it can
+// neither split nor forge a log line; cut on a character boundary after
+// max_bytes of input, with "..." when cut.
+std::string printable(std::string_view text, std::size_t max_bytes = 200);
 
 }  // namespace hydro::json_text

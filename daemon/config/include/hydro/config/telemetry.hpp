@@ -95,6 +95,9 @@ struct BlynkConfig {
   std::string template_id;
   int interval_s = 300;
   double max_messages_per_s = 10;      // Blynk throttles devices that send faster
+  // Control writes this soon after (re)connecting are not run: Blynk replays
+  // stored datastream values then (its state sync), and a dose is not a state.
+  double sync_window_s = 5;
   std::map<std::string, BlynkDatastream> datastreams;  // datastream name -> source
   std::map<std::string, BlynkControl> controls;  // datastream name -> command
   bool operator==(const BlynkConfig&) const = default;
