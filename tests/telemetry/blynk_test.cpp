@@ -168,6 +168,7 @@ struct BlynkRig {
     mqtt.subscribe("hydroctl/t1/state");
     cfg = parse_config(
         {{"mqtt", {{"enabled", true}, {"url", broker.url()}, {"device_id", "t1"},
+                   {"username", "cloud"}, {"password", "c"},
                    {"reconnect_min_s", 1}, {"reconnect_max_s", 1}, {"state_min_interval_s", 0}}},
          {"blynk", {{"enabled", true}, {"url", broker.url()}, {"auth_token", kToken},
                     {"interval_s", 1}, {"reconnect_min_s", 1}, {"reconnect_max_s", 1},
