@@ -124,7 +124,8 @@ Client::Client(std::string socket_path, std::chrono::milliseconds timeout)
 nlohmann::json Client::request(nlohmann::json req) {
   const int id = next_id_++;
   req["id"] = id;
-  const std::string line = req.dump() + "\n";
+  // Arguments are outside text: a byte that is not UTF-8 must not throw here.
+  const std::string line = json_text::dump(req) + "\n";
   if (line.size() > kMaxRequestBytes) {
     throw ProtocolError("request is " + std::to_string(line.size()) +
                         " bytes; the socket accepts at most 4096");

@@ -115,7 +115,7 @@ std::vector<Publication> ha_discovery(const MqttConfig& c, std::string_view sw_v
     fields["device"] = device;
     fields["o"] = origin;
     fields["qos"] = 1;
-    out.push_back({topic, fields.dump()});
+    out.push_back({topic, json_text::dump(fields)});
   };
 
   for (auto& s : sensors()) {
@@ -141,7 +141,7 @@ std::vector<Publication> ha_discovery(const MqttConfig& c, std::string_view sw_v
   for (const char* verb : {"pause", "resume"}) {
     add("button", verb, verb == std::string("pause") ? "Pause dosing" : "Resume dosing",
         {{"command_topic", t.cmd},
-         {"payload_press", json{{"id", std::string("ha-") + verb}, {"cmd", verb}}.dump()},
+         {"payload_press", json_text::dump({{"id", std::string("ha-") + verb}, {"cmd", verb}})},
          {"icon", verb == std::string("pause") ? "mdi:pause" : "mdi:play"}},
         cmds);
   }

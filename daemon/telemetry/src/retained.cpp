@@ -39,7 +39,7 @@ std::vector<std::string> stale_retained_topics(const std::set<std::string>& befo
 }
 
 std::string encode_retained_record(const std::set<std::string>& topics) {
-  return json{{"retained_topics", topics}}.dump(1) + "\n";
+  return json_text::dump({{"retained_topics", topics}}, 1) + "\n";
 }
 
 namespace {

@@ -1,6 +1,7 @@
 // A Blynk downlink (daemon/telemetry payloads): a write to a control
 // datastream becomes a command (blynk_downlink_command) that is validated
-// like an MQTT one (telemetry/verdict.hpp), and a downlink/redirect payload
+// like an MQTT one (telemetry/verdict.hpp; the reply and the state publish
+// after it must serialise), and a downlink/redirect payload
 // becomes a broker URL (parse_redirect) or is refused, and a downlink/diag
 // payload becomes one bounded, printable log text (parse_blynk_diag).
 // Input: a first line "pause", "ack", "dose_ms PUMP", "dose_ml PUMP",
@@ -19,6 +20,7 @@ void control(ht::BlynkControl::Kind kind, const std::string& pump, std::string_v
   const auto dc = ht::blynk_downlink_command({kind, pump}, "V1", payload);
   if (!dc.request) {
     HYDRO_FUZZ_CHECK(!dc.error.empty(), "refused without a reason");
+    hydro::fuzz::check_publishes(hydro::error_reply("blynk-V1", "bad_request", dc.error));
     return;
   }
   hydro::fuzz::check_verdict(ht::validate_command(*dc.request));
@@ -34,11 +36,14 @@ void redirect(std::string_view payload) {
 
 void diag(std::string_view payload) {
   const auto d = ht::parse_blynk_diag(payload);
-  HYDRO_FUZZ_CHECK(!d.text.empty() && d.text.size() <= ht::kMaxDiagTextChars + 4 + 3,
-                   "diag text of %zu characters", d.text.size());
+  // Each byte of the payload kept is at most 4 (\xNN), then "...".
+  HYDRO_FUZZ_CHECK(!d.text.empty() && d.text.size() <= 4 * ht::kMaxDiagTextChars + 3,
+                   "diag text of %zu bytes", d.text.size());
   for (const char c : d.text)
-    HYDRO_FUZZ_CHECK(c >= 0x20 && c < 0x7f, "unprintable byte 0x%02x in the diag text",
+    HYDRO_FUZZ_CHECK(static_cast<unsigned char>(c) >= 0x20 && c != 0x7f,
+                     "control byte 0x%02x in the diag text",
                      static_cast<unsigned>(static_cast<unsigned char>(c)));
+  hydro::fuzz::check_serialises(nlohmann::json{{"text", d.text}}, "the diag text");
 }
 
 }  // namespace

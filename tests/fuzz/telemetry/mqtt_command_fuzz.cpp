@@ -1,6 +1,6 @@
 // An MQTT payload on <base>/cmd (telemetry validate_command_text, then the
-// dispatcher's parse with a remote origin),
-// checked as telemetry/verdict.hpp says.
+// dispatcher's parse with a remote origin), checked as telemetry/verdict.hpp
+// says: the reply and the state published after it must serialise.
 #include "telemetry/verdict.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

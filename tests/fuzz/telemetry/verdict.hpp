@@ -3,11 +3,15 @@
 // hydrod runs: the telemetry envelope gives a socket request or an error with
 // a message, and the dispatcher's parse with a remote origin gives a remote
 // command within the remote limits (never the water pump) or an error with a
-// code and a message. Every reply must serialise.
+// code and a message. Every reply, and the state published after it (which
+// carries the telemetry's command counts and last error, and Blynk's last
+// command), must serialise, and its text must be valid UTF-8 where it is made:
+// issue 20 found hydrod aborting at exactly that publish.
 #include <string>
 
 #include "fuzz_input.hpp"
 #include "hydro/app/requests.hpp"
+#include "hydro/common/json_text.hpp"
 #include "hydro/common/reply.hpp"
 #include "hydro/telemetry/command.hpp"
 
@@ -15,9 +19,36 @@ namespace hydro::fuzz {
 
 inline constexpr hydro::app::Origin kRemote{true, 60000, 100};
 
+// Valid UTF-8 at the source: nlohmann's strict dump, which throws on
+// anything else, must not throw; and the daemon's dump must parse back.
+inline void check_serialises(const nlohmann::json& j, const char* what) {
+  try {
+    (void)j.dump();
+  } catch (const nlohmann::json::type_error& e) {
+    HYDRO_FUZZ_CHECK(false, "%s holds text that is not UTF-8: %s", what, e.what());
+  }
+  const std::string text = hydro::json_text::dump(j);
+  HYDRO_FUZZ_CHECK(hydro::json_text::parse(text).ok(), "%s does not parse back: %s", what,
+                   text.c_str());
+}
+
+// The reply on cmd/result, then the state publish after it, built as the
+// telemetry edge builds them (CommandCounts is the one hydrod keeps).
+inline void check_publishes(const nlohmann::json& reply) {
+  check_serialises(reply, "the reply");
+  hydro::telemetry::CommandCounts counts;
+  counts.answered(reply);
+  if (reply.contains("error") && reply["error"].contains("message"))
+    counts.refused(reply["error"]["message"].get<std::string>());
+  const nlohmann::json state = {
+      {"telemetry",
+       {{"commands", counts.health()},
+        {"blynk", {{"last_command", {{"datastream", "V1"}, {"reply", reply}}}}}}}};
+  check_serialises(state, "the state");
+}
+
 inline void check_verdict(const hydro::telemetry::CommandVerdict& v) {
-  const nlohmann::json reply = v.ok() ? *v.request : hydro::error_reply(v.id, v.error_code, v.error_message);
-  (void)reply.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  check_publishes(v.ok() ? *v.request : hydro::error_reply(v.id, v.error_code, v.error_message));
   if (!v.ok()) {
     HYDRO_FUZZ_CHECK(v.error_code == "bad_request", "code %s", v.error_code.c_str());
     HYDRO_FUZZ_CHECK(!v.error_message.empty(), "error without a message");
@@ -30,6 +61,7 @@ inline void check_verdict(const hydro::telemetry::CommandVerdict& v) {
     HYDRO_FUZZ_CHECK(parsed.error_code == "bad_request" || parsed.error_code == "unknown_command",
                      "code %s", parsed.error_code.c_str());
     HYDRO_FUZZ_CHECK(!parsed.error_message.empty(), "error without a message");
+    check_publishes(hydro::error_reply(parsed.id, parsed.error_code, parsed.error_message));
     return;
   }
   const auto& cmd = *parsed.command;
