@@ -90,6 +90,30 @@ INSTANTIATE_TEST_SUITE_P(
         BadRequest{R"({"cmd":"tune_reset","pumps":"ph_up"})", "bad_request", "pumps: unknown key"}),
     [](const auto& i) { return hydro::test::param_name(i.param.message_part, i.index); });
 
+// Issue 20, item 1: a name cut inside a multi-byte character made the error
+// invalid UTF-8, and the strict dump of the reply aborted hydrod. Names are
+// echoed cut on a character boundary, with control characters escaped.
+TEST(Requests, EchoedNamesStayValidUtf8OnOneLine) {
+  const std::string a31(31, 'a');
+  const struct {
+    json request;
+    std::string message;
+  } cases[] = {
+      {{{"cmd", "dose"}, {"pump", a31 + "\xe2\x82\xac"}, {"ms", 100}},
+       "pump: must be one of ph_up, ph_down, ab_mix, water, got \"" + a31 + "...\""},
+      {{{"cmd", a31 + "\xe2\x82\xac"}}, "unknown command \"" + a31 + "...\""},
+      {{{"cmd", "dose"}, {"pump", "x\ny"}, {"ms", 100}},
+       "pump: must be one of ph_up, ph_down, ab_mix, water, got \"x\\x0ay\""},
+      {{{"cmd", std::string("p\0", 2)}}, "unknown command \"p\\x00\""},
+  };
+  for (const auto& c : cases) {
+    const auto r = parse_request(c.request, kNow);
+    ASSERT_FALSE(r.command);
+    EXPECT_EQ(r.error_message.substr(0, c.message.size()), c.message);
+    EXPECT_NO_THROW((void)json(r.error_message).dump()) << r.error_message;
+  }
+}
+
 TEST(Requests, TuneResetIsTyped) {
   auto r = parse_request(json::parse(R"({"cmd":"tune_reset","pump":"ab_mix","reason":"bottle_swap"})"), kNow);
   ASSERT_TRUE(r.command) << r.error_message;
