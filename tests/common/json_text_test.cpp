@@ -59,9 +59,9 @@ TEST(JsonText, GoodInputParses) {
 // Issue 20, item 1: outside bytes echoed into an error or cut in a name must
 // never make the reply, the state or a log line throw or break.
 TEST(JsonText, AParseErrorEchoesOnlyPrintableValidText) {
-  for (const std::string& bad : {std::string("\xff"), std::string("{\"a\":\"\xc3\"}"),
-                                std::string("{\"a\":\"x\ny\"}"), std::string("\0{", 2),
-                                std::string("\xed\xa0\x80"), std::string("\xc0\xaf")}) {
+  for (const std::string& bad :
+       {std::string("\xff"), std::string("{\"a\":\"\xc3\"}"), std::string("{\"a\":\"x\ny\"}"),
+        std::string("\0{", 2), std::string("\xed\xa0\x80"), std::string("\xc0\xaf")}) {
     const auto r = parse(bad);
     ASSERT_FALSE(r.ok());
     const std::string m = r.error->str();
@@ -92,7 +92,10 @@ TEST(JsonText, Utf8PrefixNeverCutsACharacter) {
   EXPECT_EQ(utf8_prefix(name, 100), name);
   EXPECT_EQ(utf8_prefix("\xf0\x9f\x8c\xb1x", 3), "");
   EXPECT_EQ(utf8_prefix("\xf0\x9f\x8c\xb1x", 4), "\xf0\x9f\x8c\xb1");
-  EXPECT_EQ(utf8_prefix("ab\xff" "cd", 3), "ab\xff");  // an invalid byte is one unit
+  EXPECT_EQ(utf8_prefix("ab\xff"
+                        "cd",
+                        3),
+            "ab\xff");  // an invalid byte is one unit
 }
 
 TEST(JsonText, PrintableKeepsCharactersAndEscapesTheRest) {
@@ -103,7 +106,8 @@ TEST(JsonText, PrintableKeepsCharactersAndEscapesTheRest) {
     std::string out;
   } cases[] = {
       {"plain text", 200, "plain text"},
-      {"gr\xc3\xbcn \xe2\x82\xac \xf0\x9f\x8c\xb1", 200, "gr\xc3\xbcn \xe2\x82\xac \xf0\x9f\x8c\xb1"},
+      {"gr\xc3\xbcn \xe2\x82\xac \xf0\x9f\x8c\xb1", 200,
+       "gr\xc3\xbcn \xe2\x82\xac \xf0\x9f\x8c\xb1"},
       {"a\nERROR forged\r\x1b[31m\x7f", 200, "a\\x0aERROR forged\\x0d\\x1b[31m\\x7f"},
       {std::string("nul\0byte", 8), 200, "nul\\x00byte"},
       {"abc\xff", 200, "abc\\xff"},

@@ -44,14 +44,21 @@ TEST(TelemetryBlynk, InfoValuesControlsAndRedirect) {
     std::lock_guard lk(mu);
     return calls.size();
   };
-  const auto cfg = parse_config(
-      {{"blynk",
-        {{"enabled", true}, {"url", first.url()}, {"auth_token", kToken},
-         {"template_id", "TMPL123"}, {"interval_s", 1}, {"reconnect_min_s", 1},
-         {"reconnect_max_s", 2}, {"tls", {{"ca_file", certs.ca.string()}}}, {"sync_window_s", 0},
-         {"datastreams", {{"ph", "/ph"}, {"tds", "/tds_ppm"}, {"paused", "/paused"}}},
-         {"controls", {{"pause", {{"command", "pause"}}},
-                       {"dose_up", {{"command", "dose_ms"}, {"pump", "ph_up"}}}}}}}});
+  const auto cfg =
+      parse_config({{"blynk",
+                     {{"enabled", true},
+                      {"url", first.url()},
+                      {"auth_token", kToken},
+                      {"template_id", "TMPL123"},
+                      {"interval_s", 1},
+                      {"reconnect_min_s", 1},
+                      {"reconnect_max_s", 2},
+                      {"tls", {{"ca_file", certs.ca.string()}}},
+                      {"sync_window_s", 0},
+                      {"datastreams", {{"ph", "/ph"}, {"tds", "/tds_ppm"}, {"paused", "/paused"}}},
+                      {"controls",
+                       {{"pause", {{"command", "pause"}}},
+                        {"dose_up", {{"command", "dose_ms"}, {"pump", "ph_up"}}}}}}}});
   IoThread io;
   auto tel = io.run([&] {
     auto t = std::make_unique<Telemetry>(io.io, cfg, dir.path / "state", handler);
@@ -167,14 +174,25 @@ struct BlynkRig {
     cloud.subscribe("batch_ds");
     mqtt.subscribe("hydroctl/t1/state");
     cfg = parse_config(
-        {{"mqtt", {{"enabled", true}, {"url", broker.url()}, {"device_id", "t1"},
-                   {"username", "cloud"}, {"password", "c"},
-                   {"reconnect_min_s", 1}, {"reconnect_max_s", 1}, {"state_min_interval_s", 0}}},
-         {"blynk", {{"enabled", true}, {"url", broker.url()}, {"auth_token", kToken},
-                    {"interval_s", 1}, {"reconnect_min_s", 1}, {"reconnect_max_s", 1},
-                    {"sync_window_s", sync_window_s},
-                    {"datastreams", {{"paused", "/paused"}}},
-                    {"controls", {{"dose_ab", {{"command", "dose_ms"}, {"pump", "ab_mix"}}}}}}}});
+        {{"mqtt",
+          {{"enabled", true},
+           {"url", broker.url()},
+           {"device_id", "t1"},
+           {"username", "cloud"},
+           {"password", "c"},
+           {"reconnect_min_s", 1},
+           {"reconnect_max_s", 1},
+           {"state_min_interval_s", 0}}},
+         {"blynk",
+          {{"enabled", true},
+           {"url", broker.url()},
+           {"auth_token", kToken},
+           {"interval_s", 1},
+           {"reconnect_min_s", 1},
+           {"reconnect_max_s", 1},
+           {"sync_window_s", sync_window_s},
+           {"datastreams", {{"paused", "/paused"}}},
+           {"controls", {{"dose_ab", {{"command", "dose_ms"}, {"pump", "ab_mix"}}}}}}}});
   }
   ~BlynkRig() {
     if (tel) io.run([&] { tel.reset(); });
@@ -196,7 +214,9 @@ struct BlynkRig {
   void stop() {
     io.run([&] { tel.reset(); });
   }
-  json health() { return io.run([&] { return tel->health(); }); }
+  json health() {
+    return io.run([&] { return tel->health(); });
+  }
   // The reply of the next control write handled after `before` commands.
   json next_reply(std::int64_t before) {
     json h;

@@ -43,12 +43,21 @@ TEST(HostileUtf8, EveryEntryPointAnswersAndHydrodStaysUp) {
   watcher.subscribe("info/mcu");
   const json patch = {
       {"mqtt",
-       {{"enabled", true}, {"url", broker.url()}, {"commands_enabled", true},
-        {"state_interval_s", 1}, {"state_min_interval_s", 0}, {"reconnect_min_s", 1},
+       {{"enabled", true},
+        {"url", broker.url()},
+        {"commands_enabled", true},
+        {"state_interval_s", 1},
+        {"state_min_interval_s", 0},
+        {"reconnect_min_s", 1},
         {"reconnect_max_s", 1}}},
       {"blynk",
-       {{"enabled", true}, {"url", broker.url()}, {"auth_token", "token"}, {"interval_s", 1},
-        {"sync_window_s", 0}, {"reconnect_min_s", 1}, {"reconnect_max_s", 1},
+       {{"enabled", true},
+        {"url", broker.url()},
+        {"auth_token", "token"},
+        {"interval_s", 1},
+        {"sync_window_s", 0},
+        {"reconnect_min_s", 1},
+        {"reconnect_max_s", 1},
         {"controls", {{"dose_ab", {{"command", "dose_ms"}, {"pump", "ab_mix"}}}}}}}};
   // hydrod publishes its state after each reading: a Mega is needed.
   simtest::MegaSim sim(simtest::MegaSimOptions().with_speed(1).with_args(
@@ -69,18 +78,18 @@ TEST(HostileUtf8, EveryEntryPointAnswersAndHydrodStaysUp) {
   EXPECT_NE((*r)["error"]["message"].get<std::string>().find("last read: '\\xff'"),
             std::string::npos)
       << *r;
-  sh("mosquitto_pub -h 127.0.0.1 -p " + port + " -t hydroctl/rack1/cmd -m '{\"cmd\":\"dose\",\"pump\":\"" +
-     kEuroPump + "\",\"ms\":100}'");
+  sh("mosquitto_pub -h 127.0.0.1 -p " + port +
+     " -t hydroctl/rack1/cmd -m '{\"cmd\":\"dose\",\"pump\":\"" + kEuroPump + "\",\"ms\":100}'");
   r = wait_for(watcher, "hydroctl/rack1/cmd/result", [](const json&) { return true; });
   ASSERT_TRUE(r) << d.log();
   EXPECT_EQ((*r)["error"]["code"], "bad_request") << *r;
-  EXPECT_EQ((*r)["error"]["message"], "pump: must be one of ph_up, ph_down, ab_mix, got \"" +
-                                          std::string(31, 'a') + "...\"");
+  EXPECT_EQ((*r)["error"]["message"],
+            "pump: must be one of ph_up, ph_down, ab_mix, got \"" + std::string(31, 'a') + "...\"");
   ASSERT_TRUE(d.running()) << d.log();
 
   // Blynk: junk on a control, then the next state publish (which carries it).
-  for (const auto& w : {std::string("abc\xff"), std::string("1\nERROR forged line"),
-                              std::string("5\0", 2)})
+  for (const auto& w :
+       {std::string("abc\xff"), std::string("1\nERROR forged line"), std::string("5\0", 2)})
     watcher.publish("downlink/ds/dose_ab", w);
   const auto st = wait_for(watcher, "hydroctl/rack1/state", [](const json& s) {
     const auto& c = s["telemetry"]["blynk"]["last_command"];
@@ -101,8 +110,9 @@ TEST(HostileUtf8, EveryEntryPointAnswersAndHydrodStaysUp) {
   a = sock.reply();
   ASSERT_TRUE(a);
   EXPECT_EQ((*a)["error"]["code"], "bad_request") << *a;
-  EXPECT_NE((*a)["error"]["message"].get<std::string>().find("got \"" + std::string(31, 'a') + "...\""),
-            std::string::npos)
+  EXPECT_NE(
+      (*a)["error"]["message"].get<std::string>().find("got \"" + std::string(31, 'a') + "...\""),
+      std::string::npos)
       << *a;
   ASSERT_TRUE(sock.send(std::string("{\"id\":2,\"cmd\":\"status\"}\0{\"cmd\":\"pause\"}\n", 40)));
   a = sock.reply();
@@ -130,9 +140,10 @@ TEST(HostileUtf8, EveryEntryPointAnswersAndHydrodStaysUp) {
   EXPECT_NO_THROW((void)json(log).dump());
   EXPECT_EQ(log.find('\0'), std::string::npos);
   EXPECT_EQ(log.find("\nERROR forged"), std::string::npos);
-  EXPECT_NE(log.find("blynk: rejected command: datastream dose_ab: value \"1\\x0aERROR forged line\" "
-                     "is not a number"),
-            std::string::npos)
+  EXPECT_NE(
+      log.find("blynk: rejected command: datastream dose_ab: value \"1\\x0aERROR forged line\" "
+               "is not a number"),
+      std::string::npos)
       << log;
   EXPECT_NE(log.find("last read: '\\xff'"), std::string::npos) << log;
 }

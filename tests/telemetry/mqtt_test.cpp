@@ -457,11 +457,12 @@ TEST_F(MqttCommands, HostileUtf8GetsANamedErrorAndTheStateIsStillPublished) {
   const struct {
     std::string payload, code, message;
   } cases[] = {
-      {"\xff", "bad_request", "payload is not valid JSON: line 1, column 1: syntax error while "
-                              "parsing value - invalid literal; last read: '\\xff'"},
+      {"\xff", "bad_request",
+       "payload is not valid JSON: line 1, column 1: syntax error while "
+       "parsing value - invalid literal; last read: '\\xff'"},
       {R"({"cmd":"dose","pump":")" + std::string(31, 'a') + "\xe2\x82\xac" + R"(","ms":100})",
-       "bad_request", "pump: must be one of ph_up, ph_down, ab_mix, got \"" + std::string(31, 'a') +
-                          "...\""},
+       "bad_request",
+       "pump: must be one of ph_up, ph_down, ab_mix, got \"" + std::string(31, 'a') + "...\""},
       {"{\"cmd\":\"\xc3\"}", "bad_request", "ill-formed UTF-8 byte"},
       {"{\"id\":\"a\xed\xa0\x80\",\"cmd\":\"pause\"}", "bad_request", "ill-formed UTF-8 byte"},
       {std::string("{\"cmd\":\"pause\"}\0\n", 17), "bad_request", "column 16: NUL byte"},

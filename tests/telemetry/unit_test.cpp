@@ -216,10 +216,11 @@ TEST(CommandValidation, StalenessNeedsRetainOrAnOldStamp) {
 // state sync (issue 20, item 5).
 TEST(CommandValidation, ABlynkWriteInTheSyncWindowOrRetainedIsStale) {
   const Freshness blynk{10, 5};
-  EXPECT_EQ(*command_staleness(Delivery(false, std::nullopt, 0.5), 1000, blynk),
-            "write not executed: it came 0.5 s after subscribing, within blynk.sync_window_s (5 s), "
-            "when the server replays stored values (its state sync at connect), not a new command; "
-            "send it again");
+  EXPECT_EQ(
+      *command_staleness(Delivery(false, std::nullopt, 0.5), 1000, blynk),
+      "write not executed: it came 0.5 s after subscribing, within blynk.sync_window_s (5 s), "
+      "when the server replays stored values (its state sync at connect), not a new command; "
+      "send it again");
   EXPECT_EQ(command_staleness(Delivery(false, std::nullopt, 5.0), 1000, blynk), std::nullopt);
   EXPECT_NE(command_staleness(Delivery(true, std::nullopt, 60), 1000, blynk)->find("retained"),
             std::string::npos);
@@ -258,8 +259,8 @@ TEST(RecentCommands, AnIdRunsOnceWithinTheWindowAndTheMemoryIsBounded) {
   EXPECT_FALSE(recent.duplicate(16, 901));
   EXPECT_TRUE(recent.duplicate(19, 901));
   // No id, or one of hydrod's button ids (the same at every press): never a duplicate.
-  for (const nlohmann::json& id : {nlohmann::json(), nlohmann::json("ha-pause"),
-                                  nlohmann::json("blynk-dose_up")}) {
+  for (const nlohmann::json& id :
+       {nlohmann::json(), nlohmann::json("ha-pause"), nlohmann::json("blynk-dose_up")}) {
     recent.ran(id, ok, 900);
     EXPECT_FALSE(recent.duplicate(id, 901)) << id;
   }
@@ -349,7 +350,7 @@ TEST(BlynkPayloads, DownlinkWritesBecomeCommands) {
   EXPECT_FALSE(blynk_downlink_command({K::dose_ms, "ph_up"}, "d", "5 0").request);
   // Issue 20, item 1: the value is echoed printable, valid UTF-8 and on one line.
   for (const std::string& bad : {std::string("abc\xff"), std::string("1\n2"), std::string("5\0", 2),
-                                std::string(31, '1') + "\xe2\x82\xac"}) {
+                                 std::string(31, '1') + "\xe2\x82\xac"}) {
     const auto dc = blynk_downlink_command({K::dose_ms, "ph_up"}, "d", bad);
     ASSERT_FALSE(dc.request);
     EXPECT_NO_THROW((void)error_reply("blynk-d", "bad_request", dc.error).dump()) << dc.error;

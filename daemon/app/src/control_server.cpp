@@ -209,9 +209,7 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
     in_handler_ = false;
   }
 
-  void send(const json& message) {
-    send_line(json_text::dump(message));
-  }
+  void send(const json& message) { send_line(json_text::dump(message)); }
 
   void send_line(std::string line) {
     line.push_back('\n');

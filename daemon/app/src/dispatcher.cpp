@@ -40,8 +40,8 @@ void Dispatcher::query(const json& id, const HistoryCmd& cmd, ControlServer::Rep
       cmd.query, [&io, alive = std::weak_ptr<bool>(alive_), id,
                   reply](json result, std::string error) mutable {
         // Serialised here, on the worker: a 5000-row page is ~1.5 MB of JSON.
-        std::string line = json_text::dump(
-            error.empty() ? ok_reply(id, std::move(result)) : error_reply(id, "internal", error));
+        std::string line = json_text::dump(error.empty() ? ok_reply(id, std::move(result))
+                                                         : error_reply(id, "internal", error));
         asio::post(io, [alive, reply = std::move(reply), line = std::move(line)]() mutable {
           if (alive.expired()) return;
           reply(ControlServer::Answer::line(std::move(line)));

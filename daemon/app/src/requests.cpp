@@ -98,8 +98,9 @@ void read_field(const ops::Field& f, config::ObjectReader& r, const Origin& orig
       if (p && (!dosing_only || core::is_dosing_pump(*p)))
         args.set(f, *p);
       else
-        r.error(f.name, "must be one of " + pump_list(dosing_only) + ", got \"" + json_text::printable(name, 32) +
-                            "\"" + (p && origin.remote ? " (water is never pumped remotely)" : ""));
+        r.error(f.name, "must be one of " + pump_list(dosing_only) + ", got \"" +
+                            json_text::printable(name, 32) + "\"" +
+                            (p && origin.remote ? " (water is never pumped remotely)" : ""));
       return;
     }
     case ops::Type::choice: {

@@ -100,17 +100,22 @@ std::size_t char_length(std::string_view text, std::size_t i) {
   const auto at = [&](std::size_t k) { return static_cast<unsigned char>(text[i + k]); };
   const unsigned char b = at(0);
   if (b < 0x80) return 1;
-  std::size_t n = 0;
-  unsigned char lo = 0x80, hi = 0xbf;  // the range of the second byte
-  if (b >= 0xc2 && b <= 0xdf) n = 2;
-  else if (b == 0xe0) n = 3, lo = 0xa0;
-  else if (b == 0xed) n = 3, hi = 0x9f;
-  else if (b >= 0xe1 && b <= 0xef) n = 3;
-  else if (b == 0xf0) n = 4, lo = 0x90;
-  else if (b == 0xf4) n = 4, hi = 0x8f;
-  else if (b >= 0xf1 && b <= 0xf3) n = 4;
-  else return 0;
-  if (i + n > text.size() || at(1) < lo || at(1) > hi) return 0;
+  // RFC 3629's table: the lead bytes, the length, the range of the second byte.
+  struct Lead {
+    unsigned char first, last;
+    std::size_t n;
+    unsigned char lo, hi;
+  };
+  static constexpr Lead kLeads[] = {{0xc2, 0xdf, 2, 0x80, 0xbf}, {0xe0, 0xe0, 3, 0xa0, 0xbf},
+                                    {0xe1, 0xec, 3, 0x80, 0xbf}, {0xed, 0xed, 3, 0x80, 0x9f},
+                                    {0xee, 0xef, 3, 0x80, 0xbf}, {0xf0, 0xf0, 4, 0x90, 0xbf},
+                                    {0xf1, 0xf3, 4, 0x80, 0xbf}, {0xf4, 0xf4, 4, 0x80, 0x8f}};
+  const Lead* lead = nullptr;
+  for (const auto& l : kLeads)
+    if (b >= l.first && b <= l.last) lead = &l;
+  if (lead == nullptr) return 0;
+  const std::size_t n = lead->n;
+  if (i + n > text.size() || at(1) < lead->lo || at(1) > lead->hi) return 0;
   for (std::size_t k = 2; k < n; ++k)
     if (at(k) < 0x80 || at(k) > 0xbf) return 0;
   return n;
@@ -155,8 +160,9 @@ Parsed parse(std::string_view text, const Options& options) {
   // is where the lexer stood when a callback refused (just after the bracket).
   const std::size_t after =
       builder.byte() ? *builder.byte() : static_cast<std::size_t>(furthest - text.data());
-  out.error = located(text, after == 0 ? 0 : after - 1,
-                      builder.message().empty() ? "invalid JSON" : printable(builder.message(), 256));
+  out.error =
+      located(text, after == 0 ? 0 : after - 1,
+              builder.message().empty() ? "invalid JSON" : printable(builder.message(), 256));
   out.value = nullptr;
   return out;
 }
@@ -186,8 +192,9 @@ std::string printable(std::string_view text, std::size_t max_bytes) {
     }
     const auto b = static_cast<unsigned char>(text[i]);
     // C0 controls, DEL and the C1 controls (U+0080..U+009F, C2 80..C2 9F).
-    const bool control = n == 1 ? (b < 0x20 || b == 0x7f)
-                                : n == 2 && b == 0xc2 && static_cast<unsigned char>(text[i + 1]) < 0xa0;
+    const bool control =
+        n == 1 ? (b < 0x20 || b == 0x7f)
+               : n == 2 && b == 0xc2 && static_cast<unsigned char>(text[i + 1]) < 0xa0;
     if (n == 0 || control) {
       for (std::size_t k = 0; k < std::max<std::size_t>(n, 1); ++k) {
         char hex[8];

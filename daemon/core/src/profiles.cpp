@@ -51,12 +51,14 @@ const crops::Stage* read_stage(ObjectReader& r, bool required) {
   const std::string stage = r.string("stage", "");
   if (crop.empty()) return nullptr;  // required_string reported it
   if (crops::default_stage(crop) == nullptr) {
-    r.error("profile", "must be one of " + crop_list() + ", got \"" + json_text::printable(crop, 32) + "\"");
+    r.error("profile",
+            "must be one of " + crop_list() + ", got \"" + json_text::printable(crop, 32) + "\"");
     return nullptr;
   }
   const crops::Stage* s = stage.empty() ? crops::default_stage(crop) : crops::find(crop, stage);
   if (s == nullptr)
-    r.error("stage", crop + " has the stages " + stage_list(crop) + ", got \"" + json_text::printable(stage, 32) + "\"");
+    r.error("stage", crop + " has the stages " + stage_list(crop) + ", got \"" +
+                         json_text::printable(stage, 32) + "\"");
   return s;
 }
 
@@ -64,7 +66,8 @@ std::optional<std::int64_t> read_date(ObjectReader& r, std::string_view key) {
   if (!r.has(key)) return std::nullopt;
   const std::string text = r.required_string(key);
   auto day = day_from_date(text);
-  if (!day) r.error(key, "must be a date YYYY-MM-DD, got \"" + json_text::printable(text, 32) + "\"");
+  if (!day)
+    r.error(key, "must be a date YYYY-MM-DD, got \"" + json_text::printable(text, 32) + "\"");
   return day;
 }
 

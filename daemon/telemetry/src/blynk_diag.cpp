@@ -2,7 +2,6 @@
 
 #include "hydro/common/json_text.hpp"
 
-
 namespace hydro::telemetry {
 namespace {
 

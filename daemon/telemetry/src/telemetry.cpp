@@ -212,9 +212,8 @@ double steady_s() { return std::chrono::duration<double>(Clock::now().time_since
 // is a Blynk write replayed at connect. The one guard of MQTT and Blynk.
 std::optional<std::string> Telemetry::Impl::stale(const Delivery& delivery,
                                                   double sync_window_s) const {
-  return command_staleness(
-      delivery, seconds_since_epoch(),
-      Freshness{cfg_.mqtt.max_command_age_s, sync_window_s});
+  return command_staleness(delivery, seconds_since_epoch(),
+                           Freshness{cfg_.mqtt.max_command_age_s, sync_window_s});
 }
 
 bool Telemetry::Impl::refuse_stale(const json& id, const Delivery& delivery) {
@@ -296,9 +295,9 @@ void Telemetry::Impl::ha_dose_amount(const std::string& payload) {
   auto [ptr, ec] = std::from_chars(payload.data(), end, v);
   const json id = "ha-dose-amount";
   if (payload.empty() || ec != std::errc() || ptr != end || !std::isfinite(v) || v < lo || v > hi) {
-    reply(error_reply(id, "bad_request", "dose amount must be a number within [" +
-                                             json_text::dump(lo) + ", " + json_text::dump(hi) +
-                                             "]"));
+    reply(error_reply(id, "bad_request",
+                      "dose amount must be a number within [" + json_text::dump(lo) + ", " +
+                          json_text::dump(hi) + "]"));
     return;
   }
   dose_amount_ = v;

@@ -102,7 +102,7 @@ class RecentCommands {
 // health().commands (and so the State JSON): {"accepted","rejected","last_error"}.
 class CommandCounts {
  public:
-  void refused(std::string why);       // stopped before the daemon (validation, a guard)
+  void refused(std::string why);               // stopped before the daemon (validation, a guard)
   void answered(const nlohmann::json& reply);  // the daemon's reply
   [[nodiscard]] nlohmann::json health() const;
 
