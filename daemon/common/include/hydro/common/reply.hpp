@@ -13,7 +13,8 @@ inline nlohmann::json ok_reply(const nlohmann::json& id, nlohmann::json result) 
   return {{"id", id}, {"ok", true}, {"result", std::move(result)}};
 }
 
-// code: bad_request | unknown_command | refused | internal
+// code: bad_request | unknown_command | refused | internal (and, on MQTT,
+// duplicate: telemetry's RecentCommands)
 inline nlohmann::json error_reply(const nlohmann::json& id, std::string_view code,
                                   std::string_view message) {
   return {{"id", id},

@@ -16,8 +16,8 @@ inline constexpr double kDiagWindowS = 60;
 
 struct BlynkDiag {
   enum class Level { info, warning, error } level = Level::warning;
-  std::string
-      text;  // json_text::printable: kMaxDiagTextChars bytes of the payload at most (+ "...")
+  // json_text::printable: kMaxDiagTextChars bytes of the payload at most (+ "...").
+  std::string text;
 };
 [[nodiscard]] const char* level_name(BlynkDiag::Level l);
 
