@@ -48,14 +48,14 @@ inline void check_publishes(const nlohmann::json& reply) {
 }
 
 inline void check_verdict(const hydro::telemetry::CommandVerdict& v) {
-  check_publishes(v.ok() ? *v.request : hydro::error_reply(v.id, v.error_code, v.error_message));
   if (!v.ok()) {
+    check_publishes(hydro::error_reply(v.id, v.error_code, v.error_message));
     HYDRO_FUZZ_CHECK(v.error_code == "bad_request", "code %s", v.error_code.c_str());
     HYDRO_FUZZ_CHECK(!v.error_message.empty(), "error without a message");
     return;
   }
   const nlohmann::json& r = *v.request;
-  HYDRO_FUZZ_CHECK(r.is_object() && r.contains("id") && !r.contains("ts"), "%s", r.dump().c_str());
+  HYDRO_FUZZ_CHECK(r.is_object() && r.contains("id") && !r.contains("ts"), "%s", hydro::json_text::dump(r).c_str());
   const auto parsed = hydro::app::parse_request(r, 1'714'557'600'000, kRemote);
   if (!parsed.command) {
     HYDRO_FUZZ_CHECK(parsed.error_code == "bad_request" || parsed.error_code == "unknown_command",
@@ -64,20 +64,23 @@ inline void check_verdict(const hydro::telemetry::CommandVerdict& v) {
     check_publishes(hydro::error_reply(parsed.id, parsed.error_code, parsed.error_message));
     return;
   }
+  // The request itself is never serialised as it is (a Blynk control's pump
+  // comes from the config, which allows only the three names); the reply is.
+  check_publishes(hydro::ok_reply(parsed.id, nlohmann::json::object()));
   const auto& cmd = *parsed.command;
   HYDRO_FUZZ_CHECK(std::holds_alternative<hydro::app::DoseCmd>(cmd) ||
                        std::holds_alternative<hydro::app::PauseCmd>(cmd) ||
                        std::holds_alternative<hydro::app::ResumeCmd>(cmd) ||
                        std::holds_alternative<hydro::app::AckCmd>(cmd) ||
                        std::holds_alternative<hydro::app::SetBandCmd>(cmd),
-                   "a socket-only command came remotely: %s", r.dump().c_str());
+                   "a socket-only command came remotely: %s", hydro::json_text::dump(r).c_str());
   if (const auto* dose = std::get_if<hydro::app::DoseCmd>(&cmd)) {
-    HYDRO_FUZZ_CHECK(dose->pump != hydro::core::Pump::water, "water remotely: %s", r.dump().c_str());
-    HYDRO_FUZZ_CHECK(dose->pulse_ms.has_value() != dose->volume_ml.has_value(), "%s", r.dump().c_str());
+    HYDRO_FUZZ_CHECK(dose->pump != hydro::core::Pump::water, "water remotely: %s", hydro::json_text::dump(r).c_str());
+    HYDRO_FUZZ_CHECK(dose->pulse_ms.has_value() != dose->volume_ml.has_value(), "%s", hydro::json_text::dump(r).c_str());
     HYDRO_FUZZ_CHECK(!dose->pulse_ms || (*dose->pulse_ms >= 1 && *dose->pulse_ms <= kRemote.max_dose_ms),
-                     "%s", r.dump().c_str());
+                     "%s", hydro::json_text::dump(r).c_str());
     HYDRO_FUZZ_CHECK(!dose->volume_ml || (*dose->volume_ml > 0 && *dose->volume_ml <= kRemote.max_dose_ml),
-                     "%s", r.dump().c_str());
+                     "%s", hydro::json_text::dump(r).c_str());
   }
 }
 
