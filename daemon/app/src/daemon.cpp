@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "clock.hpp"
+#include "hydro/common/json_text.hpp"
 #include "record.hpp"
 #include "reports.hpp"
 #include "restore.hpp"
@@ -203,7 +204,7 @@ void Daemon::sample() {
 }
 
 void Daemon::on_link_up(const link::HelloInfo& hello, const link::StatusInfo& status) {
-  spdlog::info("link up: {} on {} (reset cause {})", hello.fw, link_->health()["device"].dump(),
+  spdlog::info("link up: {} on {} (reset cause {})", hello.fw, json_text::dump(link_->health()["device"]),
                hello.reset_cause);
   failsafe_latched_ = false;
   failsafe_timer_.cancel();

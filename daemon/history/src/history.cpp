@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <utility>
 
+#include "hydro/common/json_text.hpp"
 #include "hydro/history/time.hpp"
 #include "impl.hpp"
 #include "retention.hpp"
@@ -77,10 +78,6 @@ CREATE TABLE kv (
 )sql",
 };
 static_assert(std::size(kMigrations) == History::kSchemaVersion);
-
-// Text from outside (an alarm message quoting a payload) may not be valid
-// UTF-8: stored with U+FFFD in its place rather than thrown on.
-std::string stored_text(const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace); }
 
 std::string join_faults(const std::vector<std::string>& faults) {
   std::string out;
@@ -405,7 +402,7 @@ json History::append_event(std::int64_t wall_ms, json event, std::int64_t seq) {
         .bind(1, seq)
         .bind(2, wall_ms)
         .bind(3, event["type"].get_ref<const std::string&>())
-        .bind(4, stored_text(event))
+        .bind(4, json_text::dump(event))
         .run();
   });
   event["seq"] = seq;
@@ -427,7 +424,7 @@ void History::save_state(std::string_view key, const json& value) {
               "INSERT INTO kv(key, value, updated_ms) VALUES (?,?,strftime('%s','now')*1000) "
               "ON CONFLICT(key) DO UPDATE SET value=excluded.value, updated_ms=excluded.updated_ms")
         .bind(1, key)
-        .bind(2, stored_text(value))
+        .bind(2, json_text::dump(value))
         .run();
   });
 }

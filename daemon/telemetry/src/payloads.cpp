@@ -1,5 +1,7 @@
 #include "hydro/telemetry/payloads.hpp"
 
+#include "hydro/common/json_text.hpp"
+
 #include <array>
 #include <charconv>
 #include <cmath>
@@ -113,7 +115,7 @@ std::vector<Publication> ha_discovery(const MqttConfig& c, std::string_view sw_v
     fields["device"] = device;
     fields["o"] = origin;
     fields["qos"] = 1;
-    out.push_back({topic, fields.dump()});
+    out.push_back({topic, json_text::dump(fields)});
   };
 
   for (auto& s : sensors()) {
@@ -139,7 +141,7 @@ std::vector<Publication> ha_discovery(const MqttConfig& c, std::string_view sw_v
   for (const char* verb : {"pause", "resume"}) {
     add("button", verb, verb == std::string("pause") ? "Pause dosing" : "Resume dosing",
         {{"command_topic", t.cmd},
-         {"payload_press", json{{"id", std::string("ha-") + verb}, {"cmd", verb}}.dump()},
+         {"payload_press", json_text::dump({{"id", std::string("ha-") + verb}, {"cmd", verb}})},
          {"icon", verb == std::string("pause") ? "mdi:pause" : "mdi:play"}},
         cmds);
   }
@@ -226,7 +228,7 @@ DownlinkCommand blynk_downlink_command(const BlynkControl& control, std::string_
   auto [ptr, ec] = std::from_chars(payload.data(), end, value);
   if (payload.empty() || ec != std::errc() || ptr != end || !std::isfinite(value))
     return {std::nullopt, "datastream " + std::string(datastream) + ": value \"" +
-                              std::string(payload.substr(0, 32)) + "\" is not a number"};
+                              json_text::printable(payload, 32) + "\" is not a number"};
   // Integers stay integers so the validator can tell 500 from 500.5.
   const json number = std::floor(value) == value && std::fabs(value) < 9e15
                           ? json(static_cast<std::int64_t>(value))
