@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <sstream>
 
 namespace hydro::telemetry::test {
@@ -146,6 +147,63 @@ TEST(HostileUtf8, EveryEntryPointAnswersAndHydrodStaysUp) {
       std::string::npos)
       << log;
   EXPECT_NE(log.find("last read: '\\xff'"), std::string::npos) << log;
+}
+
+// Issue 20, item 2: 1,500 accepted MQTT set_band commands held hydrod's loop
+// for 17.8 s, past the firmware's host timeout. Now they pass a rate limit
+// (10 a second after a burst of 20) and the loop takes a few a turn: the
+// rest are refused by name, and hydrod answers its socket throughout.
+TEST(RemoteFlood, ABacklogOfCommandsIsRefusedByNameNotRunAndHydrodKeepsServing) {
+  Broker broker;
+  TempDir root;
+  Client watcher(broker.url());
+  watcher.subscribe("hydroctl/rack1/cmd/result");
+  simtest::MegaSim sim(simtest::MegaSimOptions().with_speed(1).with_args(
+      {"--ph", "6.0", "--tds-ppm", "1200", "--seed", "7"}));
+  fs::create_directories(root.path / "d");
+  fs::create_symlink(sim.pty_path(), root.path / "d" / "ttyMEGA");
+  apptest::HydrodProcess d(
+      (root.path / "d").string(),
+      {{"mqtt", {{"enabled", true}, {"url", broker.url()}, {"commands_enabled", true}}}});
+  ASSERT_TRUE(d.wait_for([](const json& s) { return s["telemetry"]["mqtt"]["connected"] == true; },
+                         30s))
+      << d.log();
+  std::string lines;
+  constexpr int kFlood = 1500;
+  for (int i = 0; i < kFlood; ++i)
+    lines += json{{"id", "f-" + std::to_string(i)},
+                  {"cmd", "set_band"},
+                  {"ph_min", 5.5 + (i % 2) * 0.1},
+                  {"ph_max", 6.5}}
+                 .dump() +
+             "\n";
+  const auto file = root.path / "flood.txt";
+  std::ofstream(file) << lines;
+  sh("mosquitto_pub -h 127.0.0.1 -p " + std::to_string(broker.port()) +
+     " -q 1 -t hydroctl/rack1/cmd -l < " + file.string());
+  int ok = 0, limited = 0, other = 0;
+  const auto deadline = std::chrono::steady_clock::now() + 60s;
+  while (ok + limited + other < kFlood && std::chrono::steady_clock::now() < deadline) {
+    auto m = watcher.wait("hydroctl/rack1/cmd/result", 2s);
+    if (!m) continue;
+    const json r = json::parse((*m)->to_string());
+    if (r["ok"] == true)
+      ++ok;
+    else if (r["error"]["message"].get<std::string>().rfind("too many remote commands", 0) == 0)
+      ++limited;
+    else
+      ++other;
+  }
+  ASSERT_TRUE(d.running()) << d.log();
+  EXPECT_EQ(d.request({{"cmd", "status"}})["ok"], true);
+  // The burst, and what the rate refilled while the flood was read.
+  EXPECT_GE(ok, 20);
+  EXPECT_LE(ok, 20 + 10 * 10) << "more ran than ten seconds of the rate allow";
+  EXPECT_EQ(other, 0);
+  // mosquitto queues at most 1,000 messages for a slow subscriber: the
+  // watcher may miss some replies, not hydrod.
+  EXPECT_GE(limited, 900) << ok << " ok, " << limited << " limited";
+  EXPECT_EQ(d.stop(), 0);
 }
 
 }  // namespace

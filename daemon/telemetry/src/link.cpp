@@ -5,6 +5,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <deque>
+#include <mutex>
+#include <utility>
+#include <vector>
 
 namespace hydro::telemetry::detail {
 namespace {
@@ -40,11 +44,23 @@ class Link::Callback : public mqtt::callback, public mqtt::iaction_listener {
   void connection_lost(const std::string& cause) override {
     post([cause](Link& l) { l.on_lost(cause); });
   }
+  // Messages wait in a bounded inbox and the loop takes a few a turn: a
+  // flood (1,500 queued commands) posted one handler each, and Asio runs
+  // every ready handler before it looks at its timers again, so the loop's
+  // PINGs and the control socket waited for all of them.
   void message_arrived(mqtt::const_message_ptr msg) override {
-    post([topic = msg->get_topic(), payload = msg->to_string(),
-          retained = msg->is_retained()](Link& l) {
-      if (l.handlers_.message) l.handlers_.message(topic, payload, retained);
-    });
+    bool schedule = false;
+    {
+      std::lock_guard lk(mu_);
+      if (inbox_.size() >= kMaxInbox) {
+        ++overflowed_;
+        return;
+      }
+      inbox_.push_back({msg->get_topic(), msg->to_string(), msg->is_retained()});
+      schedule = !drain_posted_;
+      drain_posted_ = true;
+    }
+    if (schedule) post([this](Link& l) { drain(l); });
   }
   // paho calls it when a QoS>0 message is acknowledged or has failed; either
   // way it no longer waits in the buffer.
@@ -58,9 +74,42 @@ class Link::Callback : public mqtt::callback, public mqtt::iaction_listener {
     post([rc = tok.get_return_code()](Link& l) { l.on_connect_result(false, rc); });
   }
 
+  static constexpr std::size_t kPerTurn = 8;
+  static constexpr std::size_t kMaxInbox = 1000;
+
  private:
+  struct Message {
+    std::string topic, payload;
+    bool retained;
+  };
+  // On the loop: up to kPerTurn messages, then the rest in a later turn.
+  void drain(Link& l) {
+    std::vector<Message> batch;
+    std::int64_t overflowed = 0;
+    bool more = false;  // then this chain posts the next drain, and only it
+    {
+      std::lock_guard lk(mu_);
+      while (!inbox_.empty() && batch.size() < kPerTurn) {
+        batch.push_back(std::move(inbox_.front()));
+        inbox_.pop_front();
+      }
+      overflowed = std::exchange(overflowed_, 0);
+      more = drain_posted_ = !inbox_.empty();
+    }
+    if (overflowed > 0)
+      l.set_error(std::to_string(overflowed) + " incoming messages dropped: " +
+                  std::to_string(kMaxInbox) + " were already waiting");
+    for (auto& m : batch)
+      if (l.handlers_.message && !l.stopping_) l.handlers_.message(m.topic, m.payload, m.retained);
+    if (more) post([this](Link& next) { drain(next); });
+  }
+
   boost::asio::io_context& io_;
   std::weak_ptr<Link> link_;
+  std::mutex mu_;
+  std::deque<Message> inbox_;
+  std::int64_t overflowed_ = 0;
+  bool drain_posted_ = false;
 };
 
 std::shared_ptr<Link> Link::create(boost::asio::io_context& io, Options opts, Handlers h) {
