@@ -1,5 +1,5 @@
 add_executable(test_core sensors_test.cpp config_test.cpp controller_test.cpp cycle_rules_test.cpp
-                         done_test.cpp fill_test.cpp level_test.cpp response_test.cpp
+                         done_test.cpp fill_test.cpp level_test.cpp manual_water_test.cpp response_test.cpp
                          state_test.cpp profiles_test.cpp probe_health_test.cpp refill_test.cpp)
 target_link_libraries(test_core PRIVATE hydro::core GTest::gtest_main)
 hydro_warnings(test_core)
@@ -16,7 +16,7 @@ endif()
 
 # Adaptive dosing in closed loop on the calibrated reservoir model.
 if(TARGET hydro::fis AND TARGET hydro::reservoir)
-  add_executable(test_core_adaptive adaptive_test.cpp dose_step_test.cpp)
+  add_executable(test_core_adaptive adaptive_test.cpp dose_step_test.cpp manual_water_plant_test.cpp)
   target_link_libraries(test_core_adaptive PRIVATE hydro::core hydro::fis hydro::reservoir
                                                    GTest::gtest_main)
   hydro_warnings(test_core_adaptive)

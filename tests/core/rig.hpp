@@ -42,7 +42,7 @@ struct Plant {
   double ph_per_up_ms = 0.0015, ph_per_down_ms = 0.0015;
   double ppm_per_ab_ms = 0.22, ph_per_ab_ms = 0.00004;
   double water_l_per_ms = 0.0001;  // 100 mL/s
-  bool ph_probe_na = false, tds_probe_na = false;
+  bool ph_probe_na = false, tds_probe_na = false, sonar_na = false;
   int sonar_noise_us = 0;  // alternating echo error on top of the one count
   std::array<bool, kPumpCount> empty{};  // bottle or water supply empty
   int tick = 0;
@@ -88,7 +88,8 @@ struct Plant {
     if (!ph_probe_na) s.ph_adc = adc(seen_ph / 3.5) + n;
     if (!tds_probe_na) s.tds_adc = adc(lo) + n;
     s.temp_adc = adc(temperature_c / 100.0);
-    s.echo_us = static_cast<int>(std::lround(distance_cm * 58.0)) + n * (1 + sonar_noise_us);
+    if (!sonar_na)
+      s.echo_us = static_cast<int>(std::lround(distance_cm * 58.0)) + n * (1 + sonar_noise_us);
     return s;
   }
 };

@@ -119,6 +119,12 @@ Actions Controller::on_sample(const Now& now, const RawSample& raw) {
       inflight_.reset();
       fill_->measure_since = now.mono_ms;
     }
+    // A manual fill stops at the high mark as an automatic one stops at the target.
+    if (inflight_ && inflight_->manual && inflight_->pump == Pump::water && v &&
+        *v >= cfg_.level.high_l) {
+      out.push_back(SendStop{"manual water: high mark " + num(cfg_.level.high_l) + " L reached"});
+      inflight_.reset();
+    }
   }
   advance(now, out);
   return out;
@@ -218,7 +224,7 @@ Actions Controller::on_tick(const Now& now) {
   return out;
 }
 
-std::optional<std::string> Controller::manual_check(Pump pump, int pulse_ms) const {
+std::optional<std::string> Controller::manual_check(const Now& now, Pump pump, int pulse_ms) const {
   const char* name = to_string(pump);
   const auto& pc = cfg_.dosing.pumps[index(pump)];
   if (!started_) return "controller not started";
@@ -239,12 +245,20 @@ std::optional<std::string> Controller::manual_check(Pump pump, int pulse_ms) con
   if (pulse_ms > day_remaining_ms(pump))
     return std::to_string(pulse_ms) + " ms exceeds what is left of today's cap for " + name +
            " (" + std::to_string(day_remaining_ms(pump)) + " ms)";
+  if (pump == Pump::water) return manual_water_check(now, pulse_ms);
+  // A dose's effect scales with the volume: with the level sensor in use
+  // but faulty or implausible, the tank may hold far less than the caps were
+  // set for. Before its first reading nothing says so (a start).
+  if (cfg_.level.enabled)
+    if (auto why = volume_untrusted(false))
+      return std::string(name) + " refused: the volume is unknown (" + *why +
+             "), and a dose's effect depends on it";
   return std::nullopt;
 }
 
 Controller::CommandResult Controller::manual_dose(const Now& now, Pump pump, int pulse_ms) {
   roll_day(now);
-  if (auto err = manual_check(pump, pulse_ms)) return {false, *err, {}};
+  if (auto err = manual_check(now, pump, pulse_ms)) return {false, *err, {}};
   Actions out;
   send_pulse(now, out, pump, pulse_ms, "manual", true);
   // A manual dose spoils the effect check of the automatic dose before it.

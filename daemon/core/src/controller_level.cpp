@@ -24,6 +24,48 @@ bool Controller::fill_needed() const {
          !locked(Pump::water) && day_remaining_ms(Pump::water) >= water.min_pulse_ms;
 }
 
+std::optional<std::string> Controller::volume_untrusted(bool need_reading) const {
+  if (!cfg_.level.enabled) return "level control is off (level.enabled false)";
+  if (!vol_.healthy()) return "the level sensor is faulty: " + vol_.fault_detail();
+  if (need_reading && !vol_.value()) return "no level reading yet";
+  if (const Alarm* a = open_alarm("level_implausible"); a && !a->acked)
+    return "the level reading is implausible (alarm " + std::to_string(a->id) +
+           " level_implausible; acknowledge it if the drop is real)";
+  return std::nullopt;
+}
+
+std::optional<std::string> Controller::manual_water_check(const Now& now, int pulse_ms) const {
+  if (auto why = volume_untrusted(true))
+    return "water refused: the room in the tank is unknown (" + *why + ")";
+  const auto& l = cfg_.level;
+  const auto& c = cfg_.control;
+  const auto& wp = cfg_.dosing.pumps[index(Pump::water)];
+  // Settled, as each chunk of a fill is followed by settled readings: the
+  // filtered level lags a rising tank, and a dose sized on it would overfill.
+  const auto v = vol_.settled(0, c.settle_samples, c.settle_volume_l);
+  if (!v)
+    return "water refused: the level has not settled (the last " +
+           std::to_string(c.settle_samples) + " readings differ by more than " +
+           num(c.settle_volume_l) + " L); try again shortly";
+  const double added_l = pulse_ms * wp.ml_per_s / 1e6;
+  // high_l <= reservoir.capacity_l (config): below the high mark is inside the bucket.
+  if (*v + added_l > l.high_l) {
+    const auto fits_ms = static_cast<std::int64_t>(std::floor((l.high_l - *v) * 1e6 / wp.ml_per_s));
+    return "water " + std::to_string(pulse_ms) + " ms (" + fixed(added_l, 2) +
+           " L at water.ml_per_s) would take the " + fixed(*v, 1) +
+           " L in the tank past level.high_l " + num(l.high_l) + " L: " +
+           (fits_ms >= wp.min_pulse_ms ? "at most " + std::to_string(fits_ms) + " ms fits"
+                                       : std::string("no room for the minimum pulse"));
+  }
+  const std::int64_t hour_left = seconds_ms(l.max_fill_per_hour_s) - fill_ms_last_hour(now);
+  if (pulse_ms > hour_left)
+    return "water " + std::to_string(pulse_ms) +
+           " ms exceeds what is left of level.max_fill_per_hour_s (" + num(l.max_fill_per_hour_s) +
+           " s in any hour, manual and automatic fills together): " +
+           std::to_string(std::max<std::int64_t>(0, hour_left)) + " ms left";
+  return std::nullopt;
+}
+
 bool Controller::step_filling(const Now& now, Actions& out) {
   const auto& l = cfg_.level;
   const auto& wp = cfg_.dosing.pumps[index(Pump::water)];

@@ -344,7 +344,14 @@ class Controller {
   bool decision_sensor_ok(Pump) const;
   std::int64_t day_remaining_ms(Pump) const;
   std::int64_t fill_ms_last_hour(const Now&) const;
-  std::optional<std::string> manual_check(Pump, int pulse_ms) const;
+  std::optional<std::string> manual_check(const Now&, Pump, int pulse_ms) const;
+  // controller_level.cpp: manual water obeys what limits an automatic fill
+  // (a trusted, settled level; the room below high_l; the hourly limit).
+  std::optional<std::string> manual_water_check(const Now&, int pulse_ms) const;
+  // Why the volume cannot be trusted now, or nullopt (level control on, the
+  // sonar healthy, with a reading if `need_reading`, no unacknowledged
+  // level_implausible).
+  std::optional<std::string> volume_untrusted(bool need_reading) const;
   double temperature_for_compensation() const;
   const Band& band() const {
     return ps_.band ? *ps_.band : profile_band_ ? *profile_band_ : cfg_.control.band;
