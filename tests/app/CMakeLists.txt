@@ -2,7 +2,10 @@ add_executable(test_app_unit config_test.cpp control_server_test.cpp requests_te
                              calibration_test.cpp command_table_test.cpp
                              remote_commands_test.cpp vocabulary_test.cpp
                              executor_test.cpp reload_test.cpp instance_test.cpp grower_test.cpp)
+target_sources(test_app_unit PRIVATE restore_test.cpp)
 target_link_libraries(test_app_unit PRIVATE hydro::app GTest::gtest_main)
+# restore.hpp is the app's own (daemon.cpp's restart), not a public header.
+target_include_directories(test_app_unit PRIVATE ${PROJECT_SOURCE_DIR}/daemon/app/src)
 target_compile_definitions(test_app_unit PRIVATE HYDRO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 hydro_warnings(test_app_unit)
 gtest_discover_tests(test_app_unit)

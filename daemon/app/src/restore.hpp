@@ -1,7 +1,7 @@
 #pragma once
 // What a restart brings back from the history: the core's saved state, and
 // every dose the last run left pending or sent (it may have run in full, so
-// the core counts it against the caps).
+// the core counts it against the caps), or recorded after the state it saved.
 #include <cstdint>
 #include <vector>
 

@@ -80,7 +80,7 @@ Actions Controller::on_start(const Now& now, const std::vector<PendingDose>& pen
       ps_.today[index(d.pump)].ms += d.pulse_ms;
       ps_.today[index(d.pump)].ml += d.volume_ml;
     }
-    if (d.pump == Pump::water) ps_.fills.push_back({d.wall_ms, d.pulse_ms});
+    if (d.pump == Pump::water && d.pulse_ms > 0) ps_.fills.push_back({d.wall_ms, d.pulse_ms});
     touch();
   }
   samples_expected_since_ = now.mono_ms;
