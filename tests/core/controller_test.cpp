@@ -121,6 +121,34 @@ TEST(Caps, DayFollowsTheLocalOffset) {
   EXPECT_EQ(local_day({0, -1, 0}), -1);
 }
 
+// Issue 20, item 7: a restart under another TZ moved the local day forward
+// and reopened the cap. The day now ends at the later of its midnights under
+// the offset it began with and the present one.
+TEST(Caps, ARestartUnderAnotherTimeZoneNeverReopensTheDay) {
+  PersistentState saved;
+  {
+    Rig r(small_day_cap());
+    r.now.utc_offset_s = -7 * 3600;  // 23:00 local, 2024-04-30
+    r.plant.ph = 4.0;
+    r.plant.empty[index(Pump::ph_up)] = true;
+    r.start();
+    r.run_s(900);
+    ASSERT_EQ(r.total_ms(Pump::ph_up), 3000);
+    saved = persistent_state_from_json(nlohmann::json::parse(to_json(r.c.persistent()).dump()));
+  }
+  Rig r(small_day_cap(), saved);
+  r.now = {5000, kStartWall + 900 * 1000, 14 * 3600};  // 20:15 local, 2024-05-01
+  r.plant.ph = 4.0;
+  r.plant.empty[index(Pump::ph_up)] = true;
+  r.start();
+  r.run_s(1200);
+  EXPECT_TRUE(r.pulses_of(Pump::ph_up).empty()) << "the new zone's date reopened the cap";
+  EXPECT_FALSE(r.c.manual_dose(r.now, Pump::ph_up, 100).ok);
+  // Midnight of the zone the day began in (07:00Z) ends it.
+  ASSERT_TRUE(r.run_until([&] { return !r.pulses_of(Pump::ph_up).empty(); }, 3600));
+  EXPECT_GE(r.now.wall_ms, kStartWall + 3600 * 1000);
+}
+
 TEST(Caps, PendingDoseFromACrashIsCountedOnce) {
   PersistentState ps;
   ps.day = local_day({0, kStartWall, 0});

@@ -76,7 +76,7 @@ Actions Controller::on_start(const Now& now, const std::vector<PendingDose>& pen
   for (const auto& d : pending) {
     if (d.dose_id <= counted_up_to) continue;
     ps_.last_dose_id = std::max(ps_.last_dose_id, d.dose_id);
-    if (local_day(Now{0, d.wall_ms, now.utc_offset_s}) == ps_.day) {
+    if (local_day(Now{0, d.wall_ms, ps_.day_utc_offset_s.value_or(now.utc_offset_s)}) == ps_.day) {
       ps_.today[index(d.pump)].ms += d.pulse_ms;
       ps_.today[index(d.pump)].ml += d.volume_ml;
     }

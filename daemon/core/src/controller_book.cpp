@@ -15,10 +15,20 @@ namespace hydro::core {
 using namespace detail;  // text.hpp, controller_rules.hpp
 
 void Controller::roll_day(const Now& now) {
-  const std::int64_t day = local_day(now);
+  // The day counted under the offset it began with, and under the present
+  // one: it ends when both have moved on, so a TZ that puts midnight sooner
+  // cannot reopen the budget (docs/control.md, rule 5).
+  const std::int64_t day = std::min(
+      local_day(now),
+      local_day({now.mono_ms, now.wall_ms, ps_.day_utc_offset_s.value_or(now.utc_offset_s)}));
+  if (ps_.day && !ps_.day_utc_offset_s) {  // a state saved before the offset was kept
+    ps_.day_utc_offset_s = now.utc_offset_s;
+    touch();
+  }
   // Only forward: a clock stepped back must not reopen a day's budget.
   if (!ps_.day || day > *ps_.day) {
-    ps_.day = day;
+    ps_.day = local_day(now);
+    ps_.day_utc_offset_s = now.utc_offset_s;
     ps_.today = {};
     touch();
   }

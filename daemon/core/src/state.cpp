@@ -139,6 +139,7 @@ json to_json(const PersistentState& s) {
   }
   return {{"version", 2},
           {"day", s.day ? json(*s.day) : json(nullptr)},
+          {"day_utc_offset_s", s.day_utc_offset_s ? json(*s.day_utc_offset_s) : json(nullptr)},
           {"today", today},
           {"last_dose_id", s.last_dose_id},
           {"last_alarm_id", s.last_alarm_id},
@@ -159,6 +160,13 @@ PersistentState persistent_state_from_json(const json& j) {
   if (version != 1 && version != 2) bad("version", "unsupported (expected 1 or 2)");
   PersistentState s;
   if (const json& d = field(j, root, "day"); !d.is_null()) s.day = get_int(j, root, "day");
+  // Absent in files written before it: the day then rolls on the present offset alone.
+  if (j.contains("day_utc_offset_s") && !j["day_utc_offset_s"].is_null()) {
+    const auto offset_s = get_int(j, root, "day_utc_offset_s");
+    if (offset_s < -kMaxUtcOffsetS || offset_s > kMaxUtcOffsetS)
+      bad("day_utc_offset_s", "must be within +-" + std::to_string(kMaxUtcOffsetS) + " s");
+    s.day_utc_offset_s = static_cast<std::int32_t>(offset_s);
+  }
   const json& today = field(j, root, "today");
   const json& no_effect = field(j, root, "no_effect");
   for (Pump p : kPumps) {

@@ -121,8 +121,14 @@ struct FillRecord {
   std::int64_t wall_ms = 0;  // when the water pulse was sent
   std::int64_t ms = 0;
 };
+// UTC offsets run from -12:00 to +14:00; this bound leaves room for any zone.
+inline constexpr std::int32_t kMaxUtcOffsetS = 18 * 3600;
 struct PersistentState {
   std::optional<std::int64_t> day;  // local day the totals belong to
+  // The UTC offset `day` was counted under: the day ends at the later of its
+  // midnight under this offset and under the present one, so a change of
+  // time zone (or a restart under another TZ) never ends it early.
+  std::optional<std::int32_t> day_utc_offset_s;
   std::array<DayTotal, kPumpCount> today{};
   std::int64_t last_dose_id = 0;   // every dose id <= this is counted in `today`
   std::int64_t last_alarm_id = 0;
