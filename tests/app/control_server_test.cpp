@@ -122,6 +122,26 @@ TEST_F(ControlServerTest, LateRepliesKeepRequestOrder) {
   }
 }
 
+// Issue 20, item 9: 10 pipelined requests, then shutdown(SHUT_WR), got 2
+// replies: EOF closed the connection with the rest still queued. One of them
+// is answered later (a history query), so EOF can also come behind it.
+TEST_F(ControlServerTest, AHalfCloseGetsEveryReplyBeforeTheConnectionCloses) {
+  start();
+  Client c(config_.path);
+  std::string requests;
+  for (int id = 1; id <= 10; ++id)
+    requests += id == 3 ? "{\"id\":3,\"cmd\":\"slow\"}\n"
+                        : "{\"id\":" + std::to_string(id) + ",\"cmd\":\"status\"}\n";
+  ASSERT_TRUE(c.send(requests));
+  ASSERT_TRUE(c.shutdown_write());
+  for (int id = 1; id <= 10; ++id) {
+    auto r = c.reply();
+    ASSERT_TRUE(r) << "reply " << id << " lost";
+    EXPECT_EQ((*r)["id"], id);
+  }
+  EXPECT_TRUE(c.closed_by_server());
+}
+
 struct BadLine {
   std::string bytes;
   std::string message_part;

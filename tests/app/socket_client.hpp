@@ -55,6 +55,8 @@ class Client {
     if (!l) return std::nullopt;
     return json::parse(*l);
   }
+  // What `nc -N` and socat do after their input: no more requests, replies still wanted.
+  bool shutdown_write() { return ::shutdown(fd_, SHUT_WR) == 0; }
   // True when the server closed the connection (EOF) within the timeout.
   bool closed_by_server(int timeout_ms = 10000) {
     while (fill(timeout_ms)) buf_.clear();

@@ -135,6 +135,13 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
         [self = shared_from_this()](const boost::system::error_code& ec, std::size_t n) {
           self->reading_ = false;
           if (self->closed_) return;
+          if (ec == asio::error::eof) {
+            // A half-close (nc -N, socat) ends the requests, not the replies:
+            // every line before it was handled, so close once they are sent.
+            self->close_after_flush_ = true;
+            if (self->queue_.empty()) self->close();
+            return;
+          }
           if (ec) {
             self->close();
             return;
