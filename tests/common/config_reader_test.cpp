@@ -1,7 +1,12 @@
 #include "hydro/common/config_reader.hpp"
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
 #include <limits>
 
 using hydro::config::Issues;
@@ -86,4 +91,40 @@ TEST(ConfigReader, IntegerBeyondInt64IsReportedAsGiven) {
   EXPECT_EQ(issues.errors()[1].str(), "dosing.b: must be within [1, 600000], got -1e+308");
   EXPECT_EQ(issues.errors()[2].str(),
             "dosing.c: must be within [1, 600000], got 18446744073709551615");
+}
+
+// Issue 20, item 10: `config check` hung on a FIFO or a /dev/zero symlink
+// (and hydrod's loop with it on SIGHUP), and a directory read as "invalid
+// JSON 1:1". Each is refused by what it is, before a blocking read.
+TEST(ConfigReader, OnlyARegularFileOfBoundedSizeIsRead) {
+  namespace fs = std::filesystem;
+  const fs::path dir =
+      fs::temp_directory_path() / ("hydro-config-kinds-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "a-directory");
+  ASSERT_EQ(::mkfifo((dir / "fifo").c_str(), 0600), 0);
+  fs::create_symlink("/dev/zero", dir / "zero");
+  { std::ofstream(dir / "big.json") << std::string(hydro::config::kMaxConfigBytes + 1, ' '); }
+  { std::ofstream(dir / "ok.json") << "{\"a\": 1}"; }
+  fs::create_symlink(dir / "ok.json", dir / "link.json");
+  struct Case {
+    const char* name;
+    const char* error;
+  };
+  for (const Case& c : {Case{"a-directory", "is a directory, not a regular file"},
+                        Case{"fifo", "is a FIFO, not a regular file"},
+                        Case{"zero", "is a character device, not a regular file"},
+                        Case{"big.json", "larger than 1048576 bytes"},
+                        Case{"missing.json", "cannot open file: No such file"}}) {
+    try {
+      hydro::config::load_json_file((dir / c.name).string());
+      ADD_FAILURE() << c.name << " was read";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(c.error), std::string::npos)
+          << c.name << ": " << e.what();
+      EXPECT_EQ(std::string(e.what()).find("invalid JSON"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_EQ(hydro::config::load_json_file((dir / "link.json").string())["a"], 1);
+  fs::remove_all(dir);
 }

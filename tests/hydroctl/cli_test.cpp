@@ -2,6 +2,7 @@
 // docs/socket.md: command lines, the requests they send, what they print,
 // and their exit codes.
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/un.h>
 #include <unistd.h>
 
@@ -458,6 +459,16 @@ TEST(CliTest, ConfigCheckValidatesTheWholeFileOffline) {
   r = run_cli({"config", "check", dir.file("missing.json")}, "/nonexistent");
   EXPECT_EQ(r.code, kFailed);
   EXPECT_NE(r.err.find("missing.json"), std::string::npos) << r.err;
+
+  // Issue 20, item 10: a FIFO hung `config check` (and a reloading hydrod),
+  // a directory read as "invalid JSON 1:1".
+  ASSERT_EQ(::mkfifo(dir.file("fifo.json").c_str(), 0600), 0);
+  r = run_cli({"config", "check", dir.file("fifo.json")}, "/nonexistent");
+  EXPECT_EQ(r.code, kFailed);
+  EXPECT_NE(r.err.find("fifo.json: is a FIFO, not a regular file"), std::string::npos) << r.err;
+  r = run_cli({"config", "check", dir.path()}, "/nonexistent");
+  EXPECT_EQ(r.code, kFailed);
+  EXPECT_NE(r.err.find("is a directory, not a regular file"), std::string::npos) << r.err;
 }
 
 TEST(CliTest, PortsListsWithoutADaemon) {

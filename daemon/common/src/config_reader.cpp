@@ -2,9 +2,15 @@
 
 #include "hydro/common/json_text.hpp"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <array>
+#include <cerrno>
 #include <cmath>
-#include <fstream>
+#include <cstring>
 #include <limits>
 #include <optional>
 #include <sstream>
@@ -39,12 +45,55 @@ json parse_json_text(std::string_view text, std::string_view origin) {
   return std::move(parsed.value);
 }
 
+namespace {
+
+const char* file_kind(mode_t mode) {
+  if (S_ISDIR(mode)) return "a directory";
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISSOCK(mode)) return "a socket";
+  return "not a regular file";
+}
+
+}  // namespace
+
+std::string read_config_file(const std::string& file) {
+  // O_NONBLOCK: opening a FIFO for reading would wait for a writer (hydrod's
+  // loop blocked on a SIGHUP reload). Only then is it known what the file is.
+  const int fd = ::open(file.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) throw std::runtime_error(file + ": cannot open file: " + std::strerror(errno));
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0)
+    throw std::runtime_error(file + ": cannot stat: " + std::strerror(errno));
+  if (!S_ISREG(st.st_mode))
+    throw std::runtime_error(file + ": is " + file_kind(st.st_mode) +
+                             ", not a regular file; a config must be a JSON file");
+  const auto too_big = [&] {
+    return std::runtime_error(file + ": larger than " + std::to_string(kMaxConfigBytes) +
+                              " bytes; a config is a few kB of JSON");
+  };
+  if (st.st_size > kMaxConfigBytes) throw too_big();
+  // At most one byte past the bound, in case the file grew since fstat.
+  std::string text;
+  std::array<char, 65536> chunk{};
+  for (;;) {
+    const auto n = ::read(fd, chunk.data(), chunk.size());
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw std::runtime_error(file + ": cannot read: " + std::strerror(errno));
+    if (n == 0) break;
+    text.append(chunk.data(), static_cast<std::size_t>(n));
+    if (text.size() > static_cast<std::size_t>(kMaxConfigBytes)) throw too_big();
+  }
+  return text;
+}
+
 json load_json_file(const std::string& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw std::runtime_error(file + ": cannot open file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return parse_json_text(ss.str(), file);
+  return parse_json_text(read_config_file(file), file);
 }
 
 std::string join(std::string_view base, std::string_view key) {

@@ -39,6 +39,13 @@ class Issues {
 // Parses JSON text that may contain // and /* */ comments (our shipped configs
 // are commented). Throws std::runtime_error naming `origin`, line and column.
 nlohmann::json parse_json_text(std::string_view text, std::string_view origin);
+// The largest config file read: the shipped ones are a few kB; an 80 MB
+// one held hydrod's loop for 1.5 s on reload.
+inline constexpr long kMaxConfigBytes = 1024 * 1024;
+// The text of a config file. Refuses, before any blocking read, anything but
+// a regular file (a FIFO, a directory, /dev/zero behind a symlink) and files
+// above kMaxConfigBytes; throws std::runtime_error naming the file and why.
+std::string read_config_file(const std::string& file);
 // Reads and parses a file; throws std::runtime_error naming the file on failure.
 nlohmann::json load_json_file(const std::string& file);
 
