@@ -19,6 +19,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <future>
 #include <optional>
 #include <string>
@@ -36,6 +37,12 @@ json test_handler(const json& request, std::size_t big_bytes) {
   const json id = request.is_object() && request.contains("id") ? request["id"] : json();
   if (request.is_object() && request.value("cmd", "") == "boom")
     throw std::runtime_error("kaboom");
+  if (request.is_object() && request.value("cmd", "") == "work") {
+    // What a `status` costs hydrod's loop, about: the reply is built on it.
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(2);
+    while (std::chrono::steady_clock::now() < until) {
+    }
+  }
   if (request.is_object() && request.value("cmd", "") == "big")
     return {{"id", id}, {"ok", true}, {"result", std::string(big_bytes, 'x')}};
   return {{"id", id}, {"ok", true}, {"result", request}};
@@ -263,6 +270,60 @@ TEST_F(ControlServerTest, StuckClientsDoNotStallOthers) {
   EXPECT_EQ((*r)["id"], 5);
   // The flooder was cut off once its queue passed the bound.
   EXPECT_TRUE(reader_less.closed_by_server());
+}
+
+// Issue 20, item 2: 16 clients pipelining `status` without reading gave
+// 3.7 s of host silence (every line of a 4 kB read was answered in one go)
+// and 12.7 s of status latency. Each client now gets one line a turn and a
+// bounded rate, so the loop's timers and another client keep their pace.
+TEST_F(ControlServerTest, PipeliningClientsThatDoNotReadCannotStallTheLoop) {
+  start();
+  std::atomic<long long> worst_late_us{0};
+  std::atomic<bool> watching{true};
+  auto timer = std::make_shared<boost::asio::steady_timer>(io_);
+  std::function<void()> tick = [&, timer] {
+    const auto due = std::chrono::steady_clock::now() + std::chrono::milliseconds(5);
+    timer->expires_at(due);
+    timer->async_wait([&, due](const boost::system::error_code& ec) {
+      if (ec || !watching) return;
+      const auto late = std::chrono::duration_cast<std::chrono::microseconds>(
+                            std::chrono::steady_clock::now() - due)
+                            .count();
+      worst_late_us = std::max<long long>(worst_late_us, late);
+      tick();
+    });
+  };
+  boost::asio::post(io_, tick);
+  std::vector<std::unique_ptr<Client>> flooders;
+  std::string lines;
+  for (int i = 0; i < 250; ++i) lines += "{\"cmd\":\"work\"}\n";
+  for (int c = 0; c < config_.max_clients - 1; ++c) {
+    flooders.push_back(std::make_unique<Client>(config_.path));
+    ASSERT_TRUE(flooders.back()->send(lines));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  Client probe(config_.path);
+  const auto asked = std::chrono::steady_clock::now();
+  ASSERT_TRUE(probe.send("{\"id\":1,\"cmd\":\"work\"}\n"));
+  auto r = probe.reply();
+  const auto latency = std::chrono::steady_clock::now() - asked;
+  ASSERT_TRUE(r);
+  EXPECT_EQ((*r)["id"], 1);
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  watching = false;
+  // The cancelled wait runs before `stopped` is set: nothing on the loop
+  // touches this test's locals after it returns.
+  std::promise<void> stopped;
+  boost::asio::post(io_, [&, timer] {
+    timer->cancel();
+    boost::asio::post(io_, [&] { stopped.set_value(); });
+  });
+  stopped.get_future().wait();
+  // Without the bounds: about 7 s and 0.5 s (each 4 kB read answered in one
+  // go, and one new connection accepted per turn of the loop). Issue 20's
+  // goal is no stall over 100 ms; the bound leaves a loaded machine room.
+  EXPECT_LT(latency, std::chrono::milliseconds(1000));
+  EXPECT_LT(worst_late_us.load(), 250'000);
 }
 
 TEST_F(ControlServerTest, IdleClientIsDisconnected) {

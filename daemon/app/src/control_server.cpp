@@ -8,15 +8,19 @@
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <boost/asio/post.hpp>
 #include <boost/asio/read.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <boost/asio/write.hpp>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <deque>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -76,7 +80,9 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
       : server_(server),
         socket_(std::move(socket)),
         idle_(socket_.get_executor()),
-        line_deadline_(socket_.get_executor()) {}
+        line_deadline_(socket_.get_executor()),
+        throttle_(socket_.get_executor()),
+        refilled_(std::chrono::steady_clock::now()) {}
 
   void start() {
     arm_idle_timer();
@@ -96,6 +102,7 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
     boost::system::error_code ignored;
     idle_.cancel();
     line_deadline_.cancel();
+    throttle_.cancel();
     socket_.shutdown(local::socket::shutdown_both, ignored);
     socket_.close(ignored);
     server_.forget(shared_from_this());
@@ -155,16 +162,31 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
   // Handles buffered lines until one waits for an asynchronous reply (a
   // history query runs off the loop); replies stay in request order because
   // the next line is only read once that reply is sent.
+  // At most kLinesPerTurn lines a turn and kCommandsPerS a second: the rest
+  // waits in input_, and nothing more is read from the client meanwhile.
   void process() {
+    if (paused_) return;
     std::size_t i = 0;
+    int handled = 0;
     while (i < input_.size() && !awaiting_ && !closed_ && !close_after_flush_) {
-      const char c = input_[i++];
+      const char c = input_[i];
       if (c == '\n') {
+        if (handled == ControlServer::kLinesPerTurn) {
+          pause_for(std::chrono::steady_clock::duration::zero());
+          break;
+        }
+        if (const auto wait = take_token()) {
+          pause_for(*wait);
+          break;
+        }
+        ++i;
+        ++handled;
         handle_line();
         line_.clear();
         line_deadline_.cancel();
         continue;
       }
+      ++i;
       if (line_.empty()) arm_line_deadline();
       line_.push_back(c);
       if (line_.size() >= kMaxLineBytes) {
@@ -176,7 +198,42 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
       }
     }
     input_.erase(0, i);
-    if (!awaiting_ && !closed_ && !close_after_flush_ && !reading_) read();
+    if (input_.empty() && !awaiting_ && !closed_ && !close_after_flush_ && !paused_ && !reading_)
+      read();
+  }
+
+  // nullopt: a request may be handled now; else how long until one may.
+  std::optional<std::chrono::steady_clock::duration> take_token() {
+    using namespace std::chrono;
+    const auto now = steady_clock::now();
+    tokens_ =
+        std::min(ControlServer::kCommandBurst, tokens_ + duration<double>(now - refilled_).count() *
+                                                             ControlServer::kCommandsPerS);
+    refilled_ = now;
+    if (tokens_ >= 1) {
+      tokens_ -= 1;
+      return std::nullopt;
+    }
+    return duration_cast<steady_clock::duration>(
+        duration<double>((1 - tokens_) / ControlServer::kCommandsPerS));
+  }
+
+  // Zero: after what the loop has queued meanwhile (a fair turn).
+  void pause_for(std::chrono::steady_clock::duration wait) {
+    paused_ = true;
+    if (wait == std::chrono::steady_clock::duration::zero()) {
+      asio::post(socket_.get_executor(), [self = shared_from_this()] {
+        self->paused_ = false;
+        if (!self->closed_) self->process();
+      });
+      return;
+    }
+    throttle_.expires_after(wait);
+    throttle_.async_wait([self = shared_from_this()](const boost::system::error_code& ec) {
+      self->paused_ = false;
+      if (ec || self->closed_) return;
+      self->process();
+    });
   }
 
   void handle_line() {
@@ -258,6 +315,10 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
   local::socket socket_;
   asio::steady_timer idle_;
   asio::steady_timer line_deadline_;
+  asio::steady_timer throttle_;  // the next turn, or the next token
+  std::chrono::steady_clock::time_point refilled_;
+  double tokens_ = ControlServer::kCommandBurst;
+  bool paused_ = false;
   std::array<char, 4096> chunk_{};
   std::string input_;  // read, not yet handled (while a reply is awaited)
   std::string line_;
@@ -296,6 +357,7 @@ void ControlServer::start() {
     throw sys_error("control socket " + path + ": cannot set mode/group", err);
   }
   acceptor_.listen(asio::socket_base::max_listen_connections);
+  acceptor_.non_blocking(true);  // accept() below takes what waits, never blocks
   running_ = true;
   accept();
 }
@@ -315,15 +377,15 @@ void ControlServer::accept() {
   acceptor_.async_accept([this](const boost::system::error_code& ec, local::socket socket) {
     if (!running_) return;
     if (!ec) {
-      auto session = std::make_shared<Session>(*this, std::move(socket));
-      sessions_.insert(session);
-      if (sessions_.size() > static_cast<std::size_t>(config_.max_clients)) {
-        spdlog::warn("control socket: refusing a client, {} already connected",
-                     config_.max_clients);
-        session->reject("refused", "too many clients (" + std::to_string(config_.max_clients) +
-                        "); try again later");
-      } else {
-        session->start();
+      admit(std::move(socket));
+      // Every connection already waiting is taken now, not one per turn of
+      // the loop: behind busy clients a new one waited a turn for each.
+      for (int n = 0; n <= config_.max_clients; ++n) {
+        boost::system::error_code next_ec;
+        local::socket next(acceptor_.get_executor());
+        acceptor_.accept(next, next_ec);
+        if (next_ec) break;
+        admit(std::move(next));
       }
     } else if (ec != asio::error::operation_aborted) {
       // EMFILE and friends: keep listening rather than going deaf, but do
@@ -337,6 +399,18 @@ void ControlServer::accept() {
     }
     accept();
   });
+}
+
+void ControlServer::admit(local::socket socket) {
+  auto session = std::make_shared<Session>(*this, std::move(socket));
+  sessions_.insert(session);
+  if (sessions_.size() > static_cast<std::size_t>(config_.max_clients)) {
+    spdlog::warn("control socket: refusing a client, {} already connected", config_.max_clients);
+    session->reject("refused", "too many clients (" + std::to_string(config_.max_clients) +
+                                   "); try again later");
+  } else {
+    session->start();
+  }
 }
 
 void ControlServer::forget(const std::shared_ptr<Session>& session) { sessions_.erase(session); }

@@ -39,6 +39,13 @@ class ControlServer {
   using Reply = std::function<void(Answer reply)>;
   using Handler = std::function<void(const nlohmann::json& request, Reply reply)>;
   static constexpr std::size_t kMaxLineBytes = 4096;
+  // Work per client: at most kLinesPerTurn requests before the loop runs
+  // its other work (timers, the serial link, other clients), and at most
+  // kCommandsPerS a second after a burst of kCommandBurst. 16 clients
+  // pipelining `status` without reading held the loop for 3.7 s.
+  static constexpr int kLinesPerTurn = 1;
+  static constexpr double kCommandsPerS = 10;
+  static constexpr double kCommandBurst = 20;
 
   ControlServer(boost::asio::io_context& io, SocketConfig config, Handler handler);
   ~ControlServer();
@@ -56,6 +63,7 @@ class ControlServer {
  private:
   class Session;
   void accept();
+  void admit(boost::asio::local::stream_protocol::socket socket);
   void forget(const std::shared_ptr<Session>& session);
 
   SocketConfig config_;
