@@ -17,6 +17,7 @@
 #include "hydro/app/service.hpp"
 #include "hydro/common/options.hpp"
 #include "hydro/common/version.hpp"
+#include "hydro/config/history.hpp"
 
 namespace {
 
@@ -84,6 +85,13 @@ int main(int argc, char** argv) {
   }
   hydro::app::setup_logging(config->app.log);
   std::signal(SIGPIPE, SIG_IGN);
+  // Before anything talks to the Mega (opening the port resets it) or says ready.
+  if (const auto err = hydro::app::state_dir_problem(
+          config->app.state_dir,
+          hydro::history::history_db_path(config->history, config->app.state_dir))) {
+    spdlog::critical("cannot start: {}", *err);
+    return 1;
+  }
 
   boost::asio::io_context io(1);
   hydro::app::SystemdNotifier notifier(io);

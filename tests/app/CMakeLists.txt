@@ -3,6 +3,7 @@ add_executable(test_app_unit config_test.cpp control_server_test.cpp requests_te
                              remote_commands_test.cpp vocabulary_test.cpp
                              executor_test.cpp reload_test.cpp instance_test.cpp grower_test.cpp)
 target_sources(test_app_unit PRIVATE restore_test.cpp)
+target_sources(test_app_unit PRIVATE state_dir_test.cpp)
 target_link_libraries(test_app_unit PRIVATE hydro::app GTest::gtest_main)
 # restore.hpp is the app's own (daemon.cpp's restart), not a public header.
 target_include_directories(test_app_unit PRIVATE ${PROJECT_SOURCE_DIR}/daemon/app/src)

@@ -200,3 +200,34 @@ TEST(Config, BandValidation) {
 
 }  // namespace
 }  // namespace hydro::core
+
+namespace hydro::core {
+namespace {
+
+// Issue 20, item 10: both EC and ppm for a bound also gave "unknown key"
+// for the one not read, and ec_max_ms_cm 10.01 (above 10) also gave "band
+// 1050..0" from the 0 it fell back to. One error each, naming the key.
+TEST(Config, ABadTdsBoundGivesOneError) {
+  struct Case {
+    const char* text;
+    const char* path;
+    const char* words;
+  };
+  const Case cases[] = {
+      {R"({"control": {"tds_max_ppm": 1400, "ec_max_ms_cm": 2.8}})", "control.ec_max_ms_cm",
+       "not both"},
+      {R"({"control": {"tds_min_ppm": 1000, "ec_min_ms_cm": 2.0}})", "control.ec_min_ms_cm",
+       "not both"},
+      {R"({"control": {"ec_max_ms_cm": 10.01}})", "control.ec_max_ms_cm", "within"},
+      {R"({"control": {"ph_max": 14.5}})", "control.ph_max", "within"},
+  };
+  for (const auto& c : cases) {
+    const auto p = parse(c.text);
+    ASSERT_EQ(p.issues.errors().size(), 1u) << c.text << "\n" << p.issues.str();
+    EXPECT_EQ(p.issues.errors()[0].path, c.path) << p.issues.str();
+    EXPECT_NE(p.issues.errors()[0].message.find(c.words), std::string::npos) << p.issues.str();
+  }
+}
+
+}  // namespace
+}  // namespace hydro::core

@@ -525,6 +525,37 @@ TEST(Commands, SetBandIsValidatedAndPersisted) {
   EXPECT_DOUBLE_EQ(r.c.persistent().band->ph_max, 6.2);
 }
 
+// Issue 20, item 10: 13.8..14 was refused as narrower than 0.2 (floating
+// point subtraction), and 0..0.2, which the pH sensor (1..13) never reads,
+// was accepted.
+TEST(Commands, SetBandJudgesWidthsInDecimalsAndKeepsToTheSensorRange) {
+  struct Case {
+    Controller::BandChange change;
+    const char* error;  // nullptr: accepted
+  };
+  auto cfg = test_config();
+  cfg.sensors.ph_limits.max = 14;
+  const Case cases[] = {
+      {{13.8, 14.0, {}, {}, {}, {}}, nullptr},
+      {{6.1, 6.3, {}, {}, {}, {}}, nullptr},
+      {{6.15, 6.3, {}, {}, {}, {}}, "at least 0.2 above"},
+      {{0.0, 0.2, {}, {}, {}, {}}, "outside what the pH sensor reads (1..14"},
+      {{{}, {}, 1290.0, 1300.0, {}, {}}, nullptr},
+      {{{}, {}, 2990.0, 3100.0, {}, {}}, "outside what the TDS sensor reads"},
+  };
+  for (const auto& c : cases) {
+    Rig r(cfg);
+    r.start();
+    const auto res = r.c.set_band(r.now, c.change);
+    if (c.error == nullptr) {
+      EXPECT_TRUE(res.ok) << res.error;
+    } else {
+      EXPECT_FALSE(res.ok);
+      EXPECT_NE(res.error.find(c.error), std::string::npos) << res.error;
+    }
+  }
+}
+
 TEST(Commands, PersistentRevisionMovesWithEveryDose) {
   Rig r;
   r.start();

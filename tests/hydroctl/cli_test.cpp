@@ -219,6 +219,12 @@ TEST(CliTest, UsageErrorsAreExitTwoAndNameTheProblem) {
       {{"calibrate", "ph", "--point", "7", "--save"}, kUsage, "give one of"},
       {{"history", "--since", "yesterday"}, kUsage, "--since 'yesterday' is not a time"},
       {{"history", "--since", "1h", "--until", "2h"}, kUsage, "--since is after --until"},
+      // Issue 20, item 10: each of these passed hydroctl (and 9999-12-31 was
+      // then refused by hydrod, whose bound differed).
+      {{"history", "--until", "9999-12-31"}, kUsage, "outside the history's range (1970-01-01T"},
+      {{"history", "--since", "2024-02-30"}, kUsage, "2024-02-30 is not a date"},
+      {{"history", "--since", "2024-05-01T10:00+25:00"}, kUsage, "UTC offset +25:00 is beyond"},
+      {{"history", "--since", "0x10h"}, kUsage, "looks hexadecimal"},
       {{"history", "--csv", "--kinds", "readings,doses"}, kUsage, "--csv writes one kind"},
       {{"history", "--kinds", "dozes"}, kUsage, "unknown kind 'dozes'"},
       {{"history", "--csv", "--json"}, kUsage, "at most one of"},
@@ -410,7 +416,16 @@ TEST(CliTest, TimeArguments) {
       {"2106-02-07T06:28:16Z", 4'294'967'296'000},
       {"1900-03-01T00:00+01:00", -2'203'894'800'000},
       {"1969-12-31T23:59:59Z", -1'000},
-      {"2024-02-30T00:00Z", 1'709'251'200'000},  // rolls over into March 1, as timegm does
+      // Issue 20, item 10: these were 1 March, 16 hours and a 25-hour zone.
+      {"2024-02-30T00:00Z", std::nullopt},
+      {"2024-02-30", std::nullopt},
+      {"2023-02-29", std::nullopt},
+      {"2024-02-29T00:00Z", 1'709'164'800'000},
+      {"0x10h", std::nullopt},
+      {"@0x10", std::nullopt},
+      {"2024-05-01T10:00+25:00", std::nullopt},
+      {"2024-05-01T10:00+14:00", 1'714'507'200'000},
+      {"2024-05-01T10:00-12:00", 1'714'600'800'000},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.text);

@@ -6,6 +6,13 @@
 #include <spdlog/sinks/systemd_sink.h>
 #include <spdlog/spdlog.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
 #include <memory>
 
 namespace hydro::app {
@@ -48,6 +55,36 @@ void SystemdNotifier::arm() {
   watchdog_.async_wait([this](const boost::system::error_code& ec) {
     if (!ec) arm();
   });
+}
+
+namespace {
+
+// Creates and removes a file in `dir`: what SQLite's journal and WAL need.
+std::optional<std::string> cannot_create_in(const std::string& what, const std::string& dir) {
+  std::string probe = dir + "/.hydrod-write-check-XXXXXX";
+  const int fd = ::mkstemp(probe.data());
+  if (fd < 0)
+    return what + " " + dir + " is not writable (" + std::strerror(errno) +
+           "): hydrod keeps its history and state there";
+  ::close(fd);
+  ::unlink(probe.c_str());
+  return std::nullopt;
+}
+
+}  // namespace
+
+std::optional<std::string> state_dir_problem(const std::string& state_dir,
+                                             const std::string& db_file) {
+  std::error_code ec;
+  std::filesystem::create_directories(state_dir, ec);
+  if (ec) return "state_dir " + state_dir + ": " + ec.message();
+  if (auto err = cannot_create_in("state_dir", state_dir)) return err;
+  const auto db_dir = std::filesystem::path(db_file).parent_path().string();
+  if (!db_dir.empty() && db_dir != state_dir)
+    if (auto err = cannot_create_in("the history database's directory", db_dir)) return err;
+  if (::access(db_file.c_str(), F_OK) == 0 && ::access(db_file.c_str(), W_OK) != 0)
+    return "history database " + db_file + " is not writable (" + std::strerror(errno) + ")";
+  return std::nullopt;
 }
 
 }  // namespace hydro::app

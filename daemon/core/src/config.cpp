@@ -136,11 +136,15 @@ SensorsConfig read_sensors(ObjectReader r, Issues& issues) {
 
 ControlConfig read_control(ObjectReader r, conductivity::TdsScale scale) {
   ControlConfig c;
+  const auto errors_before_band = r.issue_count();
   c.band.ph_min = r.number("ph_min", c.band.ph_min, 0, 14);
   c.band.ph_max = r.number("ph_max", c.band.ph_max, 0, 14);
   c.band.tds_min_ppm = read_tds_bound(r, "tds_min_ppm", "ec_min_ms_cm", c.band.tds_min_ppm, scale);
   c.band.tds_max_ppm = read_tds_bound(r, "tds_max_ppm", "ec_max_ms_cm", c.band.tds_max_ppm, scale);
-  if (auto err = validate_band(c.band)) r.error("ph_min", *err);
+  // A bound already refused stands in with its default: judging that band
+  // would add an error about numbers nobody wrote.
+  if (r.issue_count() == errors_before_band)
+    if (auto err = validate_band(c.band)) r.error("ph_min", *err);
   c.mix_s = r.number("mix_s", c.mix_s, 1, 3600);
   c.recheck_s = r.number("recheck_s", c.recheck_s, 1, 86400);
   c.settle_samples = static_cast<int>(r.integer("settle_samples", c.settle_samples, 1, 15));
@@ -281,20 +285,44 @@ LevelConfig read_level(ObjectReader r, Issues& issues) {
 
 double read_tds_bound(ObjectReader& r, std::string_view ppm_key, std::string_view ec_key,
                       double fallback, conductivity::TdsScale scale) {
-  if (r.has(ppm_key) && r.has(ec_key))
+  if (r.has(ppm_key) && r.has(ec_key)) {
     r.error(ec_key, "give " + std::string(ppm_key) + " or " + std::string(ec_key) + ", not both");
-  if (r.has(ec_key))
-    return conductivity::ppm_from_ec_ms_cm(r.number(ec_key, 0, 0, limits::kBandEcMaxMsCm), scale);
+    // Read, so the error above is the pair's only one (not "unknown key").
+    r.optional_number(ec_key, 0, limits::kBandEcMaxMsCm);
+  } else if (r.has(ec_key)) {
+    const auto ec = r.optional_number(ec_key, 0, limits::kBandEcMaxMsCm);
+    return ec ? conductivity::ppm_from_ec_ms_cm(*ec, scale) : fallback;
+  }
   return r.number(ppm_key, fallback, 0, limits::kBandTdsMaxPpm);
 }
 
+namespace {
+// The widths are decimal numbers: 14 - 13.8 is 0.1999999999999993 in binary.
+constexpr double kWidthTolerance = 1e-9;
+}  // namespace
+
 std::optional<std::string> validate_band(const Band& b) {
-  if (!(b.ph_min >= 0 && b.ph_max <= 14 && b.ph_max - b.ph_min >= 0.2))
+  if (!(b.ph_min >= 0 && b.ph_max <= 14 && b.ph_max - b.ph_min >= 0.2 - kWidthTolerance))
     return "pH band must lie within 0..14 with ph_max at least 0.2 above ph_min, got " +
            fmt(b.ph_min) + ".." + fmt(b.ph_max);
-  if (!(b.tds_min_ppm >= 0 && b.tds_max_ppm <= limits::kBandTdsMaxPpm && b.tds_max_ppm - b.tds_min_ppm >= 10))
+  if (!(b.tds_min_ppm >= 0 && b.tds_max_ppm <= limits::kBandTdsMaxPpm &&
+        b.tds_max_ppm - b.tds_min_ppm >= 10 - kWidthTolerance))
     return "TDS band must lie within 0.." + fmt(limits::kBandTdsMaxPpm) + " ppm with tds_max_ppm at least 10 above tds_min_ppm, got " +
            fmt(b.tds_min_ppm) + ".." + fmt(b.tds_max_ppm);
+  return std::nullopt;
+}
+
+std::optional<std::string> validate_band(const Band& b, const SensorsConfig& s) {
+  if (auto err = validate_band(b)) return err;
+  // A band the probe cannot read is a band no reading ever falls in.
+  if (b.ph_min < s.ph_limits.min || b.ph_max > s.ph_limits.max)
+    return "pH band " + fmt(b.ph_min) + ".." + fmt(b.ph_max) +
+           " lies outside what the pH sensor reads (" + fmt(s.ph_limits.min) + ".." +
+           fmt(s.ph_limits.max) + ", sensors.ph.min_ph/max_ph)";
+  if (b.tds_min_ppm < s.tds_limits.min || b.tds_max_ppm > s.tds_limits.max)
+    return "TDS band " + fmt(b.tds_min_ppm) + ".." + fmt(b.tds_max_ppm) +
+           " ppm lies outside what the TDS sensor reads (" + fmt(s.tds_limits.min) + ".." +
+           fmt(s.tds_limits.max) + " ppm, sensors.tds.min_ppm/max_ppm)";
   return std::nullopt;
 }
 

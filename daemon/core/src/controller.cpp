@@ -328,7 +328,7 @@ Controller::CommandResult Controller::set_band(const Now& now, const BandChange&
   const auto scale = cfg_.sensors.tds_scale;
   if (c.ec_min_ms_cm) b.tds_min_ppm = conductivity::ppm_from_ec_ms_cm(*c.ec_min_ms_cm, scale);
   if (c.ec_max_ms_cm) b.tds_max_ppm = conductivity::ppm_from_ec_ms_cm(*c.ec_max_ms_cm, scale);
-  if (auto err = validate_band(b)) return {false, *err, {}};
+  if (auto err = validate_band(b, cfg_.sensors)) return {false, *err, {}};
   ps_.band = b;
   touch();
   Actions out;

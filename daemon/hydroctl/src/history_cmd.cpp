@@ -14,6 +14,8 @@
 
 #include "commands.hpp"
 #include "history_plot.hpp"
+#include "hydro/common/limits.hpp"
+#include "hydro/common/time_text.hpp"
 #include "hydro/config/hydrod.hpp"
 #include "hydro/history/read.hpp"
 
@@ -308,11 +310,18 @@ options::Parser history_parser(HistoryArgs& h) {
 // Checks the options together and builds the request.
 void resolve(HistoryArgs& h, std::int64_t now) {
   const auto time_opt = [&](const char* name, const std::string& text) {
-    const auto t = parse_time_arg(text, now);
+    std::string why;
+    const auto t = parse_time_arg(text, now, &why);
     if (!t) {
-      throw UsageError(std::string(name) + " '" + text +
-                       "' is not a time (try 2h, 3d, 2024-05-01T10:00 or @1714557600)");
+      throw UsageError(std::string(name) + " '" + text + "' is not a time: " +
+                       (why.empty() ? "try 2h, 3d, 2024-05-01T10:00 or @1714557600" : why));
     }
+    // hydrod's own bound (history::parse_history_query), so what passes here
+    // is not refused there.
+    if (*t < 0 || *t > limits::kMaxHistoryTimeS * 1000)
+      throw UsageError(std::string(name) + " '" + text + "' is outside the history's range (" +
+                       time_text::iso8601_utc(0) + " .. " +
+                       time_text::iso8601_utc(limits::kMaxHistoryTimeS * 1000) + ")");
     return *t;
   };
   h.since = time_opt("--since", h.since_text);

@@ -81,12 +81,20 @@ std::string seconds_text(double s) {
   return o.str();
 }
 
-std::optional<std::int64_t> parse_time_arg(const std::string& text, std::int64_t now_ms) {
+std::optional<std::int64_t> parse_time_arg(const std::string& text, std::int64_t now_ms,
+                                           std::string* why) {
+  const auto refuse = [&](std::string reason) -> std::optional<std::int64_t> {
+    if (why != nullptr) *why = std::move(reason);
+    return std::nullopt;
+  };
   // No history reaches beyond year 10000 either way; larger numbers ("1e300s")
   // would not fit the int64 milliseconds (llround is unspecified there, and
   // now - that overflows).
   constexpr double kMaxSeconds = 253'402'300'800.0;
   if (text == "now") return now_ms;
+  // strtod below would read "0x10h" as 16 hours; no time form has an x.
+  if (text.find_first_of("xX") != std::string::npos)
+    return refuse("numbers are decimal: \"" + text + "\" looks hexadecimal");
   if (text.size() > 1 && text[0] == '@') {
     char* end = nullptr;
     const double s = std::strtod(text.c_str() + 1, &end);
@@ -121,6 +129,11 @@ std::optional<std::int64_t> parse_time_arg(const std::string& text, std::int64_t
     }
   }
   if (mo < 1 || mo > 12 || d < 1 || d > 31 || h > 23 || mi > 59 || sec > 60) return std::nullopt;
+  // mktime and the sum of days below would roll 2024-02-30 over into March.
+  if (!std::chrono::year_month_day{std::chrono::year{y}, std::chrono::month{unsigned(mo)},
+                                   std::chrono::day{unsigned(d)}}
+           .ok())
+    return refuse(text.substr(0, 10) + " is not a date (that month has fewer days)");
   if (rest.empty()) {  // local time
     std::tm tm{};
     tm.tm_year = y - 1900;
@@ -142,12 +155,14 @@ std::optional<std::int64_t> parse_time_arg(const std::string& text, std::int64_t
         rest.size() != 6) {
       return std::nullopt;
     }
+    // Zones run from -12:00 to +14:00; ISO 8601 allows no more than 23:59.
+    if (oh > 18 || om > 59 || (oh == 18 && om > 0))
+      return refuse("UTC offset " + rest + " is beyond -18:00..+18:00");
     offset_s = (rest[0] == '-' ? -1 : 1) * (oh * 3600 + om * 60);
   }
   // The civil date in std::chrono, not timegm: a 32-bit time_t (Debian 12's
   // armhf) cannot hold 2038 and later, where timegm returns -1, which would
-  // read as 1969-12-31T23:59:59Z. A day past the month's end rolls over into
-  // the next month, as timegm does.
+  // read as 1969-12-31T23:59:59Z.
   const auto day = std::chrono::sys_days{std::chrono::year{y} / std::chrono::month{unsigned(mo)} /
                                          std::chrono::day{1}} +
                    std::chrono::days{d - 1};

@@ -7,6 +7,7 @@
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/steady_timer.hpp>
 
+#include <optional>
 #include <string>
 
 #include "hydro/config/hydrod.hpp"
@@ -14,6 +15,15 @@
 namespace hydro::app {
 
 void setup_logging(const LogConfig& config);
+
+// Why hydrod cannot keep its state in `state_dir` (with the history database
+// `db_file`), or nullopt: the directory is created if missing, a file can be
+// created in it and in the database's directory, and an existing database is
+// writable. Checked before the serial port is opened and readiness is
+// announced: a read-only state dir got "hydrod ready" and a reset Mega, then
+// exit 1 at the first write.
+std::optional<std::string> state_dir_problem(const std::string& state_dir,
+                                             const std::string& db_file);
 
 class SystemdNotifier {
  public:

@@ -17,6 +17,11 @@ inline constexpr double kBandEcMaxMsCm = 10;
 // per-pump caps then apply.
 inline constexpr int kMaxManualDoseMs = 600000;
 
+// The latest time (Unix seconds, year 5138) a history request may name, and
+// the earliest is 0: hydroctl's --since/--until and hydrod's history query
+// (`history --until 9999-12-31` passed one and was refused by the other).
+inline constexpr long long kMaxHistoryTimeS = 100'000'000'000;
+
 // Reference solutions for `calibrate ... point` (hydroctl had its own 10000).
 inline constexpr double kCalPhMax = 14;
 inline constexpr double kCalTdsMaxPpm = kBandTdsMaxPpm;

@@ -175,5 +175,7 @@ double read_tds_bound(hydro::config::ObjectReader& r, std::string_view ppm_key,
 
 // Validates an operator's band change the same way as the config.
 std::optional<std::string> validate_band(const Band& b);
+// ...and within what the sensors read (an operator's set_band).
+std::optional<std::string> validate_band(const Band& b, const SensorsConfig& s);
 
 }  // namespace hydro::core

@@ -47,7 +47,10 @@ int run(const std::vector<std::string>& args, Context& ctx);
 // Command-line times for --since/--until: "90s", "30m", "2h", "3d", "1w"
 // (that long before now), "now", "@UNIX_SECONDS", or ISO-8601
 // "2024-05-01", "2024-05-01T10:00[:00]" (local time) with an optional "Z" or
-// "+02:00". nullopt when it is none of these.
-std::optional<std::int64_t> parse_time_arg(const std::string& text, std::int64_t now_ms);
+// "+02:00". nullopt when it is none of these; then `why`, if given, says
+// what was wrong when it is more than "not a time" (a date that does not
+// exist, an offset beyond +-18:00).
+std::optional<std::int64_t> parse_time_arg(const std::string& text, std::int64_t now_ms,
+                                           std::string* why = nullptr);
 
 }  // namespace hydro::cli
