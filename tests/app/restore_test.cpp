@@ -2,11 +2,9 @@
 // history, and the core's on_start, as Daemon::restore_core runs them.
 #include <gtest/gtest.h>
 
-#include <cstdlib>
-#include <filesystem>
-#include <stdexcept>
 #include <string>
 
+#include "../history/temp_db.hpp"
 #include "hydro/core/controller.hpp"
 #include "hydro/history/history.hpp"
 #include "restore.hpp"
@@ -16,28 +14,8 @@ namespace {
 
 constexpr std::int64_t kWall = 1714543200000;  // 2024-05-01T06:00:00Z
 
-struct TempDir {
-  TempDir() {
-    std::string tmpl = (std::filesystem::temp_directory_path() / "hydro-restore-XXXXXX").string();
-    if (mkdtemp(tmpl.data()) == nullptr) throw std::runtime_error("mkdtemp failed");
-    path = tmpl;
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path, ec);
-  }
-  std::string path;
-};
-
 history::DoseRecord dose(std::int64_t id, int ms, std::int64_t at) {
-  history::DoseRecord d;
-  d.id = id;
-  d.pump = "ph_up";
-  d.pulse_ms = ms;
-  d.volume_ml = ms * 55.6 / 1000;
-  d.reason = "manual";
-  d.created_ms = at;
-  return d;
+  return history::test::dose(id, "ph_up", ms, at);
 }
 
 core::ControllerConfig cap_6000() {
@@ -46,14 +24,13 @@ core::ControllerConfig cap_6000() {
   return c;
 }
 
-// The run: the state saved after dose 2 (4,000 ms), the save after
-// dose 3 failed, dose 3 (2,000 ms) was recorded and sent, then a crash.
-// Dose 4 ran in full and was marked done before the crash; dose 5 was
-// refused by the firmware (refunded).
+// The run: the state saved after dose 2 (4,000 ms), the saves after
+// it failed; dose 3 (1,000 ms) was recorded and sent, dose 4 (500 ms) ran
+// in full, dose 5 was refused by the firmware (refunded), then a crash.
 TEST(Restore, DosesNewerThanTheSavedStateCountAgainstTheDailyCap) {
-  TempDir dir;
+  history::test::TempDir dir;
   {
-    history::History h(history::HistoryConfig{}, dir.path);
+    history::History h(history::HistoryConfig{}, dir.path());
     core::PersistentState ps;
     ps.day = core::local_day({0, kWall, 0});
     ps.last_dose_id = 2;
@@ -70,7 +47,7 @@ TEST(Restore, DosesNewerThanTheSavedStateCountAgainstTheDailyCap) {
     h.dose_pending(dose(5, 300, kWall - 900));
     h.dose_rejected(5, kWall - 800, "ERR PULSE busy");
   }  // the crash: nothing more is saved
-  history::History h(history::HistoryConfig{}, dir.path);
+  history::History h(history::HistoryConfig{}, dir.path());
   auto restored = restore_from(h, kWall);
   core::Controller c(
       cap_6000(), [](double, double) { return core::FisOutput{}; }, std::move(restored.state));
@@ -87,15 +64,15 @@ TEST(Restore, DosesNewerThanTheSavedStateCountAgainstTheDailyCap) {
 // A saved state older than a whole day of doses: the old ones count nothing
 // today, and the id floor is still the newest recorded.
 TEST(Restore, OldDosesAboveTheSavedStateOnlyRaiseTheIdFloor) {
-  TempDir dir;
+  history::test::TempDir dir;
   {
-    history::History h(history::HistoryConfig{}, dir.path);
+    history::History h(history::HistoryConfig{}, dir.path());
     for (std::int64_t id = 1; id <= 3; ++id) {
       h.dose_pending(dose(id, 2000, kWall - 3 * 86'400'000LL + id));
       h.dose_done(id, kWall - 3 * 86'400'000LL + 10 + id);
     }
   }
-  history::History h(history::HistoryConfig{}, dir.path);
+  history::History h(history::HistoryConfig{}, dir.path());
   auto restored = restore_from(h, kWall);
   core::Controller c(
       cap_6000(), [](double, double) { return core::FisOutput{}; }, std::move(restored.state));
