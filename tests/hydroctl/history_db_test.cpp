@@ -109,8 +109,10 @@ TEST_F(HistoryFixture, DbErrorsNameTheFile) {
   std::ofstream(dir.file("notes.txt")) << "not a database\n";
   EXPECT_NE(err_of({"history", "--db", dir.file("notes.txt")}).find("not a database"),
             std::string::npos);
-  const auto bad_range = err_of({"history", "--since", "@-5", "--db", dir.file("history.sqlite")});
-  EXPECT_NE(bad_range.find("since_s is out of range"), std::string::npos) << bad_range;
+  const auto bad_range = run_cli({"history", "--since", "@-5", "--db", dir.file("history.sqlite")},
+                                 dir.file("no-hydrod.sock"));
+  EXPECT_EQ(bad_range.code, kUsage);
+  EXPECT_NE(bad_range.err.find("outside the history's range"), std::string::npos) << bad_range.err;
   const auto bad_config = err_of({"history", "--svg", dir.file("x.svg"), "--db", dir.file("history.sqlite"),
                                   "--config", dir.file("missing.json")});
   EXPECT_NE(bad_config.find("missing.json"), std::string::npos) << bad_config;

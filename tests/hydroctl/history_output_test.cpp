@@ -54,10 +54,12 @@ TEST_F(HistoryFixture, TextListsReadingsAndDoses) {
   EXPECT_NE(truncated.out.find("only the newest are shown"), std::string::npos) << truncated.out;
 }
 
-TEST_F(HistoryFixture, BadRangeFromTheDaemonIsExitOne) {
+// hydroctl keeps to hydrod's range (limits::kMaxHistoryTimeS; issue 20: the
+// two bounds differed), so a time hydrod would refuse is a usage error here.
+TEST_F(HistoryFixture, BadRangeIsAUsageErrorBeforeAnyRequest) {
   const auto r = cli({"history", "--since", "@-5"});
-  EXPECT_EQ(r.code, kFailed);
-  EXPECT_NE(r.err.find("since_s is out of range"), std::string::npos) << r.err;
+  EXPECT_EQ(r.code, kUsage);
+  EXPECT_NE(r.err.find("--since '@-5' is outside the history's range"), std::string::npos) << r.err;
 }
 
 TEST_F(HistoryFixture, SvgPlotsPhTdsAndVolumeWithDosesMarked) {
