@@ -121,6 +121,34 @@ TEST(Caps, DayFollowsTheLocalOffset) {
   EXPECT_EQ(local_day({0, -1, 0}), -1);
 }
 
+// Issue 20, item 7: a restart under another TZ moved the local day forward
+// and reopened the cap. The day now ends at the later of its midnights under
+// the offset it began with and the present one.
+TEST(Caps, ARestartUnderAnotherTimeZoneNeverReopensTheDay) {
+  PersistentState saved;
+  {
+    Rig r(small_day_cap());
+    r.now.utc_offset_s = -7 * 3600;  // 23:00 local, 2024-04-30
+    r.plant.ph = 4.0;
+    r.plant.empty[index(Pump::ph_up)] = true;
+    r.start();
+    r.run_s(900);
+    ASSERT_EQ(r.total_ms(Pump::ph_up), 3000);
+    saved = persistent_state_from_json(nlohmann::json::parse(to_json(r.c.persistent()).dump()));
+  }
+  Rig r(small_day_cap(), saved);
+  r.now = {5000, kStartWall + 900 * 1000, 14 * 3600};  // 20:15 local, 2024-05-01
+  r.plant.ph = 4.0;
+  r.plant.empty[index(Pump::ph_up)] = true;
+  r.start();
+  r.run_s(1200);
+  EXPECT_TRUE(r.pulses_of(Pump::ph_up).empty()) << "the new zone's date reopened the cap";
+  EXPECT_FALSE(r.c.manual_dose(r.now, Pump::ph_up, 100).ok);
+  // Midnight of the zone the day began in (07:00Z) ends it.
+  ASSERT_TRUE(r.run_until([&] { return !r.pulses_of(Pump::ph_up).empty(); }, 3600));
+  EXPECT_GE(r.now.wall_ms, kStartWall + 3600 * 1000);
+}
+
 TEST(Caps, PendingDoseFromACrashIsCountedOnce) {
   PersistentState ps;
   ps.day = local_day({0, kStartWall, 0});
@@ -495,6 +523,37 @@ TEST(Commands, SetBandIsValidatedAndPersisted) {
   EXPECT_EQ(s.band_source, "operator");
   ASSERT_TRUE(r.c.persistent().band);
   EXPECT_DOUBLE_EQ(r.c.persistent().band->ph_max, 6.2);
+}
+
+// Issue 20, item 10: 13.8..14 was refused as narrower than 0.2 (floating
+// point subtraction), and 0..0.2, which the pH sensor (1..13) never reads,
+// was accepted.
+TEST(Commands, SetBandJudgesWidthsInDecimalsAndKeepsToTheSensorRange) {
+  struct Case {
+    Controller::BandChange change;
+    const char* error;  // nullptr: accepted
+  };
+  auto cfg = test_config();
+  cfg.sensors.ph_limits.max = 14;
+  const Case cases[] = {
+      {{13.8, 14.0, {}, {}, {}, {}}, nullptr},
+      {{6.1, 6.3, {}, {}, {}, {}}, nullptr},
+      {{6.15, 6.3, {}, {}, {}, {}}, "at least 0.2 above"},
+      {{0.0, 0.2, {}, {}, {}, {}}, "outside what the pH sensor reads (1..14"},
+      {{{}, {}, 1290.0, 1300.0, {}, {}}, nullptr},
+      {{{}, {}, 2990.0, 3100.0, {}, {}}, "outside what the TDS sensor reads"},
+  };
+  for (const auto& c : cases) {
+    Rig r(cfg);
+    r.start();
+    const auto res = r.c.set_band(r.now, c.change);
+    if (c.error == nullptr) {
+      EXPECT_TRUE(res.ok) << res.error;
+    } else {
+      EXPECT_FALSE(res.ok);
+      EXPECT_NE(res.error.find(c.error), std::string::npos) << res.error;
+    }
+  }
 }
 
 TEST(Commands, PersistentRevisionMovesWithEveryDose) {

@@ -76,11 +76,11 @@ Actions Controller::on_start(const Now& now, const std::vector<PendingDose>& pen
   for (const auto& d : pending) {
     if (d.dose_id <= counted_up_to) continue;
     ps_.last_dose_id = std::max(ps_.last_dose_id, d.dose_id);
-    if (local_day(Now{0, d.wall_ms, now.utc_offset_s}) == ps_.day) {
+    if (local_day(Now{0, d.wall_ms, ps_.day_utc_offset_s.value_or(now.utc_offset_s)}) == ps_.day) {
       ps_.today[index(d.pump)].ms += d.pulse_ms;
       ps_.today[index(d.pump)].ml += d.volume_ml;
     }
-    if (d.pump == Pump::water) ps_.fills.push_back({d.wall_ms, d.pulse_ms});
+    if (d.pump == Pump::water && d.pulse_ms > 0) ps_.fills.push_back({d.wall_ms, d.pulse_ms});
     touch();
   }
   samples_expected_since_ = now.mono_ms;
@@ -118,6 +118,12 @@ Actions Controller::on_sample(const Now& now, const RawSample& raw) {
       out.push_back(SendStop{"fill: target " + num(cfg_.level.target_l) + " L reached"});
       inflight_.reset();
       fill_->measure_since = now.mono_ms;
+    }
+    // A manual fill stops at the high mark as an automatic one stops at the target.
+    if (inflight_ && inflight_->manual && inflight_->pump == Pump::water && v &&
+        *v >= cfg_.level.high_l) {
+      out.push_back(SendStop{"manual water: high mark " + num(cfg_.level.high_l) + " L reached"});
+      inflight_.reset();
     }
   }
   advance(now, out);
@@ -220,7 +226,7 @@ Actions Controller::on_tick(const Now& now) {
   return out;
 }
 
-std::optional<std::string> Controller::manual_check(Pump pump, int pulse_ms) const {
+std::optional<std::string> Controller::manual_check(const Now& now, Pump pump, int pulse_ms) const {
   const char* name = to_string(pump);
   const auto& pc = cfg_.dosing.pumps[index(pump)];
   if (!started_) return "controller not started";
@@ -241,12 +247,20 @@ std::optional<std::string> Controller::manual_check(Pump pump, int pulse_ms) con
   if (pulse_ms > day_remaining_ms(pump))
     return std::to_string(pulse_ms) + " ms exceeds what is left of today's cap for " + name +
            " (" + std::to_string(day_remaining_ms(pump)) + " ms)";
+  if (pump == Pump::water) return manual_water_check(now, pulse_ms);
+  // A dose's effect scales with the volume: with the level sensor in use
+  // but faulty or implausible, the tank may hold far less than the caps were
+  // set for. Before its first reading nothing says so (a start).
+  if (cfg_.level.enabled)
+    if (auto why = volume_untrusted(false))
+      return std::string(name) + " refused: the volume is unknown (" + *why +
+             "), and a dose's effect depends on it";
   return std::nullopt;
 }
 
 Controller::CommandResult Controller::manual_dose(const Now& now, Pump pump, int pulse_ms) {
   roll_day(now);
-  if (auto err = manual_check(pump, pulse_ms)) return {false, *err, {}};
+  if (auto err = manual_check(now, pump, pulse_ms)) return {false, *err, {}};
   Actions out;
   send_pulse(now, out, pump, pulse_ms, "manual", true);
   // A manual dose spoils the effect check of the automatic dose before it.
@@ -316,7 +330,7 @@ Controller::CommandResult Controller::set_band(const Now& now, const BandChange&
   const auto scale = cfg_.sensors.tds_scale;
   if (c.ec_min_ms_cm) b.tds_min_ppm = conductivity::ppm_from_ec_ms_cm(*c.ec_min_ms_cm, scale);
   if (c.ec_max_ms_cm) b.tds_max_ppm = conductivity::ppm_from_ec_ms_cm(*c.ec_max_ms_cm, scale);
-  if (auto err = validate_band(b)) return {false, *err, {}};
+  if (auto err = validate_band(b, cfg_.sensors)) return {false, *err, {}};
   ps_.band = b;
   touch();
   Actions out;
