@@ -111,7 +111,8 @@ check_record() {
   local i=$1 t suite case_name
   [ -z "${2:-}" ] || printf '%s\n' "$2"
   for t in ${tests[i]}; do
-    grep -rqzE --include=CMakeLists.txt "add_executable\([[:space:]]*${t}[[:space:]]" "$repo/tests" ||
+    # add_executable, or a tests/ helper that wraps it (hydro_*_test(NAME ...)).
+    grep -rqzE --include=CMakeLists.txt "(add_executable|hydro_[a-z_]+_test)\([[:space:]]*${t}[[:space:]]" "$repo/tests" ||
       echo "tests: '$t' is no add_executable in tests/"
   done
   [ -n "${expects[i]}" ] || return 0

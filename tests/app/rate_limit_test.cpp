@@ -12,6 +12,7 @@ TEST(RateLimit, ABurstPassesThenTheRateHolds) {
   for (int i = 0; i < 1500; ++i) passed += limit.allow(1'000) ? 1 : 0;  // a flood, all at once
   EXPECT_EQ(passed, 20);
   EXPECT_FALSE(limit.allow(1'050));  // half a token
+  EXPECT_EQ(limit.ms_until_next(), 50);
   EXPECT_TRUE(limit.allow(1'100));   // one token back after 100 ms
   EXPECT_FALSE(limit.allow(1'100));
   // Ten seconds of quiet refill the burst, not more.

@@ -1,5 +1,7 @@
 #include "hydro/app/control_server.hpp"
 
+#include "hydro/app/rate_limit.hpp"
+
 #include "hydro/common/json_text.hpp"
 
 #include <grp.h>
@@ -81,8 +83,7 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
         socket_(std::move(socket)),
         idle_(socket_.get_executor()),
         line_deadline_(socket_.get_executor()),
-        throttle_(socket_.get_executor()),
-        refilled_(std::chrono::steady_clock::now()) {}
+        throttle_(socket_.get_executor()) {}
 
   void start() {
     arm_idle_timer();
@@ -205,17 +206,9 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
   // nullopt: a request may be handled now; else how long until one may.
   std::optional<std::chrono::steady_clock::duration> take_token() {
     using namespace std::chrono;
-    const auto now = steady_clock::now();
-    tokens_ =
-        std::min(ControlServer::kCommandBurst, tokens_ + duration<double>(now - refilled_).count() *
-                                                             ControlServer::kCommandsPerS);
-    refilled_ = now;
-    if (tokens_ >= 1) {
-      tokens_ -= 1;
-      return std::nullopt;
-    }
-    return duration_cast<steady_clock::duration>(
-        duration<double>((1 - tokens_) / ControlServer::kCommandsPerS));
+    const auto now_ms = duration_cast<milliseconds>(steady_clock::now().time_since_epoch()).count();
+    if (limit_.allow(now_ms)) return std::nullopt;
+    return milliseconds(limit_.ms_until_next());
   }
 
   // Zero: after what the loop has queued meanwhile (a fair turn).
@@ -314,8 +307,7 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
   asio::steady_timer idle_;
   asio::steady_timer line_deadline_;
   asio::steady_timer throttle_;  // the next turn, or the next token
-  std::chrono::steady_clock::time_point refilled_;
-  double tokens_ = ControlServer::kCommandBurst;
+  RateLimit limit_{ControlServer::kCommandsPerS, ControlServer::kCommandBurst};
   bool paused_ = false;
   std::array<char, 4096> chunk_{};
   std::string input_;  // read, not yet handled (while a reply is awaited)

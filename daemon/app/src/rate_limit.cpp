@@ -1,6 +1,7 @@
 #include "hydro/app/rate_limit.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace hydro::app {
 
@@ -15,6 +16,11 @@ bool RateLimit::allow(std::int64_t mono_ms) {
   if (tokens_ < 1.0) return false;
   tokens_ -= 1.0;
   return true;
+}
+
+std::int64_t RateLimit::ms_until_next() const {
+  if (tokens_ >= 1.0) return 0;
+  return static_cast<std::int64_t>(std::ceil((1.0 - tokens_) / per_s_ * 1000.0));
 }
 
 }  // namespace hydro::app

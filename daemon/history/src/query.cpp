@@ -2,6 +2,7 @@
 // (docs/socket.md).
 #include "hydro/common/conductivity.hpp"
 #include "hydro/common/json_text.hpp"
+#include "hydro/common/limits.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -26,7 +27,7 @@ std::int64_t seconds_arg(const json& v, const char* name) {
     bad(std::string(name) + " must be a number (unix seconds), not " + v.dump());
   }
   const double s = v.get<double>();
-  if (s < 0 || s > 1e11) bad(std::string(name) + " is out of range: " + v.dump());
+  if (s < 0 || s > static_cast<double>(limits::kMaxHistoryTimeS)) bad(std::string(name) + " is out of range: " + v.dump());
   return std::llround(s * 1000.0);
 }
 
