@@ -3,7 +3,7 @@ project(hydroctl VERSION 0.1.0 LANGUAGES C CXX)
 
 # Components in dependency order. HYDRO_COMPONENTS lets a developer build only
 # some of them (e.g. "common;fis") while another component is mid-change.
-set(HYDRO_ALL_COMPONENTS common fis protocol firmware sim core config link history app telemetry cli
+set(HYDRO_ALL_COMPONENTS common fis protocol firmware sim core alerts config link history app telemetry cli
     bench)
 set(HYDRO_COMPONENTS "all" CACHE STRING "Semicolon list of components to build, or 'all'")
 option(HYDRO_BUILD_FIRMWARE "Build the Mega 2560 firmware (needs gcc-avr, avr-libc, arduino-core-avr; configure fails without them unless OFF)" ON)
@@ -82,6 +82,7 @@ hydro_component(protocol  firmware-bridge/protocol)
 hydro_component(firmware  firmware-bridge/firmware)
 hydro_component(sim       firmware-bridge/sim)
 hydro_component(core      daemon/core)
+hydro_component(alerts    daemon/alerts)
 hydro_component(config    daemon/config)
 hydro_component(link      daemon/link)
 hydro_component(history   daemon/history)

@@ -25,7 +25,7 @@ status=0
 for arch in "${archs[@]}"; do
   cross_triplet "$arch" > /dev/null || { echo "usage: scripts/cross-test.sh [arm64] [armhf]" >&2; exit 2; }
   build=$(cross_configure "$arch" -DHYDRO_BUILD_FIRMWARE=OFF \
-            -DHYDRO_COMPONENTS="common;fis;protocol;firmware;core;config;link;history;telemetry;app;cli")
+            -DHYDRO_COMPONENTS="common;fis;protocol;firmware;core;alerts;config;link;history;telemetry;app;cli")
   targets=()
   for s in "${SUITES[@]}"; do IFS=, read -ra t <<< "${s#*:}"; targets+=("${t[@]}"); done
   echo "cross-test: $arch: building ${targets[*]}"

@@ -41,19 +41,19 @@ for arch in "${archs[@]}"; do
     cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_INSTALL_PREFIX=/usr \
           -DCMAKE_C_FLAGS="$CPPFLAGS $CFLAGS" -DCMAKE_CXX_FLAGS="$CPPFLAGS $CXXFLAGS" \
           -DCMAKE_EXE_LINKER_FLAGS="$LDFLAGS" \
-          -DHYDRO_BUILD_TESTS=OFF -DHYDRO_COMPONENTS="common;fis;protocol;firmware;sim;core;config;link;history;telemetry;app;cli" \
+          -DHYDRO_BUILD_TESTS=OFF -DHYDRO_COMPONENTS="common;fis;protocol;firmware;sim;core;alerts;config;link;history;telemetry;app;cli" \
           "${launcher[@]}" > "$build.configure.log" 2>&1 || { cat "$build.configure.log"; exit 1; }
     unset CFLAGS CXXFLAGS CPPFLAGS LDFLAGS
     targets+=(mega-sim hydro_firmware)
   elif ./scripts/install-deps.sh --cross-sim "$arch"; then
     # The unit tests' build (scripts/cross-test.sh), plus the firmware and mega-sim.
     build=$(cross_configure "$arch" -DHYDRO_BUILD_FIRMWARE=ON \
-              -DHYDRO_COMPONENTS="common;fis;protocol;firmware;sim;core;config;link;history;telemetry;app;cli")
+              -DHYDRO_COMPONENTS="common;fis;protocol;firmware;sim;core;alerts;config;link;history;telemetry;app;cli")
     targets+=(mega-sim hydro_firmware)
   else
     echo "package: no simavr for $arch: hydroctl only"
     build=$(cross_configure "$arch" -DHYDRO_BUILD_FIRMWARE=OFF \
-              -DHYDRO_COMPONENTS="common;fis;protocol;firmware;core;config;link;history;telemetry;app;cli")
+              -DHYDRO_COMPONENTS="common;fis;protocol;firmware;core;alerts;config;link;history;telemetry;app;cli")
   fi
   cmake --build "$build" -j2 --target "${targets[@]}"
   # dpkg-shlibdeps reads ARCH's libraries with ARCH's objdump (DEB_HOST_*).

@@ -11,7 +11,7 @@ src=$1
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cmake -S "$src" -B "$work" -DHYDRO_BUILD_TESTS=OFF -DHYDRO_BUILD_FIRMWARE=OFF \
-      -DHYDRO_COMPONENTS="common;fis;protocol;core;config;link;history;telemetry;app;cli" \
+      -DHYDRO_COMPONENTS="common;fis;protocol;core;alerts;config;link;history;telemetry;app;cli" \
       --graphviz="$work/deps.dot" >"$work/configure.log" 2>&1 || {
   cat "$work/configure.log"
   exit 1

@@ -1,0 +1,9 @@
+# The alert rules (pure, virtual clock) and the docs' severity table.
+add_executable(test_alerts rules_test.cpp)
+target_link_libraries(test_alerts PRIVATE hydro::alerts GTest::gtest_main)
+hydro_warnings(test_alerts)
+hydro_discover_tests(test_alerts)
+
+# docs/alerts.md lists the severity of every alarm code hydrod raises.
+add_test(NAME alerts.severity_docs
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/severity_docs_test.sh ${PROJECT_SOURCE_DIR})
