@@ -6,9 +6,10 @@
 find_package(nlohmann_json 3.9 REQUIRED)
 
 add_library(hydro_config src/serial.cpp src/history.cpp src/telemetry.cpp src/hydrod.cpp
-                         src/instance.cpp)
+                         src/instance.cpp src/secret.cpp src/alerts.cpp)
 add_library(hydro::config ALIAS hydro_config)
 target_include_directories(hydro_config PUBLIC include)
 target_link_libraries(hydro_config PUBLIC hydro::common hydro::protocol hydro::core hydro::fis
+                                          hydro::alerts
                                           nlohmann_json::nlohmann_json)
 hydro_warnings(hydro_config)

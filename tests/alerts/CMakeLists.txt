@@ -7,3 +7,9 @@ hydro_discover_tests(test_alerts)
 # docs/alerts.md lists the severity of every alarm code hydrod raises.
 add_test(NAME alerts.severity_docs
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/severity_docs_test.sh ${PROJECT_SOURCE_DIR})
+
+# The `alerts` config section.
+add_executable(test_alerts_config config_test.cpp)
+target_link_libraries(test_alerts_config PRIVATE hydro::config GTest::gtest_main)
+hydro_warnings(test_alerts_config)
+hydro_discover_tests(test_alerts_config)

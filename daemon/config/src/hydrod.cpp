@@ -100,6 +100,7 @@ std::optional<HydrodConfig> parse_config(const nlohmann::json& json, config::Iss
   cfg.history = history::parse_history_config(root.object("history"), issues);
   cfg.telemetry =
       telemetry::parse_telemetry_config(root.object("mqtt"), root.object("blynk"), issues);
+  cfg.alerts = alerts::parse_alerts_config(root.object("alerts"), issues);
   root.finish();
   if (!issues.ok() || !cfg.fis) return std::nullopt;
   return cfg;

@@ -12,6 +12,7 @@
 #include "hydro/common/config_reader.hpp"
 #include "hydro/core/config.hpp"
 #include "hydro/fis/fis.hpp"
+#include "hydro/config/alerts.hpp"
 #include "hydro/config/history.hpp"
 #include "hydro/config/serial.hpp"
 #include "hydro/config/telemetry.hpp"
@@ -62,6 +63,7 @@ struct HydrodConfig {
   core::ControllerConfig controller;
   history::HistoryConfig history;
   telemetry::TelemetryConfig telemetry;
+  alerts::AlertsConfig alerts;  // no channels: no alerts
 };
 
 // nullopt when `issues` has errors; every section is checked even after the
