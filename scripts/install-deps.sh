@@ -23,6 +23,7 @@ GATEWAY_LIBS=(
   libpaho-mqttpp-dev libpaho-mqtt-dev libssl-dev
   libsqlite3-dev
   libsystemd-dev
+  libcurl4-openssl-dev  # alerts: ntfy, webhook and e-mail delivery
 )
 GATEWAY_TOOLS=(build-essential cmake pkg-config git nlohmann-json3-dev scdoc)
 
@@ -52,6 +53,7 @@ case ${1:-} in
       libgtest-dev libgmock-dev libbenchmark-dev libfuzzylite-dev
       fuzzylite  # its CLI: tests/bench/batch_vs_fuzzylite.sh
       mosquitto mosquitto-clients openssl
+      python3-aiosmtpd  # tests/alerts: a real SMTP receiver
       librsvg2-bin
       groff-base  # tests/packaging checks the man pages
     )

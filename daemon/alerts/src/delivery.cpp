@@ -1,0 +1,192 @@
+#include "hydro/alerts/delivery.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <future>
+
+namespace hydro::alerts {
+namespace {
+
+std::int64_t wall_ms() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+}  // namespace
+
+Delivery::Delivery(AlertsConfig cfg, std::string reservoir, const std::string& outbox_path,
+                   Options options, OnRejected on_rejected)
+    : cfg_(std::move(cfg)),
+      reservoir_(std::move(reservoir)),
+      opt_(options),
+      on_rejected_(std::move(on_rejected)),
+      outbox_(outbox_path) {
+  for (const auto& c : cfg_.channels) {
+    ChannelStatus s;
+    s.name = c.name;
+    s.type = c.type;
+    s.queued = outbox_.queued(c.name);
+    status_.push_back(std::move(s));
+  }
+  thread_ = std::thread([this] { run(); });
+}
+
+Delivery::~Delivery() {
+  {
+    std::lock_guard lock(mu_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  thread_.join();
+}
+
+void Delivery::submit(std::vector<Notification> ns) {
+  if (ns.empty()) return;
+  {
+    std::lock_guard lock(mu_);
+    submitted_ += ns.size();
+    for (auto& n : ns) pending_.push_back(std::move(n));
+  }
+  cv_.notify_all();
+}
+
+std::vector<ChannelStatus> Delivery::status() const {
+  std::lock_guard lock(mu_);
+  return status_;
+}
+
+std::vector<OutboxRow> Delivery::recent(int limit) {
+  auto p = std::make_shared<std::promise<std::vector<OutboxRow>>>();
+  auto f = p->get_future();
+  {
+    std::lock_guard lock(mu_);
+    calls_.push_back([this, p, limit] { p->set_value(outbox_.recent(limit)); });
+  }
+  cv_.notify_all();
+  return f.get();
+}
+
+void Delivery::flush() {
+  std::unique_lock lock(mu_);
+  const auto want = submitted_;
+  done_cv_.wait(lock, [&] { return stored_ >= want || stop_; });
+}
+
+std::size_t Delivery::channel_index(const std::string& name) const {
+  for (std::size_t i = 0; i < cfg_.channels.size(); ++i)
+    if (cfg_.channels[i].name == name) return i;
+  return cfg_.channels.size();
+}
+
+void Delivery::deliver(OutboxRow& row, std::int64_t now_ms) {
+  const auto i = channel_index(row.channel);
+  if (i == cfg_.channels.size()) {
+    outbox_.finish(row.id, "dropped", now_ms, "channel no longer configured");
+    spdlog::warn("alert {} to {} dropped: the channel is no longer configured", row.n.key,
+                 row.channel);
+    return;
+  }
+  const auto max_age_ms = static_cast<std::int64_t>(cfg_.max_age_h * 3'600'000);
+  if (now_ms - row.n.created_ms > max_age_ms) {
+    const std::string why = "not delivered within max_age_h (" + row.last_error + ")";
+    outbox_.finish(row.id, "dropped", now_ms, why);
+    spdlog::warn("alert {} to {} dropped after {} attempts: {}", row.n.key, row.channel,
+                 row.attempts, why);
+    std::lock_guard lock(mu_);
+    ++status_[i].dropped;
+    --status_[i].queued;
+    return;
+  }
+  {
+    std::lock_guard lock(mu_);
+    if (status_[i].rejected) {
+      // Held, not sent: it goes out after a restart with a mended config,
+      // or is dropped at max_age_h.
+      outbox_.retry(row.id, now_ms + opt_.backoff_max_ms, row.last_error);
+      return;
+    }
+  }
+  const auto r = send_alert(cfg_.channels[i], reservoir_, row.n, now_ms, opt_.timeout_s);
+  const auto done_ms = wall_ms();
+  std::lock_guard lock(mu_);
+  auto& s = status_[i];
+  switch (r.outcome) {
+    case SendResult::Outcome::accepted:
+      outbox_.sent(row.id, done_ms);
+      s.last_success_ms = done_ms;
+      ++s.sent;
+      --s.queued;
+      spdlog::info("alert {} sent to {} ({})", row.n.key, row.channel, r.detail);
+      break;
+    case SendResult::Outcome::retry: {
+      const auto shift = std::min(row.attempts, 20);
+      const auto backoff = std::min(opt_.backoff_max_ms, opt_.backoff_min_ms << shift);
+      outbox_.retry(row.id, done_ms + backoff, r.detail);
+      s.last_error = r.detail;
+      s.last_error_ms = done_ms;
+      spdlog::warn("alert {} to {} not delivered ({}); next try in {} s", row.n.key, row.channel,
+                   r.detail, backoff / 1000);
+      break;
+    }
+    case SendResult::Outcome::rejected:
+      outbox_.retry(row.id, done_ms + opt_.backoff_max_ms, r.detail);
+      s.last_error = r.detail;
+      s.last_error_ms = done_ms;
+      s.rejected = true;
+      spdlog::error("alert channel {} rejects its configuration ({}): not retried until restart",
+                    row.channel, r.detail);
+      if (on_rejected_) on_rejected_(row.channel, r.detail);
+      break;
+  }
+}
+
+void Delivery::run() {
+  std::unique_lock lock(mu_);
+  while (!stop_) {
+    auto batch = std::exchange(pending_, {});
+    auto calls = std::exchange(calls_, {});
+    lock.unlock();
+    try {
+      for (auto& call : calls) call();
+      for (auto& n : batch) {
+        if (n.channel >= cfg_.channels.size()) continue;
+        const auto& name = cfg_.channels[n.channel].name;
+        if (outbox_.add(name, n)) {
+          std::lock_guard l(mu_);
+          ++status_[n.channel].queued;
+        }
+      }
+      {
+        std::lock_guard l(mu_);
+        stored_ += batch.size();
+      }
+      done_cv_.notify_all();
+      const auto now = wall_ms();
+      for (auto& row : outbox_.due(now)) {
+        deliver(row, now);
+        std::lock_guard l(mu_);
+        if (stop_ || !pending_.empty() || !calls_.empty()) break;
+      }
+    } catch (const std::exception& e) {
+      // A full disk or a locked file: logged, tried again on the next turn.
+      spdlog::error("alerts outbox: {}", e.what());
+    }
+    std::optional<std::int64_t> next;
+    try {
+      next = outbox_.next_try_ms();
+    } catch (const std::exception&) {
+    }
+    lock.lock();
+    if (stop_ || !pending_.empty() || !calls_.empty()) continue;
+    // A minute at most: max_age_h is checked even when nothing comes due.
+    auto wait_ms = next ? std::clamp<std::int64_t>(*next - wall_ms(), 0, 60'000) : 60'000;
+    if (wait_ms > 0)
+      cv_.wait_for(lock, std::chrono::milliseconds(wait_ms),
+                   [&] { return stop_ || !pending_.empty() || !calls_.empty(); });
+  }
+}
+
+}  // namespace hydro::alerts
