@@ -7,6 +7,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 
 add_library(hydro_app
+  src/alert_service.cpp
   src/control_server.cpp
   src/requests.cpp
   src/calibration.cpp
@@ -28,6 +29,7 @@ add_library(hydro::app ALIAS hydro_app)
 target_include_directories(hydro_app PUBLIC include)
 target_link_libraries(hydro_app
   PUBLIC hydro::common hydro::config hydro::fis hydro::core hydro::link hydro::history hydro::telemetry
+         hydro::alerts_delivery
          Boost::headers spdlog::spdlog
   PRIVATE PkgConfig::SYSTEMD)
 hydro_warnings(hydro_app)

@@ -23,6 +23,19 @@ if(TARGET hydro_simtest)
   add_dependencies(test_app_e2e hydrod)
   hydro_warnings(test_app_e2e)
   gtest_discover_tests(test_app_e2e DISCOVERY_TIMEOUT 30 PROPERTIES ${HYDRO_REALTIME_TEST} TIMEOUT 180)
+
+  # Alerts through a webhook receiver (tests/alerts/http_receiver.py).
+  add_executable(test_app_alerts_e2e alerts_e2e_test.cpp)
+  target_include_directories(test_app_alerts_e2e PRIVATE ${PROJECT_SOURCE_DIR}/tests/alerts)
+  target_link_libraries(test_app_alerts_e2e PRIVATE hydro::simtest nlohmann_json::nlohmann_json
+                                                    GTest::gtest_main)
+  target_compile_definitions(test_app_alerts_e2e PRIVATE HYDRO_HYDROD="$<TARGET_FILE:hydrod>"
+                             HYDRO_SOURCE_DIR="${PROJECT_SOURCE_DIR}" HYDRO_PYTHON3="/usr/bin/python3"
+                             HYDRO_ALERTS_TESTS="${PROJECT_SOURCE_DIR}/tests/alerts")
+  add_dependencies(test_app_alerts_e2e hydrod)
+  hydro_warnings(test_app_alerts_e2e)
+  gtest_discover_tests(test_app_alerts_e2e DISCOVERY_TIMEOUT 30
+                       PROPERTIES ${HYDRO_REALTIME_TEST} LABELS integration TIMEOUT 120)
 endif()
 
 if(TARGET hydro_simtest AND TARGET hydroctl)

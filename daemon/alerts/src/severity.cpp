@@ -27,6 +27,7 @@ constexpr std::array kTable{
     CodeSeverity{"fill_hourly_limit", Severity::critical},
     CodeSeverity{"fill_capacity", Severity::critical},
     CodeSeverity{"firmware_failsafe", Severity::critical},
+    CodeSeverity{"alert_channel_", Severity::warning, true},
 };
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "alert_service.hpp"
 #include "clock.hpp"
 #include "record.hpp"
 #include "reports.hpp"
@@ -76,6 +77,7 @@ void Daemon::start() {
           [this](const std::string& reason) { on_link_down(reason); },
           [this](const link::Event& e) { on_link_event(e); }});
   restore_core(n);
+  start_alerts(n);
   start_services();
   if (telemetry_ && config_.telemetry.mqtt.enabled)
     executor_->publish_from([this](const json& e) { return telemetry_->publish_event(e); }, handed);
@@ -90,6 +92,7 @@ void Daemon::start() {
           executor_->apply(controller_->on_tick(now));
           grower_->apply_profile(now, false);  // at local midnight
           grower_->update_probe_health(now, false);
+          if (alerts_) alerts_->tick(controller_->persistent(), now);
         });
   every(flush_timer_, [this] { return seconds_ms(config_.history.flush_interval_s); },
         [this] { history_->flush(); });
@@ -125,6 +128,26 @@ void Daemon::restore_core(const core::Now& n) {
   grower_->restore();
   grower_->apply_profile(n, true);
   grower_->update_probe_health(n, true);
+}
+
+// After the core: its open alarms are the ones alerted before the restart.
+void Daemon::start_alerts(const core::Now& n) {
+  if (!config_.alerts.enabled()) return;
+  alerts_ = std::make_unique<AlertService>(
+      config_.alerts, config_.telemetry.mqtt.device_id, config_.app.state_dir,
+      [this](std::function<void()> f) { asio::post(io_, std::move(f)); },
+      [this](const std::string& channel, const std::string& why) {
+        if (stopping_) return;
+        executor_->apply(controller_
+                             ->set_app_alarm(system_now(), AlertService::channel_alarm(channel),
+                                             "alert channel " + channel +
+                                                 " rejects its configuration (" + why +
+                                                 "): not retried until hydrod restarts")
+                             .actions);
+      });
+  alerts_->restore(controller_->persistent(), n);
+  executor_->on_event([this](const json& e) { alerts_->on_event(e, system_now()); });
+  spdlog::info("alerts: {} channel(s)", config_.alerts.channels.size());
 }
 
 void Daemon::start_services() {
@@ -286,6 +309,7 @@ json Daemon::state_json() {
   s["profile"] = grower_->profile_json(n);
   s["probe_health"] = grower_->probe_health_json(n);
   s["loop"] = loop_lag_.to_json();
+  if (alerts_) s["alerts"] = alerts_->status_json();
   return s;
 }
 

@@ -225,6 +225,7 @@ void Executor::dose_finished(const core::SendPulse& pulse, const char* outcome,
 }
 
 void Executor::emit(json event) {
+  if (event_seen_) event_seen_(event);
   json stored;
   if (!record("event", [&] { stored = journal_.append_event(clock_().wall_ms, std::move(event)); }))
     return;

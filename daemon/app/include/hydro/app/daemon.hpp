@@ -37,6 +37,8 @@
 
 namespace hydro::app {
 
+class AlertService;
+
 class Daemon {
  public:
   Daemon(boost::asio::io_context& io, std::string config_file, Overrides overrides,
@@ -66,6 +68,7 @@ class Daemon {
 
  private:
   void restore_core(const core::Now& n);
+  void start_alerts(const core::Now& n);
   void start_services();
   void notify_status();
   void sample();
@@ -94,6 +97,7 @@ class Daemon {
   std::unique_ptr<ControlServer> server_;
   std::unique_ptr<telemetry::Telemetry> telemetry_;
   std::unique_ptr<history::RetentionWorker> retention_;
+  std::unique_ptr<AlertService> alerts_;  // null without alerts.channels
 
   boost::asio::steady_timer sample_timer_, tick_timer_, flush_timer_, retention_timer_,
       stop_timer_, failsafe_timer_, lag_timer_;

@@ -74,6 +74,8 @@ class Executor {
   void on_failsafe_refusal(std::function<void()> fn) { failsafe_refusal_ = std::move(fn); }
   // Called after actions that change the status line (alarms, cycle).
   void on_status_change(std::function<void()> fn) { status_changed_ = std::move(fn); }
+  // Sees every event as it is emitted, stored or not (the alerts).
+  void on_event(std::function<void(const nlohmann::json&)> fn) { event_seen_ = std::move(fn); }
 
  private:
   void send_pulse(const core::SendPulse& pulse);
@@ -109,6 +111,7 @@ class Executor {
   std::optional<std::chrono::steady_clock::time_point> reading_arrived_;
   std::optional<double> last_reading_to_pulse_ms_;
   std::function<void()> status_changed_;
+  std::function<void(const nlohmann::json&)> event_seen_;
 };
 
 // Keys of the small JSON blobs in the history's state table.

@@ -1,0 +1,44 @@
+#pragma once
+// hydrod's side of the alerts (docs/alerts.md): the core's alarm events,
+// as the executor emits them, and the time go through the pure rules; what
+// comes out is handed to the delivery thread, which stores it in the outbox
+// before sending. Nothing here touches SQLite or the network on the loop.
+#include <nlohmann/json.hpp>
+
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "hydro/alerts/delivery.hpp"
+#include "hydro/alerts/rules.hpp"
+#include "hydro/core/controller.hpp"
+
+namespace hydro::app {
+
+class AlertService {
+ public:
+  // `on_rejected` runs on the loop (posted by `post`): a channel refused its
+  // configuration.
+  using Post = std::function<void(std::function<void()>)>;
+  using OnRejected = std::function<void(const std::string& channel, const std::string& why)>;
+  AlertService(const alerts::AlertsConfig& cfg, const std::string& reservoir,
+               const std::string& state_dir, Post post, OnRejected on_rejected);
+
+  // The alarms open at start (the core's restored state).
+  void restore(const core::PersistentState& state, const core::Now& n);
+  // Every event the executor emits; only alarm_raised and alarm_cleared count.
+  void on_event(const nlohmann::json& event, const core::Now& n);
+  // Repeats, quiet hours, the throttle's summaries; acknowledgements seen in
+  // the core's open alarms.
+  void tick(const core::PersistentState& state, const core::Now& n);
+  [[nodiscard]] nlohmann::json status_json() const;
+  // Channel alarm code: "alert_channel_<name>".
+  static std::string channel_alarm(const std::string& channel);
+
+ private:
+  static alerts::Time time_of(const core::Now& n);
+  alerts::Rules rules_;
+  std::unique_ptr<alerts::Delivery> delivery_;
+};
+
+}  // namespace hydro::app
