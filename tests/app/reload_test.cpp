@@ -48,9 +48,11 @@ TEST_F(ReloadTest, EachRestartOnlySectionIsNamedWhenItsValueChanges) {
     j["serial"]["retries"] = 5;
     j["history"]["batch_rows"] = 7;
     j["mqtt"]["device_id"] = "rack9";
+    j["alerts"]["repeat_h"] = 3;
   });
   ASSERT_TRUE(r.config);
-  EXPECT_EQ(r.restart_only, (std::vector<std::string>{"socket", "serial", "history", "mqtt"}));
+  EXPECT_EQ(r.restart_only,
+            (std::vector<std::string>{"socket", "serial", "history", "mqtt", "alerts"}));
 }
 
 TEST_F(ReloadTest, TheSameValuesWrittenDifferentlyAreNoChange) {

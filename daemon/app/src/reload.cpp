@@ -27,6 +27,7 @@ std::vector<std::string> restart_only_changes(const HydrodConfig& running,
   check(running.history == fresh.history, "history");
   check(running.telemetry.mqtt == fresh.telemetry.mqtt, "mqtt");
   check(running.telemetry.blynk == fresh.telemetry.blynk, "blynk");
+  check(running.alerts == fresh.alerts, "alerts");
   return changed;
 }
 
