@@ -130,6 +130,10 @@ TEST(Writer, AnExternalWriteLockDelaysTheWritesButNeverTheCaller) {
   std::this_thread::sleep_for(2500ms);
   EXPECT_FALSE(recorded) << "the dose was reported before its record could be written";
   EXPECT_GT(f.writer->queued(), 0u);
+  // The daemon refuses new doses at once meanwhile, saying why.
+  ASSERT_TRUE(f.writer->failing());
+  EXPECT_NE(f.writer->failing()->find("database is locked"), std::string::npos)
+      << *f.writer->failing();
 
   ASSERT_EQ(sqlite3_exec(shell, "COMMIT", nullptr, nullptr, nullptr), SQLITE_OK);
   sqlite3_close(shell);
@@ -140,6 +144,7 @@ TEST(Writer, AnExternalWriteLockDelaysTheWritesButNeverTheCaller) {
   // the dose, behind it, was written once the lock was gone.
   ASSERT_TRUE(recorded);
   EXPECT_EQ(*recorded, "");
+  EXPECT_FALSE(f.writer->failing());
   EXPECT_EQ(count_rows(f.db(), "doses WHERE id=1 AND state='pending'"), 1);
   EXPECT_EQ(count_rows(f.db(), "alarms"), 1);
   EXPECT_EQ(count_rows(f.db(), "events"), 50);

@@ -117,6 +117,10 @@ json Dispatcher::execute(const json& id, const Command& command) {
 
 json Dispatcher::dose(const json& id, const DoseCmd& cmd, ControlServer::Reply* settled) {
   const auto n = p_.clock();
+  if (auto why = p_.history.failing())
+    return error_reply(id, "refused",
+                       "the history cannot be written (" + *why +
+                           "); no dose is sent without its record");
   auto r = cmd.pulse_ms ? p_.controller.manual_dose(n, cmd.pump, *cmd.pulse_ms)
                         : p_.controller.manual_dose_ml(n, cmd.pump, *cmd.volume_ml);
   json result = {{"pump", core::to_string(cmd.pump)}, {"queued", true}};

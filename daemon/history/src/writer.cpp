@@ -57,19 +57,32 @@ void Writer::run() {
     for (bool waited = false;; waited = true) {  // NOLINT(bugprone-infinite-loop)
       try {
         job.second(*history_);
+        set_failing(std::nullopt);
         break;
       } catch (const HistoryError& e) {
+        set_failing(e.what());
         if (!e.busy() || stopping()) {
           on_error_(job.first, e.what());
           break;
         }
         if (!waited) on_error_(job.first, std::string(e.what()) + "; waiting for the lock");
       } catch (const std::exception& e) {
+        set_failing(e.what());
         on_error_(job.first, e.what());
         break;
       }
     }
   }
+}
+
+void Writer::set_failing(std::optional<std::string> why) {
+  std::lock_guard lk(mu_);
+  failing_ = std::move(why);
+}
+
+std::optional<std::string> Writer::failing() const {
+  std::lock_guard lk(mu_);
+  return failing_;
 }
 
 bool Writer::stopping() const {
@@ -106,8 +119,10 @@ void Writer::dose_pending(const DoseRecord& dose, Recorded done) {
     std::string error;
     try {
       h.dose_pending(dose);
+      set_failing(std::nullopt);
     } catch (const std::exception& e) {
       error = e.what();
+      set_failing(error);
     }
     post_([shared, error = std::move(error)]() mutable { (*shared)(std::move(error)); });
   });

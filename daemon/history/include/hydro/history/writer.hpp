@@ -22,6 +22,7 @@
 #include <future>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <type_traits>
@@ -99,6 +100,10 @@ class Writer final : public Journal {
 
   // Writes queued and not yet carried out (tests, the status benchmark).
   [[nodiscard]] std::size_t queued() const;
+  // Why the last write failed, while no write has succeeded since: a locked
+  // database or a full disk. A dose is refused at once then, instead of
+  // being answered before its record fails (an MQTT reply cannot wait).
+  [[nodiscard]] std::optional<std::string> failing() const;
 
  private:
   using Op = std::function<void(History&)>;
@@ -107,6 +112,7 @@ class Writer final : public Journal {
   bool push(const char* what, Op op, bool always = false);
   void run();
   [[nodiscard]] bool stopping() const;
+  void set_failing(std::optional<std::string> why);
 
   std::unique_ptr<History> history_;
   std::string path_;
@@ -118,6 +124,7 @@ class Writer final : public Journal {
   mutable std::mutex mu_;
   std::condition_variable cv_;
   std::deque<std::pair<const char*, Op>> queue_;
+  std::optional<std::string> failing_;
   bool stopping_ = false;
   std::thread thread_;
 };
