@@ -5,6 +5,9 @@
 # (tests/telemetry/chaos_test.cpp). Repeat a run with the same seed.
 #
 #   scripts/chaos.sh [ROUNDS] [SEED] [BUILD_DIR]     defaults: 40 1 build/ci
+#   HYDRO_CHAOS_FAULTS=stall,history_locked  only these faults (of kill9,
+#   kill9_mid_pulse, mega_reset, link_pulled, stall, history_locked,
+#   broker_restart)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rounds=${1:-40} seed=${2:-1} build=${3:-build/ci}

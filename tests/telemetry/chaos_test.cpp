@@ -25,6 +25,7 @@
 #include <map>
 #include <random>
 #include <set>
+#include <vector>
 
 #include "hydro/simtest/mega_sim.hpp"
 #include "hydrod_process.hpp"
@@ -130,9 +131,17 @@ class Chaos {
   // a reason. The cycle may hold the pump (busy, locked out) for a while.
   void check_a_dose_is_honest() {
     const double before = sim_.state()["on_time_ms"]["ph_down"].get<double>();
-    const auto r = d_->request({{"cmd", "dose"}, {"pump", "ph_down"}, {"ms", 100}});
-    if (r["ok"] != true) {
+    // The FAILSAFE is being cleared and the cycle measures afresh: a dose is
+    // refused (by name) for a few seconds, then runs.
+    json r;
+    for (int i = 0; i < 20; ++i) {
+      r = d_->request({{"cmd", "dose"}, {"pump", "ph_down"}, {"ms", 100}});
+      if (r["ok"] == true) break;
       EXPECT_FALSE(r["error"]["message"].get<std::string>().empty()) << r;
+      std::this_thread::sleep_for(500ms);
+    }
+    if (r["ok"] != true) {
+      refused_after_stall_.push_back(r["error"]["message"].get<std::string>());
       return;
     }
     ++honest_doses_;
@@ -203,12 +212,24 @@ class Chaos {
   double worst_off_s_ = 0;
   int total_doses_ = 0;
   int honest_doses_ = 0;
+  std::vector<std::string> refused_after_stall_;
 };
 
 TEST(Chaos, RandomKillsResetsPullsAndBrokerRestartsKeepEveryInvariant) {
   const auto seed = env_or("HYDRO_CHAOS_SEED", 1);
   const auto rounds = static_cast<int>(env_or("HYDRO_CHAOS_ROUNDS", 6));
   std::mt19937_64 rng(seed);
+  // HYDRO_CHAOS_FAULTS=stall,history_locked: only those (scripts/chaos.sh).
+  std::vector<int> faults = {0, 1, 2, 3, 4, 5, 6};
+  if (const char* only = std::getenv("HYDRO_CHAOS_FAULTS"); only && *only) {
+    const std::string list = std::string(",") + only + ",";
+    const char* names[] = {"kill9", "kill9_mid_pulse", "mega_reset", "link_pulled",
+                           "stall", "history_locked", "broker_restart"};
+    faults.clear();
+    for (int f = 0; f < 7; ++f)
+      if (list.find(std::string(",") + names[f] + ",") != std::string::npos) faults.push_back(f);
+    ASSERT_FALSE(faults.empty()) << "HYDRO_CHAOS_FAULTS names none of the faults: " << only;
+  }
   Chaos c;
   std::map<std::string, int> done;
   for (int round = 1; round <= rounds; ++round) {
@@ -217,7 +238,7 @@ TEST(Chaos, RandomKillsResetsPullsAndBrokerRestartsKeepEveryInvariant) {
     std::this_thread::sleep_for(std::chrono::seconds(2 + rng() % 6));
     const char* what = nullptr;
     bool stalled = false;
-    switch (rng() % 7) {
+    switch (faults[rng() % faults.size()]) {
       case 0: what = "kill -9"; c.kill9(false); break;
       case 1: what = "kill -9 mid-PULSE"; c.kill9(true); break;
       case 2: what = "Mega reset"; c.reset_mega(); break;
@@ -236,7 +257,9 @@ TEST(Chaos, RandomKillsResetsPullsAndBrokerRestartsKeepEveryInvariant) {
   std::cout << " " << c.total_doses_ << " doses, " << c.received_.size() << " events received, "
             << c.kills_mid_pulse_ << " kills with a relay on, relays off after at most "
             << c.worst_off_s_ << " s (simulated), " << c.honest_doses_
-            << " doses after a stall pumped\n";
+            << " doses after a stall pumped";
+  for (const auto& why : c.refused_after_stall_) std::cout << "; refused after a stall: " << why;
+  std::cout << "\n";
   EXPECT_EQ(c.d_->stop(), 0);
 }
 
