@@ -16,22 +16,9 @@ db_lock (another process holds BEGIN IMMEDIATE for 10 s while commands
 write), slow_clients (16 clients pipelining status without reading, 10 s),
 big_config (an 80 MB config, then SIGHUP).
 """
-import argparse, json, os, shutil, signal, socket, sqlite3, subprocess, sys, tempfile, threading, time
+import argparse, json, os, shutil, signal, socket, sqlite3, subprocess, sys, tempfile, time
 
-
-def request(path, req, timeout=30):
-    s = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-    s.settimeout(timeout)
-    s.connect(path)
-    s.sendall((json.dumps(req) + "\n").encode())
-    buf = b""
-    while not buf.endswith(b"\n"):
-        chunk = s.recv(1 << 20)
-        if not chunk:
-            raise RuntimeError("closed")
-        buf += chunk
-    s.close()
-    return json.loads(buf)
+from history_load import request  # the socket client of the history benchmark
 
 
 def free_port():
