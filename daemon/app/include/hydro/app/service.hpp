@@ -6,6 +6,7 @@
 
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/steady_timer.hpp>
+#include <spdlog/common.h>
 
 #include <optional>
 #include <string>
@@ -14,7 +15,13 @@
 
 namespace hydro::app {
 
+// Console logging goes to stderr with a time stamp, unless stderr is the
+// journal's stream (systemd sets JOURNAL_STREAM to its device:inode): then
+// each line carries its "<N>" syslog priority instead.
 void setup_logging(const LogConfig& config);
+// Whether `journal_stream` ("DEV:INODE", as JOURNAL_STREAM) names file `fd`.
+[[nodiscard]] bool journal_stream_is(const char* journal_stream, int fd);
+[[nodiscard]] int syslog_priority(spdlog::level::level_enum level);
 
 // Why hydrod cannot keep its state in `state_dir` (with the history database
 // `db_file`), or nullopt: the directory is created if missing, a file can be
