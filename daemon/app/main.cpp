@@ -46,6 +46,8 @@ std::optional<int> parse_command_line(int argc, char** argv, std::string& config
   cli.value("--socket", "PATH", "overrides socket.path (the control socket)", overrides.socket_path);
   cli.value("--port", "PATH", "overrides serial.port (the Mega's serial device or pty)",
             overrides.port);
+  bool version = false;
+  cli.version(version);
   cli.epilog(
       "Signals: SIGHUP reloads the config (an invalid file is rejected and the\n"
       "running one kept); SIGTERM/SIGINT stop the pumps and exit.");
@@ -54,6 +56,7 @@ std::optional<int> parse_command_line(int argc, char** argv, std::string& config
       std::cout << cli.help();
       return 0;
     }
+    if (version) return hydro::version::print("hydrod");
     if (instance) hydro::app::apply_instance(*instance, config_file, overrides);
     if (config_file.empty()) throw hydro::options::UsageError("--config FILE or --instance NAME is required");
   } catch (const std::invalid_argument& e) {  // options::UsageError, a bad instance name

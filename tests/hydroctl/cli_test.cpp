@@ -273,6 +273,42 @@ TEST(CliTest, NoDaemonIsExitThree) {
   EXPECT_NE(w.out.find("retrying"), std::string::npos) << w.out;
 }
 
+// Issue 25: the crop table is built into hydroctl too, so listing it needs
+// no daemon; what only hydrod knows (the active profile) says so.
+TEST(CliTest, ProfileListAndShowWorkWithoutADaemon) {
+  TempDir dir;
+  const auto list = run_cli({"profile", "list"}, dir.file("nobody.sock"));
+  EXPECT_EQ(list.code, kOk) << list.err;
+  EXPECT_NE(list.out.find("lettuce"), std::string::npos) << list.out;
+  EXPECT_NE(list.out.find("tomato"), std::string::npos) << list.out;
+  EXPECT_NE(list.out.find("active: unknown (cannot connect to hydrod"), std::string::npos) << list.out;
+  const auto show = run_cli({"profile", "show", "tomato", "--json"}, dir.file("nobody.sock"));
+  ASSERT_EQ(show.code, kOk) << show.err;
+  const auto j = nlohmann::json::parse(show.out);
+  ASSERT_FALSE(j["profiles"].empty());
+  for (const auto& row : j["profiles"]) EXPECT_EQ(row["profile"], "tomato") << row;
+  EXPECT_EQ(j["tds_scale"], 500);
+  EXPECT_EQ(j["profiles"][0]["tds_max_ppm"].get<double>(),
+            j["profiles"][0]["ec_max_ms_cm"].get<double>() * 500);
+  const auto unknown = run_cli({"profile", "show", "cactus"}, dir.file("nobody.sock"));
+  EXPECT_EQ(unknown.code, kUsage);
+  EXPECT_NE(unknown.err.find("unknown crop 'cactus'"), std::string::npos) << unknown.err;
+  // Changing the profile is hydrod's: still exit 3.
+  EXPECT_EQ(run_cli({"profile", "clear"}, dir.file("nobody.sock")).code, kUnreachable);
+}
+
+TEST(CliTest, VersionIsListedAndTakesMinusV) {
+  const auto help = run_cli({"--help"}, "/nonexistent/hydrod.sock");
+  EXPECT_NE(help.out.find("--version"), std::string::npos) << help.out;
+  for (const auto& args : std::vector<std::vector<std::string>>{
+           {"-V"}, {"--version"}, {"--timeout", "3", "-V"}}) {
+    SCOPED_TRACE(testing::PrintToString(args));
+    const auto r = run_cli(args, "/nonexistent/hydrod.sock");
+    EXPECT_EQ(r.code, kOk) << r.err;
+    EXPECT_EQ(r.out.rfind("hydroctl ", 0), 0u) << r.out;
+  }
+}
+
 TEST(CliTest, BrokenDaemonRepliesAreFailures) {
   struct Case {
     const char* name;

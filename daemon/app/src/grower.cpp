@@ -16,23 +16,6 @@ namespace {
 constexpr const char* kProfileKey = "profile";
 constexpr std::int64_t kProbeCheckMs = 60'000;
 
-json band_json(const core::Band& b, conductivity::TdsScale scale) {
-  return {{"ph_min", b.ph_min},
-          {"ph_max", b.ph_max},
-          {"tds_min_ppm", b.tds_min_ppm},
-          {"tds_max_ppm", b.tds_max_ppm},
-          {"ec_min_ms_cm", conductivity::ec_ms_cm_from_ppm(b.tds_min_ppm, scale)},
-          {"ec_max_ms_cm", conductivity::ec_ms_cm_from_ppm(b.tds_max_ppm, scale)}};
-}
-
-json stage_json(const crops::Stage& s, conductivity::TdsScale scale) {
-  json j = band_json(core::band_of(s, scale), scale);
-  j["profile"] = s.crop;
-  j["stage"] = s.stage;
-  j["source"] = s.source;
-  return j;
-}
-
 }  // namespace
 
 Grower::Grower(const HydrodConfig& config, core::Controller& controller, Executor& executor,
@@ -84,7 +67,7 @@ void Grower::apply_profile(const core::Now& n, bool force) {
                   {"from", d.from ? json(*d.from) : json(nullptr)},
                   {"to", d.active ? json(to) : json(nullptr)},
                   {"source", d.active ? json(core::to_string(d.active->source)) : json(nullptr)},
-                  {"band", band_json(controller_.band(), cfg.sensors.tds_scale)}};
+                  {"band", core::to_json(controller_.band(), cfg.sensors.tds_scale)}};
     executor_.emit(std::move(event));
   }
   executor_.apply(r.actions);
@@ -118,10 +101,10 @@ json Grower::profile_command(const json& id, const ProfileCmd& cmd, const core::
   switch (cmd.action) {
     case ProfileAction::list:
     case ProfileAction::show: {
-      json rows = json::array();
-      for (const auto& s : crops::kStages)
-        if (cmd.action == ProfileAction::list || s.crop == cmd.stage->crop) rows.push_back(stage_json(s, scale));
-      return ok_reply(id, {{"profiles", rows},
+      const auto crop = cmd.action == ProfileAction::list
+                            ? std::nullopt
+                            : std::optional<std::string_view>(cmd.stage->crop);
+      return ok_reply(id, {{"profiles", core::profile_rows(crop, scale)},
                            {"tds_scale", conductivity::ppm_per_ms_cm(scale)},
                            {"active", profile_json(n)}});
     }
@@ -133,7 +116,7 @@ json Grower::profile_command(const json& id, const ProfileCmd& cmd, const core::
       break;
   }
   apply_profile(n, true);
-  return ok_reply(id, {{"active", profile_json(n)}, {"band", band_json(controller_.band(), scale)}});
+  return ok_reply(id, {{"active", profile_json(n)}, {"band", core::to_json(controller_.band(), scale)}});
 }
 
 void Grower::update_probe_health(const core::Now& n, bool force) {

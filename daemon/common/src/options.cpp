@@ -91,6 +91,10 @@ Parser& Parser::flag(std::string name, std::string help, bool& target) {
   return flag(std::move(name), std::move(help), [&target] { target = true; });
 }
 
+Parser& Parser::version(bool& wanted) {
+  return flag("--version", "print the version and exit", wanted).alias("-V");
+}
+
 Parser& Parser::value(std::string name, std::string metavar, std::string help, Setter on) {
   return add({Kind::value, std::move(name), std::move(metavar), std::move(help), std::move(on)});
 }

@@ -14,7 +14,7 @@ std::string text() {
 }
 
 bool requested(int argc, const char* const* argv) {
-  return argc >= 2 && std::string_view(argv[1]) == "--version";
+  return argc >= 2 && (std::string_view(argv[1]) == "--version" || std::string_view(argv[1]) == "-V");
 }
 
 int print(const char* program) {

@@ -158,6 +158,28 @@ Band band_of(const crops::Stage& s, conductivity::TdsScale scale) {
           conductivity::ppm_from_ec_ms_cm(s.ec_max_ms_cm, scale)};
 }
 
+nlohmann::json to_json(const Band& b, conductivity::TdsScale scale) {
+  return {{"ph_min", b.ph_min},
+          {"ph_max", b.ph_max},
+          {"tds_min_ppm", b.tds_min_ppm},
+          {"tds_max_ppm", b.tds_max_ppm},
+          {"ec_min_ms_cm", conductivity::ec_ms_cm_from_ppm(b.tds_min_ppm, scale)},
+          {"ec_max_ms_cm", conductivity::ec_ms_cm_from_ppm(b.tds_max_ppm, scale)}};
+}
+
+nlohmann::json profile_rows(std::optional<std::string_view> crop, conductivity::TdsScale scale) {
+  auto rows = nlohmann::json::array();
+  for (const auto& s : crops::kStages) {
+    if (crop && s.crop != *crop) continue;
+    auto j = to_json(band_of(s, scale), scale);
+    j["profile"] = s.crop;
+    j["stage"] = s.stage;
+    j["source"] = s.source;
+    rows.push_back(std::move(j));
+  }
+  return rows;
+}
+
 const char* to_string(ProfileSource s) {
   switch (s) {
     case ProfileSource::operator_choice: return "operator";

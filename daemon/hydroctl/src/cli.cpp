@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "hydro/cli/client.hpp"
 #include "hydro/cli/fis_cmd.hpp"
+#include "hydro/common/version.hpp"
 #include "instance.hpp"
 
 namespace hydro::cli {
@@ -121,11 +122,17 @@ int run(const std::vector<std::string>& argv, Context& ctx) {
     options::Parser cli("hydroctl [-i NAME | --socket PATH] [--timeout S] <command> [options]",
                         "Talk to hydrod, the hydroponic rack controller, over its control socket.");
     add_global_options(cli, ctx, false);
+    bool version = false;
+    cli.version(version);
     cli.positional("COMMAND", "one of the commands below", cmd);
     cli.rest("ARGS", "its arguments and options",
              [&args](const std::string& a) { args.push_back(a); });
     cli.options_first().epilog(main_epilog());
     const bool parsed = cli.parse(argv);
+    if (parsed && version) {
+      ctx.out << "hydroctl " << version::text() << "\n";
+      return kOk;
+    }
     if (!parsed || cmd == "help") {
       // `hydroctl help dose` is `hydroctl dose --help`.
       if (parsed && !args.empty()) return run({args[0], "--help"}, ctx);

@@ -4,6 +4,9 @@
 #include <sstream>
 
 #include "commands.hpp"
+#include "hydro/cli/client.hpp"
+#include "hydro/common/json_text.hpp"
+#include "hydro/core/profiles.hpp"
 
 namespace hydro::cli {
 
@@ -32,6 +35,18 @@ void print_profiles(const json& r, std::ostream& o) {
 
 }  // namespace
 
+// `profile list` and `profile show` with no hydrod: the table is built in, as
+// it is in hydrod. Only the TDS scale is the config's, so the default's.
+json offline_profiles(const std::optional<std::string>& crop, const Unreachable& why) {
+  if (crop && crops::default_stage(*crop) == nullptr)
+    throw UsageError("unknown crop '" + json_text::printable(*crop) + "' (see 'profile list')");
+  const auto scale = conductivity::kDefaultScale;
+  return {{"profiles", core::profile_rows(crop, scale)},
+          {"tds_scale", conductivity::ppm_per_ms_cm(scale)},
+          {"offline", std::string(why.what()) + "; EC at the default " +
+                          std::to_string(conductivity::ppm_per_ms_cm(scale)) + " ppm per mS/cm"}};
+}
+
 int cmd_profile(const Args& args, Context& ctx) {
   bool as_json = false;
   std::optional<std::string> stage;
@@ -45,7 +60,8 @@ int cmd_profile(const Args& args, Context& ctx) {
       "(docs/profiles.md names the sources). The band in force follows the\n"
       "config's crop schedule and changes at local midnight; 'set' holds one\n"
       "profile until 'clear' hands the band back to the schedule. The FIS is\n"
-      "unchanged: the band only decides when it may dose.");
+      "unchanged: the band only decides when it may dose. 'list' and 'show'\n"
+      "work without hydrod too, from the same built-in table.");
   cli.positional("ACTION", "list, show NAME, set NAME or clear", action).required();
   cli.positional("NAME", "a profile (see 'profile list')", name);
   cli.value("--stage", "STAGE", "with set: the growth stage", stage);
@@ -65,12 +81,22 @@ int cmd_profile(const Args& args, Context& ctx) {
     if (action != "set") throw UsageError("--stage is only for 'profile set'");
     req["stage"] = *stage;
   }
-  const json r = call(ctx, req);
+  json r;
+  try {
+    r = call(ctx, req);
+  } catch (const Unreachable& e) {
+    if (action != "list" && action != "show") throw;
+    r = offline_profiles(action == "show" ? std::optional<std::string>(name) : std::nullopt, e);
+  }
   if (as_json) {
     ctx.out << r.dump(2) << "\n";
     return kOk;
   }
   if (r.contains("profiles")) print_profiles(r, ctx.out);
+  if (r.contains("offline")) {
+    ctx.out << "active: unknown (" << text(r["offline"]) << ")\n";
+    return kOk;
+  }
   const json& act = r.value("active", json::object());
   ctx.out << "active: "
           << (act.value("profile", json()).is_string()

@@ -86,6 +86,9 @@ class Parser {
   // Every positional argument left after the single ones (at most one such row).
   Parser& rest(std::string metavar, std::string help, Setter on);
 
+  // --version / -V: sets `wanted` (the program prints version::text()).
+  Parser& version(bool& wanted);
+
   // The last row added must be given (a positional: must be present).
   Parser& required();
   // A one-letter alias ("-i") for the last option row added.

@@ -8,8 +8,10 @@ namespace hydro::version {
 // "0.1.0" or "0.1.0 (git v0.1.0-3-gabc1234-dirty)".
 std::string text();
 
-// True when the first argument is --version: each main checks this first,
-// before its own argument parsing, and returns print(program).
+// True when the first argument is --version or -V: each main checks this
+// first, before its own argument parsing (and any environment it reads), and
+// returns print(program). Its parser lists the option too (Parser::version),
+// for --help and for a --version after other options.
 bool requested(int argc, const char* const* argv);
 
 // Writes "<program> <text()>" to stdout; returns the exit status (0, or 1

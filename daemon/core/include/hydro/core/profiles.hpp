@@ -26,6 +26,12 @@ CropConfig read_crop_config(hydro::config::ObjectReader r, hydro::config::Issues
 // "lettuce/seedling"
 std::string label(const crops::Stage& s);
 Band band_of(const crops::Stage& s, conductivity::TdsScale scale);
+// A band as the socket and the CLI show it (ppm and mS/cm).
+nlohmann::json to_json(const Band& b, conductivity::TdsScale scale);
+// The built-in stages, every crop's or only `crop`'s, as `profile list` and
+// `profile show` give them: hydrod answers with these, and hydroctl prints
+// them itself when no hydrod is running.
+nlohmann::json profile_rows(std::optional<std::string_view> crop, conductivity::TdsScale scale);
 
 enum class ProfileSource : std::uint8_t { operator_choice, schedule, fixed };
 const char* to_string(ProfileSource s);
