@@ -96,6 +96,10 @@ add_custom_target(hydro_changelogs ALL DEPENDS ${changelogs})
 # default component, which the top level names "hydroctl".
 install(FILES ${PROJECT_SOURCE_DIR}/systemd/hydrod.service ${CMAKE_BINARY_DIR}/systemd/hydrod@.service
         DESTINATION ${unit_dir} COMPONENT hydroctl)
+# bash-completion loads it on demand by the command's name.
+install(FILES ${PROJECT_SOURCE_DIR}/daemon/hydroctl/completion/hydroctl.bash
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions RENAME hydroctl
+        COMPONENT hydroctl)
 install(FILES ${PROJECT_SOURCE_DIR}/systemd/hydroctl.sysusers.conf
         DESTINATION ${sysusers_dir} RENAME hydroctl.conf COMPONENT hydroctl)
 install(FILES ${PROJECT_SOURCE_DIR}/systemd/hydroctl.tmpfiles.conf

@@ -8,7 +8,7 @@ hydroctl - control and inspect hydrod, the hydroponic rack controller
 
 *hydroctl* [*-i* _NAME_ | *--socket* _PATH_] [*--timeout* _SECONDS_] _COMMAND_ [_OPTIONS_]
 
-*hydroctl* *--version*
+*hydroctl* *--version* | *-V*
 
 # DESCRIPTION
 
@@ -27,8 +27,12 @@ sudo usermod -aG hydroctl "$USER"     # then log in again
 	Readings with their age, pumps, control cycle, today's doses, alarms and
 	the serial link's health. *--watch* refreshes every _S_ seconds.
 
-*history* [*--since* _T_] [*--csv* | *--svg* _FILE_ | *--json*]
-	What happened: readings, doses, alarms, e.g. *--since 24h --svg day.svg*.
+*history* [*--since* _T_] [*--until* _T_] [*--kinds* _K_,...] [*--limit* _N_] [*--bucket* _SECONDS_] [*--csv* | *--json* | *--svg* _FILE_] [*--db* _FILE_ [*--config* _FILE_]]
+	What happened: readings, doses, cycle steps, alarms, fills and events,
+	e.g. *--since 24h --svg day.svg*. *--kinds* picks some of them (*--csv*
+	takes one), *--limit* keeps the newest _N_ rows of each, *--bucket*
+	averages the readings. *--db* reads a copied history database offline,
+	and *--config* names the config whose band an *--svg* shades.
 
 *dose* _PUMP_ _AMOUNT_
 	One manual dose inside the caps: *dose ph_down 500ms*, *dose ab_mix 5ml*.
@@ -37,10 +41,10 @@ sudo usermod -aG hydroctl "$USER"     # then log in again
 *pause* | *resume*
 	Stop / restart automatic dosing and filling (measuring goes on).
 
-*alarms* [*ack* _ID_]
+*alarms* [*--json*] | *alarms ack* _ID_
 	List the open alarms, or acknowledge one.
 
-*calibrate* *ph*|*tds* [*--point* _V_ | *--save* | *--clear* | *--show*]
+*calibrate* *ph*|*tds* [*--point* _V_ | *--save* | *--clear* | *--show*] [*--json*]
 	Probe calibration session on the daemon.
 
 *reload*
@@ -50,10 +54,11 @@ sudo usermod -aG hydroctl "$USER"     # then log in again
 *tune reset* [_PUMP_] [*--refill*|*--bottle*]
 	Forget the learned reservoir response after a refill or a new bottle.
 
-*profile* *list* | *show* _NAME_ | *set* _NAME_ [*--stage* _S_] | *clear*
+*profile* *list* | *show* _NAME_ [*--json*] | *set* _NAME_ [*--stage* _S_] | *clear*
 	Crop profiles (lettuce, kale, spinach, basil, strawberry, tomato) and
 	the band they give; *set* holds one until *clear* hands the band back
-	to the config's schedule.
+	to the config's schedule. *list* and *show* work without a daemon too
+	(the table is built in; EC at the default 500 scale).
 
 *config check* _FILE_
 	Validate a hydrod configuration offline; every error names its JSON path.
@@ -84,9 +89,23 @@ avrdude -p atmega2560 -c wiring -P PORT -b 115200 -D \\
 	another image; *--dry-run* prints the command instead. The images come
 	with the *hydroctl-firmware* package.
 
-*fis eval*|*surface*|*terms*
-	Evaluate and plot the fuzzy controller offline. *fis eval --batch*
-	reads CSV _ph,tds_ lines on stdin and writes the three pump times.
+*fis eval* *--ph* _X_ *--tds* _PPM_ [*--explain*] [*--json*] [*--config* _FILE_] | *--batch*
+	The three pump active times for one reading, offline; *--explain* adds
+	the degrees, rule strengths and aggregate. *--batch* reads CSV _ph,tds_
+	lines on stdin and writes the three pump times.
+
+*fis surface* [*--output* _OUT_] [*--svg* _FILE_] [*--csv* _FILE_] [*--steps* _N_] [*--config* _FILE_]
+	The control surface over the pH x TDS universe, for one output (ph,
+	ph_up, ph_down or ab_mix).
+
+*fis terms* *--svg* _FILE_ [*--config* _FILE_]
+	The membership functions of every variable.
+
+*fis check* [*--config* _FILE_]
+	Validate the config's *fis* section and summarise it.
+
+*--config* _FILE_ reads the file's *fis* section; without it the built-in
+default (_config/hydroctl.json_) is used.
 
 *fis tune* *--history* _DB_ [*--config* _FILE_] [*--out* _FILE_]
 	Fit the reservoir model (buffers, pH Up, pH Down and AB strength) to the
@@ -117,7 +136,7 @@ Each command takes *--help*.
 *--timeout* _S_
 	Seconds to wait for a reply (default 10).
 
-*--version*
+*-V*, *--version*
 	Print the version and exit.
 
 # EXIT STATUS

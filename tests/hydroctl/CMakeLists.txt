@@ -36,6 +36,14 @@ if(TARGET hydro_simtest AND TARGET hydrod)
   gtest_discover_tests(test_hydroctl_e2e DISCOVERY_TIMEOUT 30 PROPERTIES ${HYDRO_REALTIME_TEST} TIMEOUT 180)
 endif()
 
+# The bash completion offers what the parsers take, and the man page lists it.
+add_test(NAME hydroctl.bash_completion
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/completion_test.sh
+                 ${PROJECT_SOURCE_DIR}/daemon/hydroctl/completion/hydroctl.bash $<TARGET_FILE:hydroctl>)
+add_test(NAME hydroctl.man_page
+         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/man_page_test.py $<TARGET_FILE:hydroctl>
+                 ${PROJECT_SOURCE_DIR}/docs/man/hydroctl.1.scd)
+
 # No path from hydroctl to the daemon's libraries (cmake --graphviz).
 add_test(NAME hydroctl.link_deps
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/link_deps_test.sh ${PROJECT_SOURCE_DIR})

@@ -30,7 +30,7 @@ expect=(bin/hydrod bin/hydroctl bin/mega-sim
         share/doc/hydroctl/README.md share/doc/hydroctl/configuration.md share/doc/hydroctl/copyright
         share/doc/hydroctl/changelog.gz share/doc/hydroctl-firmware/copyright share/doc/hydroctl-sim/copyright
         share/man/man8/hydrod.8.gz share/man/man1/hydroctl.1.gz share/man/man5/hydroctl.json.5.gz
-        share/man/man1/mega-sim.1.gz
+        share/man/man1/mega-sim.1.gz share/bash-completion/completions/hydroctl
         share/hydroctl/firmware/hydro-bridge.hex share/hydroctl/firmware/hydro-bridge-low.hex
         share/hydroctl/sim/hydro-bridge.elf share/hydroctl/sim/hydro-bridge-low.elf)
 for f in "${expect[@]}"; do [[ -f $root/$f ]] || fail "missing $prefix/$f"; done

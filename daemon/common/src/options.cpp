@@ -163,6 +163,17 @@ Parser& Parser::epilog(std::string text) {
   return *this;
 }
 
+std::vector<Parser::Option> Parser::options() const {
+  std::vector<Option> out{{"--help", false}};
+  for (const Row& r : rows_) {
+    if (!is_option(r)) continue;
+    const bool takes_value = r.kind == Kind::value;
+    out.push_back({r.name, takes_value});
+    if (!r.alias.empty()) out.push_back({r.alias, takes_value});
+  }
+  return out;
+}
+
 const Parser::Row* Parser::find(std::string_view name) const {
   for (const Row& r : rows_)
     if (is_option(r) && (r.name == name || (!r.alias.empty() && r.alias == name))) return &r;

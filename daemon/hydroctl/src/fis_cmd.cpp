@@ -361,4 +361,16 @@ int cli_main(const std::vector<std::string>& args, std::istream& in, std::ostrea
   }
 }
 
+std::vector<std::string> subcommands() {
+  std::vector<std::string> out;
+  for (const FisCommand& c : kFisCommands) out.emplace_back(c.name);
+  return out;
+}
+
+std::vector<options::Parser::Option> subcommand_options(const std::string& name) {
+  FisArgs unused;
+  const auto p = parser_for(name, unused);
+  return p ? p->options() : std::vector<options::Parser::Option>{};
+}
+
 }  // namespace hydro::fis

@@ -104,6 +104,13 @@ class Parser {
   // true when every argument was taken. Throws UsageError otherwise. Parsing
   // stops at --help, so a later bad argument does not hide the help.
   [[nodiscard]] bool parse(const std::vector<std::string>& args) const;
+  // The options, each with whether a value follows it (shell completion).
+  struct Option {
+    std::string name;
+    bool takes_value;
+  };
+  [[nodiscard]] std::vector<Option> options() const;
+
   // "usage: ...", the description, one line per row (help text aligned, its
   // own '\n's indented to the column), then the epilog.
   [[nodiscard]] std::string help() const;

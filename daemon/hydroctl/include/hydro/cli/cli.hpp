@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "hydro/common/instance.hpp"
+#include "hydro/common/options.hpp"
 
 namespace hydro::cli {
 
@@ -39,6 +40,9 @@ struct Context {
   bool out_is_tty = false;  // --watch redraws in place only on a terminal
   std::function<std::int64_t()> now_ms;            // wall clock, unix ms
   std::function<void(std::chrono::milliseconds)> sleep;  // between --watch refreshes
+  // Set by `hydroctl __complete`: a command's parse_args stores its parser's
+  // options here and returns false, so the command does nothing.
+  std::vector<options::Parser::Option>* collect_options = nullptr;
 };
 
 // args exclude the program name. Returns the exit code.
