@@ -169,7 +169,8 @@ if(HYDRO_FIRMWARE_ELF)
 endif()
 
 set(CPACK_DEBIAN_HYDROCTL_PACKAGE_NAME hydroctl)
-set(CPACK_DEBIAN_HYDROCTL_PACKAGE_DEPENDS "systemd, init-system-helpers (>= 1.52), adduser")
+# No adduser: postinst makes the user with systemd-sysusers.
+set(CPACK_DEBIAN_HYDROCTL_PACKAGE_DEPENDS "systemd, init-system-helpers (>= 1.52)")
 set(CPACK_DEBIAN_HYDROCTL_PACKAGE_SUGGESTS "hydroctl-firmware, hydroctl-sim, mosquitto")
 set(CPACK_DEBIAN_HYDROCTL_PACKAGE_CONTROL_EXTRA
     ${pkg_dir}/hydroctl/postinst ${pkg_dir}/hydroctl/prerm ${pkg_dir}/hydroctl/postrm

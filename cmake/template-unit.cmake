@@ -10,8 +10,8 @@ function(hydro_template_unit in out)
   set(pairs
     "Description=hydroctl hydroponic controller daemon"
     "Description=hydroctl hydroponic controller daemon, reservoir %i"
-    "ExecStart=/usr/bin/hydrod --config /etc/hydroctl/hydroctl.json"
-    "ExecStart=/usr/bin/hydrod --instance %i"
+    "ExecStart=/usr/sbin/hydrod --config /etc/hydroctl/hydroctl.json"
+    "ExecStart=/usr/sbin/hydrod --instance %i"
     "ExecReload=/usr/bin/hydroctl --socket /run/hydroctl/hydrod.sock reload"
     "ExecReload=/usr/bin/hydroctl --instance %i reload"
     "StateDirectory=hydroctl\n"

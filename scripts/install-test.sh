@@ -208,7 +208,7 @@ if pgrep -u hydroctl > /dev/null; then fail "processes of user hydroctl left: $(
 
 step "4. dpkg -r, then dpkg -P"
 dpkg -r hydroctl-sim hydroctl
-[[ ! -e /usr/bin/hydrod && -f $CONFIG && -d /var/lib/hydroctl ]] || fail "remove: binaries stay or config/state gone"
+[[ ! -e /usr/sbin/hydrod && -f $CONFIG && -d /var/lib/hydroctl ]] || fail "remove: binaries stay or config/state gone"
 echo "removed: binaries gone; config and state kept"
 dpkg -P hydroctl-sim hydroctl
 for f in /etc/hydroctl /var/lib/hydroctl /run/hydroctl /lib/systemd/system/hydrod.service \

@@ -37,4 +37,5 @@ hydro_warnings(hydro_app)
 add_executable(hydrod main.cpp)
 target_link_libraries(hydrod PRIVATE hydro::app)
 hydro_warnings(hydrod)
-install(TARGETS hydrod)
+# A daemon: section 8, /usr/sbin (Debian policy 9.1.1).
+install(TARGETS hydrod RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR})

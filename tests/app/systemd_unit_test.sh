@@ -8,7 +8,7 @@ set -euo pipefail
 unit=$1 hydrod=$2 hydroctl=$3
 dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
-sed -e "s|^ExecStart=/usr/bin/hydrod |ExecStart=$hydrod |" \
+sed -e "s|^ExecStart=/usr/sbin/hydrod |ExecStart=$hydrod |" \
     -e "s|^ExecReload=/usr/bin/hydroctl |ExecReload=$hydroctl |" "$unit" > "$dir/hydrod.service"
 grep -q "^ExecStart=$hydrod " "$dir/hydrod.service" || { echo "ExecStart line not found in $unit"; exit 1; }
 grep -q "^ExecReload=$hydroctl .* reload$" "$dir/hydrod.service" || { echo "ExecReload is not 'hydroctl ... reload' in $unit"; exit 1; }

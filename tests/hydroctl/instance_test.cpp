@@ -239,7 +239,7 @@ std::vector<std::string> values(const std::string& unit, const std::string& key)
 TEST(InstanceUnit, TheTemplateRunsEachInstanceInTheDirectoriesHydrodTakes) {
   const std::string tmpl = read_unit(HYDRO_TEMPLATE_UNIT);
   ASSERT_FALSE(tmpl.empty()) << "no " << HYDRO_TEMPLATE_UNIT;
-  EXPECT_EQ(values(tmpl, "ExecStart"), std::vector<std::string>{"/usr/bin/hydrod --instance %i"});
+  EXPECT_EQ(values(tmpl, "ExecStart"), std::vector<std::string>{"/usr/sbin/hydrod --instance %i"});
   EXPECT_EQ(values(tmpl, "ExecReload"),
             std::vector<std::string>{"/usr/bin/hydroctl --instance %i reload"});
   // systemd's directories of instance "east" are the ones hydrod --instance

@@ -24,7 +24,7 @@ root=$dest$prefix
 [[ -d $root ]] || fail "nothing installed under $root"
 (cd "$dest" && find . -type f | sort)
 
-expect=(bin/hydrod bin/hydroctl bin/mega-sim
+expect=(sbin/hydrod bin/hydroctl bin/mega-sim
         lib/systemd/system/hydrod.service lib/systemd/system/hydrod@.service
         lib/sysusers.d/hydroctl.conf lib/tmpfiles.d/hydroctl.conf
         share/doc/hydroctl/README.md share/doc/hydroctl/configuration.md share/doc/hydroctl/copyright
@@ -53,15 +53,16 @@ done
 
 # The installed template, pointed at the installed binaries.
 d=$(mktemp -d); trap 'rm -rf "$dest" "$d"' EXIT
-sed -e "s|/usr/bin/|$root/bin/|g" "$root/lib/systemd/system/hydrod@.service" > "$d/hydrod@.service"
+sed -e "s|/usr/bin/|$root/bin/|g; s|/usr/sbin/|$root/sbin/|g" "$root/lib/systemd/system/hydrod@.service" > "$d/hydrod@.service"
 out=$(systemd-analyze verify --man=no "$d/hydrod@.service" 2>&1) || fail "verify hydrod@.service: $out"
 out=$(grep -v '^hydrod@i.service: Command' <<< "$out" || true)
 [[ -z $out ]] || fail "verify hydrod@.service warned: $out"
-grep -q '^ExecStart=/usr/bin/hydrod --instance %i$' \
+grep -q '^ExecStart=/usr/sbin/hydrod --instance %i$' \
   "$root/lib/systemd/system/hydrod@.service" || fail "hydrod@.service ExecStart is not per instance"
 
-for p in hydrod hydroctl mega-sim; do
-  out=$("$root/bin/$p" --version)
+for p in sbin/hydrod bin/hydroctl bin/mega-sim; do
+  out=$("$root/$p" --version)
+  p=${p#*/}
   [[ $out == "$p $version"* ]] || fail "$p --version said '$out'"
   echo "$out"
 done
