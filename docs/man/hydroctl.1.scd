@@ -23,9 +23,12 @@ sudo usermod -aG hydroctl "$USER"     # then log in again
 
 # COMMANDS
 
-*status* [*--json*] [*--watch* [_S_]] [*--count* _N_]
+*status* [*--json*] [*--watch* [_S_]] [*--count* _N_] | *status --all* [*--json*]
 	Readings with their age, pumps, control cycle, today's doses, alarms and
-	the serial link's health. *--watch* refreshes every _S_ seconds.
+	the serial link's health. *--watch* refreshes every _S_ seconds. *--all*
+	gives one line for every hydrod on the machine: *hydrod* and each
+	*hydrod@*_NAME_ with a config in _/etc/hydroctl_ or a socket under
+	_/run/hydroctl_, running or not.
 
 *history* [*--since* _T_] [*--until* _T_] [*--kinds* _K_,...] [*--limit* _N_] [*--bucket* _SECONDS_] [*--csv* | *--json* | *--svg* _FILE_] [*--db* _FILE_ [*--config* _FILE_]]
 	What happened: readings, doses, cycle steps, alarms, fills and events,
@@ -34,11 +37,11 @@ sudo usermod -aG hydroctl "$USER"     # then log in again
 	averages the readings. *--db* reads a copied history database offline,
 	and *--config* names the config whose band an *--svg* shades.
 
-*dose* _PUMP_ _AMOUNT_
+*dose* _PUMP_ _AMOUNT_ [*--json*]
 	One manual dose inside the caps: *dose ph_down 500ms*, *dose ab_mix 5ml*.
 	_PUMP_ is ph_up, ph_down, ab_mix or water.
 
-*pause* | *resume*
+*pause* | *resume* [*--json*]
 	Stop / restart automatic dosing and filling (measuring goes on).
 
 *alarms* [*--json*] | *alarms ack* _ID_
@@ -47,7 +50,7 @@ sudo usermod -aG hydroctl "$USER"     # then log in again
 *calibrate* *ph*|*tds* [*--point* _V_ | *--save* | *--clear* | *--show*] [*--json*]
 	Probe calibration session on the daemon.
 
-*reload*
+*reload* [*--json*]
 	Make hydrod re-read its configuration; exit 1 with every error if the
 	file is invalid (nothing changes then).
 
@@ -60,7 +63,7 @@ sudo usermod -aG hydroctl "$USER"     # then log in again
 	to the config's schedule. *list* and *show* work without a daemon too
 	(the table is built in; EC at the default 500 scale).
 
-*config check* _FILE_
+*config check* _FILE_ [*--json*]
 	Validate a hydrod configuration offline; every error names its JSON path.
 	It is checked as *hydrod@*_NAME_ runs it (*mqtt.device_id* defaults to
 	_NAME_; the state directory and socket are printed) when *-i* _NAME_ is
@@ -121,7 +124,8 @@ default (_config/hydroctl.json_) is used.
 	database, a bad config, or fewer than 2 pH dose cycles with a settled
 	reading after them.
 
-Each command takes *--help*.
+Each command takes *--help*; each with output takes *--json*, which prints
+hydrod's reply as is (docs/socket.md).
 
 # OPTIONS
 

@@ -135,6 +135,23 @@ TEST_F(Fixture, CommandsSendTheDocumentedRequests) {
   }
 }
 
+// Issue 25: every command with output takes --json and prints the daemon's
+// result as is.
+TEST_F(Fixture, DosePauseResumeAndReloadTakeJson) {
+  const auto dose = cli({"dose", "ph_up", "300ms", "--json"});
+  ASSERT_EQ(dose.code, kOk) << dose.err;
+  EXPECT_EQ(json::parse(dose.out)["pulse_ms"], 300);
+  for (const char* cmd : {"pause", "resume"}) {
+    const auto r = cli({cmd, "--json"});
+    ASSERT_EQ(r.code, kOk) << r.err;
+    EXPECT_EQ(json::parse(r.out)["paused"], std::string(cmd) == "pause");
+  }
+  // A refusal is still exit 1 with hydrod's reason.
+  const auto reload = cli({"reload", "--json"});
+  EXPECT_EQ(reload.code, kFailed);
+  EXPECT_NE(reload.err.find("control.ph_min"), std::string::npos) << reload.err;
+}
+
 TEST_F(Fixture, StatusIsReadable) {
   const auto r = cli({"status"});
   ASSERT_EQ(r.code, kOk) << r.err;
@@ -487,6 +504,18 @@ TEST(CliTest, ConfigCheckValidatesTheWholeFileOffline) {
   EXPECT_NE(r.err.find("history.retension_days"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("serial.baud"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("hydrod would refuse this file"), std::string::npos) << r.err;
+  // --json: each error with its path, the same exit code.
+  r = run_cli({"config", "check", bad, "--json"}, "/nonexistent");
+  EXPECT_EQ(r.code, kFailed);
+  const auto j = json::parse(r.out);
+  EXPECT_EQ(j["ok"], false);
+  std::vector<std::string> paths;
+  for (const auto& e : j["errors"]) paths.push_back(e["path"]);
+  EXPECT_NE(std::find(paths.begin(), paths.end(), "history.retension_days"), paths.end()) << j;
+  EXPECT_NE(std::find(paths.begin(), paths.end(), "serial.baud"), paths.end()) << j;
+  r = run_cli({"config", "check", good, "--json"}, "/nonexistent");
+  EXPECT_EQ(r.code, kOk) << r.err;
+  EXPECT_EQ(json::parse(r.out)["ok"], true);
 
   const auto broken = write("broken.json", "{\n  \"history\": {,}\n}\n");
   r = run_cli({"config", "check", broken}, "/nonexistent");

@@ -71,6 +71,47 @@ TEST(InstanceOption, ReachesThatInstancesSocket) {
   }
 }
 
+// Issue 25: `status --all` is one line per hydrod on the machine: a running
+// instance with no config here (east), one with a config that is not running
+// (north), and the plain hydrod's config.
+TEST(StatusAll, OneLinePerHydrodRunningOrNot) {
+  TempDir run, etc;
+  fs::create_directories(run.file("east"));
+  TestServer east(instance::socket_path("east", run.path()), [](const json& req) -> std::optional<std::string> {
+    return ok_reply(req, {{"ph", 5.91}, {"tds_ppm", 812.4}, {"volume_l", 19.96}, {"paused", false},
+                          {"cycle", {{"state", "mixing"}}}, {"alarms", json::array({{{"id", 1}}})},
+                          {"link", {{"up", true}}}});
+  });
+  write(etc.file("north.json"), "{}");
+  write(etc.file("hydroctl.json"), "{}");
+  const auto dirs = [&](Context& ctx) {
+    ctx.runtime_dir = run.path();
+    ctx.config_dir = etc.path();
+  };
+  const auto r = run_cli({"status", "--all"}, "/nonexistent", "UTC", dirs);
+  ASSERT_EQ(r.code, kOk) << r.err;
+  std::istringstream lines(r.out);
+  std::vector<std::string> rows;
+  for (std::string l; std::getline(lines, l);) rows.push_back(l);
+  ASSERT_EQ(rows.size(), 4u) << r.out;
+  EXPECT_EQ(rows[1].rfind("hydrod ", 0), 0u) << rows[1];
+  EXPECT_NE(rows[1].find("not answering: cannot connect"), std::string::npos) << rows[1];
+  EXPECT_EQ(rows[2].rfind("hydrod@east ", 0), 0u) << rows[2];
+  for (const char* v : {"5.91", "812", "20.0", "mixing", "1", "up"})
+    EXPECT_NE(rows[2].find(v), std::string::npos) << v << " in " << rows[2];
+  EXPECT_EQ(rows[3].rfind("hydrod@north ", 0), 0u) << rows[3];
+  EXPECT_NE(rows[3].find("not answering"), std::string::npos) << rows[3];
+
+  const auto j = run_cli({"status", "--all", "--json"}, "/nonexistent", "UTC", dirs);
+  ASSERT_EQ(j.code, kOk) << j.err;
+  const auto all = json::parse(j.out);
+  ASSERT_EQ(all.size(), 3u);
+  EXPECT_EQ(all[1]["unit"], "hydrod@east");
+  EXPECT_EQ(all[1]["status"]["ph"], 5.91);
+  EXPECT_TRUE(all[2].contains("error"));
+  EXPECT_EQ(run_cli({"status", "--all", "--watch"}, "/nonexistent", "UTC", dirs).code, kUsage);
+}
+
 TEST(InstanceOption, BadNamesAreUsageErrorsAndAStoppedInstanceIsUnreachable) {
   TempDir run;
   const auto with_run = [&](const std::string& env) {

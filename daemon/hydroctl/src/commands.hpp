@@ -70,6 +70,9 @@ std::string fixed_text(const nlohmann::json& v, int decimals);
 // One request to hydrod; returns `result` or throws Refused / Unreachable /
 // ProtocolError.
 nlohmann::json call(Context& ctx, nlohmann::json request);
+// --json: prints `result` as is and returns true; false (print nothing)
+// without it.
+bool print_json(const nlohmann::json& result, bool as_json, Context& ctx);
 
 // Human times in the operator's local time zone.
 std::string local_clock(std::int64_t wall_ms);     // "10:02:03"

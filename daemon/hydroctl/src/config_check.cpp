@@ -34,11 +34,29 @@ std::optional<std::string> config_check_instance(const std::string& file, const 
   return std::nullopt;
 }
 
-int check_config_file(const std::string& file, Context& ctx) {
+int check_config_file(const std::string& file, bool as_json, Context& ctx) {
   const auto name = config_check_instance(file, ctx);
   config::Issues issues;
   const auto cfg = name ? app::parse_instance_config_file(file, *name, issues)
                         : app::parse_config_file(file, issues);
+  if (as_json) {
+    const auto list = [](const std::vector<config::Issue>& v) {
+      auto out = nlohmann::json::array();
+      for (const auto& i : v) out.push_back({{"path", i.path}, {"message", i.message}});
+      return out;
+    };
+    nlohmann::json j = {{"file", file},
+                        {"ok", cfg.has_value()},
+                        {"instance", name ? nlohmann::json(*name) : nlohmann::json()},
+                        {"errors", list(issues.errors())},
+                        {"warnings", list(issues.warnings())}};
+    if (cfg && name)
+      j["as_instance"] = {{"mqtt_device_id", cfg->telemetry.mqtt.device_id},
+                          {"state_dir", instance::state_dir(*name)},
+                          {"socket", instance::socket_path(*name)}};
+    print_json(j, true, ctx);
+    return cfg ? kOk : kFailed;
+  }
   for (const auto& w : issues.warnings()) ctx.err << file << ": warning: " << w.str() << '\n';
   if (!cfg) {
     for (const auto& e : issues.errors()) ctx.err << file << ": " << e.str() << '\n';

@@ -20,6 +20,8 @@ std::optional<std::string> config_check_instance(const std::string& file, const 
 // Prints every warning and error (with its JSON path) or "FILE: ok" and, for
 // an instance, the device id, state directory and socket it would use.
 // kOk when hydrod would accept the file, kFailed otherwise.
-int check_config_file(const std::string& file, Context& ctx);
+// --json: the same as one JSON object on stdout (file, ok, instance, errors
+// and warnings as {path, message}, as_instance), with the same exit code.
+int check_config_file(const std::string& file, bool as_json, Context& ctx);
 
 }  // namespace hydro::cli

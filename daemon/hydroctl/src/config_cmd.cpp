@@ -14,18 +14,20 @@ using nlohmann::json;
 
 int cmd_config(const Args& args, Context& ctx) {
   std::string action, file;
+  bool as_json = false;
   auto cli =
-      command_parser("config check FILE",
+      command_parser("config check FILE [--json]",
                      "Validates a whole hydrod config file without a daemon: every section, every\n"
                      "error with its JSON path. Exit 0 when hydrod would accept it, 1 otherwise.\n"
                      "As hydrod@NAME runs it (mqtt.device_id defaults to NAME) when -i NAME\n"
                      "says so, or FILE is /etc/hydroctl/NAME.json, or $HYDROCTL_INSTANCE is NAME.");
   cli.positional("ACTION", "check, the only one", action).required();
   cli.positional("FILE", "the config file", file).required();
+  cli.flag("--json", "the result as JSON (each error with its path)", as_json);
   if (!parse_args(cli, args, ctx)) return kOk;
   if (action != "check")
     throw UsageError("unknown config command '" + action + "' (expected check)");
-  return check_config_file(file, ctx);
+  return check_config_file(file, as_json, ctx);
 }
 
 namespace {

@@ -14,6 +14,7 @@ using nlohmann::json;
 
 int cmd_dose(const Args& args, Context& ctx) {
   std::string pump, amount;
+  bool as_json = false;
   auto cli =
       command_parser("dose PUMP AMOUNT",
                      "Runs one pump once. The dose obeys the same per-dose and per-day caps,\n"
@@ -25,6 +26,7 @@ int cmd_dose(const Args& args, Context& ctx) {
                  "the pump's calibration",
                  amount)
       .required();
+  cli.flag("--json", "the daemon's reply as is", as_json);
   if (!parse_args(cli, args, ctx)) return kOk;
   if (const auto pumps = pump_names(); std::find(pumps.begin(), pumps.end(), pump) == pumps.end()) {
     throw UsageError("unknown pump '" + pump + "' (expected " + pump_list() + ")");
@@ -47,6 +49,7 @@ int cmd_dose(const Args& args, Context& ctx) {
     throw UsageError("AMOUNT needs a unit: ms, s or ml (e.g. 500ms, 5ml), not '" + amount + "'");
   }
   const json r = call(ctx, req);
+  if (print_json(r, as_json, ctx)) return kOk;
   ctx.out << "dose " << field(r, "dose_id").dump() << ": " << r.value("pump", pump) << ' '
           << fixed_text(field(r, "pulse_ms"), 0) << " ms (" << fixed_text(field(r, "volume_ml"), 2)
           << " ml) queued\n";
@@ -61,8 +64,11 @@ int pause_or_resume(const char* cmd, const Args& args, Context& ctx) {
                      "pause stops automatic dosing and filling (a running pulse is stopped) but\n"
                      "keeps measuring, recording and alarming; manual doses stay possible.\n"
                      "resume restarts the control cycle.");
+  bool as_json = false;
+  cli.flag("--json", "the daemon's reply as is", as_json);
   if (!parse_args(cli, args, ctx)) return kOk;
   const json r = call(ctx, {{"cmd", cmd}});
+  if (print_json(r, as_json, ctx)) return kOk;
   ctx.out << (field(r, "paused") == true
                   ? "paused: automatic dosing and filling stopped; measuring continues\n"
                   : "resumed: automatic control running\n");
@@ -106,10 +112,7 @@ int cmd_alarms(const Args& args, Context& ctx) {
     return kOk;
   }
   const json r = call(ctx, {{"cmd", "alarms"}});
-  if (as_json) {
-    ctx.out << r.dump(2) << '\n';
-    return kOk;
-  }
+  if (print_json(r, as_json, ctx)) return kOk;
   const json& list = field(r, "alarms");
   if (!list.is_array() || list.empty()) {
     ctx.out << "no open alarms\n";
@@ -167,10 +170,7 @@ int cmd_calibrate(const Args& args, Context& ctx) {
     req["action"] = save ? "save" : clear ? "clear" : "show";
   }
   const json r = call(ctx, req);
-  if (as_json) {
-    ctx.out << r.dump(2) << '\n';
-    return kOk;
-  }
+  if (print_json(r, as_json, ctx)) return kOk;
   const json& raw = field(r, "raw");
   ctx.out << sensor << " probe: live adc " << fixed_text(field(raw, "adc"), 0) << ", "
           << fixed_text(field(raw, "volts"), 3) << " V\n";
@@ -198,8 +198,11 @@ int cmd_reload(const Args& args, Context& ctx) {
       command_parser("reload",
                      "Asks hydrod to re-read its config file. An invalid file changes nothing;\n"
                      "every problem is printed and the exit code is 1.");
+  bool as_json = false;
+  cli.flag("--json", "the daemon's reply as is", as_json);
   if (!parse_args(cli, args, ctx)) return kOk;
-  call(ctx, {{"cmd", "reload"}});
+  const json r = call(ctx, {{"cmd", "reload"}});
+  if (print_json(r, as_json, ctx)) return kOk;
   ctx.out << "config reloaded\n";
   return kOk;
 }

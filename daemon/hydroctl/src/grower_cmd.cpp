@@ -88,10 +88,7 @@ int cmd_profile(const Args& args, Context& ctx) {
     if (action != "list" && action != "show") throw;
     r = offline_profiles(action == "show" ? std::optional<std::string>(name) : std::nullopt, e);
   }
-  if (as_json) {
-    ctx.out << r.dump(2) << "\n";
-    return kOk;
-  }
+  if (print_json(r, as_json, ctx)) return kOk;
   if (r.contains("profiles")) print_profiles(r, ctx.out);
   if (r.contains("offline")) {
     ctx.out << "active: unknown (" << text(r["offline"]) << ")\n";

@@ -47,6 +47,28 @@ void use_instance_from_environment(Context& ctx) {
     ctx.socket_path = instance_socket(ctx.instance, ctx, "HYDROCTL_INSTANCE");
 }
 
+std::vector<KnownDaemon> known_daemons(const Context& ctx) {
+  namespace fs = std::filesystem;
+  std::vector<KnownDaemon> out;
+  const auto add = [&](std::string unit, std::string socket) {
+    if (std::none_of(out.begin(), out.end(), [&](const auto& d) { return d.unit == unit; }))
+      out.push_back({std::move(unit), std::move(socket)});
+  };
+  const std::string plain_socket = (fs::path(ctx.runtime_dir) / "hydrod.sock").string();
+  std::error_code ec;
+  if (fs::exists(fs::path(ctx.config_dir) / "hydroctl.json", ec) || fs::exists(plain_socket, ec))
+    add("hydrod", plain_socket);
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(ctx.config_dir, ec))
+    if (e.path().extension() == ".json" && e.path().stem() != "hydroctl") names.push_back(e.path().stem().string());
+  for (const auto& e : fs::directory_iterator(ctx.runtime_dir, ec))
+    if (e.is_directory(ec) && fs::exists(e.path() / "hydrod.sock", ec)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  for (const auto& n : names)
+    if (instance::valid_name(n)) add("hydrod@" + n, instance::socket_path(n, ctx.runtime_dir));
+  return out;
+}
+
 std::vector<ConfiguredDaemon> configured_daemons(const std::string& dir) {
   std::vector<ConfiguredDaemon> out;
   std::error_code ec;

@@ -27,6 +27,14 @@ struct ConfiguredDaemon {
   std::string problem;               // why its port is unknown (unreadable, invalid)
 };
 std::vector<ConfiguredDaemon> configured_daemons(const std::string& dir);
+// Every hydrod on this machine, plain and per reservoir: those with a config
+// in ctx.config_dir and those with a socket under ctx.runtime_dir, by unit
+// name ("hydrod", "hydrod@NAME"), each with its socket.
+struct KnownDaemon {
+  std::string unit;
+  std::string socket;
+};
+std::vector<KnownDaemon> known_daemons(const Context& ctx);
 // The units whose config selects port `p`.
 std::vector<std::string> users_of(const link::PortInfo& p, const std::vector<ConfiguredDaemon>& daemons);
 // After the ports table: which configs name a port that is not there, and

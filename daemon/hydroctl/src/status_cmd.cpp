@@ -8,6 +8,7 @@
 #include "commands.hpp"
 #include "hydro/cli/cli.hpp"
 #include "hydro/cli/client.hpp"
+#include "instance.hpp"
 
 namespace hydro::cli {
 
@@ -118,12 +119,58 @@ void print_status(const json& s, std::ostream& o) {
 
 }  // namespace
 
+// `status --all`: one line per hydrod on the machine.
+int print_all(bool as_json, Context& ctx) {
+  auto rows = json::array();
+  for (const auto& d : known_daemons(ctx)) {
+    Context one = ctx;
+    one.socket_path = d.socket;
+    one.timeout = std::min(ctx.timeout, std::chrono::milliseconds(3000));
+    json row = {{"unit", d.unit}, {"socket", d.socket}};
+    try {
+      row["status"] = call(one, {{"cmd", "status"}});
+    } catch (const std::exception& e) {  // Unreachable, ProtocolError, Refused
+      row["error"] = e.what();
+    }
+    rows.push_back(std::move(row));
+  }
+  if (print_json(rows, as_json, ctx)) return kOk;
+  if (rows.empty()) {
+    ctx.out << "no hydrod here: no config in " << ctx.config_dir << ", no socket under "
+            << ctx.runtime_dir << "\n";
+    return kOk;
+  }
+  ctx.out << std::left << std::setw(20) << "UNIT" << std::right << std::setw(6) << "pH"
+          << std::setw(7) << "ppm" << std::setw(7) << "L" << "  " << std::left << std::setw(14)
+          << "CYCLE" << std::setw(7) << "ALARMS" << "LINK\n";
+  for (const auto& r : rows) {
+    ctx.out << std::left << std::setw(20) << r["unit"].get<std::string>();
+    if (!r.contains("status")) {
+      ctx.out << "not answering: " << r["error"].get<std::string>() << "\n";
+      continue;
+    }
+    const json& s = r["status"];
+    const json& alarms = field(s, "alarms");
+    const json& state = field(field(s, "cycle"), "state");
+    const std::string cycle = field(s, "paused") == true ? "paused"
+                              : state.is_string()        ? state.get<std::string>()
+                                                         : "-";
+    ctx.out << std::right << std::setw(6) << fixed_text(field(s, "ph"), 2) << std::setw(7)
+            << fixed_text(field(s, "tds_ppm"), 0) << std::setw(7)
+            << fixed_text(field(s, "volume_l"), 1) << "  " << std::left << std::setw(14) << cycle
+            << std::setw(7) << (alarms.is_array() ? std::to_string(alarms.size()) : "-")
+            << (field(field(s, "link"), "up") == true ? "up" : "DOWN") << "\n";
+  }
+  return kOk;
+}
+
 int cmd_status(const Args& args, Context& ctx) {
   bool as_json = false;
+  bool all = false;
   std::optional<double> every_s;
   std::optional<long> count;
   auto cli = command_parser(
-      "status [--json] [--watch [SECONDS]] [--count N]",
+      "status [--json] [--watch [SECONDS]] [--count N] | hydroctl status --all [--json]",
       "Shows the readings with their age, the pumps, the control cycle and the time\n"
       "to its next step, today's dose totals, open alarms and the serial link's health.");
   cli.flag("--json", "print the daemon's state object (docs/socket.md) as is", as_json);
@@ -139,7 +186,13 @@ int cmd_status(const Args& args, Context& ctx) {
     count = std::lround(parse_number(v, "--count"));
     if (*count < 1) throw UsageError("--count must be at least 1");
   });
+  cli.flag("--all", "one line for every hydrod on this machine (hydrod and each\n"
+                    "hydrod@NAME, from /etc/hydroctl and /run/hydroctl)", all);
   if (!parse_args(cli, args, ctx)) return kOk;
+  if (all) {
+    if (every_s || count) throw UsageError("--all does not take --watch or --count");
+    return print_all(as_json, ctx);
+  }
   if (!every_s) {
     if (count) throw UsageError("--count needs --watch");
     const json s = call(ctx, {{"cmd", "status"}});

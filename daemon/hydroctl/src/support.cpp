@@ -39,6 +39,11 @@ json call(Context& ctx, json request) {
                 std::move(details));
 }
 
+bool print_json(const json& result, bool as_json, Context& ctx) {
+  if (as_json) ctx.out << result.dump(2) << '\n';
+  return as_json;
+}
+
 namespace {
 
 std::string strftime_local(std::int64_t wall_ms, const char* fmt) {
