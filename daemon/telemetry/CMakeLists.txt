@@ -11,9 +11,9 @@ target_link_libraries(hydro_telemetry
   PUBLIC hydro::common hydro::config Boost::system
   PRIVATE PahoMqttCpp::paho-mqttpp3 spdlog::spdlog)
 # Home Assistant shows it as the origin's support link of every entity
-# (docs/mqtt.md). A placeholder like the packages' maintainer address until
-# the project has a public home; a distributor sets their own.
-set(HYDRO_SUPPORT_URL "https://hydroctl.invalid/support" CACHE STRING
+# (docs/mqtt.md). Empty by default, so left out: the project has no public
+# home to point at; a distributor sets their own.
+set(HYDRO_SUPPORT_URL "" CACHE STRING
     "support_url of the origin block in Home Assistant discovery")
 target_compile_definitions(hydro_telemetry PRIVATE HYDRO_VERSION="${PROJECT_VERSION}"
                                                    HYDRO_SUPPORT_URL="${HYDRO_SUPPORT_URL}")

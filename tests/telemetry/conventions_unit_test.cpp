@@ -35,6 +35,9 @@ TEST(HaDiscovery, DefaultEntityIdAndOriginOnEveryConfig) {
     EXPECT_EQ(j["o"], (json{{"name", "hydroctl"}, {"sw_version", "9.8.7"},
                             {"support_url", "https://example.org/help"}}));
   }
+  // No support URL (the default build): no placeholder link in HA.
+  for (const auto& p : ha_discovery(c, "9.8.7", ""))
+    EXPECT_EQ(json::parse(p.payload)["o"], (json{{"name", "hydroctl"}, {"sw_version", "9.8.7"}})) << p.topic;
 }
 
 TEST(RetainedTopics, OwnedFollowTheConfig) {

@@ -179,8 +179,8 @@ TEST(TelemetryMqtt, HomeAssistantDiscoveryFieldByField) {
   const json device = {{"identifiers", {"hydroctl_t1"}}, {"name", "hydroctl t1"},
                        {"model", "hydroctl NFT controller"}, {"manufacturer", "hydroctl"},
                        {"sw_version", HYDRO_VERSION}};
-  const json origin = {{"name", "hydroctl"}, {"sw_version", HYDRO_VERSION},
-                       {"support_url", HYDRO_SUPPORT_URL}};
+  json origin = {{"name", "hydroctl"}, {"sw_version", HYDRO_VERSION}};
+  if (!std::string_view(HYDRO_SUPPORT_URL).empty()) origin["support_url"] = HYDRO_SUPPORT_URL;
   auto common = [&](const json& c, const std::string& object) {
     EXPECT_EQ(c["unique_id"], "hydroctl_t1_" + object);
     // <component>.<object_id>, the form HA 2025.10+ reads instead of object_id.

@@ -93,7 +93,8 @@ std::vector<Publication> ha_discovery(const MqttConfig& c, std::string_view sw_v
                        {"manufacturer", "hydroctl"},
                        {"sw_version", sw_version}};
   // Home Assistant logs which software published an entity from this block.
-  const json origin = {{"name", "hydroctl"}, {"sw_version", sw_version}, {"support_url", support_url}};
+  json origin = {{"name", "hydroctl"}, {"sw_version", sw_version}};
+  if (!support_url.empty()) origin["support_url"] = support_url;
   std::vector<Publication> out;
   auto add = [&](const std::string& component, const std::string& object, const std::string& name,
                  json fields, bool wanted = true) {
