@@ -40,6 +40,12 @@ sudo usermod -aG hydroctl "$USER"     # then log in again
 *alarms* [*ack* _ID_]
 	List the open alarms, or acknowledge one.
 
+*alerts* [*--json*] | *alerts test* [_CHANNEL_]
+	The alert channels (last success, last error, queue length), the alerts
+	sent lately and those queued; *test* sends a test notification through
+	every channel, or _CHANNEL_, prints each receiver's answer and exits 1
+	unless every channel accepted it.
+
 *calibrate* *ph*|*tds* [*--point* _V_ | *--save* | *--clear* | *--show*]
 	Probe calibration session on the daemon.
 

@@ -11,8 +11,10 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -151,10 +153,61 @@ TEST(AlertDelivery, OutageAndRestartGiveExactlyOnce) {
   std::this_thread::sleep_for(1s);  // several backoffs: nothing more arrives
   EXPECT_EQ(rx.answered(200), 1u);
   EXPECT_EQ(d.status()[0].queued, 0);
-  const auto rows = d.recent(10);
+  const auto rows = d.listing().recent;
   ASSERT_EQ(rows.size(), 1u);
   EXPECT_EQ(rows[0].state, "sent");
   EXPECT_GE(rows[0].attempts, 3);
+}
+
+// alerts_test: every channel at once, each with what its receiver really
+// answered, within the test's timeout even with one that hangs; nothing is
+// queued and no channel's status changes.
+TEST(AlertDelivery, TestReportsEachChannelsRealOutcomeAtOnce) {
+  Dir d_ok, d_401, d_hang, d_gone;
+  HttpReceiver ok(d_ok), unauthorized(d_401), hang(d_hang), gone(d_gone);
+  unauthorized.mode("401");
+  hang.mode("hang");
+  const int down_port = gone.port();
+  gone.stop();
+  AlertsConfig cfg;
+  for (const auto& [name, url] :
+       {std::pair{"ok", ok.url("/hook")}, {"bad", unauthorized.url("/hook")},
+        {"down", "http://127.0.0.1:" + std::to_string(down_port) + "/hook"},
+        {"hang", hang.url("/hook")}}) {
+    cfg.channels.push_back(webhook(url));
+    cfg.channels.back().name = name;
+  }
+  auto opt = fast();
+  opt.test_timeout_s = 1;
+  Delivery d(cfg, "rack1", (d_ok / "outbox.sqlite").string(), opt);
+  std::promise<std::vector<TestResult>> p;
+  const auto start = std::chrono::steady_clock::now();
+  d.test({0, 1, 2, 3}, [&](std::vector<TestResult> rs) { p.set_value(std::move(rs)); });
+  auto f = p.get_future();
+  ASSERT_EQ(f.wait_for(5s), std::future_status::ready);
+  // At once: about one timeout (1 s), not four. A figure, not a check.
+  std::printf("alerts test of 4 channels answered in %.0f ms\n",
+              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                  .count());
+  const auto rs = f.get();
+  ASSERT_EQ(rs.size(), 4u);
+  EXPECT_EQ(rs[0].channel, "ok");
+  EXPECT_EQ(rs[0].result.outcome, SendResult::Outcome::accepted);
+  EXPECT_EQ(rs[0].result.detail, "HTTP 200");
+  EXPECT_EQ(rs[1].result.outcome, SendResult::Outcome::rejected);
+  EXPECT_EQ(rs[1].result.detail, "HTTP 401");
+  EXPECT_EQ(rs[2].result.outcome, SendResult::Outcome::retry);
+  EXPECT_NE(rs[2].result.detail.find("onnect"), std::string::npos) << rs[2].result.detail;
+  EXPECT_EQ(rs[3].result.outcome, SendResult::Outcome::retry);
+  EXPECT_NE(rs[3].result.detail.find("imeout"), std::string::npos) << rs[3].result.detail;
+  const auto body = nlohmann::json::parse(ok.requests().at(0)["body"].get<std::string>());
+  EXPECT_EQ(body["kind"], "test");
+  EXPECT_EQ(body["reservoir"], "rack1");
+  for (const auto& s : d.status()) {
+    EXPECT_FALSE(s.rejected) << s.name;
+    EXPECT_EQ(s.queued, 0) << s.name;
+  }
+  EXPECT_TRUE(d.listing().recent.empty());
 }
 
 TEST(AlertDelivery, HangingReceiverTimesOutThenDelivers) {
@@ -233,9 +286,12 @@ TEST(AlertDelivery, OldAlertsAreDroppedWithAReason) {
   d.submit({old});
   ASSERT_TRUE(eventually([&] { return d.status()[0].dropped == 1; }));
   EXPECT_EQ(d.status()[0].queued, 0);
-  const auto rows = d.recent(1);
-  ASSERT_EQ(rows.size(), 1u);
-  EXPECT_EQ(rows[0].state, "dropped");
+  // The listing follows right after the row is written.
+  ASSERT_TRUE(eventually([&] {
+    const auto l = d.listing().recent;
+    return l.size() == 1 && l[0].state == "dropped";
+  }));
+  const auto rows = d.listing().recent;
   EXPECT_NE(rows[0].last_error.find("max_age_h"), std::string::npos);
   EXPECT_NE(log.text().find("a5.raised to webhook dropped"), std::string::npos) << log.text();
 }

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """A real HTTP receiver for the alerts tests: records every request (path,
-headers, body, the status it answered) as a JSON line, and answers what
+headers, body, the status it answered, when: t_ms) as a JSON line, and answers what
 MODE_FILE says at that moment: a status such as 200, 500, 429, 401, or
 "hang" (never answers). Writes its port to PORT_FILE once listening.
 Usage: http_receiver.py PORT_FILE LOG_FILE MODE_FILE [PORT]"""
@@ -28,7 +28,7 @@ class Handler(http.server.BaseHTTPRequestHandler):
         with open(log_file, "a") as f:
             f.write(json.dumps({"path": self.path, "headers": dict(self.headers.items()),
                                 "body": body.decode("utf-8", "replace"),
-                                "status": status}) + "\n")
+                                "status": status, "t_ms": int(time.time() * 1000)}) + "\n")
         self.send_response(status)
         self.send_header("Content-Length", "0")
         self.end_headers()

@@ -1,8 +1,21 @@
 // Alerts end to end: real hydrod against the real firmware in mega-sim, a
-// pH probe pulled out by fault injection, a webhook receiver that is down
-// (500) while hydrod is killed with SIGKILL and restarted, then back: the
-// sensor_ph alert arrives exactly once, with code, severity and reservoir.
+// pH probe pulled out by fault injection, real webhook and ntfy receivers
+// (tests/alerts/http_receiver.py) on loopback.
+//  - The receiver is down (nothing listens: connection refused) for
+//    HYDRO_ALERTS_OUTAGE_S seconds (default 8, the figure is 60:
+//    HYDRO_ALERTS_OUTAGE_S=60 ctest -R AlertsEndToEnd.AlarmArrivesOnce),
+//    hydrod is killed with SIGKILL half way and restarted; the sensor_ph
+//    alert arrives exactly once after the receiver returns, with code,
+//    severity and reservoir.
+//  - A receiver answering 401 raises the channel's alarm in hydrod's status
+//    and stops being tried; the `alerts` and `alerts_test` commands report
+//    what each channel really did; the channel's token is in no log line,
+//    no status, no reply and no history row.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <cstdlib>
+#include <cstdio>
 
 #include "e2e_rig.hpp"
 #include "receivers.hpp"
@@ -12,50 +25,164 @@ namespace {
 
 namespace at = hydro::alerts::test;
 
-std::size_t raised_bodies(const at::HttpReceiver& rx, int status, const std::string& code) {
-  std::size_t n = 0;
+std::vector<json> bodies(const at::HttpReceiver& rx, int status, const std::string& kind,
+                         const std::string& code) {
+  std::vector<json> out;
   for (const auto& r : rx.requests()) {
-    const auto body = json::parse(r["body"].get<std::string>());
-    n += r["status"] == status && body["kind"] == "raised" && body["code"] == code;
+    auto body = json::parse(r["body"].get<std::string>());
+    if (r["status"] == status && body["kind"] == kind && body.value("code", "") == code) {
+      body["t_ms"] = r["t_ms"];
+      out.push_back(std::move(body));
+    }
   }
-  return n;
+  return out;
+}
+
+std::chrono::seconds outage() {
+  const char* env = std::getenv("HYDRO_ALERTS_OUTAGE_S");
+  return std::chrono::seconds(env != nullptr ? std::atoi(env) : 8);
+}
+
+const json* channel(const json& channels, const std::string& name) {
+  for (const auto& c : channels)
+    if (c["name"] == name) return &c;
+  return nullptr;
 }
 
 TEST(AlertsEndToEnd, AlarmArrivesOnceThroughAnOutageAndAKill) {
   at::Dir dir;
   at::HttpReceiver rx(dir);
-  rx.mode("500");
+  const int port = rx.port();
+  rx.stop();  // down: nothing listens
   Rig rig(start_sim({"--ph", "6.0", "--tds-ppm", "1200"}));
   rig.sim().control({{"cmd", "fault"}, {"ph_probe", "disconnected"}});
   const json patch = {
       {"mqtt", {{"device_id", "rack7"}}},
       {"alerts", {{"channels", {{{"type", "webhook"}, {"url", rx.url("/hook")}}}}}}};
+  const auto down_at = std::chrono::steady_clock::now();
   auto& d = rig.start_hydrod(patch);
   json last;
   ASSERT_TRUE(d.wait_for(
       [](const json& s) {
-        return s.contains("alerts") && s["alerts"]["channels"][0]["last_error"] == "HTTP 500";
+        return s.contains("alerts") && s["alerts"]["channels"][0]["last_error"].is_string();
       },
       30s, &last))
       << last.dump(2);
   EXPECT_TRUE(has_alarm(last, "sensor_ph"));
   EXPECT_EQ(last["alerts"]["channels"][0]["queued"], 1);
+  std::this_thread::sleep_until(down_at + outage() / 2);
   d.signal(SIGKILL);
   auto& again = rig.start_hydrod(patch);
-  rx.mode("200");
-  ASSERT_TRUE(at::eventually([&] { return raised_bodies(rx, 200, "sensor_ph") >= 1; }, 20s));
+  std::this_thread::sleep_until(down_at + outage());
+  rx.start(port);
+  const auto back_at = std::chrono::steady_clock::now();
+  // The next try comes after the backoff reached in the outage (doubling
+  // from 1 s): about the outage again at most.
+  ASSERT_TRUE(at::eventually([&] { return !bodies(rx, 200, "raised", "sensor_ph").empty(); },
+                             outage() + 20s));
+  std::printf("outage %llds with a SIGKILL: delivered %.1f s after the receiver returned\n",
+              static_cast<long long>(outage().count()),
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - back_at).count());
   ASSERT_TRUE(again.wait_for(
       [](const json& s) { return s["alerts"]["channels"][0]["queued"] == 0; }, 10s, &last))
       << last.dump(2);
   std::this_thread::sleep_for(2s);
-  EXPECT_EQ(raised_bodies(rx, 200, "sensor_ph"), 1u);
-  for (const auto& r : rx.requests()) {
-    const auto body = json::parse(r["body"].get<std::string>());
-    if (body["kind"] != "raised") continue;
-    EXPECT_EQ(body["reservoir"], "rack7");
-    EXPECT_EQ(body["severity"], "critical");
-  }
+  const auto raised = bodies(rx, 200, "raised", "sensor_ph");
+  ASSERT_EQ(raised.size(), 1u);
+  EXPECT_EQ(raised[0]["reservoir"], "rack7");
+  EXPECT_EQ(raised[0]["severity"], "critical");
   rig.stop_hydrod();
+}
+
+TEST(AlertsEndToEnd, RejectedChannelAlarmsAndTheCommandsTellTheTruth) {
+  at::Dir hook_dir, phone_dir;
+  at::HttpReceiver hook(hook_dir), phone(phone_dir);
+  phone.mode("401");
+  const std::string token = "tk_e2e_secret_5f3a91";
+  const auto token_file = (phone_dir / "ntfy-token").string();
+  {
+    std::ofstream(token_file) << token << "\n";
+  }
+  ::chmod(token_file.c_str(), 0600);
+  Rig rig(start_sim({"--ph", "6.0", "--tds-ppm", "1200"}));
+  const json patch = {
+      {"mqtt", {{"device_id", "rack7"}}},
+      {"alerts",
+       {{"channels",
+         {{{"type", "webhook"}, {"name", "hook"}, {"url", hook.url("/hook")}},
+          {{"type", "ntfy"}, {"name", "phone"}, {"url", phone.url()}, {"topic", "rack7"},
+           {"token_file", token_file}}}}}}};
+  auto& d = rig.start_hydrod(patch);
+  rig.sim().control({{"cmd", "fault"}, {"ph_probe", "disconnected"}});
+  json last;
+  ASSERT_TRUE(d.wait_for(
+      [](const json& s) { return has_alarm(s, "sensor_ph") && has_alarm(s, "alert_channel_phone"); },
+      30s, &last))
+      << last.dump(2);
+  ASSERT_TRUE(at::eventually([&] { return !bodies(hook, 200, "raised", "sensor_ph").empty(); }));
+  // Raised (the core's event) to the receiver's 200, on loopback.
+  const auto b = bodies(hook, 200, "raised", "sensor_ph").at(0);
+  std::printf("alarm raised to receiver 200: %lld ms\n",
+              static_cast<long long>(b["t_ms"].get<std::int64_t>() - b["created_ms"].get<std::int64_t>()));
+  std::this_thread::sleep_for(1500ms);  // the 1 s backoff, and more: no retry
+  EXPECT_EQ(phone.requests().size(), 1u);
+
+  const auto listing = d.request({{"cmd", "alerts"}});
+  ASSERT_EQ(listing["ok"], true) << listing.dump(2);
+  const auto& l = listing["result"];
+  const auto* ph = channel(l["channels"], "phone");
+  ASSERT_NE(ph, nullptr) << l.dump(2);
+  EXPECT_EQ((*ph)["rejected"], true);
+  EXPECT_EQ((*ph)["last_error"], "HTTP 401");
+  EXPECT_EQ((*ph)["queued"], 2);  // sensor_ph, and its own alert_channel_phone
+  bool queued_seen = false;
+  for (const auto& row : l["queued"])
+    queued_seen = queued_seen || (row["channel"] == "phone" && row["code"] == "sensor_ph");
+  EXPECT_TRUE(queued_seen) << l.dump(2);
+  bool sent_seen = false;
+  for (const auto& row : l["recent"])
+    sent_seen = sent_seen || (row["channel"] == "hook" && row["state"] == "sent");
+  EXPECT_TRUE(sent_seen) << l.dump(2);
+
+  const auto started = std::chrono::steady_clock::now();
+  const auto test = d.request({{"cmd", "alerts_test"}});
+  std::printf("alerts_test answered in %.0f ms\n",
+              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started)
+                  .count());
+  ASSERT_EQ(test["ok"], true) << test.dump(2);
+  const auto& t = test["result"];
+  EXPECT_EQ(t["all_accepted"], false);
+  ASSERT_NE(channel(t["channels"], "hook"), nullptr) << t.dump(2);
+  EXPECT_EQ((*channel(t["channels"], "hook"))["outcome"], "accepted");
+  EXPECT_EQ((*channel(t["channels"], "phone"))["outcome"], "rejected");
+  EXPECT_EQ((*channel(t["channels"], "phone"))["detail"], "HTTP 401");
+  EXPECT_EQ(bodies(hook, 200, "test", "").size(), 1u);
+  EXPECT_EQ(phone.requests().back()["headers"]["Authorization"], "Bearer " + token);
+  const auto one = d.request({{"cmd", "alerts_test"}, {"channel", "hook"}});
+  ASSERT_EQ(one["ok"], true) << one.dump(2);
+  EXPECT_EQ(one["result"]["channels"].size(), 1u);
+  EXPECT_EQ(one["result"]["all_accepted"], true);
+  const auto unknown = d.request({{"cmd", "alerts_test"}, {"channel", "pager"}});
+  EXPECT_EQ(unknown["ok"], false);
+  EXPECT_NE(unknown.dump().find("configured: hook, phone"), std::string::npos) << unknown.dump();
+
+  // The token was sent (above) and is nowhere hydrod shows or keeps.
+  const auto status = d.status();
+  const auto again = d.request({{"cmd", "alerts"}});
+  const auto alarms = d.request({{"cmd", "history"}, {"kinds", {"alarms", "events"}}});
+  const fs::path db = d.db_path();
+  rig.stop_hydrod();
+  const auto state = db.parent_path();
+  for (const auto& [what, text] :
+       {std::pair{"status", status.dump()}, {"alerts", again.dump()}, {"history", alarms.dump()},
+        {"alerts_test", test.dump()}, {"log", read_file(state.parent_path() / "hydrod.log")},
+        {"history.sqlite", read_file(db) + read_file(db.string() + "-wal")},
+        {"outbox", read_file(state / "alerts-outbox.sqlite") +
+                       read_file((state / "alerts-outbox.sqlite-wal").string())}}) {
+    EXPECT_EQ(text.find(token), std::string::npos) << what << " holds the token";
+  }
+  EXPECT_NE(read_file(state.parent_path() / "hydrod.log").find("alert test to phone"),
+            std::string::npos);
 }
 
 }  // namespace

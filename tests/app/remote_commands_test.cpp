@@ -56,7 +56,7 @@ INSTANTIATE_TEST_SUITE_P(
         RemoteCase{R"({"cmd":5})", "bad_request", "cmd: must be a string"},
         RemoteCase{R"({"cmd":"reboot"})", "unknown_command", "unknown command \"reboot\""},
         RemoteCase{R"({"cmd":"calibrate"})", "unknown_command",
-                   "for a remote request (expected dose, pause, resume, ack, set_band, profile)"},
+                   "for a remote request (expected dose, pause, resume, ack, set_band, profile, alerts_test)"},
         RemoteCase{R"({"cmd":"reload"})", "unknown_command", "for a remote request"},
         RemoteCase{R"({"cmd":"tune_reset"})", "unknown_command", "for a remote request"},
         RemoteCase{R"({"cmd":"history"})", "unknown_command", "for a remote request"},

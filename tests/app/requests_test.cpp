@@ -61,6 +61,11 @@ INSTANTIATE_TEST_SUITE_P(
         BadRequest{R"({"cmd":"dose","pump":"ph_up","ml":-3})", "bad_request", "ml: must be within"},
         BadRequest{R"({"cmd":"dose","pump":"ph_up","mss":500})", "bad_request", "mss: unknown key"},
         BadRequest{R"({"cmd":"ack"})", "bad_request", "alarm_id: is required"},
+        BadRequest{R"({"cmd":"alerts_test","channel":"my phone"})", "bad_request",
+                   "channel: must be 1-32 letters, digits, _ or -, got \"my phone\""},
+        BadRequest{R"({"cmd":"alerts_test","channel":""})", "bad_request", "channel: must not be empty"},
+        BadRequest{R"({"cmd":"alerts_test","channel":7})", "bad_request", "channel: must be a string"},
+        BadRequest{R"({"cmd":"alerts","channel":"x"})", "bad_request", "channel: unknown key"},
         BadRequest{R"({"cmd":"ack","alarm_id":"12"})", "bad_request",
                    "alarm_id: must be an integer"},
         BadRequest{R"({"cmd":"ack","alarm_id":0})", "bad_request", "alarm_id: must be within"},
@@ -132,6 +137,18 @@ TEST(Requests, IdIsEchoedEvenOnErrors) {
   EXPECT_TRUE(r.id.is_null());
   ASSERT_TRUE(r.command);
   EXPECT_TRUE(std::holds_alternative<hydro::app::StatusCmd>(*r.command));
+}
+
+TEST(Requests, AlertsTestNamesOneChannelOrEvery) {
+  auto r = parse_request(json::parse(R"({"cmd":"alerts_test","channel":"phone_2"})"), kNow);
+  ASSERT_TRUE(r.command) << r.error_message;
+  EXPECT_EQ(std::get<hydro::app::AlertsTestCmd>(*r.command).channel, "phone_2");
+  r = parse_request(json::parse(R"({"cmd":"alerts_test"})"), kNow, {true});
+  ASSERT_TRUE(r.command) << r.error_message;
+  EXPECT_FALSE(std::get<hydro::app::AlertsTestCmd>(*r.command).channel);
+  // The listing is the socket's, as status is.
+  r = parse_request(json::parse(R"({"cmd":"alerts"})"), kNow, {true});
+  EXPECT_EQ(r.error_code, "unknown_command");
 }
 
 TEST(Requests, DoseIsTyped) {

@@ -78,6 +78,32 @@ std::optional<std::string> daemon_like(const json& req) {
                                                           ? "tank refilled"
                                                           : "operator request"}});
   }
+  if (cmd == "alerts") {
+    return ok_reply(req, {{"channels", json::array({{{"name", "phone"}, {"type", "ntfy"},
+                                                     {"last_success_ms", nullptr},
+                                                     {"last_error", "HTTP 401"},
+                                                     {"last_error_ms", 1714564800000},
+                                                     {"queued", 2}, {"sent", 0}, {"dropped", 0},
+                                                     {"rejected", true}}})},
+                          {"held", 0},
+                          {"recent", json::array({{{"channel", "phone"}, {"key", "a7.raised"},
+                                                   {"kind", "raised"}, {"state", "queued"},
+                                                   {"title", "rack1: sensor_ph (critical)"},
+                                                   {"attempts", 1}, {"created_ms", 1714564800000},
+                                                   {"next_try_ms", 1714565100000},
+                                                   {"last_error", "HTTP 401"}}})},
+                          {"queued", json::array()},
+                          {"last_test", nullptr}});
+  }
+  if (cmd == "alerts_test") {
+    json channels = json::array({{{"name", "hook"}, {"type", "webhook"}, {"outcome", "accepted"},
+                                  {"detail", "HTTP 200"}, {"elapsed_ms", 12}}});
+    if (!req.contains("channel"))
+      channels.push_back({{"name", "phone"}, {"type", "ntfy"}, {"outcome", "rejected"},
+                          {"detail", "HTTP 401"}, {"elapsed_ms", 9}});
+    return ok_reply(req, {{"channels", channels}, {"all_accepted", req.contains("channel")},
+                          {"at_ms", 1714564800000}});
+  }
   if (cmd == "reload") {
     return error_reply(req, "refused", "config file is invalid; keeping the running one",
                        json::array({"control.ph_min: must be below ph_max", "dosing.x: unknown key"}));
@@ -114,6 +140,9 @@ TEST_F(Fixture, CommandsSendTheDocumentedRequests) {
        "live adc 512"},
       {{"calibrate", "ph"}, R"({"cmd":"calibrate","sensor":"ph","action":"show"})", "in force (config)"},
       {{"tune", "reset"}, R"({"cmd":"tune_reset"})", "reset (operator request): ph_up, ph_down, ab_mix"},
+      {{"alerts"}, R"({"cmd":"alerts"})", "REJECTED"},
+      {{"alerts", "test", "hook"}, R"({"cmd":"alerts_test","channel":"hook"})",
+       "hook          webhook  ok (accepted: HTTP 200, 12 ms)"},
       {{"tune", "reset", "--refill"}, R"({"cmd":"tune_reset","reason":"refill"})", "tank refilled"},
       {{"tune", "reset", "ph_down", "--bottle"},
        R"({"cmd":"tune_reset","pump":"ph_down","reason":"bottle_swap"})", "ph_down"},
@@ -245,9 +274,20 @@ TEST(CliTest, UsageErrorsAreExitTwoAndNameTheProblem) {
   }
 }
 
+// A channel that did not accept the test is a failure: exit 1, each
+// channel's outcome printed.
+TEST_F(Fixture, AlertsTestWithAFailedChannelIsExitOne) {
+  const auto r = cli({"alerts", "test"});
+  EXPECT_EQ(r.code, kFailed) << r.err;
+  EXPECT_NE(r.out.find("phone         ntfy     FAILED (rejected: HTTP 401, 9 ms)"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("hook          webhook  ok"), std::string::npos) << r.out;
+  EXPECT_EQ(cli({"alerts", "tset"}).code, kUsage);
+}
+
 TEST(CliTest, EveryCommandHasHelp) {
   for (const char* cmd : {"status", "history", "dose", "pause", "resume", "alarms", "calibrate",
-                          "reload", "config", "ports", "tune", "flash"}) {
+                          "reload", "config", "ports", "tune", "flash", "alerts"}) {
     SCOPED_TRACE(cmd);
     const auto r = run_cli({cmd, "--help"}, "/nonexistent/hydrod.sock");
     EXPECT_EQ(r.code, kOk) << r.err;

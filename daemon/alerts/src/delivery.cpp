@@ -31,10 +31,12 @@ Delivery::Delivery(AlertsConfig cfg, std::string reservoir, const std::string& o
     s.queued = outbox_.queued(c.name);
     status_.push_back(std::move(s));
   }
+  refresh_listing();
   thread_ = std::thread([this] { run(); });
 }
 
 Delivery::~Delivery() {
+  reap_testers(true);
   {
     std::lock_guard lock(mu_);
     stop_ = true;
@@ -58,15 +60,66 @@ std::vector<ChannelStatus> Delivery::status() const {
   return status_;
 }
 
-std::vector<OutboxRow> Delivery::recent(int limit) {
-  auto p = std::make_shared<std::promise<std::vector<OutboxRow>>>();
-  auto f = p->get_future();
-  {
-    std::lock_guard lock(mu_);
-    calls_.push_back([this, p, limit] { p->set_value(outbox_.recent(limit)); });
-  }
-  cv_.notify_all();
-  return f.get();
+Listing Delivery::listing() const {
+  std::lock_guard lock(mu_);
+  return {status_, recent_, queued_};
+}
+
+void Delivery::refresh_listing() {
+  const auto n = static_cast<int>(opt_.listed);
+  auto recent = outbox_.recent(n);
+  auto queued = outbox_.queued_rows(n);
+  std::lock_guard lock(mu_);
+  recent_ = std::move(recent);
+  queued_ = std::move(queued);
+}
+
+void Delivery::reap_testers(bool all) {
+  std::lock_guard lock(tester_mu_);
+  std::erase_if(testers_, [all](Tester& t) {
+    if (!all && !*t.finished) return false;
+    t.thread.join();
+    return true;
+  });
+}
+
+void Delivery::test(std::vector<std::size_t> channels,
+                    std::function<void(std::vector<TestResult>)> done) {
+  reap_testers(false);
+  std::vector<ChannelConfig> targets;
+  for (const auto i : channels) targets.push_back(cfg_.channels.at(i));
+  auto finished = std::make_shared<std::atomic<bool>>(false);
+  std::thread t([targets = std::move(targets), done = std::move(done), finished,
+                 reservoir = reservoir_, timeout_s = opt_.test_timeout_s] {
+    const auto now = wall_ms();
+    Notification n;
+    n.kind = Notification::Kind::test;
+    n.key = "test." + std::to_string(now);
+    n.severity = Severity::info;
+    n.title = reservoir + ": test alert";
+    n.message = "A test notification from hydrod " + reservoir +
+                " (hydroctl alerts test): this channel works.";
+    n.created_ms = now;
+    // At once, so one channel that hangs does not hold the others' answers.
+    std::vector<std::future<TestResult>> attempts;
+    for (const auto& c : targets)
+      attempts.push_back(std::async(std::launch::async, [&c, &reservoir, n, timeout_s] {
+        const auto start = wall_ms();
+        auto r = send_alert(c, reservoir, n, start, timeout_s);
+        return TestResult{c.name, c.type, std::move(r), wall_ms() - start};
+      }));
+    std::vector<TestResult> results;
+    for (auto& a : attempts) {
+      results.push_back(a.get());
+      const auto& r = results.back();
+      spdlog::info("alert test to {}: {} ({})", r.channel, to_string(r.result.outcome),
+                   r.result.detail);
+    }
+    done(std::move(results));
+    *finished = true;
+  });
+  std::lock_guard lock(tester_mu_);
+  testers_.push_back({std::move(t), std::move(finished)});
 }
 
 void Delivery::flush() {
@@ -159,6 +212,7 @@ void Delivery::run() {
           ++status_[n.channel].queued;
         }
       }
+      if (!batch.empty()) refresh_listing();
       {
         std::lock_guard l(mu_);
         stored_ += batch.size();
@@ -167,6 +221,7 @@ void Delivery::run() {
       const auto now = wall_ms();
       for (auto& row : outbox_.due(now)) {
         deliver(row, now);
+        refresh_listing();
         std::lock_guard l(mu_);
         if (stop_ || !pending_.empty() || !calls_.empty()) break;
       }

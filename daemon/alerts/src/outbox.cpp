@@ -160,4 +160,14 @@ std::vector<OutboxRow> Outbox::recent(int limit) {
   return out;
 }
 
+std::vector<OutboxRow> Outbox::queued_rows(int limit) {
+  Stmt s(db_, (std::string("SELECT ") + kColumns +
+               " FROM alerts WHERE state='queued' ORDER BY id LIMIT ?")
+                  .c_str());
+  s.bind(1, limit);
+  std::vector<OutboxRow> out;
+  while (s.step()) out.push_back(read_row(s));
+  return out;
+}
+
 }  // namespace hydro::alerts

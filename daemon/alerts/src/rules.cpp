@@ -41,6 +41,8 @@ const char* to_string(Notification::Kind k) {
       return "cleared";
     case Notification::Kind::summary:
       return "summary";
+    case Notification::Kind::test:
+      return "test";
   }
   return "raised";
 }
@@ -84,7 +86,8 @@ Notification Rules::make(Notification::Kind kind, std::int64_t id, const Open& a
       n.message = "alarm " + sid + " (" + a.code + ") cleared";
       break;
     case Notification::Kind::summary:
-      break;
+    case Notification::Kind::test:
+      break;  // not an alarm's
   }
   return n;
 }

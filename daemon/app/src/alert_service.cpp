@@ -1,5 +1,6 @@
 #include "alert_service.hpp"
 
+#include <chrono>
 #include <utility>
 
 namespace hydro::app {
@@ -8,12 +9,14 @@ using json = nlohmann::json;
 
 AlertService::AlertService(const alerts::AlertsConfig& cfg, const std::string& reservoir,
                            const std::string& state_dir, Post post, OnRejected on_rejected)
-    : rules_(cfg, reservoir) {
+    : cfg_(cfg), post_(std::move(post)), rules_(cfg, reservoir) {
   delivery_ = std::make_unique<alerts::Delivery>(
       cfg, reservoir, state_dir + "/alerts-outbox.sqlite", alerts::Delivery::Options{},
-      [post = std::move(post), on_rejected = std::move(on_rejected)](
+      [post = post_, on_rejected = std::move(on_rejected)](
           const std::string& ch, const std::string& why) { post([=] { on_rejected(ch, why); }); });
 }
+
+AlertService::~AlertService() = default;
 
 std::string AlertService::channel_alarm(const std::string& channel) {
   return "alert_channel_" + channel;
@@ -54,20 +57,109 @@ void AlertService::tick(const core::PersistentState& state, const core::Now& n) 
   delivery_->submit(rules_.tick(t));
 }
 
+namespace {
+
+json null_if(bool absent, json v) { return absent ? json() : std::move(v); }
+
+json channel_json(const alerts::ChannelStatus& s) {
+  return {{"name", s.name},
+          {"type", alerts::to_string(s.type)},
+          {"last_success_ms", null_if(s.last_success_ms == 0, s.last_success_ms)},
+          {"last_error", null_if(s.last_error.empty(), s.last_error)},
+          {"last_error_ms", null_if(s.last_error_ms == 0, s.last_error_ms)},
+          {"queued", s.queued},
+          {"sent", s.sent},
+          {"dropped", s.dropped},
+          {"rejected", s.rejected}};
+}
+
+json row_json(const alerts::OutboxRow& r) {
+  return {{"channel", r.channel},
+          {"key", r.n.key},
+          {"kind", alerts::to_string(r.n.kind)},
+          {"code", null_if(r.n.code.empty(), r.n.code)},
+          {"severity", alerts::to_string(r.n.severity)},
+          {"title", r.n.title},
+          {"state", r.state},
+          {"attempts", r.attempts},
+          {"created_ms", r.n.created_ms},
+          {"next_try_ms", null_if(r.state != "queued", r.next_try_ms)},
+          {"done_ms", null_if(r.done_ms == 0, r.done_ms)},
+          {"last_error", null_if(r.last_error.empty(), r.last_error)}};
+}
+
+json rows_json(const std::vector<alerts::OutboxRow>& rows) {
+  json out = json::array();
+  for (const auto& r : rows) out.push_back(row_json(r));
+  return out;
+}
+
+}  // namespace
+
 json AlertService::status_json() const {
   json channels = json::array();
-  for (const auto& s : delivery_->status()) {
-    channels.push_back({{"name", s.name},
-                        {"type", alerts::to_string(s.type)},
-                        {"last_success_ms", s.last_success_ms ? json(s.last_success_ms) : json()},
-                        {"last_error", s.last_error.empty() ? json() : json(s.last_error)},
-                        {"last_error_ms", s.last_error_ms ? json(s.last_error_ms) : json()},
-                        {"queued", s.queued},
-                        {"sent", s.sent},
-                        {"dropped", s.dropped},
-                        {"rejected", s.rejected}});
-  }
+  for (const auto& s : delivery_->status()) channels.push_back(channel_json(s));
   return {{"channels", std::move(channels)}, {"held", rules_.held()}};
+}
+
+json AlertService::listing_json() const {
+  const auto l = delivery_->listing();
+  json channels = json::array();
+  for (const auto& s : l.channels) channels.push_back(channel_json(s));
+  return {{"channels", std::move(channels)},
+          {"held", rules_.held()},
+          {"recent", rows_json(l.recent)},
+          {"queued", rows_json(l.queued)},
+          {"last_test", last_test_}};
+}
+
+AlertService::TestStart AlertService::test(const std::optional<std::string>& channel,
+                                           TestDone done) {
+  TestStart start;
+  std::vector<std::size_t> targets;
+  std::string names;
+  for (std::size_t i = 0; i < cfg_.channels.size(); ++i) {
+    const auto& name = cfg_.channels[i].name;
+    names += (names.empty() ? "" : ", ") + name;
+    if (!channel || *channel == name) {
+      targets.push_back(i);
+      start.channels.push_back(name);
+    }
+  }
+  if (targets.empty()) {
+    start.refused = "no alert channel \"" + channel.value_or("") + "\" (configured: " + names + ")";
+    return start;
+  }
+  if (testing_) {
+    start.refused = "a test is still running; try again when it has answered";
+    return start;
+  }
+  testing_ = true;
+  delivery_->test(std::move(targets), [this, post = post_, alive = std::weak_ptr<bool>(alive_),
+                                       done = std::move(done)](std::vector<alerts::TestResult> rs) {
+    json channels = json::array();
+    bool all = true;
+    for (const auto& r : rs) {
+      all = all && r.result.outcome == alerts::SendResult::Outcome::accepted;
+      channels.push_back({{"name", r.channel},
+                          {"type", alerts::to_string(r.type)},
+                          {"outcome", alerts::to_string(r.result.outcome)},
+                          {"detail", r.result.detail},
+                          {"elapsed_ms", r.elapsed_ms}});
+    }
+    json result = {{"channels", std::move(channels)},
+                   {"all_accepted", all},
+                   {"at_ms", std::chrono::duration_cast<std::chrono::milliseconds>(
+                                 std::chrono::system_clock::now().time_since_epoch())
+                                 .count()}};
+    post([this, alive, done, result = std::move(result)] {
+      if (alive.expired()) return;
+      testing_ = false;
+      last_test_ = result;
+      if (done) done(result);
+    });
+  });
+  return start;
 }
 
 }  // namespace hydro::app

@@ -7,7 +7,9 @@
 
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "hydro/alerts/delivery.hpp"
 #include "hydro/alerts/rules.hpp"
@@ -23,6 +25,9 @@ class AlertService {
   using OnRejected = std::function<void(const std::string& channel, const std::string& why)>;
   AlertService(const alerts::AlertsConfig& cfg, const std::string& reservoir,
                const std::string& state_dir, Post post, OnRejected on_rejected);
+  ~AlertService();
+  AlertService(const AlertService&) = delete;
+  AlertService& operator=(const AlertService&) = delete;
 
   // The alarms open at start (the core's restored state).
   void restore(const core::PersistentState& state, const core::Now& n);
@@ -32,13 +37,31 @@ class AlertService {
   // the core's open alarms.
   void tick(const core::PersistentState& state, const core::Now& n);
   [[nodiscard]] nlohmann::json status_json() const;
+  // The `alerts` command's result: status_json() with the outbox's newest
+  // rows, the oldest queued and the last test's results.
+  [[nodiscard]] nlohmann::json listing_json() const;
+  // `alerts_test`: starts a test through `channel`, or every channel, and
+  // names them; or says why not (an unknown channel, a test still
+  // running). `done` runs on the loop once every attempt has ended.
+  struct TestStart {
+    std::vector<std::string> channels;
+    std::string refused;  // empty: started
+  };
+  using TestDone = std::function<void(const nlohmann::json& result)>;
+  TestStart test(const std::optional<std::string>& channel, TestDone done);
   // Channel alarm code: "alert_channel_<name>".
   static std::string channel_alarm(const std::string& channel);
 
  private:
   static alerts::Time time_of(const core::Now& n);
+  alerts::AlertsConfig cfg_;
+  Post post_;
   alerts::Rules rules_;
   std::unique_ptr<alerts::Delivery> delivery_;
+  bool testing_ = false;       // one test at a time: each one notifies a person
+  nlohmann::json last_test_;   // null until the first
+  // Test results posted from the delivery's threads check it first.
+  std::shared_ptr<bool> alive_ = std::make_shared<bool>(true);
 };
 
 }  // namespace hydro::app

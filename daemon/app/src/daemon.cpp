@@ -159,7 +159,8 @@ void Daemon::start_services() {
       io_, config_, config_file_, *controller_, *executor_, *calibration_, *grower_, *history_,
       *queries_,
       system_now, [this] { return state_json(); },
-      [this] { return link_->up(); }, [this] { return reload(); }});
+      [this] { return link_->up(); }, [this] { return reload(); },
+      [this] { return alerts_.get(); }});
   server_ = std::make_unique<ControlServer>(
       io_, config_.app.socket, [this](const json& r, ControlServer::Reply reply) {
         dispatcher_->handle_async(r, std::move(reply));

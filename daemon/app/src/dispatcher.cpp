@@ -6,12 +6,18 @@
 
 #include "hydro/common/json_text.hpp"
 #include "hydro/common/reply.hpp"
+#include "alert_service.hpp"
 #include "record.hpp"
 
 namespace hydro::app {
 
 namespace asio = boost::asio;
 using nlohmann::json;
+
+namespace {
+constexpr const char* kNoAlerts =
+    "no alert channels are configured (alerts.channels, docs/alerts.md)";
+}  // namespace
 
 json Dispatcher::handle(const json& request, const Origin& origin) {
   const auto n = p_.clock();
@@ -34,12 +40,16 @@ void Dispatcher::handle_async(const json& request, ControlServer::Reply reply) {
   const auto parsed = parse_request(request, p_.clock().wall_ms);
   const auto* history = parsed.command ? std::get_if<HistoryCmd>(&*parsed.command) : nullptr;
   const auto* dose = parsed.command ? std::get_if<DoseCmd>(&*parsed.command) : nullptr;
-  if (stopping_ || (history == nullptr && dose == nullptr)) {
+  const auto* test = parsed.command ? std::get_if<AlertsTestCmd>(&*parsed.command) : nullptr;
+  if (stopping_ || (history == nullptr && dose == nullptr && test == nullptr)) {
     reply(dispatch(parsed));
   } else if (history != nullptr) {
     query(parsed.id, *history, std::move(reply));
-  } else if (auto refused = this->dose(parsed.id, *dose, &reply); !refused.is_null()) {
-    reply(std::move(refused));
+  } else if (dose != nullptr) {
+    if (auto refused = this->dose(parsed.id, *dose, &reply); !refused.is_null())
+      reply(std::move(refused));
+  } else if (auto refused = alerts_test(parsed.id, *test, &reply); !refused.is_null()) {
+    reply(std::move(refused));  // refused before it took the reply
   }
 }
 
@@ -107,6 +117,12 @@ json Dispatcher::execute(const json& id, const Command& command) {
           return p_.grower.profile_command(id, cmd, n);
         } else if constexpr (std::is_same_v<T, TuneResetCmd>) {
           return tune_reset(id, cmd);
+        } else if constexpr (std::is_same_v<T, AlertsCmd>) {
+          auto* alerts = p_.alerts();
+          if (alerts == nullptr) return error_reply(id, "refused", kNoAlerts);
+          return ok_reply(id, alerts->listing_json());
+        } else if constexpr (std::is_same_v<T, AlertsTestCmd>) {
+          return alerts_test(id, cmd);
         } else {
           static_assert(std::is_same_v<T, ReloadCmd>);
           return reload(id);
@@ -203,6 +219,30 @@ json Dispatcher::reload(const json& id) {
                                " errors); the running configuration is kept");
   reply["error"]["details"] = errors;
   return reply;
+}
+
+json Dispatcher::alerts_test(const json& id, const AlertsTestCmd& cmd,
+                             ControlServer::Reply* settled) {
+  auto* alerts = p_.alerts();
+  if (alerts == nullptr) return error_reply(id, "refused", kNoAlerts);
+  std::shared_ptr<ControlServer::Reply> reply;
+  AlertService::TestDone done;
+  if (settled != nullptr) {
+    reply = std::make_shared<ControlServer::Reply>(std::move(*settled));
+    done = [alive = std::weak_ptr<bool>(alive_), id, reply](const json& result) {
+      if (!alive.expired()) (*reply)(ok_reply(id, result));
+    };
+  }
+  const auto start = alerts->test(cmd.channel, std::move(done));
+  if (!start.refused.empty()) {
+    auto refused = error_reply(id, "refused", start.refused);
+    if (!reply) return refused;
+    (*reply)(std::move(refused));  // it holds the reply now
+    return nullptr;
+  }
+  if (reply) return nullptr;
+  // The outcome is in the log and in the `alerts` listing's last_test.
+  return ok_reply(id, {{"started", true}, {"channels", start.channels}});
 }
 
 }  // namespace hydro::app

@@ -2,7 +2,9 @@
 
 #include "hydro/app/requests.hpp"
 
+#include <algorithm>
 #include <array>
+#include <cctype>
 #include <sstream>
 #include <stdexcept>
 #include <variant>
@@ -37,7 +39,7 @@ std::string pump_list(bool dosing_only) {
 // The fields of one request, read and range-checked as the table says.
 class Args {
  public:
-  using Value = std::variant<std::int64_t, double, core::Pump, std::size_t>;
+  using Value = std::variant<std::int64_t, double, core::Pump, std::size_t, std::string>;
   explicit Args(const ops::Command& row) : row_(row) {}
   void set(const ops::Field& f, Value v) { values_[slot(f.name)] = v; }
   template <class T>
@@ -110,6 +112,20 @@ void read_field(const ops::Field& f, config::ObjectReader& r, const Origin& orig
     }
     case ops::Type::history:
       return;  // the builder hands the request to history::parse_history_query
+    case ops::Type::name: {
+      const auto name = r.required_string(f.name);
+      if (!ok()) return;
+      const bool plain = std::all_of(name.begin(), name.end(), [](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+      });
+      if (const auto n = static_cast<double>(name.size()); plain && n >= f.min && n <= f.max)
+        args.set(f, name);
+      else
+        r.error(f.name, "must be " + fmt(f.min) + "-" + fmt(f.max) +
+                            " letters, digits, _ or -, got \"" + json_text::printable(name, 40) +
+                            "\"");
+      return;
+    }
   }
 }
 
@@ -221,6 +237,10 @@ Command build_profile(const Args& a, config::ObjectReader& r) {
   return p;
 }
 
+Command build_alerts_test(const Args& a, config::ObjectReader&) {
+  return AlertsTestCmd{a.get<std::string>("channel")};
+}
+
 // In the table's order (checked below); history is built from the request.
 constexpr std::array<Row, ops::kCommands.size()> kRows{{
     {"status", plain<StatusCmd>},
@@ -235,6 +255,8 @@ constexpr std::array<Row, ops::kCommands.size()> kRows{{
     {"reload", plain<ReloadCmd>},
     {"tune_reset", build_tune_reset},
     {"profile", build_profile},
+    {"alerts", plain<AlertsCmd>},
+    {"alerts_test", build_alerts_test},
 }};
 constexpr bool rows_follow_the_table() {
   for (std::size_t i = 0; i < kRows.size(); ++i)

@@ -36,6 +36,8 @@ constexpr Command kCommands[] = {
     {"pause", "", "stop automatic dosing and filling", cmd_pause},
     {"resume", "", "restart them", cmd_resume},
     {"alarms", "[ack ID]", "list alarms, acknowledge one", cmd_alarms},
+    {"alerts", "[test [CHANNEL]]", "alert channels, sent and queued alerts; send a test",
+     cmd_alerts},
     {"calibrate", "ph|tds [--point V | --save | --clear]", "probe calibration", cmd_calibrate},
     {"reload", "", "re-read hydrod's config file (like SIGHUP)", cmd_reload},
     {"tune", "reset [PUMP] [--refill|--bottle]", "forget the learned reservoir response", cmd_tune},

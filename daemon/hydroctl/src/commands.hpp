@@ -96,6 +96,7 @@ int cmd_profile(const Args& args, Context& ctx);
 int cmd_config(const Args& args, Context& ctx);
 int cmd_ports(const Args& args, Context& ctx);
 int cmd_flash(const Args& args, Context& ctx);
+int cmd_alerts(const Args& args, Context& ctx);
 // The band with EC, the crop profile and probe health, for `status`.
 void print_grower(const nlohmann::json& state, std::ostream& o);
 // The learned response and the last shaped dose, for `status`.

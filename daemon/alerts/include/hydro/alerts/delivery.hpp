@@ -6,6 +6,7 @@
 // rejects its configuration (4xx, bad login) is marked and stops being
 // tried until hydrod restarts. The loop only hands notifications over
 // (submit) and reads the status snapshot: no SQLite, no network on it.
+#include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -35,10 +36,31 @@ struct ChannelStatus {
   bool rejected = false;  // refused its configuration: not retried until restart
 };
 
+// What `hydroctl alerts` lists: the channels, the newest outbox rows and the
+// oldest still queued. A snapshot the delivery thread keeps up to date, so
+// reading it never waits for a send in progress or touches SQLite.
+struct Listing {
+  std::vector<ChannelStatus> channels;
+  std::vector<OutboxRow> recent;  // newest first
+  std::vector<OutboxRow> queued;  // oldest first
+};
+
+// One channel's answer to a test notification (`hydroctl alerts test`).
+struct TestResult {
+  std::string channel;
+  ChannelType type = ChannelType::webhook;
+  SendResult result;
+  std::int64_t elapsed_ms = 0;
+};
+
 class Delivery {
  public:
   struct Options {
     int timeout_s = 10;  // one attempt
+    // A test's attempt: short, so its reply comes within hydroctl's default
+    // 10 s wait even from a receiver that hangs.
+    int test_timeout_s = 5;
+    std::size_t listed = 20;  // rows of each list in the Listing
     std::int64_t backoff_min_ms = 1000;
     std::int64_t backoff_max_ms = 300'000;
   };
@@ -54,8 +76,14 @@ class Delivery {
 
   void submit(std::vector<Notification> ns);
   [[nodiscard]] std::vector<ChannelStatus> status() const;
-  // The outbox's newest rows (the thread reads them; blocks the caller).
-  std::vector<OutboxRow> recent(int limit);
+  [[nodiscard]] Listing listing() const;
+  // Sends a test notification through each of `channels` (indices into the
+  // config) at once, each on a thread of its own, bypassing the outbox and
+  // the rules: a test that cannot go through now is reported, not retried.
+  // `done` runs on one of those threads once every attempt has ended, at
+  // most test_timeout_s (plus the connect) after the call.
+  void test(std::vector<std::size_t> channels,
+            std::function<void(std::vector<TestResult>)> done);
   // Blocks until everything submitted so far is in the outbox (tests).
   void flush();
 
@@ -63,6 +91,8 @@ class Delivery {
   void run();
   void deliver(OutboxRow& row, std::int64_t now_ms);
   std::size_t channel_index(const std::string& name) const;
+  void refresh_listing();  // on the delivery thread
+  void reap_testers(bool all);
 
   AlertsConfig cfg_;
   std::string reservoir_;
@@ -75,6 +105,13 @@ class Delivery {
   std::deque<Notification> pending_;
   std::deque<std::function<void()>> calls_;  // run on the thread
   std::vector<ChannelStatus> status_;
+  std::vector<OutboxRow> recent_, queued_;  // the listing's rows
+  struct Tester {
+    std::thread thread;
+    std::shared_ptr<std::atomic<bool>> finished;
+  };
+  std::vector<Tester> testers_;  // guarded by tester_mu_
+  std::mutex tester_mu_;
   std::uint64_t submitted_ = 0, stored_ = 0;
   bool stop_ = false;
   std::thread thread_;

@@ -44,7 +44,8 @@ class Outbox {
   void finish(std::int64_t id, const std::string& state, std::int64_t now_ms,
               const std::string& error);
   int queued(const std::string& channel);
-  std::vector<OutboxRow> recent(int limit);
+  std::vector<OutboxRow> recent(int limit);  // newest first
+  std::vector<OutboxRow> queued_rows(int limit);  // oldest first
 
  private:
   void exec(const char* sql);

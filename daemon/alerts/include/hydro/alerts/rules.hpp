@@ -39,7 +39,8 @@ struct OpenAlarm {
 };
 
 struct Notification {
-  enum class Kind : std::uint8_t { raised, repeat, cleared, summary } kind = Kind::raised;
+  // Stored in the outbox by number: new kinds go at the end.
+  enum class Kind : std::uint8_t { raised, repeat, cleared, summary, test } kind = Kind::raised;
   std::size_t channel = 0;  // index into AlertsConfig::channels
   std::string key;
   std::int64_t alarm_id = 0;  // 0 for a summary

@@ -26,6 +26,8 @@
 
 namespace hydro::app {
 
+class AlertService;
+
 // What the commands act on. References outlive the dispatcher (the Daemon
 // owns them all).
 struct DispatcherParts {
@@ -42,6 +44,8 @@ struct DispatcherParts {
   std::function<nlohmann::json()> state;             // the `status` result
   std::function<bool()> link_up;
   std::function<std::vector<std::string>()> reload;  // errors; empty when applied
+  // Null without alert channels; a reload may create or drop it.
+  std::function<AlertService*()> alerts;
 };
 
 class Dispatcher {
@@ -69,6 +73,10 @@ class Dispatcher {
   nlohmann::json calibrate(const nlohmann::json& id, const CalibrateCmd& cmd);
   nlohmann::json tune_reset(const nlohmann::json& id, const TuneResetCmd& cmd);
   nlohmann::json reload(const nlohmann::json& id);
+  // Without `settled` (MQTT: the reply cannot wait) it says the test started;
+  // with it (the socket) the reply carries each channel's outcome.
+  nlohmann::json alerts_test(const nlohmann::json& id, const AlertsTestCmd& cmd,
+                             ControlServer::Reply* settled = nullptr);
 
   DispatcherParts p_;
   bool stopping_ = false;

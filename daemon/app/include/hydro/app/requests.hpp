@@ -58,8 +58,15 @@ struct ProfileCmd {
   ProfileAction action = ProfileAction::list;
   const crops::Stage* stage = nullptr;
 };
+// Alerts (docs/alerts.md): the listing, and a test through every channel or
+// one (its name as the config has it; whether it exists the service says).
+struct AlertsCmd {};
+struct AlertsTestCmd {
+  std::optional<std::string> channel;
+};
 using Command = std::variant<StatusCmd, HistoryCmd, DoseCmd, PauseCmd, ResumeCmd, AlarmsCmd,
-                             AckCmd, SetBandCmd, CalibrateCmd, ReloadCmd, TuneResetCmd, ProfileCmd>;
+                             AckCmd, SetBandCmd, CalibrateCmd, ReloadCmd, TuneResetCmd, ProfileCmd,
+                             AlertsCmd, AlertsTestCmd>;
 
 struct ParsedRequest {
   nlohmann::json id;               // echoed in the reply (null when absent)

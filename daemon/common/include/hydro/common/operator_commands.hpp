@@ -29,6 +29,8 @@ enum class Type : std::uint8_t {
   dosing_pump,  // ph_up, ph_down, ab_mix
   choice,       // one of `choices`, in the order of the command's enum
   history,      // validated by history::parse_history_query (its own ranges)
+  name,         // a name from the config (an alert channel's): `min`..`max`
+                // letters, digits, _ or -
 };
 
 // A remote command may be held to a lower limit than the table's, set in
@@ -106,9 +108,13 @@ inline constexpr std::array<Field, 3> kProfile{{
     {"stage", Type::choice, "", 0, 0, false, crops::kStageNames, RemoteLimit::none,
      "its growth stage (default: its first); set only"},
 }};
+inline constexpr std::array<Field, 1> kAlertsTest{{
+    {"channel", Type::name, "", 1, 32, false, {}, RemoteLimit::none,
+     "one channel's name (status.alerts.channels; default: every channel)"},
+}};
 }  // namespace detail
 
-inline constexpr std::array<Command, 12> kCommands{{
+inline constexpr std::array<Command, 14> kCommands{{
     {"status", {}, false, "the whole state: readings, pumps, cycle, band, sensors, alarms"},
     {"history", detail::kHistory, false, "recorded readings, doses, cycles, alarms, fills and events"},
     {"dose", detail::kDose, true, "a manual dose, through the same caps and lockouts as automatic ones"},
@@ -121,6 +127,9 @@ inline constexpr std::array<Command, 12> kCommands{{
     {"reload", {}, false, "read the config file again (as SIGHUP)"},
     {"tune_reset", detail::kTuneReset, false, "forget what adaptive dosing learned (new bottle, refilled tank)"},
     {"profile", detail::kProfile, true, "crop profiles: list, show, set (the band follows it), clear"},
+    {"alerts", {}, false, "the alert channels, the alerts sent and those queued in the outbox"},
+    {"alerts_test", detail::kAlertsTest, true,
+     "send a test notification through every alert channel, or one, and report each result"},
 }};
 
 inline constexpr const Command* find(std::string_view name) {
