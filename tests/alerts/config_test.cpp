@@ -10,6 +10,7 @@
 #include <string>
 
 #include "hydro/config/alerts.hpp"
+#include "hydro/config/hydrod.hpp"
 
 namespace hydro::alerts {
 namespace {
@@ -97,6 +98,29 @@ TEST(AlertsConfig, DefaultNamesAreUnique) {
   EXPECT_TRUE(p.cfg.send_clears);
 }
 
+// A Blynk channel has no keys of its own: it publishes through the `blynk`
+// section's link, which must be enabled.
+TEST(AlertsConfig, BlynkChannelNeedsTheBlynkLink) {
+  config::Issues issues;
+  EXPECT_FALSE(app::parse_config(nlohmann::json::parse(R"({"serial": {"port": "/dev/ttyACM0"}, "alerts": {"channels": [
+      {"type": "webhook", "url": "http://x.example"}, {"type": "blynk"}]}})"),
+                                 issues));
+  ASSERT_FALSE(issues.ok());
+  EXPECT_EQ(issues.errors().front().path, "alerts.channels[1].type") << issues.str();
+  EXPECT_NE(issues.errors().front().message.find("blynk.enabled"), std::string::npos);
+  config::Issues fine;
+  const auto cfg = app::parse_config(nlohmann::json::parse(R"({
+      "serial": {"port": "/dev/ttyACM0"},
+      "blynk": {"enabled": true, "auth_token": "t0k", "template_id": "TMPL1"},
+      "alerts": {"channels": [{"type": "blynk", "min_severity": "critical"}]}})"),
+                                     fine);
+  ASSERT_TRUE(cfg) << fine.str();
+  ASSERT_EQ(cfg->alerts.channels.size(), 1u);
+  EXPECT_EQ(cfg->alerts.channels[0].type, ChannelType::blynk);
+  EXPECT_EQ(cfg->alerts.channels[0].name, "blynk");
+  EXPECT_EQ(cfg->alerts.channels[0].min_severity, Severity::critical);
+}
+
 TEST(AlertsConfig, ErrorsNameTheJsonPath) {
   SecretFile open_to_all("tok", 0644);
   struct Case {
@@ -140,7 +164,8 @@ TEST(AlertsConfig, ErrorsNameTheJsonPath) {
       {R"({"channels": [{"type": "webhook", "url": "http://x.example", "name": "a"},
                         {"type": "webhook", "url": "http://y.example", "name": "a"}]})",
        "alerts.channels[1].name", "names two channels"},
-      {R"({"channels": [{"type": "blynk"}]})", "alerts.channels[0].type", "not supported"},
+      {R"({"channels": [{"type": "blynk", "url": "http://x.example"}]})",
+       "alerts.channels[0].url", "unknown key"},
       {R"({"channels": [42]})", "alerts.channels[0]", "object"},
       {R"({"quiet_hours": {"start": "25:00", "end": "07:00"}})", "alerts.quiet_hours.start",
        "HH:MM"},

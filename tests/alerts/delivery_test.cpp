@@ -210,6 +210,28 @@ TEST(AlertDelivery, TestReportsEachChannelsRealOutcomeAtOnce) {
   EXPECT_TRUE(d.listing().recent.empty());
 }
 
+// Blynk's event/<code>: the alarm's code for a raise, fixed codes for the
+// rest; the description one line, cut to Blynk's 300 characters without
+// splitting a character.
+TEST(AlertDelivery, BlynkEventsCarryTheCodeAndAShortDescription) {
+  auto n = alert(0, 7, "no_effect_ph_down");
+  EXPECT_EQ(blynk_event(n).code, "no_effect_ph_down");
+  EXPECT_EQ(blynk_event(n).description.find('\n'), std::string::npos);
+  EXPECT_NE(blynk_event(n).description.find("rack1: no_effect_ph_down (critical): "),
+            std::string::npos);
+  n.kind = Notification::Kind::cleared;
+  EXPECT_EQ(blynk_event(n).code, "alarm_cleared");
+  n.kind = Notification::Kind::summary;
+  EXPECT_EQ(blynk_event(n).code, "alert_summary");
+  n.kind = Notification::Kind::test;
+  EXPECT_EQ(blynk_event(n).code, "alert_test");
+  n.message = std::string(297 - n.title.size(), 'x') + "\u00fc\u00fc\n2";  // a 2-byte char at 299..300
+  const auto d = blynk_event(n).description;
+  EXPECT_LE(d.size(), kBlynkDescriptionMax);
+  EXPECT_EQ(d.size(), 299u);
+  EXPECT_NO_THROW((void)nlohmann::json(d).dump());  // valid UTF-8
+}
+
 TEST(AlertDelivery, HangingReceiverTimesOutThenDelivers) {
   Dir dir;
   HttpReceiver rx(dir);

@@ -46,6 +46,8 @@ if(TARGET hydro::simtest AND TARGET hydrod)
   hydro_telemetry_hydrod_test(test_telemetry_retained retained_test.cpp 300)
   # Bytes that are not UTF-8 at every entry point of a real hydrod (issue 20, item 1).
   hydro_telemetry_hydrod_test(test_telemetry_hostile hostile_test.cpp 120 hydro::simtest)
+  # Alerts through Blynk's event/<code> (docs/alerts.md), queued while Blynk is down.
+  hydro_telemetry_hydrod_test(test_telemetry_blynk_alerts blynk_alerts_test.cpp 120 hydro::simtest)
   # Random kills, resets, pulled links and broker restarts (scripts/chaos.sh runs it longer).
   hydro_telemetry_hydrod_test(test_telemetry_chaos chaos_test.cpp 600 hydro::simtest SQLite::SQLite3)
 endif()

@@ -18,11 +18,12 @@ std::int64_t wall_ms() {
 }  // namespace
 
 Delivery::Delivery(AlertsConfig cfg, std::string reservoir, const std::string& outbox_path,
-                   Options options, OnRejected on_rejected)
+                   Options options, OnRejected on_rejected, BlynkSend blynk)
     : cfg_(std::move(cfg)),
       reservoir_(std::move(reservoir)),
       opt_(options),
       on_rejected_(std::move(on_rejected)),
+      blynk_(std::move(blynk)),
       outbox_(outbox_path) {
   for (const auto& c : cfg_.channels) {
     ChannelStatus s;
@@ -90,7 +91,7 @@ void Delivery::test(std::vector<std::size_t> channels,
   for (const auto i : channels) targets.push_back(cfg_.channels.at(i));
   auto finished = std::make_shared<std::atomic<bool>>(false);
   std::thread t([targets = std::move(targets), done = std::move(done), finished,
-                 reservoir = reservoir_, timeout_s = opt_.test_timeout_s] {
+                 reservoir = reservoir_, timeout_s = opt_.test_timeout_s, blynk = blynk_] {
     const auto now = wall_ms();
     Notification n;
     n.kind = Notification::Kind::test;
@@ -103,9 +104,9 @@ void Delivery::test(std::vector<std::size_t> channels,
     // At once, so one channel that hangs does not hold the others' answers.
     std::vector<std::future<TestResult>> attempts;
     for (const auto& c : targets)
-      attempts.push_back(std::async(std::launch::async, [&c, &reservoir, n, timeout_s] {
+      attempts.push_back(std::async(std::launch::async, [&c, &reservoir, &blynk, n, timeout_s] {
         const auto start = wall_ms();
-        auto r = send_alert(c, reservoir, n, start, timeout_s);
+        auto r = send(c, reservoir, n, timeout_s, blynk);
         return TestResult{c.name, c.type, std::move(r), wall_ms() - start};
       }));
     std::vector<TestResult> results;
@@ -120,6 +121,13 @@ void Delivery::test(std::vector<std::size_t> channels,
   });
   std::lock_guard lock(tester_mu_);
   testers_.push_back({std::move(t), std::move(finished)});
+}
+
+SendResult Delivery::send(const ChannelConfig& c, const std::string& reservoir,
+                          const Notification& n, int timeout_s, const BlynkSend& blynk) {
+  if (c.type != ChannelType::blynk) return send_alert(c, reservoir, n, wall_ms(), timeout_s);
+  if (!blynk) return {SendResult::Outcome::rejected, "blynk is not enabled (blynk.enabled)"};
+  return blynk(blynk_event(n), timeout_s);
 }
 
 void Delivery::flush() {
@@ -162,7 +170,7 @@ void Delivery::deliver(OutboxRow& row, std::int64_t now_ms) {
       return;
     }
   }
-  const auto r = send_alert(cfg_.channels[i], reservoir_, row.n, now_ms, opt_.timeout_s);
+  const auto r = send(cfg_.channels[i], reservoir_, row.n, opt_.timeout_s, blynk_);
   const auto done_ms = wall_ms();
   std::lock_guard lock(mu_);
   auto& s = status_[i];

@@ -146,6 +146,33 @@ std::string webhook_body(const std::string& reservoir, const std::string& channe
   return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
+BlynkEvent blynk_event(const Notification& n) {
+  BlynkEvent e;
+  switch (n.kind) {
+    case Notification::Kind::raised:
+    case Notification::Kind::repeat:
+      e.code = n.code;
+      break;
+    case Notification::Kind::cleared:
+      e.code = "alarm_cleared";
+      break;
+    case Notification::Kind::summary:
+      e.code = "alert_summary";
+      break;
+    case Notification::Kind::test:
+      e.code = "alert_test";
+      break;
+  }
+  e.description = one_line(n.title + ": " + n.message);
+  if (e.description.size() > kBlynkDescriptionMax) {
+    std::size_t cut = kBlynkDescriptionMax;
+    // Back off continuation bytes (10xxxxxx) so no character is split.
+    while (cut > 0 && (static_cast<unsigned char>(e.description[cut]) & 0xC0) == 0x80) --cut;
+    e.description.resize(cut);
+  }
+  return e;
+}
+
 std::string email_message(const ChannelConfig& c, const std::string& reservoir,
                           const Notification& n, std::int64_t now_ms) {
   std::string to;
@@ -242,7 +269,7 @@ SendResult send_alert(const ChannelConfig& c, const std::string& reservoir, cons
     case ChannelType::blynk:
       break;
   }
-  return {SendResult::Outcome::rejected, "channel type not supported"};
+  return {SendResult::Outcome::rejected, "blynk is sent through the Blynk link, not here"};
 }
 
 }  // namespace hydro::alerts

@@ -8,12 +8,14 @@ namespace hydro::app {
 using json = nlohmann::json;
 
 AlertService::AlertService(const alerts::AlertsConfig& cfg, const std::string& reservoir,
-                           const std::string& state_dir, Post post, OnRejected on_rejected)
+                           const std::string& state_dir, Post post, OnRejected on_rejected,
+                           alerts::Delivery::BlynkSend blynk)
     : cfg_(cfg), post_(std::move(post)), rules_(cfg, reservoir) {
   delivery_ = std::make_unique<alerts::Delivery>(
       cfg, reservoir, state_dir + "/alerts-outbox.sqlite", alerts::Delivery::Options{},
       [post = post_, on_rejected = std::move(on_rejected)](
-          const std::string& ch, const std::string& why) { post([=] { on_rejected(ch, why); }); });
+          const std::string& ch, const std::string& why) { post([=] { on_rejected(ch, why); }); },
+      std::move(blynk));
 }
 
 AlertService::~AlertService() = default;

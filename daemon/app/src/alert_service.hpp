@@ -23,8 +23,10 @@ class AlertService {
   // configuration.
   using Post = std::function<void(std::function<void()>)>;
   using OnRejected = std::function<void(const std::string& channel, const std::string& why)>;
+  // `blynk` publishes a Blynk channel's events (through telemetry's link).
   AlertService(const alerts::AlertsConfig& cfg, const std::string& reservoir,
-               const std::string& state_dir, Post post, OnRejected on_rejected);
+               const std::string& state_dir, Post post, OnRejected on_rejected,
+               alerts::Delivery::BlynkSend blynk);
   ~AlertService();
   AlertService(const AlertService&) = delete;
   AlertService& operator=(const AlertService&) = delete;

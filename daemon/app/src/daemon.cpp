@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <future>
 #include <stdexcept>
 
 #include "alert_service.hpp"
@@ -145,10 +146,35 @@ void Daemon::start_alerts(const core::Now& n) {
                                                  " rejects its configuration (" + why +
                                                  "): not retried until hydrod restarts")
                              .actions);
-      });
+      },
+      [this](const alerts::BlynkEvent& e, int timeout_s) { return blynk_alert(e, timeout_s); });
   alerts_->restore(controller_->persistent(), n);
   executor_->on_event([this](const json& e) { alerts_->on_event(e, system_now()); });
   spdlog::info("alerts: {} channel(s)", config_.alerts.channels.size());
+}
+
+// On the delivery thread: the Blynk link lives on the loop, so the publish
+// is posted there and waited for (the loop never waits on it).
+alerts::SendResult Daemon::blynk_alert(const alerts::BlynkEvent& e, int timeout_s) {
+  using Outcome = alerts::SendResult::Outcome;
+  auto done = std::make_shared<std::promise<alerts::SendResult>>();
+  auto result = done->get_future();
+  asio::post(io_, [this, done, e] {
+    if (stopping_ || !telemetry_) {
+      done->set_value({Outcome::retry, "hydrod is stopping"});
+      return;
+    }
+    const auto why = telemetry_->publish_blynk_event(e.code, e.description);
+    done->set_value(why ? alerts::SendResult{Outcome::retry, *why}
+                        : alerts::SendResult{Outcome::accepted, "published to Blynk"});
+  });
+  if (result.wait_for(std::chrono::seconds(timeout_s)) != std::future_status::ready)
+    return {Outcome::retry, "hydrod's loop did not take the Blynk event in time"};
+  try {
+    return result.get();
+  } catch (const std::future_error&) {  // the loop stopped with the post undone
+    return {Outcome::retry, "hydrod is stopping"};
+  }
 }
 
 void Daemon::start_services() {

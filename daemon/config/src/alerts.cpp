@@ -88,11 +88,9 @@ ChannelConfig parse_channel(ObjectReader r) {
       if (c.user.empty()) r.error("user", "is required when a password_file is given");
     }
   } else if (type == "blynk") {
+    // No keys of its own: it publishes through the `blynk` section's link
+    // (hydrod.cpp checks that it is enabled).
     c.type = ChannelType::blynk;
-    // Blynk's event/<code> needs the telemetry Blynk link to publish
-    // through; this hydrod does not route alerts there yet.
-    r.error("type",
-            "blynk alerts are not supported by this hydrod yet; use ntfy, webhook or email");
   }
   r.finish();
   return c;

@@ -101,6 +101,11 @@ std::optional<HydrodConfig> parse_config(const nlohmann::json& json, config::Iss
   cfg.telemetry =
       telemetry::parse_telemetry_config(root.object("mqtt"), root.object("blynk"), issues);
   cfg.alerts = alerts::parse_alerts_config(root.object("alerts"), issues);
+  for (std::size_t i = 0; i < cfg.alerts.channels.size(); ++i)
+    if (cfg.alerts.channels[i].type == alerts::ChannelType::blynk && !cfg.telemetry.blynk.enabled)
+      issues.error(config::join(config::index("alerts.channels", i), "type"),
+                   "blynk alerts are sent through the Blynk link: it needs blynk.enabled "
+                   "(docs/blynk.md)");
   root.finish();
   if (!issues.ok() || !cfg.fis) return std::nullopt;
   return cfg;

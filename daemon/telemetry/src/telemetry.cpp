@@ -54,6 +54,8 @@ class Telemetry::Impl : public std::enable_shared_from_this<Impl> {
   void stop();
   void publish_state(const json& state);
   bool publish_event(const json& event);
+  std::optional<std::string> publish_blynk_event(const std::string& code,
+                                                 const std::string& description);
   json health() const;
 
  private:
@@ -471,6 +473,17 @@ void Telemetry::Impl::blynk_drain() {
   }
 }
 
+std::optional<std::string> Telemetry::Impl::publish_blynk_event(const std::string& code,
+                                                                const std::string& description) {
+  if (!blynk_) return "blynk is not enabled";
+  if (!blynk_->connected()) return "Blynk is not connected";
+  if (!blynk_->publish("event/" + code, description, 1, false)) {
+    const json why = blynk_->health()["last_error"];
+    return "Blynk publish failed: " + (why.is_string() ? why.get<std::string>() : "?");
+  }
+  return std::nullopt;
+}
+
 void Telemetry::Impl::arm_blynk_timer() {
   blynk_timer_.expires_after(std::chrono::seconds(cfg_.blynk.interval_s));
   blynk_timer_.async_wait(guarded([](Impl& s, const boost::system::error_code& ec) {
@@ -506,6 +519,10 @@ void Telemetry::start() { impl_->start(); }
 void Telemetry::stop() { impl_->stop(); }
 void Telemetry::publish_state(const json& state) { impl_->publish_state(state); }
 bool Telemetry::publish_event(const json& event) { return impl_->publish_event(event); }
+std::optional<std::string> Telemetry::publish_blynk_event(const std::string& code,
+                                                          const std::string& description) {
+  return impl_->publish_blynk_event(code, description);
+}
 json Telemetry::health() const { return impl_->health(); }
 
 }  // namespace hydro::telemetry

@@ -67,9 +67,13 @@ class Delivery {
   // Called on the delivery thread when a channel rejects its configuration
   // (the app posts it to its loop to raise the channel's alarm).
   using OnRejected = std::function<void(const std::string& channel, const std::string& why)>;
+  // Publishes a Blynk event through the app's Blynk link, waiting at most
+  // timeout_s; called on the delivery thread (and a test's). Accepted: the
+  // connected broker took it; retry: Blynk is not connected.
+  using BlynkSend = std::function<SendResult(const BlynkEvent& e, int timeout_s)>;
 
   Delivery(AlertsConfig cfg, std::string reservoir, const std::string& outbox_path, Options options,
-           OnRejected on_rejected = {});
+           OnRejected on_rejected = {}, BlynkSend blynk = {});
   ~Delivery();
   Delivery(const Delivery&) = delete;
   Delivery& operator=(const Delivery&) = delete;
@@ -92,12 +96,15 @@ class Delivery {
   void deliver(OutboxRow& row, std::int64_t now_ms);
   std::size_t channel_index(const std::string& name) const;
   void refresh_listing();  // on the delivery thread
+  static SendResult send(const ChannelConfig& c, const std::string& reservoir,
+                         const Notification& n, int timeout_s, const BlynkSend& blynk);
   void reap_testers(bool all);
 
   AlertsConfig cfg_;
   std::string reservoir_;
   Options opt_;
   OnRejected on_rejected_;
+  BlynkSend blynk_;
   Outbox outbox_;
   mutable std::mutex mu_;
   std::condition_variable cv_;

@@ -30,6 +30,19 @@ std::string webhook_body(const std::string& reservoir, const std::string& channe
 std::string email_message(const ChannelConfig& c, const std::string& reservoir,
                           const Notification& n, std::int64_t now_ms);
 
+// Blynk's event/<code> with its description (docs/alerts.md "Blynk"): the
+// alarm's code for a raise or a repeat, alarm_cleared, alert_summary,
+// alert_test and daily_digest for the others; the description is the
+// title and text, cut to Blynk's 300 characters at a UTF-8 boundary.
+struct BlynkEvent {
+  std::string code;
+  std::string description;
+};
+BlynkEvent blynk_event(const Notification& n);
+inline constexpr std::size_t kBlynkDescriptionMax = 300;
+
+// ntfy, webhook and e-mail; a Blynk channel goes through the telemetry link
+// (Delivery's BlynkSend) and is refused here.
 SendResult send_alert(const ChannelConfig& c, const std::string& reservoir, const Notification& n,
                       std::int64_t now_ms, int timeout_s);
 

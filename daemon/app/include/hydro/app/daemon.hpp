@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "hydro/alerts/send.hpp"
 #include "hydro/app/calibration_service.hpp"
 #include "hydro/config/hydrod.hpp"
 #include "hydro/app/control_server.hpp"
@@ -69,6 +70,7 @@ class Daemon {
  private:
   void restore_core(const core::Now& n);
   void start_alerts(const core::Now& n);
+  alerts::SendResult blynk_alert(const alerts::BlynkEvent& e, int timeout_s);
   void start_services();
   void notify_status();
   void sample();

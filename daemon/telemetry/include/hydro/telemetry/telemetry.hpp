@@ -15,6 +15,8 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
+#include <string>
 
 namespace hydro::telemetry {
 
@@ -41,6 +43,12 @@ class Telemetry {
   // health().mqtt.dropped (drop-newest, docs/mqtt.md). True when MQTT took
   // it (sent, or in the on-disk buffer, which survives a kill).
   bool publish_event(const nlohmann::json& event);
+  // Blynk's event/<code> with `description` as the payload (QoS 1): an
+  // alert (docs/alerts.md). Published at once while Blynk is connected,
+  // never queued here (the alert outbox keeps it and tries again): empty
+  // when the connected broker took it, else why not.
+  std::optional<std::string> publish_blynk_event(const std::string& code,
+                                                 const std::string& description);
   // Publishes availability "offline" and disconnects (bounded, about 1 s).
   void stop();
   // {"mqtt":{enabled,connected,server,last_error,buffered,dropped,connects,commands_enabled},
