@@ -1,5 +1,6 @@
-# The alert rules (pure, virtual clock) and the docs' severity table.
-add_executable(test_alerts rules_test.cpp)
+# The alert rules and the daily digest (pure, virtual clock) and the docs'
+# severity table.
+add_executable(test_alerts rules_test.cpp digest_test.cpp)
 target_link_libraries(test_alerts PRIVATE hydro::alerts GTest::gtest_main)
 hydro_warnings(test_alerts)
 hydro_discover_tests(test_alerts)

@@ -121,6 +121,14 @@ TEST(AlertsConfig, BlynkChannelNeedsTheBlynkLink) {
   EXPECT_EQ(cfg->alerts.channels[0].min_severity, Severity::critical);
 }
 
+TEST(AlertsConfig, DigestAtALocalTime) {
+  const auto p = parse(R"({"digest": {"at": "07:30"}})");
+  ASSERT_TRUE(p.issues.ok()) << p.issues.str();
+  ASSERT_TRUE(p.cfg.digest);
+  EXPECT_EQ(p.cfg.digest->at_min, 7 * 60 + 30);
+  EXPECT_FALSE(parse("{}").cfg.digest);
+}
+
 TEST(AlertsConfig, ErrorsNameTheJsonPath) {
   SecretFile open_to_all("tok", 0644);
   struct Case {
@@ -173,6 +181,9 @@ TEST(AlertsConfig, ErrorsNameTheJsonPath) {
        "differ"},
       {R"({"throttle_per_hour": 0})", "alerts.throttle_per_hour", ""},
       {R"({"digest": true})", "alerts.digest", ""},
+      {R"({"digest": {}})", "alerts.digest.at", ""},
+      {R"({"digest": {"at": "8am"}})", "alerts.digest.at", "HH:MM"},
+      {R"({"digest": {"at": "08:00", "to": "x"}})", "alerts.digest.to", "unknown key"},
   };
   for (const auto& c : cases) {
     const auto p = parse(c.json);

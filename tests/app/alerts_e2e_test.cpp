@@ -185,5 +185,36 @@ TEST(AlertsEndToEnd, RejectedChannelAlarmsAndTheCommandsTellTheTruth) {
             std::string::npos);
 }
 
+// The daily digest on real hydrod: due at once (at 00:00), about yesterday
+// (an empty history: no doses, no readings, bottles not tracked), and not
+// sent again by a restart the same day.
+TEST(AlertsEndToEnd, DailyDigestOnceADayAcrossARestart) {
+  at::Dir dir;
+  at::HttpReceiver rx(dir);
+  Rig rig(start_sim({"--ph", "6.0", "--tds-ppm", "1200"}));
+  const json patch = {
+      {"mqtt", {{"device_id", "rack7"}}},
+      {"alerts",
+       {{"channels", {{{"type", "webhook"}, {"url", rx.url("/hook")}}}},
+        {"digest", {{"at", "00:00"}}}}}};
+  rig.start_hydrod(patch);
+  ASSERT_TRUE(at::eventually([&] { return bodies(rx, 200, "digest", "").size() == 1; }, 20s));
+  const auto digest = bodies(rx, 200, "digest", "")[0];
+  EXPECT_EQ(digest["severity"], "info");
+  EXPECT_EQ(digest["id"].get<std::string>().rfind("digest.", 0), 0u) << digest.dump();
+  const auto text = digest["message"].get<std::string>();
+  EXPECT_NE(text.find(": none"), std::string::npos) << text;
+  EXPECT_NE(text.find("pH no readings"), std::string::npos) << text;
+  EXPECT_NE(text.find("Bottles: not tracked"), std::string::npos) << text;
+  rig.stop_hydrod();
+  auto& again = rig.start_hydrod(patch);
+  ASSERT_TRUE(again.wait_for(
+      [](const json& s) { return s.contains("alerts") && s["alerts"]["channels"][0]["queued"] == 0; },
+      10s));
+  std::this_thread::sleep_for(2s);  // the digest was made again; the outbox keeps one
+  EXPECT_EQ(bodies(rx, 200, "digest", "").size(), 1u);
+  rig.stop_hydrod();
+}
+
 }  // namespace
 }  // namespace hydro::apptest

@@ -43,6 +43,8 @@ const char* to_string(Notification::Kind k) {
       return "summary";
     case Notification::Kind::test:
       return "test";
+    case Notification::Kind::digest:
+      return "digest";
   }
   return "raised";
 }
@@ -87,6 +89,7 @@ Notification Rules::make(Notification::Kind kind, std::int64_t id, const Open& a
       break;
     case Notification::Kind::summary:
     case Notification::Kind::test:
+    case Notification::Kind::digest:
       break;  // not an alarm's
   }
   return n;
@@ -184,6 +187,21 @@ std::vector<Notification> Rules::on_event(const AlarmEvent& e, const Time& t) {
       if (auto it = open_.find(e.alarm_id); it != open_.end()) it->second.acked = true;
       break;
   }
+  return out;
+}
+
+std::vector<Notification> Rules::digest(const Day& day, std::string title, std::string message,
+                                        const Time& t) {
+  Notification n;
+  n.kind = Notification::Kind::digest;
+  n.key = digest_key(day);
+  n.severity = Severity::info;
+  n.title = std::move(title);
+  n.message = std::move(message);
+  n.created_ms = t.wall_ms;
+  std::vector<Notification> out;
+  close_windows(t, out);
+  fan_out(std::move(n), t, out);
   return out;
 }
 

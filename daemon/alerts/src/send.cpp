@@ -162,6 +162,9 @@ BlynkEvent blynk_event(const Notification& n) {
     case Notification::Kind::test:
       e.code = "alert_test";
       break;
+    case Notification::Kind::digest:
+      e.code = "daily_digest";
+      break;
   }
   e.description = one_line(n.title + ": " + n.message);
   if (e.description.size() > kBlynkDescriptionMax) {

@@ -1,5 +1,7 @@
 #include "alert_service.hpp"
 
+#include <spdlog/spdlog.h>
+
 #include <chrono>
 #include <utility>
 
@@ -9,8 +11,12 @@ using json = nlohmann::json;
 
 AlertService::AlertService(const alerts::AlertsConfig& cfg, const std::string& reservoir,
                            const std::string& state_dir, Post post, OnRejected on_rejected,
-                           alerts::Delivery::BlynkSend blynk)
-    : cfg_(cfg), post_(std::move(post)), rules_(cfg, reservoir) {
+                           alerts::Delivery::BlynkSend blynk, DigestSources digest)
+    : cfg_(cfg),
+      reservoir_(reservoir),
+      digest_(std::move(digest)),
+      post_(std::move(post)),
+      rules_(cfg, reservoir) {
   delivery_ = std::make_unique<alerts::Delivery>(
       cfg, reservoir, state_dir + "/alerts-outbox.sqlite", alerts::Delivery::Options{},
       [post = post_, on_rejected = std::move(on_rejected)](
@@ -53,10 +59,70 @@ void AlertService::on_event(const json& event, const core::Now& n) {
 }
 
 void AlertService::tick(const core::PersistentState& state, const core::Now& n) {
+  last_now_ = n;
   const auto t = time_of(n);
   for (const auto& a : state.alarms)
     if (a.acked) rules_.on_event({alerts::AlarmEvent::Kind::acked, a.id, a.code, ""}, t);
   delivery_->submit(rules_.tick(t));
+  start_digest(n);
+}
+
+// Once a day at digest.at (and at a start after it: the outbox keeps one
+// digest a day per channel, so a restart does not send it twice).
+void AlertService::start_digest(const core::Now& n) {
+  if (!cfg_.digest || digest_running_) return;
+  const auto today = alerts::local_day(n.wall_ms, n.utc_offset_s);
+  if (!alerts::digest_due(cfg_.digest->at_min, today, time_of(n).local_minute, digest_done_))
+    return;
+  digest_done_ = today;
+  const auto day = alerts::previous(today);
+  history::HistoryQuery q;
+  q.since_ms = alerts::day_start_ms(day, n.utc_offset_s);
+  q.until_ms = alerts::day_start_ms(today, n.utc_offset_s);
+  q.kinds = {"doses", "readings"};
+  q.bucket_ms = 60'000;  // a day is 1440 rows
+  digest_running_ = true;
+  const bool queued = digest_.query(
+      q, [this, post = post_, alive = std::weak_ptr<bool>(alive_), day](json result,
+                                                                        std::string error) {
+        // On the query worker: the rows are read here, not on the loop.
+        auto in = error.empty() ? digest_rows(result) : alerts::DigestInput{};
+        post([this, alive, day, in = std::move(in), error = std::move(error)]() mutable {
+          if (!alive.expired()) finish_digest(day, std::move(in), error);
+        });
+      });
+  if (!queued) finish_digest(day, {}, "the history's query queue is full");
+}
+
+void AlertService::finish_digest(const alerts::Day& day, alerts::DigestInput in,
+                                 const std::string& error) {
+  digest_running_ = false;
+  if (!error.empty()) {
+    spdlog::error("alerts: no digest of {}: {}", day.str(), error);
+    return;
+  }
+  in.day = day;
+  in.band = digest_.band();
+  const auto summary = alerts::summarize(in);
+  delivery_->submit(rules_.digest(day, alerts::digest_title(reservoir_, day),
+                                  alerts::digest_message(in, summary), time_of(last_now_)));
+}
+
+alerts::DigestInput AlertService::digest_rows(const json& history) {
+  alerts::DigestInput in;
+  const auto number = [](const json& row, const char* key) -> std::optional<double> {
+    const auto it = row.find(key);
+    if (it == row.end() || !it->is_number()) return std::nullopt;
+    return it->get<double>();
+  };
+  for (const auto& d : history.value("doses", json::array())) {
+    const auto state = d.value("state", "");
+    if (state != "done" && state != "sent" && state != "interrupted") continue;
+    in.doses.push_back({d.value("pump", "?"), d.value("pulse_ms", 0), number(d, "volume_ml")});
+  }
+  for (const auto& r : history.value("readings", json::array()))
+    in.readings.push_back({number(r, "ph"), number(r, "tds_ppm")});
+  return in;
 }
 
 namespace {

@@ -12,8 +12,10 @@
 #include <vector>
 
 #include "hydro/alerts/delivery.hpp"
+#include "hydro/alerts/digest.hpp"
 #include "hydro/alerts/rules.hpp"
 #include "hydro/core/controller.hpp"
+#include "hydro/history/query_worker.hpp"
 
 namespace hydro::app {
 
@@ -23,10 +25,18 @@ class AlertService {
   // configuration.
   using Post = std::function<void(std::function<void()>)>;
   using OnRejected = std::function<void(const std::string& channel, const std::string& why)>;
+  // Where the daily digest's figures come from: yesterday's rows through the
+  // history's query worker (off the loop; false: its queue is full), and
+  // the band in force. Bottle levels: none yet (no bottle tracking), so the
+  // digest says "not tracked".
+  struct DigestSources {
+    std::function<bool(history::HistoryQuery, history::QueryWorker::Done)> query;
+    std::function<alerts::DigestBand()> band;
+  };
   // `blynk` publishes a Blynk channel's events (through telemetry's link).
   AlertService(const alerts::AlertsConfig& cfg, const std::string& reservoir,
                const std::string& state_dir, Post post, OnRejected on_rejected,
-               alerts::Delivery::BlynkSend blynk);
+               alerts::Delivery::BlynkSend blynk, DigestSources digest);
   ~AlertService();
   AlertService(const AlertService&) = delete;
   AlertService& operator=(const AlertService&) = delete;
@@ -35,8 +45,8 @@ class AlertService {
   void restore(const core::PersistentState& state, const core::Now& n);
   // Every event the executor emits; only alarm_raised and alarm_cleared count.
   void on_event(const nlohmann::json& event, const core::Now& n);
-  // Repeats, quiet hours, the throttle's summaries; acknowledgements seen in
-  // the core's open alarms.
+  // Repeats, quiet hours, the throttle's summaries, the daily digest when
+  // due; acknowledgements seen in the core's open alarms.
   void tick(const core::PersistentState& state, const core::Now& n);
   [[nodiscard]] nlohmann::json status_json() const;
   // The `alerts` command's result: status_json() with the outbox's newest
@@ -53,10 +63,21 @@ class AlertService {
   TestStart test(const std::optional<std::string>& channel, TestDone done);
   // Channel alarm code: "alert_channel_<name>".
   static std::string channel_alarm(const std::string& channel);
+  // The digest's rows from a `history` reply (doses and minute buckets of
+  // readings, docs/socket.md): doses that ran or may have (done, sent,
+  // interrupted), readings with their values.
+  static alerts::DigestInput digest_rows(const nlohmann::json& history);
 
  private:
   static alerts::Time time_of(const core::Now& n);
+  void start_digest(const core::Now& n);
+  void finish_digest(const alerts::Day& day, alerts::DigestInput in, const std::string& error);
   alerts::AlertsConfig cfg_;
+  std::string reservoir_;
+  DigestSources digest_;
+  std::optional<alerts::Day> digest_done_;  // the day its digest was made on
+  bool digest_running_ = false;
+  core::Now last_now_;
   Post post_;
   alerts::Rules rules_;
   std::unique_ptr<alerts::Delivery> delivery_;

@@ -147,7 +147,16 @@ void Daemon::start_alerts(const core::Now& n) {
                                                  "): not retried until hydrod restarts")
                              .actions);
       },
-      [this](const alerts::BlynkEvent& e, int timeout_s) { return blynk_alert(e, timeout_s); });
+      [this](const alerts::BlynkEvent& e, int timeout_s) { return blynk_alert(e, timeout_s); },
+      AlertService::DigestSources{
+          // Yesterday's rows: long written, no flush to wait for.
+          [this](history::HistoryQuery q, history::QueryWorker::Done done) {
+            return queries_->submit(std::move(q), std::move(done));
+          },
+          [this] {
+            const auto& b = controller_->band();
+            return alerts::DigestBand{b.ph_min, b.ph_max, b.tds_min_ppm, b.tds_max_ppm};
+          }});
   alerts_->restore(controller_->persistent(), n);
   executor_->on_event([this](const json& e) { alerts_->on_event(e, system_now()); });
   spdlog::info("alerts: {} channel(s)", config_.alerts.channels.size());

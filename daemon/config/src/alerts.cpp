@@ -176,6 +176,12 @@ AlertsConfig parse_alerts_config(ObjectReader r, config::Issues& issues) {
     q.finish();
     cfg.quiet_hours = qh;
   }
+  if (auto d = r.object("digest"); d.present()) {
+    DigestConfig dc;
+    dc.at_min = read_clock(d, "at");
+    d.finish();
+    cfg.digest = dc;
+  }
   r.finish();
   return cfg;
 }

@@ -36,6 +36,12 @@ struct QuietHours {
   bool operator==(const QuietHours&) const = default;
 };
 
+// The daily digest of yesterday (digest.hpp), at local time `at_min`.
+struct DigestConfig {
+  int at_min = 8 * 60;
+  bool operator==(const DigestConfig&) const = default;
+};
+
 struct AlertsConfig {
   std::vector<ChannelConfig> channels;  // empty: no alerts (as before alerts existed)
   bool send_clears = true;
@@ -43,6 +49,7 @@ struct AlertsConfig {
   double max_age_h = 48;       // an undelivered alert is dropped after this
   int throttle_per_hour = 10;  // per channel; then one summary at the hour's end
   std::optional<QuietHours> quiet_hours;
+  std::optional<DigestConfig> digest;  // absent: no digest
   [[nodiscard]] bool enabled() const { return !channels.empty(); }
   bool operator==(const AlertsConfig&) const = default;
 };

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "hydro/alerts/config.hpp"
+#include "hydro/alerts/digest.hpp"
 #include "hydro/alerts/severity.hpp"
 
 namespace hydro::alerts {
@@ -40,7 +41,8 @@ struct OpenAlarm {
 
 struct Notification {
   // Stored in the outbox by number: new kinds go at the end.
-  enum class Kind : std::uint8_t { raised, repeat, cleared, summary, test } kind = Kind::raised;
+  enum class Kind : std::uint8_t { raised, repeat, cleared, summary, test, digest } kind =
+      Kind::raised;
   std::size_t channel = 0;  // index into AlertsConfig::channels
   std::string key;
   std::int64_t alarm_id = 0;  // 0 for a summary
@@ -70,6 +72,10 @@ class Rules {
   // Repeats that came due, held alerts at the end of quiet hours, and each
   // channel's summary when its throttle window ends.
   std::vector<Notification> tick(const Time& t);
+  // The daily digest of `day` (digest.hpp made its text): info, under the
+  // day's key, through the throttle and quiet hours like any alert.
+  std::vector<Notification> digest(const Day& day, std::string title, std::string message,
+                                   const Time& t);
 
   [[nodiscard]] bool quiet(const Time& t) const;
   [[nodiscard]] std::size_t held() const;
