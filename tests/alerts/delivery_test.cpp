@@ -182,7 +182,7 @@ TEST(AlertDelivery, TestReportsEachChannelsRealOutcomeAtOnce) {
   Delivery d(cfg, "rack1", (d_ok / "outbox.sqlite").string(), opt);
   std::promise<std::vector<TestResult>> p;
   const auto start = std::chrono::steady_clock::now();
-  d.test({0, 1, 2, 3}, [&](std::vector<TestResult> rs) { p.set_value(std::move(rs)); });
+  d.test(cfg.channels, [&](std::vector<TestResult> rs) { p.set_value(std::move(rs)); });
   auto f = p.get_future();
   ASSERT_EQ(f.wait_for(5s), std::future_status::ready);
   // At once: about one timeout (1 s), not four. A figure, not a check.
@@ -269,6 +269,36 @@ TEST(AlertDelivery, UnauthorizedRejectsTheChannelAndStopsRetrying) {
   EXPECT_EQ(d.status()[0].queued, 2);  // kept for a restart with a mended config
   std::lock_guard l(mu);
   EXPECT_EQ(rejected, (std::vector<std::string>{"webhook: HTTP 401"}));
+}
+
+// A reload mends a rejected channel: its queued alerts go out under the new
+// settings, none lost; a channel kept as it was keeps its rows and counts.
+TEST(AlertDelivery, ReconfigureMendsARejectedChannelWithoutLosingItsQueue) {
+  Dir d_bad, d_good, d_other;
+  HttpReceiver bad(d_bad), good(d_good), other(d_other);
+  bad.mode("401");
+  other.mode("500");
+  AlertsConfig cfg;
+  cfg.channels.push_back(webhook(bad.url("/hook")));
+  cfg.channels.push_back(webhook(other.url("/hook")));
+  cfg.channels[1].name = "other";
+  Delivery d(cfg, "rack1", (d_bad / "outbox.sqlite").string(), fast());
+  d.submit({alert(0, 1, "sensor_ph"), alert(0, 2, "sensor_tds"), alert(1, 3, "link_down")});
+  ASSERT_TRUE(eventually([&] { return d.status()[0].rejected && other.answered(500) >= 1; }));
+  EXPECT_EQ(d.status()[0].queued, 2);
+  auto mended = cfg;
+  mended.channels[0].url = good.url("/hook");
+  d.reconfigure(mended);
+  ASSERT_TRUE(eventually([&] { return good.answered(200) == 2; })) << d.status()[0].last_error;
+  ASSERT_TRUE(eventually([&] { return d.status()[0].queued == 0; }));
+  EXPECT_FALSE(d.status()[0].rejected);
+  EXPECT_EQ(d.status()[0].sent, 2);
+  EXPECT_EQ(bad.requests().size(), 1u);  // the rejected one was not tried again
+  EXPECT_EQ(d.status()[1].queued, 1);     // "other", unchanged, still retrying
+  EXPECT_EQ(d.status()[1].last_error, "HTTP 500");
+  // Alerts submitted after the reload go by the new config's channels.
+  d.submit({alert(0, 4, "level_high")});
+  ASSERT_TRUE(eventually([&] { return good.answered(200) == 3; }));
 }
 
 TEST(AlertDelivery, FloodGivesTheThrottleCountAndOneSummary) {

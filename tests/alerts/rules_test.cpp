@@ -234,3 +234,44 @@ TEST(AlertRules, NoQuietHoursWhenStartEqualsEnd) {
 
 }  // namespace
 }  // namespace hydro::alerts
+
+namespace hydro::alerts {
+namespace {
+
+// A reload: the open alarm stays (no second raise, its clear still goes
+// out), a kept channel keeps its throttle hour and held alerts by name, a
+// new channel gets alerts from now on, a removed one's held alerts go.
+TEST(AlertRules, ReconfigureKeepsOpenAlarmsAndChannelStateByName) {
+  AlertsConfig cfg = two_channels();  // all, pager (critical)
+  cfg.throttle_per_hour = 2;
+  cfg.quiet_hours = QuietHours{22 * 60, 7 * 60};
+  Rules rules(cfg, "rack1");
+  EXPECT_EQ(keys(rules.on_event(raised(1, "sensor_ph"), at(0))),
+            (std::vector<std::string>{"0:a1.raised", "1:a1.raised"}));
+  EXPECT_EQ(keys(rules.on_event(raised(2, "sensor_temperature"), at(1, 23 * 60))).size(), 0u);
+  EXPECT_EQ(rules.held(), 1u);  // a warning, held on "all" by quiet hours
+  AlertsConfig next = cfg;
+  next.channels = {channel("phone"), channel("all")};  // pager gone, phone new, all moved
+  rules.reconfigure(next);
+  EXPECT_EQ(rules.held(), 1u);
+  EXPECT_TRUE(rules.on_event(raised(1, "sensor_ph"), at(2)).empty());  // the same alarm
+  // "all" had 1 of 2 in its hour: one more passes, the next is held back
+  // (a fresh hour would pass it); "phone" starts its own.
+  EXPECT_EQ(keys(rules.on_event(cleared(1, "sensor_ph"), at(3))),
+            (std::vector<std::string>{"0:a1.cleared", "1:a1.cleared"}));
+  EXPECT_EQ(keys(rules.on_event(raised(3, "link_down"), at(4))),
+            (std::vector<std::string>{"0:a3.raised"}));
+  // Quiet hours end: the held warning comes out on "all" (now index 1),
+  // into its full hour, and so into its summary.
+  EXPECT_TRUE(rules.tick(at(5, 8 * 60)).empty());
+  EXPECT_EQ(rules.held(), 0u);
+  const auto summary = rules.tick(at(kHour + 10));
+  EXPECT_EQ(keys(summary), (std::vector<std::string>{"1:summary." + std::to_string(kT0)}));
+  ASSERT_EQ(summary.size(), 1u);
+  EXPECT_NE(summary[0].message.find("link_down raised x1"), std::string::npos) << summary[0].message;
+  EXPECT_NE(summary[0].message.find("sensor_temperature raised x1"), std::string::npos)
+      << summary[0].message;
+}
+
+}  // namespace
+}  // namespace hydro::alerts

@@ -185,6 +185,51 @@ TEST(AlertsEndToEnd, RejectedChannelAlarmsAndTheCommandsTellTheTruth) {
             std::string::npos);
 }
 
+// A reload mends a channel that answered 401: its queued alerts go out under
+// the new URL, once, and its alert_channel_<name> alarm clears; the other
+// channel goes on as it was.
+TEST(AlertsEndToEnd, AReloadMendsARejectedChannelAndKeepsItsQueue) {
+  at::Dir hook_dir, bad_dir, good_dir;
+  at::HttpReceiver hook(hook_dir), bad(bad_dir), good(good_dir);
+  bad.mode("401");
+  Rig rig(start_sim({"--ph", "6.0", "--tds-ppm", "1200"}));
+  const json patch = {
+      {"mqtt", {{"device_id", "rack7"}}},
+      {"alerts",
+       {{"channels",
+         {{{"type", "webhook"}, {"name", "hook"}, {"url", hook.url("/hook")}},
+          {{"type", "webhook"}, {"name", "phone"}, {"url", bad.url("/hook")}}}}}}};
+  auto& d = rig.start_hydrod(patch);
+  rig.sim().control({{"cmd", "fault"}, {"ph_probe", "disconnected"}});
+  json last;
+  ASSERT_TRUE(d.wait_for([](const json& s) { return has_alarm(s, "alert_channel_phone"); }, 30s,
+                         &last))
+      << last.dump(2);
+  auto cfg = d.config();
+  cfg["alerts"]["channels"][1]["url"] = good.url("/hook");
+  d.write_config(cfg.dump(2));
+  const auto reload = d.request({{"cmd", "reload"}});
+  ASSERT_EQ(reload["ok"], true) << reload.dump(2);
+  ASSERT_TRUE(at::eventually([&] { return !bodies(good, 200, "raised", "sensor_ph").empty(); }));
+  ASSERT_TRUE(at::eventually(
+      [&] { return !bodies(hook, 200, "cleared", "alert_channel_phone").empty(); }));
+  ASSERT_TRUE(d.wait_for(
+      [](const json& s) {
+        const auto& c = s["alerts"]["channels"][1];
+        return c["queued"] == 0 && c["rejected"] == false;
+      },
+      10s, &last))
+      << last.dump(2);
+  std::this_thread::sleep_for(1s);
+  EXPECT_EQ(bodies(good, 200, "raised", "sensor_ph").size(), 1u);
+  EXPECT_EQ(bodies(hook, 200, "raised", "sensor_ph").size(), 1u);
+  EXPECT_EQ(bad.requests().size(), 1u);
+  EXPECT_EQ(read_file(fs::path(d.db_path()).parent_path().parent_path() / "hydrod.log")
+                .find("take effect after a restart"),
+            std::string::npos);
+  rig.stop_hydrod();
+}
+
 // The daily digest on real hydrod: due at once (at 00:00), about yesterday
 // (an empty history: no doses, no readings, bottles not tracked), and not
 // sent again by a restart the same day.

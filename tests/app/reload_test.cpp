@@ -48,11 +48,25 @@ TEST_F(ReloadTest, EachRestartOnlySectionIsNamedWhenItsValueChanges) {
     j["serial"]["retries"] = 5;
     j["history"]["batch_rows"] = 7;
     j["mqtt"]["device_id"] = "rack9";
-    j["alerts"]["repeat_h"] = 3;
   });
   ASSERT_TRUE(r.config);
-  EXPECT_EQ(r.restart_only,
-            (std::vector<std::string>{"socket", "serial", "history", "mqtt", "alerts"}));
+  EXPECT_EQ(r.restart_only, (std::vector<std::string>{"socket", "serial", "history", "mqtt"}));
+}
+
+// Alerts are reloaded (the daemon hands them to its alert service, which
+// keeps the queued ones): not a restart-only section.
+TEST_F(ReloadTest, AlertsAreTakenByAReload) {
+  const auto r = reload_with([](json& j) {
+    j["alerts"]["repeat_h"] = 3;
+    j["alerts"]["channels"] = {{{"type", "webhook"}, {"url", "http://127.0.0.1:9/hook"}}};
+  });
+  ASSERT_TRUE(r.config);
+  EXPECT_TRUE(r.restart_only.empty());
+  auto applied = running_;
+  take_reloadable(applied, *r.config);
+  EXPECT_EQ(applied.alerts.repeat_h, 3);
+  ASSERT_EQ(applied.alerts.channels.size(), 1u);
+  EXPECT_EQ(applied.alerts.channels[0].url, "http://127.0.0.1:9/hook");
 }
 
 TEST_F(ReloadTest, TheSameValuesWrittenDifferentlyAreNoChange) {

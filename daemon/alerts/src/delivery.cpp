@@ -26,6 +26,7 @@ Delivery::Delivery(AlertsConfig cfg, std::string reservoir, const std::string& o
       blynk_(std::move(blynk)),
       outbox_(outbox_path) {
   for (const auto& c : cfg_.channels) {
+    names_.push_back(c.name);
     ChannelStatus s;
     s.name = c.name;
     s.type = c.type;
@@ -50,8 +51,13 @@ void Delivery::submit(std::vector<Notification> ns) {
   if (ns.empty()) return;
   {
     std::lock_guard lock(mu_);
-    submitted_ += ns.size();
-    for (auto& n : ns) pending_.push_back(std::move(n));
+    // Named now: the index is into the config the rules had when they made
+    // it, which a reload may change before the thread stores it.
+    for (auto& n : ns) {
+      if (n.channel >= names_.size()) continue;
+      pending_.emplace_back(names_[n.channel], std::move(n));
+      ++submitted_;
+    }
   }
   cv_.notify_all();
 }
@@ -84,11 +90,42 @@ void Delivery::reap_testers(bool all) {
   });
 }
 
-void Delivery::test(std::vector<std::size_t> channels,
+void Delivery::reconfigure(AlertsConfig cfg) {
+  {
+    std::lock_guard lock(mu_);
+    names_.clear();
+    for (const auto& c : cfg.channels) names_.push_back(c.name);
+    calls_.push_back([this, cfg = std::move(cfg)]() mutable {
+      const auto now = wall_ms();
+      std::vector<ChannelStatus> status;
+      for (const auto& c : cfg.channels) {
+        const auto old = channel_index(c.name);
+        const bool kept = old < cfg_.channels.size();
+        ChannelStatus s;
+        {
+          std::lock_guard l(mu_);
+          if (kept) s = status_[old];
+        }
+        s.name = c.name;
+        s.type = c.type;
+        if (!kept || !(cfg_.channels[old] == c)) {
+          s.rejected = false;
+          outbox_.retry_now(c.name, now);
+        }
+        s.queued = outbox_.queued(c.name);
+        status.push_back(std::move(s));
+      }
+      std::lock_guard l(mu_);
+      cfg_ = std::move(cfg);
+      status_ = std::move(status);
+    });
+  }
+  cv_.notify_all();
+}
+
+void Delivery::test(std::vector<ChannelConfig> targets,
                     std::function<void(std::vector<TestResult>)> done) {
   reap_testers(false);
-  std::vector<ChannelConfig> targets;
-  for (const auto i : channels) targets.push_back(cfg_.channels.at(i));
   auto finished = std::make_shared<std::atomic<bool>>(false);
   std::thread t([targets = std::move(targets), done = std::move(done), finished,
                  reservoir = reservoir_, timeout_s = opt_.test_timeout_s, blynk = blynk_] {
@@ -197,7 +234,7 @@ void Delivery::deliver(OutboxRow& row, std::int64_t now_ms) {
       s.last_error = r.detail;
       s.last_error_ms = done_ms;
       s.rejected = true;
-      spdlog::error("alert channel {} rejects its configuration ({}): not retried until restart",
+      spdlog::error("alert channel {} rejects its configuration ({}): not retried until a reload changes it, or a restart",
                     row.channel, r.detail);
       if (on_rejected_) on_rejected_(row.channel, r.detail);
       break;
@@ -212,12 +249,10 @@ void Delivery::run() {
     lock.unlock();
     try {
       for (auto& call : calls) call();
-      for (auto& n : batch) {
-        if (n.channel >= cfg_.channels.size()) continue;
-        const auto& name = cfg_.channels[n.channel].name;
+      for (auto& [name, n] : batch) {
         if (outbox_.add(name, n)) {
           std::lock_guard l(mu_);
-          ++status_[n.channel].queued;
+          if (const auto i = channel_index(name); i < status_.size()) ++status_[i].queued;
         }
       }
       if (!batch.empty()) refresh_listing();

@@ -151,6 +151,11 @@ int Outbox::queued(const std::string& channel) {
   return static_cast<int>(s.i64(0));
 }
 
+void Outbox::retry_now(const std::string& channel, std::int64_t now_ms) {
+  Stmt s(db_, "UPDATE alerts SET next_try_ms=? WHERE state='queued' AND channel=?");
+  s.bind(1, now_ms).bind(2, channel).step();
+}
+
 std::vector<OutboxRow> Outbox::recent(int limit) {
   Stmt s(db_,
          (std::string("SELECT ") + kColumns + " FROM alerts ORDER BY id DESC LIMIT ?").c_str());

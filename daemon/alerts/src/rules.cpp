@@ -52,6 +52,19 @@ const char* to_string(Notification::Kind k) {
 Rules::Rules(AlertsConfig config, std::string reservoir)
     : cfg_(std::move(config)), reservoir_(std::move(reservoir)), channels_(cfg_.channels.size()) {}
 
+void Rules::reconfigure(AlertsConfig config) {
+  std::vector<ChannelState> channels(config.channels.size());
+  for (std::size_t c = 0; c < config.channels.size(); ++c) {
+    for (std::size_t old = 0; old < cfg_.channels.size(); ++old) {
+      if (cfg_.channels[old].name != config.channels[c].name) continue;
+      channels[c] = std::move(channels_[old]);
+      for (auto& n : channels[c].held) n.channel = c;
+    }
+  }
+  cfg_ = std::move(config);
+  channels_ = std::move(channels);
+}
+
 bool Rules::quiet(const Time& t) const {
   return cfg_.quiet_hours && in_quiet(*cfg_.quiet_hours, t.local_minute);
 }

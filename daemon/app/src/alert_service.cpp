@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <utility>
 
@@ -164,6 +165,18 @@ json rows_json(const std::vector<alerts::OutboxRow>& rows) {
 
 }  // namespace
 
+std::vector<std::string> AlertService::reconfigure(const alerts::AlertsConfig& cfg) {
+  std::vector<std::string> changed;
+  for (const auto& old : cfg_.channels)
+    if (std::none_of(cfg.channels.begin(), cfg.channels.end(),
+                     [&](const alerts::ChannelConfig& c) { return c == old; }))
+      changed.push_back(old.name);
+  cfg_ = cfg;
+  rules_.reconfigure(cfg);
+  delivery_->reconfigure(cfg);
+  return changed;
+}
+
 json AlertService::status_json() const {
   json channels = json::array();
   for (const auto& s : delivery_->status()) channels.push_back(channel_json(s));
@@ -184,14 +197,13 @@ json AlertService::listing_json() const {
 AlertService::TestStart AlertService::test(const std::optional<std::string>& channel,
                                            TestDone done) {
   TestStart start;
-  std::vector<std::size_t> targets;
+  std::vector<alerts::ChannelConfig> targets;
   std::string names;
-  for (std::size_t i = 0; i < cfg_.channels.size(); ++i) {
-    const auto& name = cfg_.channels[i].name;
-    names += (names.empty() ? "" : ", ") + name;
-    if (!channel || *channel == name) {
-      targets.push_back(i);
-      start.channels.push_back(name);
+  for (const auto& c : cfg_.channels) {
+    names += (names.empty() ? "" : ", ") + c.name;
+    if (!channel || *channel == c.name) {
+      targets.push_back(c);
+      start.channels.push_back(c.name);
     }
   }
   if (targets.empty()) {

@@ -48,6 +48,10 @@ class AlertService {
   // Repeats, quiet hours, the throttle's summaries, the daily digest when
   // due; acknowledgements seen in the core's open alarms.
   void tick(const core::PersistentState& state, const core::Now& n);
+  // A reload's new `alerts` (docs/alerts.md "Reload"): queued alerts and
+  // open alarms are kept. Returns the channels whose settings changed or
+  // that are gone: their alert_channel_<name> alarm no longer holds.
+  std::vector<std::string> reconfigure(const alerts::AlertsConfig& cfg);
   [[nodiscard]] nlohmann::json status_json() const;
   // The `alerts` command's result: status_json() with the outbox's newest
   // rows, the oldest queued and the last test's results.

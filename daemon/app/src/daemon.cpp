@@ -144,7 +144,8 @@ void Daemon::start_alerts(const core::Now& n) {
                              ->set_app_alarm(system_now(), AlertService::channel_alarm(channel),
                                              "alert channel " + channel +
                                                  " rejects its configuration (" + why +
-                                                 "): not retried until hydrod restarts")
+                                                 "): not retried until a reload changes its "
+                                                 "settings, or hydrod restarts")
                              .actions);
       },
       [this](const alerts::BlynkEvent& e, int timeout_s) { return blynk_alert(e, timeout_s); },
@@ -170,7 +171,9 @@ alerts::SendResult Daemon::blynk_alert(const alerts::BlynkEvent& e, int timeout_
   auto result = done->get_future();
   asio::post(io_, [this, done, e] {
     if (stopping_ || !telemetry_) {
-      done->set_value({Outcome::retry, "hydrod is stopping"});
+      done->set_value({Outcome::retry, stopping_ ? "hydrod is stopping"
+                                                 : "Blynk is not running (blynk.enabled takes "
+                                                   "effect after a restart)"});
       return;
     }
     const auto why = telemetry_->publish_blynk_event(e.code, e.description);
@@ -184,6 +187,19 @@ alerts::SendResult Daemon::blynk_alert(const alerts::BlynkEvent& e, int timeout_
   } catch (const std::future_error&) {  // the loop stopped with the post undone
     return {Outcome::retry, "hydrod is stopping"};
   }
+}
+
+// Queued alerts stay in the outbox; a channel whose settings changed (or
+// that is gone) no longer has its rejection alarm: it is tried again.
+void Daemon::reload_alerts(const core::Now& n) {
+  if (!alerts_) {
+    start_alerts(n);  // the first channels: opens the outbox
+    return;
+  }
+  for (const auto& channel : alerts_->reconfigure(config_.alerts))
+    executor_->apply(
+        controller_->set_app_alarm(n, AlertService::channel_alarm(channel), std::nullopt).actions);
+  spdlog::info("alerts: {} channel(s)", config_.alerts.channels.size());
 }
 
 void Daemon::start_services() {
@@ -378,9 +394,11 @@ std::vector<std::string> Daemon::reload() {
   // Bound to open resources: say so rather than half-apply.
   for (const auto& key : r.restart_only)
     spdlog::warn("reload: changes to \"{}\" take effect after a restart", key);
+  const bool alerts_changed = !(config_.alerts == r.config->alerts);
   take_reloadable(config_, *r.config);
   spdlog::set_level(spdlog::level::from_str(config_.app.log.level));
   const auto n = system_now();
+  if (alerts_changed) reload_alerts(n);
   executor_->apply(controller_->reconfigure(n, calibration_->effective(config_.controller)));
   grower_->apply_profile(n, true);
   grower_->update_probe_health(n, true);

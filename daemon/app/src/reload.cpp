@@ -27,7 +27,6 @@ std::vector<std::string> restart_only_changes(const HydrodConfig& running,
   check(running.history == fresh.history, "history");
   check(running.telemetry.mqtt == fresh.telemetry.mqtt, "mqtt");
   check(running.telemetry.blynk == fresh.telemetry.blynk, "blynk");
-  check(running.alerts == fresh.alerts, "alerts");
   return changed;
 }
 
@@ -49,6 +48,7 @@ void take_reloadable(HydrodConfig& running, const HydrodConfig& fresh) {
   running.controller = fresh.controller;
   running.app.log = fresh.app.log;
   running.app.sampling = fresh.app.sampling;
+  running.alerts = fresh.alerts;  // the daemon hands it to its alert service
 }
 
 }  // namespace hydro::app

@@ -4,8 +4,9 @@
 // until the channel accepts it, across outages and restarts; an alert older
 // than max_age_h is dropped with a logged reason, and a channel that
 // rejects its configuration (4xx, bad login) is marked and stops being
-// tried until hydrod restarts. The loop only hands notifications over
-// (submit) and reads the status snapshot: no SQLite, no network on it.
+// tried until a reload changes it or hydrod restarts. The loop only hands
+// notifications over (submit) and reads the status snapshot: no SQLite, no
+// network on it.
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
@@ -15,6 +16,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "hydro/alerts/config.hpp"
@@ -33,7 +35,7 @@ struct ChannelStatus {
   int queued = 0;
   int sent = 0;           // since start
   int dropped = 0;        // since start: older than max_age_h
-  bool rejected = false;  // refused its configuration: not retried until restart
+  bool rejected = false;  // refused its configuration: not retried until reload or restart
 };
 
 // What `hydroctl alerts` lists: the channels, the newest outbox rows and the
@@ -86,8 +88,14 @@ class Delivery {
   // the rules: a test that cannot go through now is reported, not retried.
   // `done` runs on one of those threads once every attempt has ended, at
   // most test_timeout_s (plus the connect) after the call.
-  void test(std::vector<std::size_t> channels,
+  void test(std::vector<ChannelConfig> channels,
             std::function<void(std::vector<TestResult>)> done);
+  // A reload's new config, taken on the delivery thread between two sends.
+  // Queued alerts stay: a channel kept by name keeps its rows and counts; a
+  // channel whose settings changed is no longer `rejected` and its rows are
+  // tried again at once (the mended config may take them); rows of a channel
+  // no longer configured are dropped as before.
+  void reconfigure(AlertsConfig cfg);
   // Blocks until everything submitted so far is in the outbox (tests).
   void flush();
 
@@ -109,7 +117,8 @@ class Delivery {
   mutable std::mutex mu_;
   std::condition_variable cv_;
   std::condition_variable done_cv_;
-  std::deque<Notification> pending_;
+  std::deque<std::pair<std::string, Notification>> pending_;  // (channel, alert)
+  std::vector<std::string> names_;  // the channels as submit() is called (the loop's config)
   std::deque<std::function<void()>> calls_;  // run on the thread
   std::vector<ChannelStatus> status_;
   std::vector<OutboxRow> recent_, queued_;  // the listing's rows

@@ -44,6 +44,7 @@ class Outbox {
   void finish(std::int64_t id, const std::string& state, std::int64_t now_ms,
               const std::string& error);
   int queued(const std::string& channel);
+  void retry_now(const std::string& channel, std::int64_t now_ms);  // its queued rows
   std::vector<OutboxRow> recent(int limit);  // newest first
   std::vector<OutboxRow> queued_rows(int limit);  // oldest first
 

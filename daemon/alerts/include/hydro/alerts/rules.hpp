@@ -77,6 +77,11 @@ class Rules {
   std::vector<Notification> digest(const Day& day, std::string title, std::string message,
                                    const Time& t);
 
+  // A reload's new config: the open alarms and their repeat schedule stay;
+  // a channel keeps its throttle window and held alerts by name; a new one
+  // starts afresh, and what a removed one held is dropped.
+  void reconfigure(AlertsConfig config);
+
   [[nodiscard]] bool quiet(const Time& t) const;
   [[nodiscard]] std::size_t held() const;
   [[nodiscard]] std::size_t suppressed(std::size_t channel) const {

@@ -70,6 +70,7 @@ class Daemon {
  private:
   void restore_core(const core::Now& n);
   void start_alerts(const core::Now& n);
+  void reload_alerts(const core::Now& n);
   alerts::SendResult blynk_alert(const alerts::BlynkEvent& e, int timeout_s);
   void start_services();
   void notify_status();
