@@ -38,6 +38,12 @@ std::vector<json> bodies(const at::HttpReceiver& rx, int status, const std::stri
   return out;
 }
 
+// hydrod as rack7 with these alert channels (and the keys `more` beside them).
+json rack7(json channels, json more = json::object()) {
+  more["channels"] = std::move(channels);
+  return {{"mqtt", {{"device_id", "rack7"}}}, {"alerts", std::move(more)}};
+}
+
 std::chrono::seconds outage() {
   const char* env = std::getenv("HYDRO_ALERTS_OUTAGE_S");
   return std::chrono::seconds(env != nullptr ? std::atoi(env) : 8);
@@ -56,9 +62,7 @@ TEST(AlertsEndToEnd, AlarmArrivesOnceThroughAnOutageAndAKill) {
   rx.stop();  // down: nothing listens
   Rig rig(start_sim({"--ph", "6.0", "--tds-ppm", "1200"}));
   rig.sim().control({{"cmd", "fault"}, {"ph_probe", "disconnected"}});
-  const json patch = {
-      {"mqtt", {{"device_id", "rack7"}}},
-      {"alerts", {{"channels", {{{"type", "webhook"}, {"url", rx.url("/hook")}}}}}}};
+  const json patch = rack7({{{"type", "webhook"}, {"url", rx.url("/hook")}}});
   const auto down_at = std::chrono::steady_clock::now();
   auto& d = rig.start_hydrod(patch);
   json last;
@@ -105,13 +109,10 @@ TEST(AlertsEndToEnd, RejectedChannelAlarmsAndTheCommandsTellTheTruth) {
   }
   ::chmod(token_file.c_str(), 0600);
   Rig rig(start_sim({"--ph", "6.0", "--tds-ppm", "1200"}));
-  const json patch = {
-      {"mqtt", {{"device_id", "rack7"}}},
-      {"alerts",
-       {{"channels",
-         {{{"type", "webhook"}, {"name", "hook"}, {"url", hook.url("/hook")}},
-          {{"type", "ntfy"}, {"name", "phone"}, {"url", phone.url()}, {"topic", "rack7"},
-           {"token_file", token_file}}}}}}};
+  const json patch =
+      rack7({{{"type", "webhook"}, {"name", "hook"}, {"url", hook.url("/hook")}},
+             {{"type", "ntfy"}, {"name", "phone"}, {"url", phone.url()}, {"topic", "rack7"},
+              {"token_file", token_file}}});
   auto& d = rig.start_hydrod(patch);
   rig.sim().control({{"cmd", "fault"}, {"ph_probe", "disconnected"}});
   json last;
@@ -193,12 +194,9 @@ TEST(AlertsEndToEnd, AReloadMendsARejectedChannelAndKeepsItsQueue) {
   at::HttpReceiver hook(hook_dir), bad(bad_dir), good(good_dir);
   bad.mode("401");
   Rig rig(start_sim({"--ph", "6.0", "--tds-ppm", "1200"}));
-  const json patch = {
-      {"mqtt", {{"device_id", "rack7"}}},
-      {"alerts",
-       {{"channels",
-         {{{"type", "webhook"}, {"name", "hook"}, {"url", hook.url("/hook")}},
-          {{"type", "webhook"}, {"name", "phone"}, {"url", bad.url("/hook")}}}}}}};
+  const json patch =
+      rack7({{{"type", "webhook"}, {"name", "hook"}, {"url", hook.url("/hook")}},
+             {{"type", "webhook"}, {"name", "phone"}, {"url", bad.url("/hook")}}});
   auto& d = rig.start_hydrod(patch);
   rig.sim().control({{"cmd", "fault"}, {"ph_probe", "disconnected"}});
   json last;
@@ -237,11 +235,8 @@ TEST(AlertsEndToEnd, DailyDigestOnceADayAcrossARestart) {
   at::Dir dir;
   at::HttpReceiver rx(dir);
   Rig rig(start_sim({"--ph", "6.0", "--tds-ppm", "1200"}));
-  const json patch = {
-      {"mqtt", {{"device_id", "rack7"}}},
-      {"alerts",
-       {{"channels", {{{"type", "webhook"}, {"url", rx.url("/hook")}}}},
-        {"digest", {{"at", "00:00"}}}}}};
+  const json patch = rack7({{{"type", "webhook"}, {"url", rx.url("/hook")}}},
+                           {{"digest", {{"at", "00:00"}}}});
   rig.start_hydrod(patch);
   ASSERT_TRUE(at::eventually([&] { return bodies(rx, 200, "digest", "").size() == 1; }, 20s));
   const auto digest = bodies(rx, 200, "digest", "")[0];

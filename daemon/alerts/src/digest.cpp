@@ -1,33 +1,23 @@
 #include "hydro/alerts/digest.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 
 namespace hydro::alerts {
 namespace {
 
-// Howard Hinnant's days_from_civil / civil_from_days (proleptic Gregorian).
-std::int64_t days_from_civil(int y, int m, int d) {
-  y -= m <= 2;
-  const std::int64_t era = (y >= 0 ? y : y - 399) / 400;
-  const auto yoe = static_cast<unsigned>(y - era * 400);
-  const unsigned doy = (153 * static_cast<unsigned>(m + (m > 2 ? -3 : 9)) + 2) / 5 +
-                       static_cast<unsigned>(d) - 1;
-  const unsigned doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-  return era * 146097 + static_cast<std::int64_t>(doe) - 719468;
+namespace chr = std::chrono;
+
+// The calendar is C++20's: days since the epoch to a date and back.
+std::int64_t days_of(const Day& d) {
+  return chr::sys_days{chr::year{d.year} / d.month / d.day}.time_since_epoch().count();
 }
 
-Day civil_from_days(std::int64_t z) {
-  z += 719468;
-  const std::int64_t era = (z >= 0 ? z : z - 146096) / 146097;
-  const auto doe = static_cast<unsigned>(z - era * 146097);
-  const unsigned yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
-  const unsigned doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-  const unsigned mp = (5 * doy + 2) / 153;
-  const unsigned d = doy - (153 * mp + 2) / 5 + 1;
-  const unsigned m = mp < 10 ? mp + 3 : mp - 9;
-  const auto y = static_cast<int>(static_cast<std::int64_t>(yoe) + era * 400 + (m <= 2));
-  return {y, static_cast<int>(m), static_cast<int>(d)};
+Day day_of(std::int64_t days) {
+  const chr::year_month_day ymd{chr::sys_days{chr::days{days}}};
+  return {static_cast<int>(ymd.year()), static_cast<int>(static_cast<unsigned>(ymd.month())),
+          static_cast<int>(static_cast<unsigned>(ymd.day()))};
 }
 
 std::int64_t floor_div(std::int64_t a, std::int64_t b) {
@@ -55,14 +45,14 @@ std::string Day::str() const {
 }
 
 Day local_day(std::int64_t wall_ms, std::int64_t utc_offset_s) {
-  return civil_from_days(floor_div(floor_div(wall_ms, 1000) + utc_offset_s, 86400));
+  return day_of(floor_div(floor_div(wall_ms, 1000) + utc_offset_s, 86400));
 }
 
 std::int64_t day_start_ms(const Day& d, std::int64_t utc_offset_s) {
-  return (days_from_civil(d.year, d.month, d.day) * 86400 - utc_offset_s) * 1000;
+  return (days_of(d) * 86400 - utc_offset_s) * 1000;
 }
 
-Day previous(const Day& d) { return civil_from_days(days_from_civil(d.year, d.month, d.day) - 1); }
+Day previous(const Day& d) { return day_of(days_of(d) - 1); }
 
 DigestSummary summarize(const DigestInput& in) {
   DigestSummary s;
