@@ -11,8 +11,10 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -151,10 +153,83 @@ TEST(AlertDelivery, OutageAndRestartGiveExactlyOnce) {
   std::this_thread::sleep_for(1s);  // several backoffs: nothing more arrives
   EXPECT_EQ(rx.answered(200), 1u);
   EXPECT_EQ(d.status()[0].queued, 0);
-  const auto rows = d.recent(10);
+  const auto rows = d.listing().recent;
   ASSERT_EQ(rows.size(), 1u);
   EXPECT_EQ(rows[0].state, "sent");
   EXPECT_GE(rows[0].attempts, 3);
+}
+
+// alerts_test: every channel at once, each with what its receiver really
+// answered, within the test's timeout even with one that hangs; nothing is
+// queued and no channel's status changes.
+TEST(AlertDelivery, TestReportsEachChannelsRealOutcomeAtOnce) {
+  Dir d_ok, d_401, d_hang, d_gone;
+  HttpReceiver ok(d_ok), unauthorized(d_401), hang(d_hang), gone(d_gone);
+  unauthorized.mode("401");
+  hang.mode("hang");
+  const int down_port = gone.port();
+  gone.stop();
+  AlertsConfig cfg;
+  for (const auto& [name, url] :
+       {std::pair{"ok", ok.url("/hook")}, {"bad", unauthorized.url("/hook")},
+        {"down", "http://127.0.0.1:" + std::to_string(down_port) + "/hook"},
+        {"hang", hang.url("/hook")}}) {
+    cfg.channels.push_back(webhook(url));
+    cfg.channels.back().name = name;
+  }
+  auto opt = fast();
+  opt.test_timeout_s = 1;
+  Delivery d(cfg, "rack1", (d_ok / "outbox.sqlite").string(), opt);
+  std::promise<std::vector<TestResult>> p;
+  const auto start = std::chrono::steady_clock::now();
+  d.test(cfg.channels, [&](std::vector<TestResult> rs) { p.set_value(std::move(rs)); });
+  auto f = p.get_future();
+  ASSERT_EQ(f.wait_for(5s), std::future_status::ready);
+  // At once: about one timeout (1 s), not four. A figure, not a check.
+  std::printf("alerts test of 4 channels answered in %.0f ms\n",
+              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                  .count());
+  const auto rs = f.get();
+  ASSERT_EQ(rs.size(), 4u);
+  EXPECT_EQ(rs[0].channel, "ok");
+  EXPECT_EQ(rs[0].result.outcome, SendResult::Outcome::accepted);
+  EXPECT_EQ(rs[0].result.detail, "HTTP 200");
+  EXPECT_EQ(rs[1].result.outcome, SendResult::Outcome::rejected);
+  EXPECT_EQ(rs[1].result.detail, "HTTP 401");
+  EXPECT_EQ(rs[2].result.outcome, SendResult::Outcome::retry);
+  EXPECT_NE(rs[2].result.detail.find("onnect"), std::string::npos) << rs[2].result.detail;
+  EXPECT_EQ(rs[3].result.outcome, SendResult::Outcome::retry);
+  EXPECT_NE(rs[3].result.detail.find("imeout"), std::string::npos) << rs[3].result.detail;
+  const auto body = nlohmann::json::parse(ok.requests().at(0)["body"].get<std::string>());
+  EXPECT_EQ(body["kind"], "test");
+  EXPECT_EQ(body["reservoir"], "rack1");
+  for (const auto& s : d.status()) {
+    EXPECT_FALSE(s.rejected) << s.name;
+    EXPECT_EQ(s.queued, 0) << s.name;
+  }
+  EXPECT_TRUE(d.listing().recent.empty());
+}
+
+// Blynk's event/<code>: the alarm's code for a raise, fixed codes for the
+// rest; the description one line, cut to Blynk's 300 characters without
+// splitting a character.
+TEST(AlertDelivery, BlynkEventsCarryTheCodeAndAShortDescription) {
+  auto n = alert(0, 7, "no_effect_ph_down");
+  EXPECT_EQ(blynk_event(n).code, "no_effect_ph_down");
+  EXPECT_EQ(blynk_event(n).description.find('\n'), std::string::npos);
+  EXPECT_NE(blynk_event(n).description.find("rack1: no_effect_ph_down (critical): "),
+            std::string::npos);
+  n.kind = Notification::Kind::cleared;
+  EXPECT_EQ(blynk_event(n).code, "alarm_cleared");
+  n.kind = Notification::Kind::summary;
+  EXPECT_EQ(blynk_event(n).code, "alert_summary");
+  n.kind = Notification::Kind::test;
+  EXPECT_EQ(blynk_event(n).code, "alert_test");
+  n.message = std::string(297 - n.title.size(), 'x') + "\u00fc\u00fc\n2";  // a 2-byte char at 299..300
+  const auto d = blynk_event(n).description;
+  EXPECT_LE(d.size(), kBlynkDescriptionMax);
+  EXPECT_EQ(d.size(), 299u);
+  EXPECT_NO_THROW((void)nlohmann::json(d).dump());  // valid UTF-8
 }
 
 TEST(AlertDelivery, HangingReceiverTimesOutThenDelivers) {
@@ -196,6 +271,36 @@ TEST(AlertDelivery, UnauthorizedRejectsTheChannelAndStopsRetrying) {
   EXPECT_EQ(rejected, (std::vector<std::string>{"webhook: HTTP 401"}));
 }
 
+// A reload mends a rejected channel: its queued alerts go out under the new
+// settings, none lost; a channel kept as it was keeps its rows and counts.
+TEST(AlertDelivery, ReconfigureMendsARejectedChannelWithoutLosingItsQueue) {
+  Dir d_bad, d_good, d_other;
+  HttpReceiver bad(d_bad), good(d_good), other(d_other);
+  bad.mode("401");
+  other.mode("500");
+  AlertsConfig cfg;
+  cfg.channels.push_back(webhook(bad.url("/hook")));
+  cfg.channels.push_back(webhook(other.url("/hook")));
+  cfg.channels[1].name = "other";
+  Delivery d(cfg, "rack1", (d_bad / "outbox.sqlite").string(), fast());
+  d.submit({alert(0, 1, "sensor_ph"), alert(0, 2, "sensor_tds"), alert(1, 3, "link_down")});
+  ASSERT_TRUE(eventually([&] { return d.status()[0].rejected && other.answered(500) >= 1; }));
+  EXPECT_EQ(d.status()[0].queued, 2);
+  auto mended = cfg;
+  mended.channels[0].url = good.url("/hook");
+  d.reconfigure(mended);
+  ASSERT_TRUE(eventually([&] { return good.answered(200) == 2; })) << d.status()[0].last_error;
+  ASSERT_TRUE(eventually([&] { return d.status()[0].queued == 0; }));
+  EXPECT_FALSE(d.status()[0].rejected);
+  EXPECT_EQ(d.status()[0].sent, 2);
+  EXPECT_EQ(bad.requests().size(), 1u);  // the rejected one was not tried again
+  EXPECT_EQ(d.status()[1].queued, 1);     // "other", unchanged, still retrying
+  EXPECT_EQ(d.status()[1].last_error, "HTTP 500");
+  // Alerts submitted after the reload go by the new config's channels.
+  d.submit({alert(0, 4, "level_high")});
+  ASSERT_TRUE(eventually([&] { return good.answered(200) == 3; }));
+}
+
 TEST(AlertDelivery, FloodGivesTheThrottleCountAndOneSummary) {
   Dir dir;
   HttpReceiver rx(dir);
@@ -233,9 +338,12 @@ TEST(AlertDelivery, OldAlertsAreDroppedWithAReason) {
   d.submit({old});
   ASSERT_TRUE(eventually([&] { return d.status()[0].dropped == 1; }));
   EXPECT_EQ(d.status()[0].queued, 0);
-  const auto rows = d.recent(1);
-  ASSERT_EQ(rows.size(), 1u);
-  EXPECT_EQ(rows[0].state, "dropped");
+  // The listing follows right after the row is written.
+  ASSERT_TRUE(eventually([&] {
+    const auto l = d.listing().recent;
+    return l.size() == 1 && l[0].state == "dropped";
+  }));
+  const auto rows = d.listing().recent;
   EXPECT_NE(rows[0].last_error.find("max_age_h"), std::string::npos);
   EXPECT_NE(log.text().find("a5.raised to webhook dropped"), std::string::npos) << log.text();
 }

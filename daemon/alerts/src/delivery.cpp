@@ -18,23 +18,27 @@ std::int64_t wall_ms() {
 }  // namespace
 
 Delivery::Delivery(AlertsConfig cfg, std::string reservoir, const std::string& outbox_path,
-                   Options options, OnRejected on_rejected)
+                   Options options, OnRejected on_rejected, BlynkSend blynk)
     : cfg_(std::move(cfg)),
       reservoir_(std::move(reservoir)),
       opt_(options),
       on_rejected_(std::move(on_rejected)),
+      blynk_(std::move(blynk)),
       outbox_(outbox_path) {
   for (const auto& c : cfg_.channels) {
+    names_.push_back(c.name);
     ChannelStatus s;
     s.name = c.name;
     s.type = c.type;
     s.queued = outbox_.queued(c.name);
     status_.push_back(std::move(s));
   }
+  refresh_listing();
   thread_ = std::thread([this] { run(); });
 }
 
 Delivery::~Delivery() {
+  reap_testers(true);
   {
     std::lock_guard lock(mu_);
     stop_ = true;
@@ -47,8 +51,13 @@ void Delivery::submit(std::vector<Notification> ns) {
   if (ns.empty()) return;
   {
     std::lock_guard lock(mu_);
-    submitted_ += ns.size();
-    for (auto& n : ns) pending_.push_back(std::move(n));
+    // Named now: the index is into the config the rules had when they made
+    // it, which a reload may change before the thread stores it.
+    for (auto& n : ns) {
+      if (n.channel >= names_.size()) continue;
+      pending_.emplace_back(names_[n.channel], std::move(n));
+      ++submitted_;
+    }
   }
   cv_.notify_all();
 }
@@ -58,15 +67,104 @@ std::vector<ChannelStatus> Delivery::status() const {
   return status_;
 }
 
-std::vector<OutboxRow> Delivery::recent(int limit) {
-  auto p = std::make_shared<std::promise<std::vector<OutboxRow>>>();
-  auto f = p->get_future();
+Listing Delivery::listing() const {
+  std::lock_guard lock(mu_);
+  return {status_, recent_, queued_};
+}
+
+void Delivery::refresh_listing() {
+  const auto n = static_cast<int>(opt_.listed);
+  auto recent = outbox_.recent(n);
+  auto queued = outbox_.queued_rows(n);
+  std::lock_guard lock(mu_);
+  recent_ = std::move(recent);
+  queued_ = std::move(queued);
+}
+
+void Delivery::reap_testers(bool all) {
+  std::lock_guard lock(tester_mu_);
+  std::erase_if(testers_, [all](Tester& t) {
+    if (!all && !*t.finished) return false;
+    t.thread.join();
+    return true;
+  });
+}
+
+void Delivery::reconfigure(AlertsConfig cfg) {
   {
     std::lock_guard lock(mu_);
-    calls_.push_back([this, p, limit] { p->set_value(outbox_.recent(limit)); });
+    names_.clear();
+    for (const auto& c : cfg.channels) names_.push_back(c.name);
+    calls_.push_back([this, cfg = std::move(cfg)]() mutable {
+      const auto now = wall_ms();
+      std::vector<ChannelStatus> status;
+      for (const auto& c : cfg.channels) {
+        const auto old = channel_index(c.name);
+        const bool kept = old < cfg_.channels.size();
+        ChannelStatus s;
+        {
+          std::lock_guard l(mu_);
+          if (kept) s = status_[old];
+        }
+        s.name = c.name;
+        s.type = c.type;
+        if (!kept || !(cfg_.channels[old] == c)) {
+          s.rejected = false;
+          outbox_.retry_now(c.name, now);
+        }
+        s.queued = outbox_.queued(c.name);
+        status.push_back(std::move(s));
+      }
+      std::lock_guard l(mu_);
+      cfg_ = std::move(cfg);
+      status_ = std::move(status);
+    });
   }
   cv_.notify_all();
-  return f.get();
+}
+
+void Delivery::test(std::vector<ChannelConfig> targets,
+                    std::function<void(std::vector<TestResult>)> done) {
+  reap_testers(false);
+  auto finished = std::make_shared<std::atomic<bool>>(false);
+  std::thread t([targets = std::move(targets), done = std::move(done), finished,
+                 reservoir = reservoir_, timeout_s = opt_.test_timeout_s, blynk = blynk_] {
+    const auto now = wall_ms();
+    Notification n;
+    n.kind = Notification::Kind::test;
+    n.key = "test." + std::to_string(now);
+    n.severity = Severity::info;
+    n.title = reservoir + ": test alert";
+    n.message = "A test notification from hydrod " + reservoir +
+                " (hydroctl alerts test): this channel works.";
+    n.created_ms = now;
+    // At once, so one channel that hangs does not hold the others' answers.
+    std::vector<std::future<TestResult>> attempts;
+    for (const auto& c : targets)
+      attempts.push_back(std::async(std::launch::async, [&c, &reservoir, &blynk, n, timeout_s] {
+        const auto start = wall_ms();
+        auto r = send(c, reservoir, n, timeout_s, blynk);
+        return TestResult{c.name, c.type, std::move(r), wall_ms() - start};
+      }));
+    std::vector<TestResult> results;
+    for (auto& a : attempts) {
+      results.push_back(a.get());
+      const auto& r = results.back();
+      spdlog::info("alert test to {}: {} ({})", r.channel, to_string(r.result.outcome),
+                   r.result.detail);
+    }
+    done(std::move(results));
+    *finished = true;
+  });
+  std::lock_guard lock(tester_mu_);
+  testers_.push_back({std::move(t), std::move(finished)});
+}
+
+SendResult Delivery::send(const ChannelConfig& c, const std::string& reservoir,
+                          const Notification& n, int timeout_s, const BlynkSend& blynk) {
+  if (c.type != ChannelType::blynk) return send_alert(c, reservoir, n, wall_ms(), timeout_s);
+  if (!blynk) return {SendResult::Outcome::rejected, "blynk is not enabled (blynk.enabled)"};
+  return blynk(blynk_event(n), timeout_s);
 }
 
 void Delivery::flush() {
@@ -109,7 +207,7 @@ void Delivery::deliver(OutboxRow& row, std::int64_t now_ms) {
       return;
     }
   }
-  const auto r = send_alert(cfg_.channels[i], reservoir_, row.n, now_ms, opt_.timeout_s);
+  const auto r = send(cfg_.channels[i], reservoir_, row.n, opt_.timeout_s, blynk_);
   const auto done_ms = wall_ms();
   std::lock_guard lock(mu_);
   auto& s = status_[i];
@@ -136,7 +234,7 @@ void Delivery::deliver(OutboxRow& row, std::int64_t now_ms) {
       s.last_error = r.detail;
       s.last_error_ms = done_ms;
       s.rejected = true;
-      spdlog::error("alert channel {} rejects its configuration ({}): not retried until restart",
+      spdlog::error("alert channel {} rejects its configuration ({}): not retried until a reload changes it, or a restart",
                     row.channel, r.detail);
       if (on_rejected_) on_rejected_(row.channel, r.detail);
       break;
@@ -151,14 +249,13 @@ void Delivery::run() {
     lock.unlock();
     try {
       for (auto& call : calls) call();
-      for (auto& n : batch) {
-        if (n.channel >= cfg_.channels.size()) continue;
-        const auto& name = cfg_.channels[n.channel].name;
+      for (auto& [name, n] : batch) {
         if (outbox_.add(name, n)) {
           std::lock_guard l(mu_);
-          ++status_[n.channel].queued;
+          if (const auto i = channel_index(name); i < status_.size()) ++status_[i].queued;
         }
       }
+      if (!batch.empty()) refresh_listing();
       {
         std::lock_guard l(mu_);
         stored_ += batch.size();
@@ -167,6 +264,7 @@ void Delivery::run() {
       const auto now = wall_ms();
       for (auto& row : outbox_.due(now)) {
         deliver(row, now);
+        refresh_listing();
         std::lock_guard l(mu_);
         if (stop_ || !pending_.empty() || !calls_.empty()) break;
       }

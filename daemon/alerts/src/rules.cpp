@@ -41,12 +41,29 @@ const char* to_string(Notification::Kind k) {
       return "cleared";
     case Notification::Kind::summary:
       return "summary";
+    case Notification::Kind::test:
+      return "test";
+    case Notification::Kind::digest:
+      return "digest";
   }
   return "raised";
 }
 
 Rules::Rules(AlertsConfig config, std::string reservoir)
     : cfg_(std::move(config)), reservoir_(std::move(reservoir)), channels_(cfg_.channels.size()) {}
+
+void Rules::reconfigure(AlertsConfig config) {
+  std::vector<ChannelState> channels(config.channels.size());
+  for (std::size_t c = 0; c < config.channels.size(); ++c) {
+    for (std::size_t old = 0; old < cfg_.channels.size(); ++old) {
+      if (cfg_.channels[old].name != config.channels[c].name) continue;
+      channels[c] = std::move(channels_[old]);
+      for (auto& n : channels[c].held) n.channel = c;
+    }
+  }
+  cfg_ = std::move(config);
+  channels_ = std::move(channels);
+}
 
 bool Rules::quiet(const Time& t) const {
   return cfg_.quiet_hours && in_quiet(*cfg_.quiet_hours, t.local_minute);
@@ -84,7 +101,9 @@ Notification Rules::make(Notification::Kind kind, std::int64_t id, const Open& a
       n.message = "alarm " + sid + " (" + a.code + ") cleared";
       break;
     case Notification::Kind::summary:
-      break;
+    case Notification::Kind::test:
+    case Notification::Kind::digest:
+      break;  // not an alarm's
   }
   return n;
 }
@@ -181,6 +200,21 @@ std::vector<Notification> Rules::on_event(const AlarmEvent& e, const Time& t) {
       if (auto it = open_.find(e.alarm_id); it != open_.end()) it->second.acked = true;
       break;
   }
+  return out;
+}
+
+std::vector<Notification> Rules::digest(const Day& day, std::string title, std::string message,
+                                        const Time& t) {
+  Notification n;
+  n.kind = Notification::Kind::digest;
+  n.key = digest_key(day);
+  n.severity = Severity::info;
+  n.title = std::move(title);
+  n.message = std::move(message);
+  n.created_ms = t.wall_ms;
+  std::vector<Notification> out;
+  close_windows(t, out);
+  fan_out(std::move(n), t, out);
   return out;
 }
 

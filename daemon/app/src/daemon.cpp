@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <future>
 #include <stdexcept>
 
 #include "alert_service.hpp"
@@ -143,11 +144,61 @@ void Daemon::start_alerts(const core::Now& n) {
                              ->set_app_alarm(system_now(), AlertService::channel_alarm(channel),
                                              "alert channel " + channel +
                                                  " rejects its configuration (" + why +
-                                                 "): not retried until hydrod restarts")
+                                                 "): not retried until a reload changes its "
+                                                 "settings, or hydrod restarts")
                              .actions);
-      });
+      },
+      [this](const alerts::BlynkEvent& e, int timeout_s) { return blynk_alert(e, timeout_s); },
+      AlertService::DigestSources{
+          // Yesterday's rows: long written, no flush to wait for.
+          [this](history::HistoryQuery q, history::QueryWorker::Done done) {
+            return queries_->submit(std::move(q), std::move(done));
+          },
+          [this] {
+            const auto& b = controller_->band();
+            return alerts::DigestBand{b.ph_min, b.ph_max, b.tds_min_ppm, b.tds_max_ppm};
+          }});
   alerts_->restore(controller_->persistent(), n);
   executor_->on_event([this](const json& e) { alerts_->on_event(e, system_now()); });
+  spdlog::info("alerts: {} channel(s)", config_.alerts.channels.size());
+}
+
+// On the delivery thread: the Blynk link lives on the loop, so the publish
+// is posted there and waited for (the loop never waits on it).
+alerts::SendResult Daemon::blynk_alert(const alerts::BlynkEvent& e, int timeout_s) {
+  using Outcome = alerts::SendResult::Outcome;
+  auto done = std::make_shared<std::promise<alerts::SendResult>>();
+  auto result = done->get_future();
+  asio::post(io_, [this, done, e] {
+    if (stopping_ || !telemetry_) {
+      done->set_value({Outcome::retry, stopping_ ? "hydrod is stopping"
+                                                 : "Blynk is not running (blynk.enabled takes "
+                                                   "effect after a restart)"});
+      return;
+    }
+    const auto why = telemetry_->publish_blynk_event(e.code, e.description);
+    done->set_value(why ? alerts::SendResult{Outcome::retry, *why}
+                        : alerts::SendResult{Outcome::accepted, "published to Blynk"});
+  });
+  if (result.wait_for(std::chrono::seconds(timeout_s)) != std::future_status::ready)
+    return {Outcome::retry, "hydrod's loop did not take the Blynk event in time"};
+  try {
+    return result.get();
+  } catch (const std::future_error&) {  // the loop stopped with the post undone
+    return {Outcome::retry, "hydrod is stopping"};
+  }
+}
+
+// Queued alerts stay in the outbox; a channel whose settings changed (or
+// that is gone) no longer has its rejection alarm: it is tried again.
+void Daemon::reload_alerts(const core::Now& n) {
+  if (!alerts_) {
+    start_alerts(n);  // the first channels: opens the outbox
+    return;
+  }
+  for (const auto& channel : alerts_->reconfigure(config_.alerts))
+    executor_->apply(
+        controller_->set_app_alarm(n, AlertService::channel_alarm(channel), std::nullopt).actions);
   spdlog::info("alerts: {} channel(s)", config_.alerts.channels.size());
 }
 
@@ -159,7 +210,8 @@ void Daemon::start_services() {
       io_, config_, config_file_, *controller_, *executor_, *calibration_, *grower_, *history_,
       *queries_,
       system_now, [this] { return state_json(); },
-      [this] { return link_->up(); }, [this] { return reload(); }});
+      [this] { return link_->up(); }, [this] { return reload(); },
+      [this] { return alerts_.get(); }});
   server_ = std::make_unique<ControlServer>(
       io_, config_.app.socket, [this](const json& r, ControlServer::Reply reply) {
         dispatcher_->handle_async(r, std::move(reply));
@@ -342,9 +394,11 @@ std::vector<std::string> Daemon::reload() {
   // Bound to open resources: say so rather than half-apply.
   for (const auto& key : r.restart_only)
     spdlog::warn("reload: changes to \"{}\" take effect after a restart", key);
+  const bool alerts_changed = !(config_.alerts == r.config->alerts);
   take_reloadable(config_, *r.config);
   spdlog::set_level(spdlog::level::from_str(config_.app.log.level));
   const auto n = system_now();
+  if (alerts_changed) reload_alerts(n);
   executor_->apply(controller_->reconfigure(n, calibration_->effective(config_.controller)));
   grower_->apply_profile(n, true);
   grower_->update_probe_health(n, true);

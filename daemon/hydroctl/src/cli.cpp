@@ -32,6 +32,7 @@ using PositionalWords = Words (*)(std::size_t index, const Words& before);
 Words no_words(std::size_t, const Words&) { return {}; }
 Words dose_words(std::size_t i, const Words&) { return i == 0 ? pump_names() : Words{}; }
 Words alarms_words(std::size_t i, const Words&) { return i == 0 ? Words{"ack"} : Words{}; }
+Words alerts_words(std::size_t i, const Words&) { return i == 0 ? Words{"test"} : Words{}; }
 Words calibrate_words(std::size_t i, const Words&) { return i == 0 ? Words{"ph", "tds"} : Words{}; }
 Words config_words(std::size_t i, const Words&) { return i == 0 ? Words{"check"} : Words{}; }
 Words fis_words(std::size_t i, const Words&) { return i == 0 ? fis::subcommands() : Words{}; }
@@ -62,6 +63,8 @@ constexpr Command kCommands[] = {
     {"pause", "", "stop automatic dosing and filling", cmd_pause, no_words},
     {"resume", "", "restart them", cmd_resume, no_words},
     {"alarms", "[ack ID]", "list alarms, acknowledge one", cmd_alarms, alarms_words},
+    {"alerts", "[test [CHANNEL]]", "alert channels, sent and queued alerts; send a test",
+     cmd_alerts, alerts_words},
     {"calibrate", "ph|tds [--point V | --save | --clear]", "probe calibration", cmd_calibrate, calibrate_words},
     {"reload", "", "re-read hydrod's config file (like SIGHUP)", cmd_reload, no_words},
     {"tune", "reset [PUMP] [--refill|--bottle]", "forget the learned reservoir response", cmd_tune, tune_words},

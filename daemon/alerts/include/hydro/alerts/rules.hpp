@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "hydro/alerts/config.hpp"
+#include "hydro/alerts/digest.hpp"
 #include "hydro/alerts/severity.hpp"
 
 namespace hydro::alerts {
@@ -39,7 +40,9 @@ struct OpenAlarm {
 };
 
 struct Notification {
-  enum class Kind : std::uint8_t { raised, repeat, cleared, summary } kind = Kind::raised;
+  // Stored in the outbox by number: new kinds go at the end.
+  enum class Kind : std::uint8_t { raised, repeat, cleared, summary, test, digest } kind =
+      Kind::raised;
   std::size_t channel = 0;  // index into AlertsConfig::channels
   std::string key;
   std::int64_t alarm_id = 0;  // 0 for a summary
@@ -69,6 +72,15 @@ class Rules {
   // Repeats that came due, held alerts at the end of quiet hours, and each
   // channel's summary when its throttle window ends.
   std::vector<Notification> tick(const Time& t);
+  // The daily digest of `day` (digest.hpp made its text): info, under the
+  // day's key, through the throttle and quiet hours like any alert.
+  std::vector<Notification> digest(const Day& day, std::string title, std::string message,
+                                   const Time& t);
+
+  // A reload's new config: the open alarms and their repeat schedule stay;
+  // a channel keeps its throttle window and held alerts by name; a new one
+  // starts afresh, and what a removed one held is dropped.
+  void reconfigure(AlertsConfig config);
 
   [[nodiscard]] bool quiet(const Time& t) const;
   [[nodiscard]] std::size_t held() const;
