@@ -2,7 +2,7 @@
 # alarms. No Asio, no I/O, no clock: the app feeds it events and time.
 find_package(nlohmann_json 3.9 REQUIRED)
 add_library(hydro_core src/sensors.cpp src/config.cpp src/controller.cpp src/controller_dosing.cpp
-            src/controller_level.cpp src/controller_book.cpp src/state.cpp
+            src/controller_level.cpp src/controller_book.cpp src/controller_bottles.cpp src/state.cpp
             src/response.cpp src/adaptive.cpp src/profiles.cpp src/probe_health.cpp src/dose_steps.cpp)
 add_library(hydro::core ALIAS hydro_core)
 target_include_directories(hydro_core PUBLIC include)

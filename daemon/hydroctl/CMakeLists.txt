@@ -3,7 +3,7 @@
 add_library(hydro_cli src/cli.cpp src/support.cpp src/daemon_cmd.cpp src/config_cmd.cpp src/config_check.cpp src/client.cpp src/status_cmd.cpp
                       src/fis_cmd.cpp src/fis_batch.cpp src/fis_plots.cpp src/fis_tune.cpp src/tune_fit.cpp src/tune_fis.cpp
                       src/flash_cmd.cpp src/grower_cmd.cpp src/history_cmd.cpp src/history_plot.cpp src/instance.cpp
-                      src/tune_cmd.cpp)
+                      src/tune_cmd.cpp src/bottle_cmd.cpp)
 add_library(hydro::cli ALIAS hydro_cli)
 target_include_directories(hydro_cli PUBLIC include PRIVATE src)
 # hydro::config for `config check` (the daemon's own composed parser, without

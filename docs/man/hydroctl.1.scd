@@ -55,6 +55,13 @@ sudo usermod -aG hydroctl "$USER"     # then log in again
 	the band they give; *set* holds one until *clear* hands the band back
 	to the config's schedule.
 
+*bottle* [*list*] [*--json*] | *set* _PUMP_ _ML_ | *refill* _PUMP_
+	The dosing bottles: what each holds of its stated size after the doses
+	sent, days left at the current use, and use per day over the last 3
+	days. *set* states a bottle's size (it is full now), *refill* fills it
+	again to the last size set; both clear *bottle_low_*_PUMP_ and
+	*bottle_empty_*_PUMP_ and lift the latter's lockout.
+
 *config check* _FILE_
 	Validate a hydrod configuration offline; every error names its JSON path.
 	It is checked as *hydrod@*_NAME_ runs it (*mqtt.device_id* defaults to

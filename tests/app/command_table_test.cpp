@@ -117,6 +117,7 @@ TEST(CommandTable, EveryRowParsesAndNamesAMissingRequiredField) {
     if (c.name == "dose") req["ms"] = 100;
     if (c.name == "set_band") req["ph_min"] = 5.0;  // at least one bound
     if (c.name == "profile") req["name"] = "kale";  // action show needs one
+    if (c.name == "bottle") req["pump"] = "ph_up", req["ml"] = 500;  // action set needs both
     EXPECT_TRUE(parse_request(req, 0).command) << req.dump() << ": " << parse_request(req, 0).error_message;
     for (const auto& f : c.fields) {
       if (!f.required) continue;

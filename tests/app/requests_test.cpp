@@ -87,7 +87,24 @@ INSTANTIATE_TEST_SUITE_P(
         BadRequest{R"({"cmd":"tune_reset","pump":"ph_up","reason":"refill"})", "bad_request",
                    "pump: is not used with reason refill"},
         BadRequest{R"({"cmd":"tune_reset","reason":"whim"})", "bad_request", "reason: must be one of"},
-        BadRequest{R"({"cmd":"tune_reset","pumps":"ph_up"})", "bad_request", "pumps: unknown key"}),
+        BadRequest{R"({"cmd":"tune_reset","pumps":"ph_up"})", "bad_request", "pumps: unknown key"},
+        BadRequest{R"({"cmd":"bottle"})", "bad_request", "action: is required"},
+        BadRequest{R"({"cmd":"bottle","action":"set","pump":"ph_up"})", "bad_request",
+                   "ml: is required for action set"},
+        BadRequest{R"({"cmd":"bottle","action":"set","ml":500})", "bad_request",
+                   "pump: is required for actions set and refill"},
+        BadRequest{R"({"cmd":"bottle","action":"refill","pump":"water"})", "bad_request",
+                   "pump: must be one of ph_up, ph_down, ab_mix"},
+        BadRequest{R"({"cmd":"bottle","action":"refill","pump":"ph_up","ml":500})", "bad_request",
+                   "ml: is only used by action set"},
+        BadRequest{R"({"cmd":"bottle","action":"list","pump":"ph_up"})", "bad_request",
+                   "pump: is only used by actions set and refill"},
+        BadRequest{R"({"cmd":"bottle","action":"set","pump":"ph_up","ml":0})", "bad_request",
+                   "ml: must be within [1, 200000]"},
+        BadRequest{R"({"cmd":"bottle","action":"set","pump":"ph_up","ml":"1 L"})", "bad_request",
+                   "ml: must be a number"},
+        BadRequest{R"({"cmd":"bottle","action":"empty","pump":"ph_up"})", "bad_request",
+                   "action: must be one of"}),
     [](const auto& i) { return hydro::test::param_name(i.param.message_part, i.index); });
 
 // Issue 20, item 1: a name cut inside a multi-byte character made the error
@@ -123,6 +140,19 @@ TEST(Requests, TuneResetIsTyped) {
   r = parse_request(json::parse(R"({"cmd":"tune_reset"})"), kNow);
   ASSERT_TRUE(r.command) << r.error_message;
   EXPECT_FALSE(std::get<hydro::app::TuneResetCmd>(*r.command).pump);
+}
+
+TEST(Requests, BottleIsTyped) {
+  auto r = parse_request(json::parse(R"({"cmd":"bottle","action":"set","pump":"ph_down","ml":750.5})"), kNow);
+  ASSERT_TRUE(r.command) << r.error_message;
+  const auto& b = std::get<hydro::app::BottleCmd>(*r.command);
+  EXPECT_EQ(b.action, hydro::app::BottleAction::set);
+  EXPECT_EQ(b.pump, hydro::core::Pump::ph_down);
+  EXPECT_DOUBLE_EQ(b.size_ml, 750.5);
+  r = parse_request(json::parse(R"({"cmd":"bottle","action":"refill","pump":"ab_mix"})"), kNow,
+                    hydro::app::Origin{.remote = true});
+  ASSERT_TRUE(r.command) << "bottle is a remote command: " << r.error_message;
+  EXPECT_EQ(std::get<hydro::app::BottleCmd>(*r.command).action, hydro::app::BottleAction::refill);
 }
 
 TEST(Requests, IdIsEchoedEvenOnErrors) {

@@ -27,6 +27,7 @@ struct RunResult {
   double overshoot_ph = 0;  // worst bulk excursion past the far edge of the last pH dose
   double ph = 0, tds_ppm = 0;
   std::string doses;  // for the failure message
+  std::string pump_alarms;  // no_effect_* and bottle_empty_* raised: none on healthy hardware
 };
 
 bool bulk_in_band(const reservoir::Reservoir& r, const Band& b) {
@@ -67,6 +68,9 @@ RunResult run(const PlantVariation& v, double ph, double tds, const ControllerCo
   }
   res.ph = rig.plant.r.ph();
   res.tds_ppm = rig.plant.r.tds_ppm();
+  for (const auto& a : rig.raised)
+    if (a.code.starts_with("no_effect_") || a.code.starts_with("bottle_empty_"))
+      res.pump_alarms += a.code + ": " + a.message + "; ";
   return res;
 }
 
@@ -101,6 +105,7 @@ TEST(AdaptiveClosedLoop, PlantsAndStartsReachTheBandWithoutReversalOrOvershoot) 
       EXPECT_TRUE(r.in_band) << what;
       EXPECT_EQ(r.reversals, 0) << what;
       EXPECT_LE(r.overshoot_ph, 0.0) << what;
+      EXPECT_EQ(r.pump_alarms, "") << what;
     }
   }
 }
@@ -178,7 +183,74 @@ TEST(AdaptiveClosedLoop, StatedBottlesReachTheBandInFewerCycles) {
       EXPECT_TRUE(r.in_band) << what;
       EXPECT_EQ(r.reversals, 0) << what;
       EXPECT_LE(r.overshoot_ph, 0.0) << what;
+      EXPECT_EQ(r.pump_alarms, "") << what;
     }
+  }
+}
+
+// The reservoir plant with bottles that can run dry: a dry pump runs and
+// moves nothing.
+struct DryablePlant : ReservoirPlant {
+  using ReservoirPlant::ReservoirPlant;
+  void run(Pump p, int ms) {
+    if (dry[index(p)])
+      mix(ms / 1000.0);
+    else
+      ReservoirPlant::run(p, ms);
+  }
+  std::array<bool, kPumpCount> dry{};
+};
+
+TEST(AdaptiveClosedLoop, DryBottleIsCaughtWithinTwoDoses) {
+  // In band after the first doses taught the response; then the reservoir
+  // drifts out (acid or base from the crop) and the bottle that would bring
+  // it back is dry: bottle_empty_<pump> locks it out after at most 2 of its
+  // doses, before no_effect's 3.
+  struct Case {
+    PlantVariation plant;
+    double start_ph;
+    Pump pump;
+    Pump drift;  // run directly on the plant: what pushes it out of band
+    int drift_ms;
+  };
+  const Case cases[] = {
+      {{}, 4.5, Pump::ph_up, Pump::ph_down, 1500},
+      {{.buffer = 0.5}, 4.5, Pump::ph_up, Pump::ph_down, 800},
+      {{.buffer = 2.5}, 4.5, Pump::ph_up, Pump::ph_down, 4000},
+      {{.ph_up = 0.5, .ph_down = 0.6}, 4.5, Pump::ph_up, Pump::ph_down, 2000},
+      {{}, 8.5, Pump::ph_down, Pump::ph_up, 1500},
+      {{.buffer = 2.5}, 8.5, Pump::ph_down, Pump::ph_up, 4000},
+  };
+  for (const auto& k : cases) {
+    BasicRig<DryablePlant> rig(adaptive_config(), {}, real_fis());
+    rig.plant = DryablePlant(k.plant, k.start_ph, 1200);
+    rig.start();
+    const Band& b = adaptive_config().control.band;
+    auto in_band = [&] {
+      return rig.plant.r.ph() > b.ph_min + 0.2 && rig.plant.r.ph() < b.ph_max - 0.2 &&
+             rig.c.state() == CycleState::idle;
+    };
+    ASSERT_TRUE(rig.run_until(in_band, 3600)) << to_string(k.pump);
+    rig.plant.ReservoirPlant::run(k.drift, k.drift_ms);
+    rig.plant.dry[index(k.pump)] = true;
+    const auto before = rig.pulses_of(k.pump).size();
+    const std::string code = std::string("bottle_empty_") + to_string(k.pump);
+    ASSERT_TRUE(rig.run_until([&] { return rig.open_alarm(code).has_value(); }, 3600))
+        << to_string(k.pump) << " buffer x" << k.plant.buffer << ": pH " << rig.plant.r.ph();
+    EXPECT_LE(rig.pulses_of(k.pump).size() - before, 2u) << to_string(k.pump) << " buffer x" << k.plant.buffer;
+    EXPECT_FALSE(rig.alarm_raised(std::string("no_effect_") + to_string(k.pump)));
+    EXPECT_TRUE(rig.c.status(rig.now).pumps[index(k.pump)].locked_out);
+    // The grower refills it (a size was never stated: refill needs one) and
+    // sets its size: the lockout goes, dosing resumes.
+    EXPECT_FALSE(rig.c.set_bottle(rig.now, k.pump, std::nullopt).ok);
+    rig.plant.dry[index(k.pump)] = false;
+    auto set = rig.c.set_bottle(rig.now, k.pump, 1000.0);
+    ASSERT_TRUE(set.ok) << set.error;
+    rig.handle(set.actions);
+    EXPECT_FALSE(rig.open_alarm(code));
+    EXPECT_FALSE(rig.c.status(rig.now).pumps[index(k.pump)].locked_out);
+    const auto locked = rig.pulses_of(k.pump).size();
+    EXPECT_TRUE(rig.run_until([&] { return rig.pulses_of(k.pump).size() > locked; }, 600));
   }
 }
 

@@ -22,6 +22,8 @@ constexpr std::array kTable{
     CodeSeverity{"probe_suspect", Severity::critical},
     CodeSeverity{"pulse_rejected", Severity::warning},
     CodeSeverity{"no_effect_", Severity::critical, true},
+    CodeSeverity{"bottle_low_", Severity::warning, true},
+    CodeSeverity{"bottle_empty_", Severity::critical, true},
     CodeSeverity{"fill_no_rise", Severity::critical},
     CodeSeverity{"fill_timeout", Severity::critical},
     CodeSeverity{"fill_hourly_limit", Severity::critical},

@@ -107,6 +107,8 @@ json Dispatcher::execute(const json& id, const Command& command) {
           return p_.grower.profile_command(id, cmd, n);
         } else if constexpr (std::is_same_v<T, TuneResetCmd>) {
           return tune_reset(id, cmd);
+        } else if constexpr (std::is_same_v<T, BottleCmd>) {
+          return bottle(id, cmd);
         } else {
           static_assert(std::is_same_v<T, ReloadCmd>);
           return reload(id);
@@ -193,6 +195,18 @@ json Dispatcher::tune_reset(const json& id, const TuneResetCmd& cmd) {
   const bool refill = cmd.reason == TuneResetReason::refill;
   return command_result(id, p_.controller.reset_response(p_.clock(), cmd.pump, why, refill),
                         {{"reset", pumps}, {"reason", why}});
+}
+
+json Dispatcher::bottle(const json& id, const BottleCmd& cmd) {
+  if (cmd.action == BottleAction::list) return ok_reply(id, {{"bottles", p_.state()["bottles"]}});
+  const auto n = p_.clock();
+  auto r = p_.controller.set_bottle(
+      n, cmd.pump, cmd.action == BottleAction::set ? std::optional(cmd.size_ml) : std::nullopt);
+  json result = nullptr;
+  if (r.ok)
+    result = {{"pump", core::to_string(cmd.pump)},
+              {"bottle", p_.state()["bottles"][core::to_string(cmd.pump)]}};
+  return command_result(id, std::move(r), std::move(result));
 }
 
 json Dispatcher::reload(const json& id) {

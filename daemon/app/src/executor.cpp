@@ -75,6 +75,15 @@ bool Executor::apply_one(const core::Action& action) {
     fill_id_.reset();
     emit({{"type", "fill_finished"}, {"volume_l", ff->volume_l ? json(*ff->volume_l) : json()},
           {"outcome", outcome}, {"detail", ff->detail}});
+  } else if (const auto* b = std::get_if<core::BottleEvent>(&action)) {
+    spdlog::info("bottle {} {}: {:g} mL", core::to_string(b->pump), core::to_string(b->change),
+                 b->size_ml);
+    auto opt = [](const std::optional<double>& v) { return v ? json(*v) : json(); };
+    emit({{"type", "bottle"}, {"pump", core::to_string(b->pump)},
+          {"action", core::to_string(b->change)}, {"size_ml", b->size_ml},
+          {"remaining_ml", b->size_ml}, {"use_ml_per_day", opt(b->use_ml_per_day)},
+          {"days_left", opt(b->days_left)}});
+    return true;
   }
   return false;
 }

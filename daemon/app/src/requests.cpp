@@ -221,6 +221,19 @@ Command build_profile(const Args& a, config::ObjectReader& r) {
   return p;
 }
 
+Command build_bottle(const Args& a, config::ObjectReader& r) {
+  BottleCmd b;
+  b.action = static_cast<BottleAction>(a.get<std::size_t>("action").value_or(0));
+  b.pump = a.get<core::Pump>("pump").value_or(core::Pump::ph_up);
+  b.size_ml = a.get<double>("ml").value_or(0);
+  const bool list = b.action == BottleAction::list;
+  if (list && r.has("pump")) r.error("pump", "is only used by actions set and refill");
+  if (!list && !r.has("pump")) r.error("pump", "is required for actions set and refill (which bottle?)");
+  if (b.action != BottleAction::set && r.has("ml")) r.error("ml", "is only used by action set");
+  if (b.action == BottleAction::set && !r.has("ml")) r.error("ml", "is required for action set (the bottle's size)");
+  return b;
+}
+
 // In the table's order (checked below); history is built from the request.
 constexpr std::array<Row, ops::kCommands.size()> kRows{{
     {"status", plain<StatusCmd>},
@@ -235,6 +248,7 @@ constexpr std::array<Row, ops::kCommands.size()> kRows{{
     {"reload", plain<ReloadCmd>},
     {"tune_reset", build_tune_reset},
     {"profile", build_profile},
+    {"bottle", build_bottle},
 }};
 constexpr bool rows_follow_the_table() {
   for (std::size_t i = 0; i < kRows.size(); ++i)
@@ -248,6 +262,7 @@ static_assert(ops::detail::kCalActions[static_cast<int>(CalAction::clear)] == "c
 static_assert(ops::detail::kTuneReasons[static_cast<int>(TuneResetReason::bottle_swap)] ==
               "bottle_swap");
 static_assert(ops::detail::kProfileActions[static_cast<int>(ProfileAction::clear)] == "clear");
+static_assert(ops::detail::kBottleActions[static_cast<int>(BottleAction::refill)] == "refill");
 
 std::string command_list(bool remote) {
   std::string list;

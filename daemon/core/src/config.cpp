@@ -216,6 +216,7 @@ DosingConfig read_dosing(ObjectReader r) {
   d.no_effect_ph = r.number("no_effect_ph", d.no_effect_ph, 0, 7);
   d.no_effect_tds_ppm = r.number("no_effect_tds_ppm", d.no_effect_tds_ppm, 0, 5000);
   d.done_grace_ms = static_cast<int>(r.integer("done_grace_ms", d.done_grace_ms, 100, 600000));
+  d.bottle_low_pct = r.number("bottle_low_pct", d.bottle_low_pct, 0, 100);
   r.finish();
   return d;
 }

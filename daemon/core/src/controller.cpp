@@ -81,8 +81,15 @@ Actions Controller::on_start(const Now& now, const std::vector<PendingDose>& pen
       ps_.today[index(d.pump)].ml += d.volume_ml;
     }
     if (d.pump == Pump::water && d.pulse_ms > 0) ps_.fills.push_back({d.wall_ms, d.pulse_ms});
+    count_bottle(Now{now.mono_ms, d.wall_ms, now.utc_offset_s}, d.pump, d.volume_ml);
     touch();
   }
+  // The use per day counts from here: no dose before it was seen.
+  for (auto& b : ps_.bottles)
+    if (!b.use_since_ms) {
+      b.use_since_ms = now.wall_ms;
+      touch();
+    }
   samples_expected_since_ = now.mono_ms;
   link_down_since_ = now.mono_ms;
   advance(now, out);
@@ -159,6 +166,7 @@ Actions Controller::on_pulse_rejected(const Now& now, std::int64_t dose_id,
     auto& total = ps_.today[index(f.pump)];
     total.ms = std::max<std::int64_t>(0, total.ms - f.pulse_ms);
     total.ml = std::max(0.0, total.ml - f.volume_ml);
+    count_bottle(now, f.pump, -f.volume_ml);  // nothing left the bottle
     if (f.pump == Pump::water) {
       if (!ps_.fills.empty()) ps_.fills.pop_back();
       if (fill_) fill_->pumped_ms -= f.pulse_ms;
@@ -309,7 +317,10 @@ Controller::CommandResult Controller::ack_alarm(const Now& now, std::int64_t ala
       ps_.no_effect[index(*it->lockout)] = 0;
       // Released means mended (a new bottle, a cleared pump): what the
       // failed doses taught is no longer true.
-      if (is_dosing_pump(*it->lockout)) ps_.response.doses[index(*it->lockout)].clear();
+      if (is_dosing_pump(*it->lockout)) {
+        ps_.response.doses[index(*it->lockout)].clear();
+        ps_.bottles[index(*it->lockout)].dry_doses = 0;
+      }
     }
     out.push_back(AlarmCleared{it->id, it->code});
     ps_.alarms.erase(it);

@@ -150,6 +150,7 @@ void Controller::update_condition_alarms(const Now& now, Actions& out) {
     else if (v)
       clear(out, "level_high");
   }
+  update_bottle_alarms(now, out);
 }
 
 }  // namespace hydro::core

@@ -182,12 +182,15 @@ void Controller::plan(const Now& now, Pump pump, double fis_ms, const std::strin
                               std::to_string(pc.min_pulse_ms) + " ms");
     return;
   }
-  double expected_move = 0;
+  double expected_move = 0, assured_move = 0;
   if (shaped) {
     reason += " (" + record_shaping(now, *model, pump, fis_ms, static_cast<int>(ms), *shaped) + ")";
-    expected_move = std::fabs(last_shaping_->predicted - last_shaping_->from);
+    const auto& s = *last_shaping_;
+    expected_move = std::fabs(s.predicted - s.from);
+    // The near end of the central 95 %, in the pump's direction.
+    assured_move = pump == Pump::ph_down ? s.from - s.high : s.low - s.from;
   }
-  queue_.push_back({pump, static_cast<int>(ms), reason, expected_move});
+  queue_.push_back({pump, static_cast<int>(ms), reason, expected_move, assured_move});
 }
 
 bool Controller::step_dosing(const Now& now, Actions& out) {
@@ -213,6 +216,7 @@ bool Controller::step_dosing(const Now& now, Actions& out) {
       effect_->dosed[index(p.pump)] = true;
       effect_->ms[index(p.pump)] = ms;
       effect_->expected_move[index(p.pump)] = p.expected_move;
+      effect_->assured_move[index(p.pump)] = p.assured_move;
     }
     return false;  // one pulse at a time: the next waits for DONE
   }
@@ -268,6 +272,14 @@ void Controller::evaluate_effect(const Now& now, Actions& out, std::optional<dou
   if (e.dosed[index(Pump::ab_mix)] && tds)
     judge(Pump::ab_mix, *tds - e.tds_before >= ab_min,
           "TDS rising by at least " + num(ab_min) + " ppm");
+  // A dry bottle shows sooner than no_effect's count, where the model is sure.
+  if (ph && probe_ok)
+    for (Pump p : {Pump::ph_up, Pump::ph_down})
+      if (e.dosed[index(p)])
+        judge_dry(now, out, p, (p == Pump::ph_up ? 1 : -1) * (*ph - e.ph_before),
+                  e.assured_move[index(p)]);
+  if (e.dosed[index(Pump::ab_mix)] && tds)
+    judge_dry(now, out, Pump::ab_mix, *tds - e.tds_before, e.assured_move[index(Pump::ab_mix)]);
   // Every dose that moved the reading beyond its noise is an experiment:
   // what it did is learned (a weak buffer's small moves too, or the model
   // would keep dosing too little until the pump is locked out).
@@ -290,6 +302,7 @@ void Controller::send_pulse(const Now& now, Actions& out, Pump pump, int pulse_m
   if (pump == Pump::ph_down) ps_.last_ph_direction = PhDirection::down;
   if (pump == Pump::ph_up || pump == Pump::ph_down) ps_.last_ph_dose_ms = now.wall_ms;
   touch();
+  count_bottle(now, pump, ml);
   inflight_ = Inflight{id, pump, pulse_ms, now.mono_ms, std::nullopt, manual, ml};
   expect_dose_step(now, pump, pulse_ms);
   out.push_back(SendPulse{id, pump, pulse_ms, ml, std::move(reason)});

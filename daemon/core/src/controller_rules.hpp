@@ -24,6 +24,14 @@ inline constexpr double kTrimMs = std::numeric_limits<double>::min();
 // 1 - kFarTail reach is about the furthest a dose can plausibly move a
 // working probe (probe_suspect; the step a dose's channel expects).
 inline constexpr double kFarTail = 0.001;
+// A dry bottle (bottle_empty_<pump>): kDryDoses automatic doses in a row,
+// each of which the learned response was sure (its 2.5 % quantile) would
+// move the reading by at least kDryMinStep* (5x the noise floor above), that
+// moved it less than kDryFraction of that least move.
+inline constexpr double kDryMinStepPh = 5 * kLearnMinPh;
+inline constexpr double kDryMinStepPpm = 5 * kLearnMinPpm;
+inline constexpr double kDryFraction = 0.25;
+inline constexpr int kDryDoses = 2;
 // A minimum pulse out of band may take this chance of passing the far edge.
 inline constexpr double kMinPulseRisk = 0.15;
 

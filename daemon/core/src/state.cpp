@@ -106,6 +106,35 @@ void read_response(const json& r, ResponseState& out) {
 
 json opt(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
 
+// Absent in states written before the bottles were known: nothing stated.
+void read_bottles(const json& j, std::array<BottleState, kDosingPumpCount>& out) {
+  for (Pump p : {Pump::ph_up, Pump::ph_down, Pump::ab_mix}) {
+    const std::string path = std::string("bottles.") + to_string(p);
+    const json& b = field(j, "bottles", to_string(p));
+    BottleState& s = out[index(p)];
+    if (!field(b, path, "size_ml").is_null()) {
+      const double size = get_double(b, path, "size_ml");
+      if (!(size > 0)) bad(path + ".size_ml", "must be positive");
+      s.size_ml = size;
+    }
+    s.remaining_ml = get_double(b, path, "remaining_ml");
+    if (!(s.remaining_ml >= 0) || (s.size_ml && s.remaining_ml > *s.size_ml))
+      bad(path + ".remaining_ml", "must be within 0..size_ml");
+    const auto dry = get_int(b, path, "dry_doses");
+    if (dry < 0 || dry > 1000) bad(path + ".dry_doses", "must be within 0..1000");
+    s.dry_doses = static_cast<int>(dry);
+    const json& use = get_array(b, path, "use");
+    if (use.size() > kBottleUseWindowH) bad(path + ".use", "holds more hours than the window");
+    for (std::size_t i = 0; i < use.size(); ++i) {
+      const std::string at = path + ".use[" + std::to_string(i) + "]";
+      UseBucket u{get_int(use[i], at, "hour"), get_double(use[i], at, "ml")};
+      if (!(u.ml >= 0)) bad(at + ".ml", "must not be negative");
+      s.use.push_back(u);
+    }
+    if (!field(b, path, "use_since_ms").is_null()) s.use_since_ms = get_int(b, path, "use_since_ms");
+  }
+}
+
 }  // namespace
 
 json to_json(const PersistentState& s) {
@@ -137,6 +166,17 @@ json to_json(const PersistentState& s) {
                        {"previous_tank", o.previous_tank}});
     response[to_string(p)] = doses;
   }
+  json bottles = json::object();
+  for (Pump p : {Pump::ph_up, Pump::ph_down, Pump::ab_mix}) {
+    const auto& b = s.bottles[index(p)];
+    json use = json::array();
+    for (const auto& u : b.use) use.push_back({{"hour", u.hour}, {"ml", u.ml}});
+    bottles[to_string(p)] = {{"size_ml", opt(b.size_ml)},
+                             {"remaining_ml", b.remaining_ml},
+                             {"dry_doses", b.dry_doses},
+                             {"use", use},
+                             {"use_since_ms", b.use_since_ms ? json(*b.use_since_ms) : json(nullptr)}};
+  }
   return {{"version", 2},
           {"day", s.day ? json(*s.day) : json(nullptr)},
           {"day_utc_offset_s", s.day_utc_offset_s ? json(*s.day_utc_offset_s) : json(nullptr)},
@@ -150,7 +190,8 @@ json to_json(const PersistentState& s) {
           {"paused", s.paused},
           {"band", s.band ? band_json(*s.band) : json(nullptr)},
           {"response", response},
-          {"last_ph_dose_ms", s.last_ph_dose_ms ? json(*s.last_ph_dose_ms) : json(nullptr)}};
+          {"last_ph_dose_ms", s.last_ph_dose_ms ? json(*s.last_ph_dose_ms) : json(nullptr)},
+          {"bottles", bottles}};
 }
 
 PersistentState persistent_state_from_json(const json& j) {
@@ -226,6 +267,7 @@ PersistentState persistent_state_from_json(const json& j) {
     if (const json& t = field(j, root, "last_ph_dose_ms"); !t.is_null())
       s.last_ph_dose_ms = get_int(j, root, "last_ph_dose_ms");
   }
+  if (j.contains("bottles")) read_bottles(j["bottles"], s.bottles);
   return s;
 }
 
@@ -278,6 +320,7 @@ Status Controller::status(const Now& now, Detail detail) const {
   s.alarm_active = std::any_of(s.alarms.begin(), s.alarms.end(),
                                [](const Alarm& a) { return !a.acked; });
   s.unmatched_done = unmatched_done_;
+  for (Pump p : {Pump::ph_up, Pump::ph_down, Pump::ab_mix}) s.bottles[index(p)] = bottle_status(now, p);
   if (detail == Detail::full) fill_response_status(s);
   return s;
 }
@@ -330,6 +373,15 @@ json to_json(const Status& s) {
             {"high", l->high},              {"target", l->target},
             {"far_edge_limited", l->far_edge_limited},
             {"learned_doses", l->learned_doses}, {"at", iso8601_utc(l->wall_ms)}};
+  json bottles = json::object();
+  for (Pump p : {Pump::ph_up, Pump::ph_down, Pump::ab_mix}) {
+    const auto& b = s.bottles[index(p)];
+    bottles[to_string(p)] = {{"size_ml", opt(b.size_ml)},
+                             {"remaining_ml", opt(b.remaining_ml)},
+                             {"days_left", opt(b.days_left)},
+                             {"use_ml_per_day", b.use_ml_per_day},
+                             {"low_ml", opt(b.low_ml)}};
+  }
   return {{"ph", opt(s.ph)},
           {"tds_ppm", opt(s.tds_ppm)},
           {"ec_ms_cm", s.tds_ppm ? json(ec_ms_cm_from_ppm(*s.tds_ppm, s.tds_scale)) : json(nullptr)},
@@ -350,6 +402,7 @@ json to_json(const Status& s) {
           {"alarms", alarms},
           {"alarm_active", s.alarm_active},
           {"unmatched_done", s.unmatched_done},
+          {"bottles", bottles},
           {"adaptive", {{"enabled", s.adaptive}, {"response", response}, {"last_dose", last}}}};
 }
 

@@ -41,6 +41,8 @@ constexpr Command kCommands[] = {
     {"tune", "reset [PUMP] [--refill|--bottle]", "forget the learned reservoir response", cmd_tune},
     {"profile", "list|show NAME|set NAME [--stage S]|clear", "crop profiles and the band",
      cmd_profile},
+    {"bottle", "[list]|set PUMP ML|refill PUMP", "the dosing bottles: mL left, days left, use per day",
+     cmd_bottle},
     {"config", "check FILE", "validate a hydrod config file (offline)", cmd_config},
     {"ports", "[--json]",
      "serial ports, their USB ids and which hydrod uses\neach (from the configs in /etc/hydroctl; "

@@ -93,6 +93,7 @@ int cmd_calibrate(const Args& args, Context& ctx);
 int cmd_reload(const Args& args, Context& ctx);
 int cmd_tune(const Args& args, Context& ctx);
 int cmd_profile(const Args& args, Context& ctx);
+int cmd_bottle(const Args& args, Context& ctx);
 int cmd_config(const Args& args, Context& ctx);
 int cmd_ports(const Args& args, Context& ctx);
 int cmd_flash(const Args& args, Context& ctx);
@@ -100,5 +101,7 @@ int cmd_flash(const Args& args, Context& ctx);
 void print_grower(const nlohmann::json& state, std::ostream& o);
 // The learned response and the last shaped dose, for `status`.
 void print_adaptive(const nlohmann::json& state, std::ostream& o);
+// The bottles of a status (or a `bottle list` reply), bottle_cmd.cpp.
+void print_bottles(const nlohmann::json& state, std::ostream& o);
 
 }  // namespace hydro::cli

@@ -111,6 +111,7 @@ void print_status(const json& s, std::ostream& o) {
   print_pumps(s, o);
 
   print_grower(s, o);
+  print_bottles(s, o);
   print_adaptive(s, o);
 
   print_alarms_and_link(s, o);

@@ -1,6 +1,7 @@
 #include "hydro/telemetry/payloads.hpp"
 
 #include "hydro/common/json_text.hpp"
+#include "hydro/common/limits.hpp"
 
 #include <array>
 #include <charconv>
@@ -76,7 +77,20 @@ std::vector<Sensor> sensors() {
     s.push_back({"today_" + id + "_ml", std::string(p.label) + " dosed today",
                  "{{ value_json.today." + id + ".ml }}",
                  {{"device_class", "volume"}, {"unit_of_measurement", "mL"},
-                  {"state_class", "total_increasing"}}});
+                  {"state_class", "total_increasing"}}});    // The bottle (docs/control.md, "Know the bottles"): none until its size is set.
+    const std::string bottle = "value_json.bottles." + id;
+    s.push_back({"bottle_" + id + "_remaining_ml", std::string(p.label) + " bottle left",
+                 "{{ " + bottle + ".remaining_ml }}",
+                 {{"device_class", "volume_storage"}, {"unit_of_measurement", "mL"},
+                  {"state_class", "measurement"}, {"suggested_display_precision", 0}}});
+    s.push_back({"bottle_" + id + "_days_left", std::string(p.label) + " bottle days left",
+                 "{{ " + bottle + ".days_left }}",
+                 {{"unit_of_measurement", "d"}, {"state_class", "measurement"},
+                  {"suggested_display_precision", 1}, {"icon", "mdi:calendar-clock"}}});
+    s.push_back({"bottle_" + id + "_use_ml_per_day", std::string(p.label) + " use per day",
+                 "{{ " + bottle + ".use_ml_per_day }}",
+                 {{"unit_of_measurement", "mL/d"}, {"state_class", "measurement"},
+                  {"suggested_display_precision", 1}, {"icon", "mdi:chart-line"}}});
   }
   return s;
 }
@@ -152,6 +166,33 @@ std::vector<Publication> ha_discovery(const MqttConfig& c, std::string_view sw_v
     add("button", std::string("dose_") + p.id, std::string("Dose ") + p.label,
         {{"command_topic", t.ha_dose_prefix + p.id}, {"payload_press", "PRESS"},
          {"icon", "mdi:water-plus"}},
+        cmds);
+  }
+  // A refill button per bottle, and its size as a number: setting it is
+  // `bottle set` (the bottle is full at that size).
+  for (const auto& p : kDosingPumps) {
+    const std::string id = p.id;
+    add("button", "bottle_" + id + "_refill", std::string("Refill ") + p.label + " bottle",
+        {{"command_topic", t.cmd},
+         {"payload_press", json_text::dump({{"id", "ha-bottle-refill-" + id},
+                                            {"cmd", "bottle"},
+                                            {"action", "refill"},
+                                            {"pump", id}})},
+         {"icon", "mdi:bottle-tonic-plus"}},
+        cmds);
+    add("number", "bottle_" + id + "_size_ml", std::string(p.label) + " bottle size",
+        {{"command_topic", t.cmd},
+         {"command_template", R"({"id":"ha-bottle-set-)" + id +
+                                  R"(","cmd":"bottle","action":"set","pump":")" + id +
+                                  R"(","ml":{{ value }}})"},
+         {"state_topic", t.state},
+         {"value_template", "{{ value_json.bottles." + id + ".size_ml }}"},
+         {"min", 1},
+         {"max", limits::kMaxBottleMl},
+         {"step", 1},
+         {"mode", "box"},
+         {"unit_of_measurement", "mL"},
+         {"entity_category", "config"}},
         cmds);
   }
   const bool ms = c.homeassistant.dose_unit == "ms";

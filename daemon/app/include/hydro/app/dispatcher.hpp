@@ -68,6 +68,7 @@ class Dispatcher {
   nlohmann::json set_band(const nlohmann::json& id, const SetBandCmd& cmd);
   nlohmann::json calibrate(const nlohmann::json& id, const CalibrateCmd& cmd);
   nlohmann::json tune_reset(const nlohmann::json& id, const TuneResetCmd& cmd);
+  nlohmann::json bottle(const nlohmann::json& id, const BottleCmd& cmd);
   nlohmann::json reload(const nlohmann::json& id);
 
   DispatcherParts p_;

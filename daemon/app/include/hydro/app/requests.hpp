@@ -58,8 +58,16 @@ struct ProfileCmd {
   ProfileAction action = ProfileAction::list;
   const crops::Stage* stage = nullptr;
 };
+// The dosing bottles (docs/control.md, "Know the bottles").
+enum class BottleAction : std::uint8_t { list, set, refill };
+struct BottleCmd {
+  BottleAction action = BottleAction::list;
+  core::Pump pump = core::Pump::ph_up;  // set and refill
+  double size_ml = 0;                   // set
+};
 using Command = std::variant<StatusCmd, HistoryCmd, DoseCmd, PauseCmd, ResumeCmd, AlarmsCmd,
-                             AckCmd, SetBandCmd, CalibrateCmd, ReloadCmd, TuneResetCmd, ProfileCmd>;
+                             AckCmd, SetBandCmd, CalibrateCmd, ReloadCmd, TuneResetCmd, ProfileCmd,
+                             BottleCmd>;
 
 struct ParsedRequest {
   nlohmann::json id;               // echoed in the reply (null when absent)

@@ -22,6 +22,10 @@ inline constexpr int kMaxManualDoseMs = 600000;
 // (`history --until 9999-12-31` passed one and was refused by the other).
 inline constexpr long long kMaxHistoryTimeS = 100'000'000'000;
 
+// A dosing bottle's stated size (`bottle set`): a 200 L drum is the most a
+// hobby dosing pump draws from; more is a typo (mL taken for L*1000 twice).
+inline constexpr double kMaxBottleMl = 200000;
+
 // Reference solutions for `calibrate ... point` (hydroctl had its own 10000).
 inline constexpr double kCalPhMax = 14;
 inline constexpr double kCalTdsMaxPpm = kBandTdsMaxPpm;

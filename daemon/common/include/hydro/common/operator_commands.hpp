@@ -106,9 +106,17 @@ inline constexpr std::array<Field, 3> kProfile{{
     {"stage", Type::choice, "", 0, 0, false, crops::kStageNames, RemoteLimit::none,
      "its growth stage (default: its first); set only"},
 }};
+inline constexpr std::array<std::string_view, 3> kBottleActions{"list", "set", "refill"};
+inline constexpr std::array<Field, 3> kBottle{{
+    {"action", Type::choice, "", 0, 0, true, kBottleActions, RemoteLimit::none,
+     "list the bottles, set a bottle's size (it is full), refill it to the last size set"},
+    {"pump", Type::dosing_pump, "", 0, 0, false, {}, RemoteLimit::none, "the bottle's pump; set and refill only"},
+    {"ml", Type::number, "mL", 1, limits::kMaxBottleMl, false, {}, RemoteLimit::none,
+     "the bottle's size, full; set only"},
+}};
 }  // namespace detail
 
-inline constexpr std::array<Command, 12> kCommands{{
+inline constexpr std::array<Command, 13> kCommands{{
     {"status", {}, false, "the whole state: readings, pumps, cycle, band, sensors, alarms"},
     {"history", detail::kHistory, false, "recorded readings, doses, cycles, alarms, fills and events"},
     {"dose", detail::kDose, true, "a manual dose, through the same caps and lockouts as automatic ones"},
@@ -121,6 +129,7 @@ inline constexpr std::array<Command, 12> kCommands{{
     {"reload", {}, false, "read the config file again (as SIGHUP)"},
     {"tune_reset", detail::kTuneReset, false, "forget what adaptive dosing learned (new bottle, refilled tank)"},
     {"profile", detail::kProfile, true, "crop profiles: list, show, set (the band follows it), clear"},
+    {"bottle", detail::kBottle, true, "the dosing bottles: list (remaining mL, days left, use per day), set a size, refill"},
 }};
 
 inline constexpr const Command* find(std::string_view name) {

@@ -110,6 +110,9 @@ struct DosingConfig {
   double no_effect_ph = 0.05;
   double no_effect_tds_ppm = 20;
   int done_grace_ms = 3000;  // DONE this late -> assume the firmware finished the pulse
+  // bottle_low_<pump> once a stated bottle is down to this % of its size
+  // (0: never); bottle_empty_<pump> at 0 mL (docs/control.md, "Know the bottles").
+  double bottle_low_pct = 20;
   std::array<std::optional<KnownBottle>, kPumpCount> bottles{};  // pumps.<pump>.bottle; water: none
 };
 

@@ -59,6 +59,8 @@ using FisFunction = std::function<FisOutput(double ph, double tds_ppm)>;
 //               after the CycleEvent into `filling`.
 //  FillFinished closes that record (event fill_finished); always right after
 //               the CycleEvent out of `filling`, whatever ended it.
+//  BottleEvent  history/telemetry event "bottle": a bottle's size was stated
+//               or it was refilled (the tracked mL start again from there).
 struct SendPulse {          // app: record dose (pending) in history, then send PULSE
   std::int64_t dose_id;     // unique, monotonically increasing across restarts
   Pump pump;
@@ -96,8 +98,16 @@ struct FillFinished {
   std::optional<double> volume_l;  // the filtered level when it ended
   std::string detail;
 };
+enum class BottleChange : std::uint8_t { set, refill };
+const char* to_string(BottleChange c);
+struct BottleEvent {
+  Pump pump = Pump::ph_up;
+  BottleChange change = BottleChange::set;
+  double size_ml = 0;  // the stated size: what the bottle holds now
+  std::optional<double> use_ml_per_day, days_left;
+};
 using Action = std::variant<SendPulse, SendStop, AlarmRaised, AlarmCleared, CycleEvent,
-                            FillStarted, FillFinished>;
+                            FillStarted, FillFinished, BottleEvent>;
 using Actions = std::vector<Action>;
 
 // ---- state that survives a restart ----
@@ -121,6 +131,23 @@ struct FillRecord {
   std::int64_t wall_ms = 0;  // when the water pulse was sent
   std::int64_t ms = 0;
 };
+// What hydrod knows of a dosing pump's bottle (docs/control.md, "Know the
+// bottles"): the size the grower last stated, what the doses sent since
+// have left of it, and the pump's use per hour over the trailing window.
+struct UseBucket {
+  std::int64_t hour = 0;  // wall_ms / 3,600,000
+  double ml = 0;
+};
+inline constexpr std::int64_t kBottleUseWindowH = 72;  // use per day over the last 3 days
+struct BottleState {
+  std::optional<double> size_ml;  // the last stated size; nullopt: never stated
+  double remaining_ml = 0;        // size_ml less the doses sent since (with size_ml only)
+  // Automatic doses in a row whose settled move was far below the least the
+  // learned response expected (bottle_empty after kDryDoses).
+  int dry_doses = 0;
+  std::vector<UseBucket> use;  // mL sent per hour, the last kBottleUseWindowH hours
+  std::optional<std::int64_t> use_since_ms;  // wall clock when the use was first tracked
+};
 // UTC offsets run from -12:00 to +14:00; this bound leaves room for any zone.
 inline constexpr std::int32_t kMaxUtcOffsetS = 18 * 3600;
 struct PersistentState {
@@ -140,6 +167,7 @@ struct PersistentState {
   std::optional<Band> band;        // operator's set_band, overrides the config
   ResponseState response;          // what the doses taught (adaptive dosing)
   std::optional<std::int64_t> last_ph_dose_ms;  // wall clock of the last pH Up/Down pulse
+  std::array<BottleState, kDosingPumpCount> bottles{};  // by index(Pump)
 };
 nlohmann::json to_json(const PersistentState& s);
 // Throws std::runtime_error naming the bad field.
@@ -183,6 +211,12 @@ struct DoseShaping {
   int learned_doses = 0;
   std::int64_t wall_ms = 0;
 };
+struct BottleStatus {
+  std::optional<double> size_ml, remaining_ml;  // with a stated size only
+  double use_ml_per_day = 0;                    // over the trailing window
+  std::optional<double> days_left;              // remaining at that use (use > 0)
+  std::optional<double> low_ml;                 // bottle_low below this (stated size)
+};
 struct Status {
   std::optional<double> ph, tds_ppm, temperature_c, volume_l;
   std::optional<double> readings_age_s;
@@ -202,6 +236,7 @@ struct Status {
   // The learned response per dosing pump at the present reading and volume.
   std::array<ResponseSummary, kDosingPumpCount> response{};
   std::optional<DoseShaping> last_shaping;
+  std::array<BottleStatus, kDosingPumpCount> bottles{};
   // DONEs that matched no pulse since hydrod started (the log reports them
   // at most once a minute; this is the whole count).
   std::uint64_t unmatched_done = 0;
@@ -270,6 +305,11 @@ class Controller {
   CommandResult reset_response(const Now&, std::optional<Pump> pump, const std::string& why,
                                bool refill = false);
 
+  // The grower filled `pump`'s bottle: with `size_ml` it holds that much
+  // (a new size), without it is back to the last stated size (a refill). It
+  // clears the bottle's alarms and lifts a bottle_empty lockout.
+  CommandResult set_bottle(const Now&, Pump pump, std::optional<double> size_ml);
+
   // Config reload: totals, alarms and lockouts are kept; a cycle in progress
   // is finished under the new limits; sensor filters restart.
   Actions reconfigure(const Now&, ControllerConfig config);
@@ -291,7 +331,15 @@ class Controller {
  private:
   // expected_move: the model's median move (pH or ppm) for an adaptive
   // dose, 0 for a plain one.
-  struct Planned { Pump pump; int pulse_ms; std::string reason; double expected_move = 0; };
+  // assured_move: the least move the model expects (its 2.5 % quantile),
+  // 0 without a model: the dry-bottle check judges the dose against it.
+  struct Planned {
+    Pump pump;
+    int pulse_ms;
+    std::string reason;
+    double expected_move = 0;
+    double assured_move = 0;
+  };
   struct Inflight {
     std::int64_t dose_id;
     Pump pump;
@@ -306,6 +354,7 @@ class Controller {
     std::array<bool, kPumpCount> dosed{};
     std::array<int, kPumpCount> ms{};
     std::array<double, kPumpCount> expected_move{};  // from Planned
+    std::array<double, kPumpCount> assured_move{};   // from Planned
   };
   struct Decision { double ph = 0, tds_ppm = 0, volume_l = 0; };
   // room_ms: pumping that the bucket can take above the trusted start volume
@@ -356,6 +405,12 @@ class Controller {
   // dose_steps.cpp: tells the channels a pulse moves to expect its step.
   void expect_dose_step(const Now&, Pump, int pulse_ms);
   void roll_day(const Now&);
+  // controller_bottles.cpp: a dose's mL off its bottle (negative: a refund),
+  // the dry-bottle check of a judged dose, the bottles' alarms and status.
+  void count_bottle(const Now&, Pump, double ml);
+  void judge_dry(const Now&, Actions&, Pump, double moved, double assured);
+  void update_bottle_alarms(const Now&, Actions&);
+  [[nodiscard]] BottleStatus bottle_status(const Now&, Pump) const;
   void update_condition_alarms(const Now&, Actions&);
   void raise(const Now&, Actions&, const std::string& code, std::string message,
              bool latched = false, std::optional<Pump> lockout = std::nullopt);
