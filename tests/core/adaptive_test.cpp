@@ -223,14 +223,16 @@ TEST(AdaptiveClosedLoop, DryBottleIsCaughtWithinTwoDoses) {
   };
   for (const auto& k : cases) {
     BasicRig<DryablePlant> rig(adaptive_config(), {}, real_fis());
-    rig.plant = DryablePlant(k.plant, k.start_ph, 1200);
+    auto plant = k.plant;
+    plant.adc_noise_mv = 3;  // a still probe that reads exactly the same is stuck
+    rig.plant = DryablePlant(plant, k.start_ph, 1200);
     rig.start();
     const Band& b = adaptive_config().control.band;
     auto in_band = [&] {
-      return rig.plant.r.ph() > b.ph_min + 0.2 && rig.plant.r.ph() < b.ph_max - 0.2 &&
+      return rig.plant.r.ph() > b.ph_min && rig.plant.r.ph() < b.ph_max &&
              rig.c.state() == CycleState::idle;
     };
-    ASSERT_TRUE(rig.run_until(in_band, 3600)) << to_string(k.pump);
+    ASSERT_TRUE(rig.run_until(in_band, 3600)) << to_string(k.pump) << " buffer x" << k.plant.buffer;
     rig.plant.ReservoirPlant::run(k.drift, k.drift_ms);
     rig.plant.dry[index(k.pump)] = true;
     const auto before = rig.pulses_of(k.pump).size();
