@@ -38,6 +38,9 @@ const json kState = json::parse(R"({
   "alarms": [{"id": 12, "code": "sonar_fault", "message": "no echo for 60 s",
               "raised_at": "2024-05-01T11:58:10.000Z", "acked": false}],
   "alarm_active": true,
+  "bottles": {"ph_up": {"size_ml": 1000, "remaining_ml": 612.4, "days_left": 7.7, "use_ml_per_day": 79.5, "low_ml": 200},
+              "ph_down": {"size_ml": null, "remaining_ml": null, "days_left": null, "use_ml_per_day": 0, "low_ml": null},
+              "ab_mix": {"size_ml": 500, "remaining_ml": 480, "days_left": null, "use_ml_per_day": 0, "low_ml": 100}},
   "adaptive": {"enabled": true,
     "response": {"ph_up": {"doses": 2, "ph_per_ms": 0.00152, "uncertainty_pct": 9, "at": 5.92, "volume_l": 19.6},
                  "ph_down": {"doses": 0, "ph_per_ms": 0.0016, "uncertainty_pct": 41, "at": 5.92, "volume_l": 19.6},
@@ -78,6 +81,16 @@ std::optional<std::string> daemon_like(const json& req) {
                                                           ? "tank refilled"
                                                           : "operator request"}});
   }
+  if (cmd == "bottle") {
+    const json b = {{"size_ml", req.value("ml", 500.0)}, {"remaining_ml", req.value("ml", 500.0)},
+                    {"days_left", 6.25}, {"use_ml_per_day", 80.0}, {"low_ml", 100.0}};
+    if (req["action"] == "list")
+      return ok_reply(req, {{"bottles", {{"ph_up", b},
+                                         {"ph_down", {{"size_ml", nullptr}, {"remaining_ml", nullptr},
+                                                      {"days_left", nullptr}, {"use_ml_per_day", 12.5},
+                                                      {"low_ml", nullptr}}}}}});
+    return ok_reply(req, {{"pump", req["pump"]}, {"bottle", b}});
+  }
   if (cmd == "reload") {
     return error_reply(req, "refused", "config file is invalid; keeping the running one",
                        json::array({"control.ph_min: must be below ph_max", "dosing.x: unknown key"}));
@@ -117,6 +130,12 @@ TEST_F(Fixture, CommandsSendTheDocumentedRequests) {
       {{"tune", "reset", "--refill"}, R"({"cmd":"tune_reset","reason":"refill"})", "tank refilled"},
       {{"tune", "reset", "ph_down", "--bottle"},
        R"({"cmd":"tune_reset","pump":"ph_down","reason":"bottle_swap"})", "ph_down"},
+      {{"bottle"}, R"({"cmd":"bottle","action":"list"})", "ph_up    500 of 500 mL left, 6.2 days, uses 80.0 mL/day"},
+      {{"bottle", "list"}, R"({"cmd":"bottle","action":"list"})", "ph_down  size not stated ('hydroctl bottle set ph_down ML'), uses 12.5 mL/day"},
+      {{"bottle", "set", "ph_up", "750"}, R"({"cmd":"bottle","action":"set","pump":"ph_up","ml":750.0})",
+       "ph_up bottle set to 750 mL"},
+      {{"bottle", "refill", "ab_mix"}, R"({"cmd":"bottle","action":"refill","pump":"ab_mix"})",
+       "ab_mix bottle refilled to 500 mL"},
       {{"history", "--since", "2h", "--kinds", "doses,alarms", "--limit", "5", "--json"},
        R"({"cmd":"history","since_s":1714557600.0,"until_s":1714564800.0,"kinds":["doses","alarms"],"limit":5})",
        ""},
@@ -152,6 +171,10 @@ TEST_F(Fixture, StatusIsReadable) {
            "#12 sonar_fault: no echo for 60 s (raised 2024-05-01 11:58:10, not acknowledged)",
            "Link      up on /dev/ttyACM0",
            "crc_errors 3 naks 1 retransmits 4 timeouts 0 reconnects 2",
+           "Bottles",
+           "ph_up    612 of 1000 mL left, 7.7 days, uses 79.5 mL/day",
+           "ph_down  size not stated",
+           "ab_mix   480 of 500 mL left, days unknown, uses 0.0 mL/day",
            "Adaptive  on",
            "ph_up    0.00152 pH/ms +-9 % at pH 5.92, 19.6 L (2 doses learned)",
            "ab_mix   0.240 ppm/ms +-10 % at 812 ppm, 19.6 L (1 doses learned)",
@@ -230,6 +253,11 @@ TEST(CliTest, UsageErrorsAreExitTwoAndNameTheProblem) {
       {{"history", "--csv", "--json"}, kUsage, "at most one of"},
       {{"config", "lint", "x"}, kUsage, "unknown config command 'lint'"},
       {{"config", "check"}, kUsage, "FILE is required"},
+      {{"bottle", "set", "ph_up"}, kUsage, "needs the size in mL"},
+      {{"bottle", "set", "water", "5"}, kUsage, "needs a PUMP (ph_up, ph_down or ab_mix), not 'water'"},
+      {{"bottle", "refill", "ph_up", "5"}, kUsage, "'bottle refill' takes no ML"},
+      {{"bottle", "drain"}, kUsage, "expected list, set or refill"},
+      {{"bottle", "set", "ph_up", "lots"}, kUsage, "ML"},
       {{"tune"}, kUsage, "ACTION is required"},
       {{"tune", "forget"}, kUsage, "expected 'tune reset [PUMP]'"},
       {{"tune", "reset", "water"}, kUsage, "unknown pump 'water'"},
@@ -247,7 +275,7 @@ TEST(CliTest, UsageErrorsAreExitTwoAndNameTheProblem) {
 
 TEST(CliTest, EveryCommandHasHelp) {
   for (const char* cmd : {"status", "history", "dose", "pause", "resume", "alarms", "calibrate",
-                          "reload", "config", "ports", "tune", "flash"}) {
+                          "reload", "config", "ports", "tune", "flash", "bottle"}) {
     SCOPED_TRACE(cmd);
     const auto r = run_cli({cmd, "--help"}, "/nonexistent/hydrod.sock");
     EXPECT_EQ(r.code, kOk) << r.err;
