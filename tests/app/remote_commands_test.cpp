@@ -4,12 +4,14 @@
 // command table.
 #include <gtest/gtest.h>
 
+#include <map>
 #include <ostream>
 #include <string>
 
 #include "../param_name.hpp"
 #include "hydro/app/requests.hpp"
 #include "hydro/telemetry/command.hpp"
+#include "hydro/telemetry/payloads.hpp"
 
 namespace hydro::app {
 namespace {
@@ -92,6 +94,41 @@ TEST(RemoteCommands, TheSocketMayRunWaterAndLongerDoses) {
   EXPECT_FALSE(parse_request(nlohmann::json{{"cmd", "dose"}, {"pump", "water"}, {"ms", 120000}},
                              kNow, kRemote)
                    .command);
+}
+
+// Home Assistant's bottle entities send commands the table accepts from afar:
+// the refill button's payload as it is, the size number's template with
+// HA's {{ value }} filled in.
+TEST(RemoteCommands, HomeAssistantBottleEntitiesAreBottleCommands) {
+  telemetry::MqttConfig mqtt;
+  mqtt.commands_enabled = true;
+  std::map<std::string, nlohmann::json> entities;
+  for (const auto& p : telemetry::ha_discovery(mqtt, "1", "u"))
+    if (p.topic.find("/bottle_") != std::string::npos) entities[p.topic] = nlohmann::json::parse(p.payload);
+  for (const char* pump : {"ph_up", "ph_down", "ab_mix"}) {
+    SCOPED_TRACE(pump);
+    auto topic = [&](const char* component, const char* object) {
+      return "homeassistant/" + std::string(component) + "/hydroctl_rack1/bottle_" + pump + object + "/config";
+    };
+    ASSERT_TRUE(entities.count(topic("button", "_refill")));
+    ASSERT_TRUE(entities.count(topic("number", "_size_ml")));
+    ASSERT_TRUE(entities.count(topic("sensor", "_remaining_ml")));
+    ASSERT_TRUE(entities.count(topic("sensor", "_days_left")));
+    ASSERT_TRUE(entities.count(topic("sensor", "_use_ml_per_day")));
+    const auto refill = parse_request(
+        nlohmann::json::parse(entities[topic("button", "_refill")]["payload_press"].get<std::string>()), kNow, kRemote);
+    ASSERT_TRUE(refill.command) << refill.error_message;
+    EXPECT_EQ(std::get<BottleCmd>(*refill.command).action, BottleAction::refill);
+    EXPECT_EQ(core::to_string(std::get<BottleCmd>(*refill.command).pump), std::string(pump));
+    std::string tmpl = entities[topic("number", "_size_ml")]["command_template"].get<std::string>();
+    tmpl.replace(tmpl.find("{{ value }}"), 11, "750.0");
+    const auto set = parse_request(nlohmann::json::parse(tmpl), kNow, kRemote);
+    ASSERT_TRUE(set.command) << set.error_message;
+    EXPECT_EQ(std::get<BottleCmd>(*set.command).action, BottleAction::set);
+    EXPECT_DOUBLE_EQ(std::get<BottleCmd>(*set.command).size_ml, 750);
+    EXPECT_EQ(entities[topic("sensor", "_remaining_ml")]["value_template"],
+              "{{ value_json.bottles." + std::string(pump) + ".remaining_ml }}");
+  }
 }
 
 }  // namespace
