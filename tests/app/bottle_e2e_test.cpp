@@ -45,7 +45,8 @@ TEST(BottleEndToEnd, DosesTakeTheirMlAndADryBottleIsCaughtWithinTwoDoses) {
   // hydrod brings the acid start into the band: pH Up's response is learned.
   ASSERT_TRUE(d.wait_for(
       [](const json& s) {
-        return s["ph"].is_number() && s["ph"] >= 5.6 && s["ph"] <= 6.4 && s["cycle"]["state"] == "idle";
+        return s["ph"].is_number() && s["ph"] >= 5.6 && s["ph"] <= 6.4 &&
+               s["cycle"]["state"] == "idle";
       },
       100s, &last))
       << last.dump(2);
@@ -75,7 +76,8 @@ TEST(BottleEndToEnd, DosesTakeTheirMlAndADryBottleIsCaughtWithinTwoDoses) {
     std::this_thread::sleep_for(4s);
   }
   ASSERT_LE(rig.sim().state()["ph"].get<double>(), 4.9);
-  ASSERT_TRUE(d.wait_for([](const json& s) { return has_alarm(s, "bottle_empty_ph_up"); }, 100s, &last))
+  ASSERT_TRUE(
+      d.wait_for([](const json& s) { return has_alarm(s, "bottle_empty_ph_up"); }, 100s, &last))
       << last.dump(2);
   EXPECT_TRUE(locked(last, "ph_up")) << last["locked_out"];
   EXPECT_FALSE(has_alarm(last, "no_effect_ph_up")) << "caught before no_effect's 3 doses";

@@ -96,8 +96,8 @@ TEST(Bottles, UsePerDayOverTheTrailingThreeDays) {
   };
   const Case cases[] = {
       {{}, 10, 0},
-      {{0.5}, 0.6, kMlPerS * 24},       // the window is at least an hour
-      {{1, 2}, 24, 2 * kMlPerS},        // a day since tracking began
+      {{0.5}, 0.6, kMlPerS * 24},  // the window is at least an hour
+      {{1, 2}, 24, 2 * kMlPerS},   // a day since tracking began
       {{1, 30, 60}, 72, 3 * kMlPerS / 3},
       {{1, 30, 60}, 100, 2 * kMlPerS / 3},  // the first dose left the window
       {{1}, 200, 0},
@@ -111,7 +111,8 @@ TEST(Bottles, UsePerDayOverTheTrailingThreeDays) {
     }
     r.now.wall_ms = t0 + static_cast<std::int64_t>(k.now_h * 3600000);
     const auto b = r.bottle();
-    EXPECT_NEAR(b.use_ml_per_day, k.use_ml_per_day, 0.5) << k.dose_at_h.size() << " doses, " << k.now_h << " h";
+    EXPECT_NEAR(b.use_ml_per_day, k.use_ml_per_day, 0.5)
+        << k.dose_at_h.size() << " doses, " << k.now_h << " h";
     if (k.use_ml_per_day > 0) {
       ASSERT_TRUE(b.days_left);
       EXPECT_NEAR(*b.days_left, *b.remaining_ml / b.use_ml_per_day, 1e-9);
@@ -175,11 +176,13 @@ TEST(Bottles, SurviveARestart) {
   BottleRig r(500);
   r.dose(Pump::ph_up, 1000);
   r.dose(Pump::ab_mix, 1000);
-  const auto saved = persistent_state_from_json(nlohmann::json::parse(to_json(r.c.persistent()).dump()));
+  const auto saved =
+      persistent_state_from_json(nlohmann::json::parse(to_json(r.c.persistent()).dump()));
   Controller again(test_config(), paper_like_fis, saved);
   const auto s = again.status(r.now);
   EXPECT_NEAR(*s.bottles[index(Pump::ph_up)].remaining_ml, 500 - kMlPerS, 1e-9);
-  EXPECT_NEAR(s.bottles[index(Pump::ab_mix)].use_ml_per_day, r.bottle(Pump::ab_mix).use_ml_per_day, 1e-9);
+  EXPECT_NEAR(s.bottles[index(Pump::ab_mix)].use_ml_per_day, r.bottle(Pump::ab_mix).use_ml_per_day,
+              1e-9);
   EXPECT_FALSE(s.bottles[index(Pump::ab_mix)].size_ml);
 
   // Bad bottles in a state file name the field.
@@ -190,7 +193,8 @@ TEST(Bottles, SurviveARestart) {
         try {
           (void)persistent_state_from_json(j);
         } catch (const std::runtime_error& e) {
-          EXPECT_NE(std::string(e.what()).find("bottles.ph_up.remaining_ml"), std::string::npos) << e.what();
+          EXPECT_NE(std::string(e.what()).find("bottles.ph_up.remaining_ml"), std::string::npos)
+              << e.what();
           throw;
         }
       },

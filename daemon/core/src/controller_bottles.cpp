@@ -103,8 +103,8 @@ void Controller::update_bottle_alarms(const Now& now, Actions& out) {
     if (b.low_ml && *b.remaining_ml <= *b.low_ml && *b.remaining_ml > 0)
       raise(now, out, "bottle_low_" + name,
             name + " bottle low: " + fixed(*b.remaining_ml, 0) + " mL of " + fixed(*b.size_ml, 0) +
-                " mL left, " + days_text(b) + " (refill it, then `hydroctl bottle refill " +
-                name + "`)");
+                " mL left, " + days_text(b) + " (refill it, then `hydroctl bottle refill " + name +
+                "`)");
     else
       clear(out, bottle_code("low", p));
     // Tracked to empty: not a lockout, as the pump's ml_per_s may be off;
@@ -126,7 +126,9 @@ Controller::CommandResult Controller::set_bottle(const Now& now, Pump pump,
   if (size_ml && !(std::isfinite(*size_ml) && *size_ml > 0))
     return {false, "the bottle's size must be a positive number of mL", {}};
   if (!size_ml && !b.size_ml)
-    return {false, name + " has no stated size to refill to: `hydroctl bottle set " + name + " ML` first", {}};
+    return {false,
+            name + " has no stated size to refill to: `hydroctl bottle set " + name + " ML` first",
+            {}};
   const BottleChange change = size_ml ? BottleChange::set : BottleChange::refill;
   if (size_ml) b.size_ml = *size_ml;
   b.remaining_ml = *b.size_ml;
@@ -145,7 +147,8 @@ Controller::CommandResult Controller::set_bottle(const Now& now, Pump pump,
   }
   touch();
   const BottleStatus s = bottle_status(now, pump);
-  out.push_back(BottleEvent{pump, change, *b.size_ml, s.use_ml_per_day > 0 ? std::optional(s.use_ml_per_day) : std::nullopt,
+  out.push_back(BottleEvent{pump, change, *b.size_ml,
+                            s.use_ml_per_day > 0 ? std::optional(s.use_ml_per_day) : std::nullopt,
                             s.days_left});
   advance(now, out);
   return {true, {}, std::move(out)};

@@ -20,7 +20,7 @@ void print_bottles(const json& s, std::ostream& o) {
     if (b.value("size_ml", json()).is_number())
       o << fixed_text(b["remaining_ml"], 0) << " of " << fixed_text(b["size_ml"], 0) << " mL left, "
         << (b.value("days_left", json()).is_number() ? fixed_text(b["days_left"], 1) + " days"
-                                                      : std::string("days unknown"));
+                                                     : std::string("days unknown"));
     else
       o << "size not stated ('hydroctl bottle set " << p << " ML')";
     o << ", uses " << fixed_text(b.value("use_ml_per_day", json(0)), 1) << " mL/day\n";
