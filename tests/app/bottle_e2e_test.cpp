@@ -62,6 +62,7 @@ TEST(BottleEndToEnd, DosesTakeTheirMlAndADryBottleIsCaughtWithinTwoDoses) {
   const double ml = dose["result"]["volume_ml"].get<double>();
   const auto manual_id = dose["result"]["dose_id"].get<std::int64_t>();
   EXPECT_NEAR(d.status()["bottles"]["ph_up"]["remaining_ml"].get<double>(), 500 - ml, 1e-6);
+  EXPECT_NEAR(dose["result"]["bottle_remaining_ml"].get<double>(), 500 - ml, 1e-6) << dose;
   const auto events = d.request({{"cmd", "history"}, {"kinds", {"events"}}});
   int bottle_events = 0;
   for (const auto& e : events["result"]["events"])

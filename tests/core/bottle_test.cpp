@@ -128,6 +128,8 @@ TEST(Bottles, RefusedDoseIsRefunded) {
   ASSERT_TRUE(d.ok);
   const auto id = std::get<SendPulse>(d.actions.front()).dose_id;
   EXPECT_NEAR(*r.bottle().remaining_ml, 500 - kMlPerS, 1e-9);
+  EXPECT_NEAR(*std::get<SendPulse>(d.actions.front()).bottle_remaining_ml, 500 - kMlPerS, 1e-9)
+      << "the dose's record names the bottle after it";
   r.handle(r.c.on_pulse_rejected(r.now, id, "ERR busy"));
   EXPECT_NEAR(*r.bottle().remaining_ml, 500, 1e-9);
   EXPECT_NEAR(r.bottle().use_ml_per_day, 0, 1e-9);

@@ -10,12 +10,18 @@ namespace hydro::app {
 using nlohmann::json;
 using std::chrono::steady_clock;
 
+namespace {
+json opt(const std::optional<double>& v) { return v ? json(*v) : json(); }
+}  // namespace
+
 json dose_json(const core::SendPulse& p) {
   return {{"dose_id", p.dose_id},
           {"pump", core::to_string(p.pump)},
           {"pulse_ms", p.pulse_ms},
           {"volume_ml", p.volume_ml},
-          {"reason", p.reason}};
+          {"reason", p.reason},
+          {"bottle_remaining_ml", opt(p.bottle_remaining_ml)},
+          {"bottle_days_left", opt(p.bottle_days_left)}};
 }
 
 Executor::Executor(core::Controller& controller, link::PulsePort& link, history::Journal& journal,
@@ -78,7 +84,6 @@ bool Executor::apply_one(const core::Action& action) {
   } else if (const auto* b = std::get_if<core::BottleEvent>(&action)) {
     spdlog::info("bottle {} {}: {:g} mL", core::to_string(b->pump), core::to_string(b->change),
                  b->size_ml);
-    auto opt = [](const std::optional<double>& v) { return v ? json(*v) : json(); };
     emit({{"type", "bottle"}, {"pump", core::to_string(b->pump)},
           {"action", core::to_string(b->change)}, {"size_ml", b->size_ml},
           {"remaining_ml", b->size_ml}, {"use_ml_per_day", opt(b->use_ml_per_day)},

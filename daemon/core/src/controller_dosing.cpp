@@ -305,7 +305,13 @@ void Controller::send_pulse(const Now& now, Actions& out, Pump pump, int pulse_m
   count_bottle(now, pump, ml);
   inflight_ = Inflight{id, pump, pulse_ms, now.mono_ms, std::nullopt, manual, ml};
   expect_dose_step(now, pump, pulse_ms);
-  out.push_back(SendPulse{id, pump, pulse_ms, ml, std::move(reason)});
+  SendPulse pulse{id, pump, pulse_ms, ml, std::move(reason), std::nullopt, std::nullopt};
+  if (is_dosing_pump(pump)) {
+    const BottleStatus b = bottle_status(now, pump);
+    pulse.bottle_remaining_ml = b.remaining_ml;
+    pulse.bottle_days_left = b.days_left;
+  }
+  out.push_back(std::move(pulse));
 }
 
 }  // namespace hydro::core

@@ -67,6 +67,9 @@ struct SendPulse {          // app: record dose (pending) in history, then send 
   int pulse_ms;
   double volume_ml;
   std::string reason;       // e.g. "fis: ph=4.54 tds=272 ppm", "manual", "fill: 18.7 L < 19 L"
+  // The pump's bottle after this dose, when its size was stated ("Know the
+  // bottles"): the dose's record and event carry it into history and MQTT.
+  std::optional<double> bottle_remaining_ml, bottle_days_left;
 };
 struct SendStop { std::string reason; };  // app: send STOP (all relays off)
 struct AlarmRaised { std::int64_t alarm_id; std::string code; std::string message; };
