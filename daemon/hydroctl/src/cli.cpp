@@ -33,6 +33,10 @@ Words no_words(std::size_t, const Words&) { return {}; }
 Words dose_words(std::size_t i, const Words&) { return i == 0 ? pump_names() : Words{}; }
 Words alarms_words(std::size_t i, const Words&) { return i == 0 ? Words{"ack"} : Words{}; }
 Words alerts_words(std::size_t i, const Words&) { return i == 0 ? Words{"test"} : Words{}; }
+Words bottle_words(std::size_t i, const Words& before) {
+  if (i == 0) return {"list", "set", "refill"};
+  return i == 1 && before[0] != "list" ? pump_names(true) : Words{};
+}
 Words calibrate_words(std::size_t i, const Words&) { return i == 0 ? Words{"ph", "tds"} : Words{}; }
 Words config_words(std::size_t i, const Words&) { return i == 0 ? Words{"check"} : Words{}; }
 Words fis_words(std::size_t i, const Words&) { return i == 0 ? fis::subcommands() : Words{}; }
@@ -70,6 +74,8 @@ constexpr Command kCommands[] = {
     {"tune", "reset [PUMP] [--refill|--bottle]", "forget the learned reservoir response", cmd_tune, tune_words},
     {"profile", "list|show NAME|set NAME [--stage S]|clear", "crop profiles and the band",
      cmd_profile, profile_words},
+    {"bottle", "[list]|set PUMP ML|refill PUMP", "the dosing bottles: mL left, days left, use per day",
+     cmd_bottle, bottle_words},
     {"config", "check FILE", "validate a hydrod config file (offline)", cmd_config, config_words},
     {"ports", "[--json]",
      "serial ports, their USB ids and which hydrod uses\neach (from the configs in /etc/hydroctl; "

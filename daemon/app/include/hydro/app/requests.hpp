@@ -64,9 +64,17 @@ struct AlertsCmd {};
 struct AlertsTestCmd {
   std::optional<std::string> channel;
 };
+
+// The dosing bottles (docs/control.md, "Know the bottles").
+enum class BottleAction : std::uint8_t { list, set, refill };
+struct BottleCmd {
+  BottleAction action = BottleAction::list;
+  core::Pump pump = core::Pump::ph_up;  // set and refill
+  double size_ml = 0;                   // set
+};
 using Command = std::variant<StatusCmd, HistoryCmd, DoseCmd, PauseCmd, ResumeCmd, AlarmsCmd,
                              AckCmd, SetBandCmd, CalibrateCmd, ReloadCmd, TuneResetCmd, ProfileCmd,
-                             AlertsCmd, AlertsTestCmd>;
+                             AlertsCmd, AlertsTestCmd, BottleCmd>;
 
 struct ParsedRequest {
   nlohmann::json id;               // echoed in the reply (null when absent)

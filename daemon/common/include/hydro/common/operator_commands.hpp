@@ -112,9 +112,17 @@ inline constexpr std::array<Field, 1> kAlertsTest{{
     {"channel", Type::name, "", 1, 32, false, {}, RemoteLimit::none,
      "one channel's name (status.alerts.channels; default: every channel)"},
 }};
+inline constexpr std::array<std::string_view, 3> kBottleActions{"list", "set", "refill"};
+inline constexpr std::array<Field, 3> kBottle{{
+    {"action", Type::choice, "", 0, 0, true, kBottleActions, RemoteLimit::none,
+     "list the bottles, set a bottle's size (it is full), refill it to the last size set"},
+    {"pump", Type::dosing_pump, "", 0, 0, false, {}, RemoteLimit::none, "the bottle's pump; set and refill only"},
+    {"ml", Type::number, "mL", 1, limits::kMaxBottleMl, false, {}, RemoteLimit::none,
+     "the bottle's size, full; set only"},
+}};
 }  // namespace detail
 
-inline constexpr std::array<Command, 14> kCommands{{
+inline constexpr std::array<Command, 15> kCommands{{
     {"status", {}, false, "the whole state: readings, pumps, cycle, band, sensors, alarms"},
     {"history", detail::kHistory, false, "recorded readings, doses, cycles, alarms, fills and events"},
     {"dose", detail::kDose, true, "a manual dose, through the same caps and lockouts as automatic ones"},
@@ -130,6 +138,7 @@ inline constexpr std::array<Command, 14> kCommands{{
     {"alerts", {}, false, "the alert channels, the alerts sent and those queued in the outbox"},
     {"alerts_test", detail::kAlertsTest, true,
      "send a test notification through every alert channel, or one, and report each result"},
+    {"bottle", detail::kBottle, true, "the dosing bottles: list (remaining mL, days left, use per day), set a size, refill"},
 }};
 
 inline constexpr const Command* find(std::string_view name) {
