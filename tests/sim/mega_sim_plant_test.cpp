@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -102,19 +103,78 @@ std::pair<int, std::string> run_mega_sim(const std::string& args) {
 TEST(MegaSimPlantOptions, AreListedInHelp) {
   const auto [status, out] = run_mega_sim("--help");
   EXPECT_EQ(status, 0);
-  for (const char* option : {"--buffer-scale X", "--ph-up-strength X", "--ph-down-strength X", "--ab-strength X"})
+  for (const char* option : {"--buffer-scale X", "--ph-up-strength X", "--ph-down-strength X", "--ab-strength X",
+                             "--crop-base-mmol-per-day X", "--supply-alkalinity-meq-l A", "--uptake-ratio R",
+                             "--bottle-ml PUMP=ML", "--ph-offset-drift-per-day X", "--temperature-swing-c S"})
     EXPECT_NE(out.find(option), std::string::npos) << option;
 }
 
 TEST(MegaSimPlantOptions, BadValuesExitWithStatusTwoNamingTheOption) {
   const std::string base = "--elf " + firmware_elf() + " --pty /tmp/hydro-never-made ";
   for (const char* bad : {"--buffer-scale -1", "--buffer-scale 101", "--buffer-scale x", "--ph-up-strength 0",
-                          "--ph-down-strength 1e9", "--ab-strength nan", "--ab-strength"}) {
+                          "--ph-down-strength 1e9", "--ab-strength nan", "--ab-strength",
+                          "--crop-base-mmol-per-day 20001", "--supply-alkalinity-meq-l -1", "--uptake-ratio 11",
+                          "--bottle-ml ph_up", "--bottle-ml water=5", "--bottle-ml ph_up=-1",
+                          "--ph-offset-drift-per-day 1001", "--temperature-swing-c 21"}) {
     const auto [status, out] = run_mega_sim(base + bad);
     EXPECT_EQ(status, 2) << bad << ": " << out;
     const std::string option = std::string(bad).substr(0, std::string(bad).find(' '));
     EXPECT_NE(out.find(option), std::string::npos) << bad << ": " << out;
   }
+}
+
+// A finite pH Up bottle runs dry through the real firmware's pulses: the
+// state counts it down, then reads "empty" as the fault does, and
+// refill_bottle brings it back to its size.
+TEST(MegaSimGrow, BottleRunsDryAndRefills) {
+  MegaSim sim(MegaSimOptions().with_speed(0).with_args({"--ph", "5.0", "--bottle-ml", "ph_up=20"}));
+  BridgeClient mega(sim.pty_path());
+  auto s = sim.control({{"cmd", "state"}});
+  EXPECT_EQ(s["bottle_ml"]["ph_up"], 20.0);
+  EXPECT_TRUE(s["bottle_ml"]["ph_down"].is_null()) << "no size: endless";
+  ASSERT_EQ(mega.command("PULSE ph_up 180").word(), "OK");  // 10 mL at 55.6 mL/s
+  (void)mega.wait_event("DONE");
+  s = sim.wait_for(0.5);
+  EXPECT_NEAR(s["bottle_ml"]["ph_up"].get<double>(), 10.0, 0.15);
+  EXPECT_EQ(s["faults"]["bottles"]["ph_up"], "ok");
+  ASSERT_EQ(mega.command("PULSE ph_up 500").word(), "OK");
+  (void)mega.wait_event("DONE");
+  s = sim.wait_for(0.5);
+  EXPECT_EQ(s["bottle_ml"]["ph_up"], 0.0);
+  EXPECT_NEAR(s["delivered_ml"]["ph_up"].get<double>(), 20.0, 1e-6) << "what the bottle held, no more";
+  EXPECT_EQ(s["faults"]["bottles"]["ph_up"], "empty");
+  s = sim.control({{"cmd", "refill_bottle"}, {"bottle", "ph_up"}});
+  ASSERT_TRUE(s["ok"]) << s;
+  EXPECT_EQ(s["bottle_ml"]["ph_up"], 20.0);
+  EXPECT_EQ(s["faults"]["bottles"]["ph_up"], "ok");
+  EXPECT_FALSE(sim.control({{"cmd", "refill_bottle"}, {"bottle", "water"}})["ok"]);
+  EXPECT_FALSE(sim.control({{"cmd", "refill_bottle"}, {"bottle", "ph_up"}, {"ml", -1}})["ok"]);
+}
+
+// The crop's base flux, the drifting probe and the day/night temperature,
+// all at stress-test rates, and a refill that puts the tank back.
+TEST(MegaSimGrow, CropDriftsProbeAgesAndTheTankRefills) {
+  MegaSim sim(MegaSimOptions().with_speed(0).with_args(
+      {"--ph", "6.0", "--crop-base-mmol-per-day", "17280", "--ph-offset-drift-per-day", "864",
+       "--temperature-swing-c", "4", "--temperature-c", "22", "--supply-alkalinity-meq-l", "2",
+       "--uptake-l-per-h", "0", "--evaporation-l-per-h", "0"}));
+  // 17280 mmol/day is 0.2 mmol/s: 30 s adds 6 mmol of base to 20 L.
+  const auto before = sim.control({{"cmd", "state"}});
+  EXPECT_NEAR(before["ph"].get<double>(), 6.0, 1e-3) << "--ph at the water's temperature";
+  const auto s = sim.wait_for(30.0);
+  EXPECT_GT(s["ph"].get<double>(), 6.05) << "nitrate drift raises the pH";
+  // The reading drifts 864 pH/day = 0.01 pH/s past the water: 0.3 pH in 30 s, at 3.5 pH per volt.
+  const double mv_for_ph = 1000.0 / 3.5;
+  const double water_mv = mv_for_ph * s["probe"]["ph"].get<double>();
+  EXPECT_NEAR(s["sensors"]["ph_mv"].get<double>() - water_mv, 0.3 * mv_for_ph, 0.05 * mv_for_ph);
+  const double t_s = s["sim_time_s"].get<double>();
+  EXPECT_NEAR(s["temperature_c"].get<double>(), 22.0 + 4.0 * std::sin(2 * M_PI * (t_s / 3600 - 3) / 24), 0.01);
+  const auto r = sim.control({{"cmd", "refill_tank"}, {"ph", 6.5}});
+  ASSERT_TRUE(r["ok"]) << r;
+  EXPECT_NEAR(r["ph"].get<double>(), 6.5, 1e-6);
+  EXPECT_NEAR(r["tds_ppm"].get<double>(), 1000.0, 1e-6) << "the start's TDS (--tds-ppm default)";
+  EXPECT_FALSE(sim.control({{"cmd", "refill_tank"}, {"volume_l", 99}})["ok"]);
+  EXPECT_FALSE(sim.control({{"cmd", "refill_tank"}, {"colour", "blue"}})["ok"]);
 }
 
 }  // namespace

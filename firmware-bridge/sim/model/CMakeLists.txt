@@ -1,5 +1,5 @@
 # The reservoir model: pure C++ (no I/O, no clock), used by mega-sim and tests.
-add_library(hydro_reservoir src/chemistry.cpp src/reservoir.cpp src/sensors.cpp src/table2.cpp)
+add_library(hydro_reservoir src/chemistry.cpp src/grow.cpp src/reservoir.cpp src/sensors.cpp src/table2.cpp)
 add_library(hydro::reservoir ALIAS hydro_reservoir)
 target_include_directories(hydro_reservoir PUBLIC include)
 target_link_libraries(hydro_reservoir PUBLIC hydro::protocol)

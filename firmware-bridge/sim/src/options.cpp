@@ -49,6 +49,47 @@ options::Parser parser(Options& o) {
              100);
   cli.number("--ab-strength", "X", "AB concentrate (solids and base) x X (default 1; 0.01..100)", x.ab_strength,
              0.01, 100);
+  // A crop cycle (docs/reservoir-model.md, "A crop cycle"): each option
+  // turns its part of the model on; none given is the calibrated plant.
+  auto& g = r.grow;
+  auto crop = [&g]() -> reservoir::Crop& {
+    if (!g.crop) g.crop = reservoir::Crop{};
+    return *g.crop;
+  };
+  cli.value("--crop-base-mmol-per-day", "X",
+            "crop's ion-uptake base flux (nitrate: > 0, ammonium: < 0),\n"
+            "mmol/day, -20000..20000 (default: no crop)",
+            [crop](const std::string& v) { crop().base_mmol_per_day = options::parse_number(v, -20'000, 20'000); });
+  cli.value("--uptake-ratio", "R",
+            "the crop takes solids at R x bulk TDS with its water\n"
+            "(the uptake: --uptake-l-per-h); < 1: TDS rises; 0..10",
+            [crop](const std::string& v) { crop().uptake_ratio = options::parse_number(v, 0, 10); });
+  cli.value("--supply-alkalinity-meq-l", "A",
+            "supply water's alkalinity as bicarbonate, meq/L, 0..50\n"
+            "(default: it carries the reservoir's own buffer)",
+            [&r](const std::string& v) { r.fresh_water.alkalinity_meq_per_l = options::parse_number(v, 0, 50); });
+  cli.value("--bottle-ml", "PUMP=ML", "a finite bottle (ph_up, ph_down, ab_mix), 0..1000000 mL;\nrepeatable",
+            [&g](const std::string& v) {
+              const auto eq = v.find('=');
+              if (eq == std::string::npos) throw std::invalid_argument("expected PUMP=ML, got " + v);
+              const std::string pump = v.substr(0, eq);
+              for (const auto channel : protocol::kChannels)
+                if (channel != protocol::Channel::water && protocol::name(channel) == pump) {
+                  g.bottle_ml[static_cast<std::size_t>(channel)] = options::parse_number(v.substr(eq + 1), 0, 1e6);
+                  return;
+                }
+              throw std::invalid_argument("PUMP must be ph_up, ph_down or ab_mix, got " + pump);
+            });
+  cli.number("--ph-offset-drift-per-day", "X", "the pH reading drifts X pH per day of sim time (-1000..1000)",
+             g.probe.ph_offset_per_day, -1000, 1000);
+  cli.value("--temperature-swing-c", "S",
+            "day/night swing of the water about --temperature-c over\n"
+            "24 h (0..20); turns the temperature's effect on the pKa,\n"
+            "the Nernst slope and the TDS reading on",
+            [&g](const std::string& v) {
+              g.thermal.swing_c = options::parse_number(v, 0, 20);
+              g.thermal.enabled = true;
+            });
   cli.epilog("Control: JSON lines on stdin (replies on stdout) and on --control; see README.md.");
   return cli;
 }

@@ -41,6 +41,12 @@ bool choice(const json& request, const char* key, const char* fault_word) {
 
 json error(const std::string& message) { return json{{"ok", false}, {"error", message}}; }
 
+Channel bottle_pump(const std::string& bottle) {
+  for (const Channel pump : kChannels)
+    if (pump != Channel::water && protocol::name(pump) == bottle) return pump;
+  throw std::invalid_argument("bottle must be ph_up, ph_down or ab_mix, got \"" + bottle + "\"");
+}
+
 }  // namespace
 
 Plant::Plant(const PlantOptions& options)
@@ -48,7 +54,11 @@ Plant::Plant(const PlantOptions& options)
       reservoir_(reservoir::with_strengths(options.reservoir, options.strengths), options.ph, options.tds_ppm, options.volume_l),
       sensors_(options.sensors),
       noise_(options.seed),
-      temperature_c_(options.temperature_c) {}
+      start_{options.ph, options.tds_ppm, options.volume_l} {
+  reservoir_.set_temperature_c(options.temperature_c);
+  // With the thermal model the pKa follow the temperature: --ph is the pH at it.
+  if (options.reservoir.grow.thermal.enabled) reservoir_.set_ph(options.ph);
+}
 
 void Plant::advance(double t_s) {
   if (t_s <= now_s_) return;
@@ -112,20 +122,39 @@ double Plant::noiseless_mv(int channel) const {
   return *cached;
 }
 
-// A worn glass electrode swings less than Nernst about its zero point (pH 7).
-double Plant::worn_ph(double ph) const { return 7.0 + (ph - 7.0) * sensors_.ph_slope_pct / 100.0; }
+// A worn glass electrode swings less than Nernst about its zero point (pH
+// 7); with the thermal model its swing also follows the absolute temperature.
+double Plant::worn_ph(double ph, double slope) const {
+  return 7.0 + (ph - 7.0) * sensors_.ph_slope_pct * slope / 100.0;
+}
+
+double Plant::ph_mv() const {
+  const auto& grow = reservoir_.params().grow;
+  const auto e = reservoir::probe_errors(grow.probe, reservoir_.time_s());
+  const double nernst = grow.thermal.enabled ? reservoir::nernst_factor(reservoir_.temperature_c()) : 1.0;
+  // ph_probe_mv(ph, offset) reads ph - offset: an error added to the reading is subtracted here.
+  return reservoir::ph_probe_mv(worn_ph(reservoir_.probe_ph(), e.ph_slope * nernst),
+                                sensors_.ph_offset - e.ph_offset - e.ph_spike);
+}
+
+double Plant::tds_mv() const {
+  const auto& grow = reservoir_.params().grow;
+  const double t_c = reservoir_.temperature_c();
+  double seen_ppm = reservoir_.probe_tds_ppm() * reservoir::probe_errors(grow.probe, reservoir_.time_s()).tds_gain;
+  // The SEN0244 formula compensates 2 %/degC; the solution's own coefficient differs.
+  if (grow.thermal.enabled) seen_ppm *= (1.0 + grow.thermal.ec_per_c * (t_c - 25.0)) / (1.0 + 0.02 * (t_c - 25.0));
+  return reservoir::tds_probe_mv(seen_ppm, t_c);
+}
 
 double Plant::pin_mv_now(int channel) const {
   switch (channel) {
     case 0:
       // An unplugged SEN0161 board drifts to its supply rail.
-      return sensor_faults_.ph_probe_disconnected ? reservoir::kVccMv
-                                                  : reservoir::ph_probe_mv(worn_ph(reservoir_.probe_ph()), sensors_.ph_offset);
+      return sensor_faults_.ph_probe_disconnected ? reservoir::kVccMv : ph_mv();
     case 1:
       // The SEN0244 board reads 0 V with its probe out.
-      return sensor_faults_.tds_probe_disconnected ? 0.0
-                                                   : reservoir::tds_probe_mv(reservoir_.probe_tds_ppm(), temperature_c_);
-    default: return reservoir::temperature_mv(temperature_c_, sensors_);
+      return sensor_faults_.tds_probe_disconnected ? 0.0 : tds_mv();
+    default: return reservoir::temperature_mv(reservoir_.temperature_c(), sensors_);
   }
 }
 
@@ -153,6 +182,7 @@ json Plant::state(double t_s) {
   json activations = json::object();
   json delivered = json::object();
   json bottles = json::object();
+  json bottle_ml = json::object();
   for (const Channel pump : kChannels) {
     const std::size_t i = index(pump);
     const std::string name(protocol::name(pump));
@@ -160,7 +190,10 @@ json Plant::state(double t_s) {
     on_time[name] = 1000.0 * (on_time_s_[i] + (relays_[i] ? t_s - relay_since_s_[i] : 0.0));
     activations[name] = activations_[i];
     delivered[name] = 1000.0 * reservoir_.delivered_l(pump);
-    if (pump != Channel::water) bottles[name] = reservoir_.faults().bottle_empty[i] ? "empty" : "ok";
+    if (pump == Channel::water) continue;
+    bottles[name] = reservoir_.bottle_dry(pump) ? "empty" : "ok";
+    const auto left = reservoir_.bottle_ml(pump);
+    bottle_ml[name] = left ? json(*left) : json(nullptr);
   }
   const auto echo = reservoir::sonar_echo_us(reservoir_.volume_l(), sensors_);
   return {
@@ -169,7 +202,7 @@ json Plant::state(double t_s) {
       {"ph", reservoir_.ph()},
       {"tds_ppm", reservoir_.tds_ppm()},
       {"volume_l", reservoir_.volume_l()},
-      {"temperature_c", temperature_c_},
+      {"temperature_c", reservoir_.temperature_c()},
       {"probe", {{"ph", reservoir_.probe_ph()}, {"tds_ppm", reservoir_.probe_tds_ppm()}}},
       {"sensors",
        {{"ph_mv", noiseless_mv(0)},
@@ -181,6 +214,7 @@ json Plant::state(double t_s) {
       {"activations", activations},
       {"delivered_ml", delivered},
       {"overflow_l", reservoir_.overflow_l()},
+      {"bottle_ml", bottle_ml},
       {"strengths",
        {{"buffer_scale", strengths_.buffer_scale},
         {"ph_up_strength", strengths_.ph_up_strength},
@@ -200,7 +234,6 @@ json Plant::state(double t_s) {
 void Plant::set(const json& request) {
   // Apply to a copy so a bad field leaves everything as it was.
   reservoir::Reservoir next = reservoir_;
-  double temperature_c = temperature_c_;
   double ph_offset = sensors_.ph_offset;
   for (const auto& [key, value] : request.items()) {
     if (key == "cmd") continue;
@@ -211,9 +244,7 @@ void Plant::set(const json& request) {
     } else if (key == "volume_l") {
       next.set_volume_l(number_field(request, "volume_l"));
     } else if (key == "temperature_c") {
-      temperature_c = number_field(request, "temperature_c");
-      if (temperature_c < -10.0 || temperature_c > 60.0)
-        throw std::invalid_argument("temperature_c must be within -10..60, got " + std::to_string(temperature_c));
+      next.set_temperature_c(number_field(request, "temperature_c"));
     } else if (key == "ph_offset") {
       // A probe that drifts or is fouled: its reading moves, the water does not.
       ph_offset = number_field(request, "ph_offset");
@@ -225,7 +256,6 @@ void Plant::set(const json& request) {
     }
   }
   reservoir_ = std::move(next);
-  temperature_c_ = temperature_c;
   sensors_.ph_offset = ph_offset;
   pin_mv_ = {};
 }
@@ -252,18 +282,37 @@ void Plant::fault(const json& request) {
     }
   }
   if (has_bottle) {
-    const auto bottle = string_field(request, "bottle");
-    const bool empty = choice(request, "bottle_state", "empty");
-    bool found = false;
-    for (const Channel pump : kChannels) {
-      if (pump == Channel::water || protocol::name(pump) != bottle) continue;
-      plant.bottle_empty[index(pump)] = empty;
-      found = true;
-    }
-    if (!found) throw std::invalid_argument("bottle must be ph_up, ph_down or ab_mix, got \"" + bottle + "\"");
+    const Channel pump = bottle_pump(string_field(request, "bottle"));
+    plant.bottle_empty[index(pump)] = choice(request, "bottle_state", "empty");
   }
   sensor_faults_ = sensors;
   reservoir_.set_faults(plant);
+  pin_mv_ = {};
+}
+
+void Plant::refill_bottle(const json& request) {
+  if (!request.contains("bottle")) throw std::invalid_argument("refill_bottle needs \"bottle\"");
+  std::optional<double> ml;
+  for (const auto& [key, value] : request.items()) {
+    if (key == "cmd" || key == "bottle") continue;
+    if (key != "ml") throw std::invalid_argument("refill_bottle: unknown key \"" + key + "\" (bottle, ml)");
+    ml = number_field(request, "ml");
+  }
+  const Channel pump = bottle_pump(string_field(request, "bottle"));
+  // Without "ml": back to the size the bottle started with (--bottle-ml).
+  reservoir_.refill_bottle(pump, ml ? ml : reservoir_.params().grow.bottle_ml[index(pump)]);
+}
+
+void Plant::refill_tank(const json& request) {
+  auto fill = start_;
+  for (const auto& [key, value] : request.items()) {
+    if (key == "cmd") continue;
+    if (key == "ph") fill.ph = number_field(request, "ph");
+    else if (key == "tds_ppm") fill.tds_ppm = number_field(request, "tds_ppm");
+    else if (key == "volume_l") fill.volume_l = number_field(request, "volume_l");
+    else throw std::invalid_argument("refill_tank: unknown key \"" + key + "\" (ph, tds_ppm, volume_l)");
+  }
+  reservoir_.refill(fill.ph, fill.tds_ppm, fill.volume_l);
   pin_mv_ = {};
 }
 
@@ -297,8 +346,17 @@ json Plant::control(const json& request, double t_s) {
       fault(request);
       return state(t_s);
     }
+    if (cmd == "refill_bottle") {
+      refill_bottle(request);
+      return state(t_s);
+    }
+    if (cmd == "refill_tank") {
+      refill_tank(request);
+      return state(t_s);
+    }
     if (cmd == "events") return events(request);
-    return error("unknown cmd \"" + cmd + "\" (state, set, fault, events, wait, reset, quit)");
+    return error("unknown cmd \"" + cmd +
+                 "\" (state, set, fault, refill_bottle, refill_tank, events, wait, reset, quit)");
   } catch (const json::exception& e) {
     return error(std::string("bad request: ") + e.what());
   } catch (const std::invalid_argument& e) {

@@ -66,14 +66,21 @@ class Plant final : public BoardPeer {
   [[nodiscard]] nlohmann::json events(const nlohmann::json& request) const;
   [[nodiscard]] double noiseless_mv(int channel) const;
   [[nodiscard]] double pin_mv_now(int channel) const;
-  [[nodiscard]] double worn_ph(double ph) const;
+  void refill_bottle(const nlohmann::json& request);
+  void refill_tank(const nlohmann::json& request);
+  [[nodiscard]] double worn_ph(double ph, double slope) const;
+  [[nodiscard]] double ph_mv() const;
+  [[nodiscard]] double tds_mv() const;
   void line_byte(double t_s, std::uint8_t byte, std::string& line, const char* kind);
 
   reservoir::Strengths strengths_;
   reservoir::Reservoir reservoir_;
   reservoir::SensorParams sensors_;
   reservoir::Noise noise_;
-  double temperature_c_;
+  struct Fill {
+    double ph, tds_ppm, volume_l;
+  };
+  Fill start_;  // what refill_tank fills to by default
   SensorFaults sensor_faults_{};
   double now_s_ = 0.0;
   // Noise-free pin voltages at now_s_: the firmware's READ converts each input

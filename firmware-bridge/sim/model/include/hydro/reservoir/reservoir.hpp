@@ -5,11 +5,13 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string_view>
 #include <vector>
 
 #include "hydro/protocol/codec.h"
 #include "hydro/reservoir/chemistry.hpp"
+#include "hydro/reservoir/grow.hpp"
 
 namespace hydro::reservoir {
 
@@ -27,6 +29,11 @@ struct Concentrate {
 struct FreshWater {
   double ph = 7.2;
   double tds_ppm = 120.0;
+  // nullopt: the supply carries the reservoir's own buffer (the Table II
+  // fit). Else it carries only this alkalinity, as bicarbonate (a carbonate
+  // group of its own, pKa 6.35, which exchanges CO2 with the air), and the
+  // nutrient buffers come from the first fill alone.
+  std::optional<double> alkalinity_meq_per_l;
 };
 
 // Defaults are the Table II calibration (docs/reservoir-model.md).
@@ -48,6 +55,7 @@ struct ReservoirParams {
   double uptake_l_per_h = 0.03;       // removes solution at bulk composition
   double mix_tau_s = 10.0;            // bulk -> probe first-order lag
   double min_volume_l = 1.0;          // losses stop here (the tank is never pumped dry)
+  GrowParams grow{};                  // a crop cycle (grow.hpp); the defaults add nothing
 };
 
 // How another reservoir differs from the calibration: factors on the fitted
@@ -88,6 +96,21 @@ class Reservoir {
   [[nodiscard]] const Faults& faults() const { return faults_; }
 
   void step(double dt_s);
+  // Simulated time since construction, the sum of the steps.
+  [[nodiscard]] double time_s() const { return time_s_; }
+
+  // The water's mean temperature (the thermal model swings about it).
+  void set_temperature_c(double mean_c);
+  [[nodiscard]] double temperature_c() const;
+
+  // Remaining mL in a dosing bottle; nullopt: endless (GrowParams::bottle_ml).
+  [[nodiscard]] std::optional<double> bottle_ml(Channel pump) const { return bottle_ml_[index(pump)]; }
+  // Empty by the fault or run dry.
+  [[nodiscard]] bool bottle_dry(Channel pump) const;
+  void refill_bottle(Channel pump, std::optional<double> ml);
+  // The tank dumped and filled afresh with supply water and nutrients: as
+  // constructed, at this state.
+  void refill(double ph, double tds_ppm, double volume_l);
 
   // Operator overrides: the reservoir is now like this, fully mixed.
   void set_ph(double ph);
@@ -103,6 +126,9 @@ class Reservoir {
   // spilled over the rim.
   [[nodiscard]] double delivered_l(Channel pump) const { return delivered_l_[index(pump)]; }
   [[nodiscard]] double overflow_l() const { return overflow_l_; }
+  // The crop's base flux added up (mol; < 0: acid): with the top-ups'
+  // alkalinity, what a controller had to neutralise.
+  [[nodiscard]] double crop_base_mol() const { return crop_base_mol_; }
   [[nodiscard]] const ReservoirParams& params() const { return params_; }
 
   // The smallest dose that brings the bulk to tds_ppm (AB mix, none if it is
@@ -119,9 +145,12 @@ class Reservoir {
   };
   static std::size_t index(Channel pump) { return static_cast<std::size_t>(pump); }
   [[nodiscard]] Concentrations bulk() const;
+  void fill(double ph, double tds_ppm, double volume_l);
   void add_liquid(double volume_l, double strong_base_mol_per_l, double solids_mg_per_l,
-                  double buffer_fraction);
+                  const std::vector<BufferSpecies>* buffers);
   void scale_amounts(double factor);
+  void crop_step(const Crop& crop, double dt_s);
+  void co2_step(double dt_s);
 
   ReservoirParams params_;
   double volume_l_;
@@ -129,10 +158,18 @@ class Reservoir {
   std::vector<double> buffer_mol_;
   double solids_mg_ = 0.0;
   double fresh_strong_base_mol_per_l_ = 0.0;
+  // Buffer groups: params_.buffers, then the supply's carbonate if it has
+  // an alkalinity. What a litre of supply water carries of each.
+  std::vector<BufferSpecies> species_;
+  std::vector<BufferSpecies> supply_buffers_;
+  double time_s_ = 0.0;
+  double mean_temperature_c_ = 25.0;
+  std::array<std::optional<double>, 3> bottle_ml_{};
   Concentrations probe_;
   std::array<bool, kChannelCount> pumps_on_{};
   std::array<double, kChannelCount> delivered_l_{};
   double overflow_l_ = 0.0;
+  double crop_base_mol_ = 0.0;
   Faults faults_{};
 };
 
