@@ -8,7 +8,7 @@ if(NOT TARGET hydro::app OR NOT TARGET hydro::sim_plant)
 endif()
 # The run loop is its own library (loop/), which hydroctl links too.
 include(loop/loop.cmake)
-add_library(hydro_control_bench src/plants.cpp src/policies.cpp src/simulate.cpp src/report.cpp src/bound.cpp src/cli.cpp)
+add_library(hydro_control_bench src/plants.cpp src/policies.cpp src/simulate.cpp src/report.cpp src/grow.cpp src/bound.cpp src/cli.cpp)
 add_library(hydro::control_bench ALIAS hydro_control_bench)
 target_include_directories(hydro_control_bench PUBLIC include)
 target_link_libraries(hydro_control_bench

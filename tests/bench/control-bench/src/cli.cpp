@@ -38,6 +38,8 @@ struct Args {
   std::string root;
   bool csv = false, by_plant = false;
   std::string runs_csv, svg;
+  bool grow = false;
+  std::optional<double> days;  // --grow: default 30 (3 for --set regression)
 };
 
 // The rows of control-bench's command line, writing into `a`.
@@ -89,9 +91,13 @@ options::Parser parser(Args& a) {
   cli.value("--root", "DIR", "source tree the config paths are relative to", a.root);
   cli.flag("--trace", "with --start: every cycle event of the run", a.run.trace);
   cli.flag("--csv", "the summary as CSV instead of a table", a.csv);
-  cli.flag("--by-plant", "also: per plant, % in band at 2 h / % with a reversal", a.by_plant);
+  cli.flag("--by-plant", "also: per plant, % in band at 2 h / % with a reversal\n(--grow: per grow, % pH in band / worst excursion / pH doses a day)", a.by_plant);
   cli.value("--runs-csv", "FILE", "every run as CSV (doses included)", a.runs_csv);
-  cli.value("--svg", "FILE", "cycles-to-band and overshoot distributions", a.svg);
+  cli.value("--svg", "FILE", "cycles-to-band and overshoot distributions\n(--grow: a DIR, one grow per policy)",
+            a.svg);
+  cli.flag("--grow", "whole crop cycles instead of first tanks (docs/performance.md)", a.grow);
+  cli.value("--days", "N", "--grow: days per grow (default 30; 3 for --set regression)",
+            [&a](const std::string& v) { a.days = parse_number(v, 0.01, 365); });
   return cli;
 }
 
@@ -133,6 +139,31 @@ void print_single(const BenchResult& r, std::ostream& out) {
   }
 }
 
+// --grow: every policy on every grow, the grow table.
+int run_grow(const Args& a, const std::vector<PolicySpec>& policies, std::ostream& out, std::ostream& err) {
+  const bool regression = a.set == "regression";
+  const double days = a.days.value_or(regression ? 3.0 : 30.0);
+  const auto runs = regression ? regression_grows() : default_grows(days);
+  RunOptions options = a.run;
+  options.duration_s = days * 86'400.0;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto result = run_all(policies, runs, a.root, a.threads, options);
+  const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto summaries = summarize_grows(result);
+  out << (a.csv ? grow_table_csv(summaries) : grow_table_text(summaries));
+  if (a.by_plant) out << "\n" << grow_by_run(result);
+  if (!a.svg.empty()) {
+    for (std::size_t p = 0; p < result.policies.size(); ++p) {
+      if (!result.unavailable[p].empty()) continue;
+      const auto band = prepare_policy(policies[p], a.root).config->controller.control.band;
+      write_file(a.svg + "/grow-" + result.policies[p] + ".svg", grow_svg(result, p, 0, band));
+    }
+  }
+  err << "control-bench: " << runs.size() << " grows of " << days << " days x " << policies.size()
+      << " policies in " << took_s << " s on " << a.threads << " threads\n";
+  return 0;
+}
+
 }  // namespace
 
 int run_cli(const std::vector<std::string>& argv, const std::string& default_root, std::ostream& out,
@@ -147,6 +178,11 @@ int run_cli(const std::vector<std::string>& argv, const std::string& default_roo
     }
     if (a.policies_file.empty()) a.policies_file = a.root + "/tests/bench/control-bench/policies.json";
     const auto policies = select(load_policies(a.policies_file), a);
+    if (a.grow) {
+      if (a.start) throw std::invalid_argument("--grow runs the grow set; --start is for first tanks");
+      return run_grow(a, policies, out, err);
+    }
+    if (a.days) throw std::invalid_argument("--days is for --grow");
     const auto runs = a.start ? std::vector<RunSpec>{{a.plant, *a.start, a.seed, std::nullopt}}
                       : a.set == "regression" ? regression_runs()
                                               : default_runs(a.seed);

@@ -55,6 +55,40 @@ class Proportional final : public DoseRule {
   double ms_per_ph_, ms_per_ppm_;
 };
 
+// Mycodo-style PID with integral action (Mycodo's PID controller with a
+// band): the output is kp x error + ki x the sum of the errors at every
+// decision, in band or out (it keeps integrating while the band gate holds
+// the pumps); it doses only outside the band, on the side the output says.
+// The integral is clamped (Mycodo's integrator limits) so a long stay on
+// one side cannot wind it up beyond integral_max_ms. Decisions come every
+// recheck_s or after each mixing wait, so ki is per decision.
+class Pid final : public DoseRule {
+ public:
+  struct Gains {
+    double kp, ki, max_ms;
+  };
+  Pid(const core::Band& band, Gains ph, Gains ab) : band_(band), ph_(ph), ab_(ab) {}
+  FisOutput dose(double ph, double tds_ppm) override {
+    FisOutput o;
+    const double ph_out = step(ph_, ph_sum_, centre(band_.ph_min, band_.ph_max) - ph);
+    if (ph < band_.ph_min && ph_out > 0) o.ph_up_ms = ph_out, o.ph_up_fired = true;
+    if (ph > band_.ph_max && ph_out < 0) o.ph_down_ms = -ph_out, o.ph_down_fired = true;
+    const double ab_out = step(ab_, ab_sum_, centre(band_.tds_min_ppm, band_.tds_max_ppm) - tds_ppm);
+    if (tds_ppm < band_.tds_min_ppm && ab_out > 0) o.ab_mix_ms = ab_out, o.ab_mix_fired = true;
+    return o;
+  }
+
+ private:
+  static double step(const Gains& g, double& sum, double error) {
+    const double limit = g.ki > 0 ? g.max_ms / g.ki : 0.0;
+    sum = std::clamp(sum + error, -limit, limit);
+    return g.kp * error + g.ki * sum;
+  }
+  core::Band band_;
+  Gains ph_, ab_;
+  double ph_sum_ = 0.0, ab_sum_ = 0.0;
+};
+
 // reef-pi-style: the doser's relay goes on when the reading crosses the
 // band's edge and stays on until it is back past the edge by the hysteresis;
 // on, it would run until the next check, which the per-dose cap ends. Inside
@@ -85,13 +119,19 @@ class OnOff final : public DoseRule {
 void check_rule(const nlohmann::json& rule, const std::string& path) {
   config::Issues issues;
   config::ObjectReader r(&rule, path, issues);
-  const auto kind = r.choice("kind", "", {"fixed_pulse", "proportional", "on_off"});
+  const auto kind = r.choice("kind", "", {"fixed_pulse", "proportional", "pid", "on_off"});
   if (kind == "fixed_pulse") {
     (void)r.required_number("ph_ms", 1, 3000);
     (void)r.required_number("ab_ms", 1, 8000);
   } else if (kind == "proportional") {
     (void)r.required_number("ph_ms_per_ph", 1, 10000);
     (void)r.required_number("ab_ms_per_ppm", 0.01, 100);
+  } else if (kind == "pid") {
+    (void)r.required_number("ph_ms_per_ph", 1, 10000);
+    (void)r.required_number("ph_ki_ms_per_ph", 0, 10000);
+    (void)r.required_number("ab_ms_per_ppm", 0.01, 100);
+    (void)r.required_number("ab_ki_ms_per_ppm", 0, 100);
+    (void)r.required_number("integral_max_ms", 0, 10000);
   } else if (kind == "on_off") {
     (void)r.required_number("hysteresis_ph", 0, 2);
     (void)r.required_number("hysteresis_ppm", 0, 500);
@@ -107,6 +147,12 @@ std::shared_ptr<DoseRule> make_rule(const nlohmann::json& rule, const core::Cont
   if (kind == "proportional")
     return std::make_shared<Proportional>(band, rule.at("ph_ms_per_ph").get<double>(),
                                           rule.at("ab_ms_per_ppm").get<double>());
+  if (kind == "pid") {
+    const double max_ms = rule.at("integral_max_ms").get<double>();
+    return std::make_shared<Pid>(
+        band, Pid::Gains{rule.at("ph_ms_per_ph").get<double>(), rule.at("ph_ki_ms_per_ph").get<double>(), max_ms},
+        Pid::Gains{rule.at("ab_ms_per_ppm").get<double>(), rule.at("ab_ki_ms_per_ppm").get<double>(), max_ms});
+  }
   const auto& pumps = c.dosing.pumps;
   return std::make_shared<OnOff>(band, rule.at("hysteresis_ph").get<double>(),
                                  rule.at("hysteresis_ppm").get<double>(),

@@ -4,30 +4,13 @@
 #include <cstdio>
 #include <sstream>
 
+#include "format.hpp"
 #include "hydro/bench/bench.hpp"
 #include "hydro/common/svg.hpp"
 
 namespace hydro::bench {
 
 namespace {
-
-double pct(int n, int of) { return of == 0 ? 0.0 : 100.0 * n / of; }
-
-double quantile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const double pos = q * static_cast<double>(v.size() - 1);
-  const auto i = static_cast<std::size_t>(pos);
-  const double frac = pos - static_cast<double>(i);
-  return i + 1 < v.size() ? v[i] + frac * (v[i + 1] - v[i]) : v[i];
-}
-
-std::string f(double v, int decimals) {
-  if (std::isnan(v)) return "-";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
-  return buf;
-}
 
 std::string table2_text(const std::vector<std::optional<int>>& cycles) {
   std::string out;

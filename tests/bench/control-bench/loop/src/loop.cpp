@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
+#include <stdexcept>
 
 #include "hydro/protocol/codec.h"
 #include "hydro/reservoir/sensors.hpp"
@@ -86,6 +88,9 @@ class Judge {
   double lo_, hi_;
 };
 
+// Pump ms per litre of a dosing bottle, for minimums in pump ms.
+double ms_per_l(const reservoir::Reservoir& r) { return 3.6e6 / r.params().dosing_pump_l_per_h; }
+
 // The exact dose from the start to the band centre (only for what is out of
 // band), in pump ms, and the cycles it needs at the per-dose caps.
 void minimum(RunResult& res, const reservoir::Reservoir& r, const core::ControllerConfig& cfg) {
@@ -94,15 +99,93 @@ void minimum(RunResult& res, const reservoir::Reservoir& r, const core::Controll
   const bool tds_low = r.tds_ppm() < b.tds_min_ppm;
   const auto dose = r.dose_to(ph_out ? (b.ph_min + b.ph_max) / 2 : r.ph(),
                               tds_low ? (b.tds_min_ppm + b.tds_max_ppm) / 2 : 0.0);
-  const double ms_per_l = 3.6e6 / r.params().dosing_pump_l_per_h;
-  res.min_ph_ms = ph_out ? (dose.ph_up_l + dose.ph_down_l) * ms_per_l : 0.0;
-  res.min_ab_ms = dose.ab_mix_l * ms_per_l;
+  res.min_ph_ms = ph_out ? (dose.ph_up_l + dose.ph_down_l) * ms_per_l(r) : 0.0;
+  res.min_ab_ms = dose.ab_mix_l * ms_per_l(r);
   const auto& pumps = cfg.dosing.pumps;
   const int ph_cap = pumps[core::index(dose.ph_up_l > 0 ? core::Pump::ph_up : core::Pump::ph_down)].max_dose_ms;
   const int ab_cap = pumps[core::index(core::Pump::ab_mix)].max_dose_ms;
   auto cycles = [](double ms, int cap) { return static_cast<int>(std::ceil(ms / cap - 1e-9)); };
   res.oracle_cycles = std::max(cycles(res.min_ph_ms, ph_cap), cycles(res.min_ab_ms, ab_cap));
 }
+
+// A grow judged on the bulk at every reading (GrowResult).
+class GrowJudge {
+ public:
+  GrowJudge(const core::ControllerConfig& cfg, const GrowSpec& spec, double sample_s)
+      : band_(cfg.control.band), alkalinity_meq_per_l_(spec.supply_alkalinity_meq_per_l.value_or(0.0)),
+        sample_s_(sample_s) {
+    for (std::size_t i = 0; i < spec.params.bottle_ml.size(); ++i)
+      if (spec.params.bottle_ml[i]) finite_.push_back(static_cast<core::Pump>(i));  // the channels' order
+  }
+  // The exact dose from a fill to the band centre (pH only, where out of band).
+  void fill(const reservoir::Reservoir& r) {
+    if (ph_in_band(band_, r.ph())) return;
+    const auto dose = r.dose_to((band_.ph_min + band_.ph_max) / 2, 0.0);
+    res_.min_ph_up_ms += dose.ph_up_l * ms_per_l(r);
+    res_.min_ph_down_ms += dose.ph_down_l * ms_per_l(r);
+  }
+  void sample(double t_s, const reservoir::Reservoir& r) {
+    const double ph = r.ph(), tds = r.tds_ppm();
+    res_.judged_s += sample_s_;
+    if (ph_in_band(band_, ph)) res_.ph_in_band_s += sample_s_;
+    const double centre = (band_.ph_min + band_.ph_max) / 2;
+    res_.ph_sq_dev_s += (ph - centre) * (ph - centre) * sample_s_;
+    res_.worst_excursion_ph = std::max({res_.worst_excursion_ph, ph - band_.ph_max, band_.ph_min - ph});
+    if (tds <= band_.tds_max_ppm) {
+      res_.tds_judged_s += sample_s_;
+      if (tds >= band_.tds_min_ppm) res_.tds_in_band_s += sample_s_;
+    }
+    for (const auto pump : finite_) {
+      auto& since = dry_since_[core::index(pump)];
+      if (!r.bottle_dry(core::channel(pump))) {
+        since.reset();
+      } else if (!since) {
+        since = t_s;
+        alarmed_[core::index(pump)] = false;
+      }
+    }
+    if (res_.trace.empty() || t_s >= res_.trace.back().t_s + kTraceS) res_.trace.push_back({t_s, ph, tds});
+  }
+  // The pump whose bottle is dry, when this is its alarm (the first since it ran dry).
+  std::optional<core::Pump> alarm(double t_s, const std::string& code) {
+    for (const auto pump : finite_) {
+      const auto i = core::index(pump);
+      if (dry_since_[i] && !alarmed_[i] && code == "no_effect_" + std::string(core::to_string(pump))) {
+        alarmed_[i] = true;
+        res_.bottle_alarm_latency_s.push_back(t_s - *dry_since_[i]);
+        return pump;
+      }
+    }
+    ++res_.false_alarms;
+    res_.false_alarm_codes.push_back(code);
+    return std::nullopt;
+  }
+  GrowResult finish(const reservoir::Reservoir& r, const RunResult& run) {
+    res_.days = r.time_s() / reservoir::kSecondsPerDay;
+    for (std::size_t i = 0; i < dry_since_.size(); ++i)
+      if (dry_since_[i] && !alarmed_[i]) res_.bottle_alarm_latency_s.push_back(std::numeric_limits<double>::infinity());
+    for (const auto& d : run.doses) (d.pump == core::Pump::ph_up ? res_.ph_up_ms : res_.ph_down_ms) +=
+        d.pump == core::Pump::ab_mix ? 0 : d.pulse_ms;
+    // What the crop and the supply water added, neutralised by the bottle
+    // of the other sign (the bottles' own small W term is negligible here).
+    const double base_mol = r.crop_base_mol() + alkalinity_meq_per_l_ * 1e-3 * r.delivered_l(core::channel(core::Pump::water));
+    const auto& p = r.params();
+    if (base_mol > 0) res_.min_ph_down_ms += base_mol / -p.ph_down.strong_base_mol_per_l * ms_per_l(r);
+    if (base_mol < 0) res_.min_ph_up_ms += -base_mol / p.ph_up.strong_base_mol_per_l * ms_per_l(r);
+    return res_;
+  }
+
+ private:
+  static constexpr double kTraceS = 600.0;
+  core::Band band_;
+  double alkalinity_meq_per_l_;
+  double sample_s_;
+  std::vector<core::Pump> finite_;
+  std::array<std::optional<double>, core::kPumpCount> dry_since_{};  // dry now, since then
+  std::array<bool, core::kPumpCount> alarmed_{};                     // its alarm came since
+
+  GrowResult res_;
+};
 
 struct Pulse {
   core::Pump pump;
@@ -120,6 +203,11 @@ class Run {
         controller_(cfg_.controller, dose, std::move(state)) {
     minimum(res_, plant_.reservoir(), cfg_.controller);
     res_.tds_reachable = judge_.tds_reachable();
+    if (spec.plant.grow) {
+      grow_spec_ = *spec.plant.grow;
+      grow_.emplace(cfg_.controller, *grow_spec_, cfg_.app.sampling.interval_s);
+      grow_->fill(plant_.reservoir());
+    }
   }
 
   RunResult go(const RunOptions& o) {
@@ -142,6 +230,7 @@ class Run {
         handle(controller_.on_pulse_done(now_, p.pump, p.pulse_ms));
       }
       const bool sampled = t == next_sample;
+      if (sampled && grow_) grow_sample();
       if (sampled) {
         handle(controller_.on_sample(now_, read(plant_, t_s(), cfg_.app.sampling.read_samples)));
         next_sample += sample_ms;
@@ -161,6 +250,7 @@ class Run {
     res_.end_ph = r.ph();
     res_.end_tds_ppm = r.tds_ppm();
     res_.overshoot_ph = judge_.overshoot();
+    if (grow_) res_.grow = grow_->finish(r, res_);
     return res_;
   }
   [[nodiscard]] const core::ResponseState& learned() const { return controller_.persistent().response; }
@@ -177,7 +267,36 @@ class Run {
     o.tds_ppm = spec.start.tds_ppm;
     o.volume_l = spec.plant.volume_l;
     o.seed = spec.seed;
+    if (const auto& g = spec.plant.grow) {
+      o.reservoir.grow = g->params;
+      o.reservoir.uptake_l_per_h = 0.0;  // the crop drinks instead
+      o.reservoir.fresh_water.alkalinity_meq_per_l = g->supply_alkalinity_meq_per_l;
+      o.temperature_c = g->temperature_c;
+    }
     return o;
+  }
+  // Before the reading at this instant: the refill, if due, then the judge.
+  void grow_sample() {
+    if (const auto& refill = grow_spec_->refill; refill && !refilled_ && t_s() >= refill->day * reservoir::kSecondsPerDay) {
+      refilled_ = true;
+      const auto reply = plant_.control({{"cmd", "refill_tank"},
+                                         {"ph", refill->fill.ph},
+                                         {"tds_ppm", refill->fill.tds_ppm},
+                                         {"volume_l", plant_.reservoir().volume_l()}},
+                                        t_s());
+      if (!reply.value("ok", false)) throw std::logic_error("refill_tank: " + reply.dump());
+      grow_->fill(plant_.reservoir());
+      handle(controller_.reset_response(now_, std::nullopt, "the tank was refilled", true).actions);
+    }
+    if (grower_fix_ && t_s() >= grower_fix_->due_s) {
+      // The grower answers the alarm: a full bottle, and the lockout released.
+      const auto reply =
+          plant_.control({{"cmd", "refill_bottle"}, {"bottle", core::to_string(grower_fix_->pump)}}, t_s());
+      if (!reply.value("ok", false)) throw std::logic_error("refill_bottle: " + reply.dump());
+      handle(controller_.ack_alarm(now_, grower_fix_->alarm_id).actions);
+      grower_fix_.reset();
+    }
+    grow_->sample(t_s(), plant_.reservoir());
   }
   [[nodiscard]] double t_s() const { return static_cast<double>(now_.mono_ms) / 1000.0; }
   void set_time(std::int64_t t_ms) {
@@ -194,7 +313,12 @@ class Run {
       if (const auto* p = std::get_if<core::SendPulse>(&a)) on_pulse(*p);
       if (std::holds_alternative<core::SendStop>(a) && pulse_) relays_off();
       if (const auto* e = std::get_if<core::CycleEvent>(&a)) on_cycle(*e);
-      if (const auto* r = std::get_if<core::AlarmRaised>(&a)) res_.alarms.push_back(r->code + ": " + r->message);
+      if (const auto* r = std::get_if<core::AlarmRaised>(&a)) {
+        res_.alarms.push_back(r->code + ": " + r->message);
+        if (grow_)
+          if (const auto pump = grow_->alarm(t_s(), r->code))
+            grower_fix_ = GrowerFix{t_s() + kGrowerResponseS, r->alarm_id, *pump};
+      }
     }
   }
   void on_pulse(const core::SendPulse& p) {
@@ -233,6 +357,17 @@ class Run {
   std::optional<core::Pump> last_ph_pump_;
   RunResult res_;
   bool trace_ = false;
+  std::optional<GrowSpec> grow_spec_;
+  std::optional<GrowJudge> grow_;
+  bool refilled_ = false;
+  // A grower refills a bottle and releases its lockout this long after its alarm.
+  static constexpr double kGrowerResponseS = 3600.0;
+  struct GrowerFix {
+    double due_s;
+    std::int64_t alarm_id;
+    core::Pump pump;
+  };
+  std::optional<GrowerFix> grower_fix_;
 };
 
 }  // namespace

@@ -7,6 +7,7 @@
 // every run is a pure function of its plant, its start and its policy.
 // docs/performance.md shows the figures; tests/bench/control-bench/README.md how.
 #include <array>
+#include <limits>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -156,5 +157,40 @@ std::string runs_csv(const BenchResult& r);  // one row per policy and run
 // Per plant (random plants as one group) and policy: "% in band at 2 h / % with a reversal".
 std::string table_by_plant(const BenchResult& r);
 std::string svg(const BenchResult& r, const std::vector<Summary>& s);
+
+// ---- whole grows (control-bench --grow, grow.cpp) ----
+
+// The default grow set: lettuce- and tomato-like water use, nitrate and
+// ammonium drift, supply water of 0-4 meq/L, buffers x0.25-x4, an ageing
+// probe, a bottle that runs dry and a mid-crop refill, each `days` long,
+// from pH 6.0 and 1200 ppm in 20 L. The first is the one plotted.
+std::vector<RunSpec> default_grows(double days = 30);
+// What ctest runs (3 grows of a grown crop; run them for 3 days).
+std::vector<RunSpec> regression_grows();
+
+// Per policy, over its grows (time weighted on the bulk, docs/performance.md).
+struct GrowSummary {
+  std::string policy;
+  bool available = true;
+  std::string unavailable;
+  int grows = 0;
+  double ph_in_band_pct = 0, tds_in_band_pct = 0;  // TDS where reachable (not above the band's top)
+  double ph_sd = 0;                                // about the band centre
+  double worst_excursion_ph = 0;                   // past either edge, worst grow
+  int reversals = 0;                               // all grows
+  double ph_doses_per_day = 0;                     // median over grows
+  double chemical_ratio = 0;                       // pH chemical / the model's minimum, median over grows
+  int dry_bottles = 0;                             // times a bottle ran dry, all grows
+  double bottle_alarm_latency_h = std::numeric_limits<double>::quiet_NaN();            // worst; infinity: no alarm; NaN: no bottle ran dry
+  int false_alarms = 0;                            // all grows
+};
+std::vector<GrowSummary> summarize_grows(const BenchResult& r);
+std::string grow_table_text(const std::vector<GrowSummary>& s);
+std::string grow_table_csv(const std::vector<GrowSummary>& s);
+// Per grow and policy: "% pH in band / worst excursion / pH doses a day",
+// then the codes of any false alarm.
+std::string grow_by_run(const BenchResult& r);
+// pH and TDS of one grow over its days, the band shaded.
+std::string grow_svg(const BenchResult& r, std::size_t policy, std::size_t run, const core::Band& band);
 
 }  // namespace hydro::bench

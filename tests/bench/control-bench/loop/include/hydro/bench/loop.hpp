@@ -19,6 +19,28 @@ namespace hydro::bench {
 
 // ---- plants and starts ----
 
+struct StartSpec {
+  double ph = 6.0;
+  double tds_ppm = 1000.0;
+  std::string label;  // "table2 exp 6", "grid", "random"
+};
+
+// A crop cycle (control-bench --grow, docs/performance.md): the model's crop
+// terms (reservoir::GrowParams: the crop, the water temperature, finite
+// bottles, an ageing probe), the supply water and a refill.
+struct GrowSpec {
+  reservoir::GrowParams params;
+  std::optional<double> supply_alkalinity_meq_per_l;  // nullopt: the supply carries the reservoir's buffer
+  double temperature_c = 22.0;                        // mean water temperature
+  // The tank dumped and refilled with new water on this day; the grower
+  // tells hydrod (`hydroctl tune reset --refill`).
+  struct Refill {
+    double day;
+    StartSpec fill;
+  };
+  std::optional<Refill> refill;
+};
+
 // One reservoir a grower might have: the Table II fit with factors, plus the
 // probe and mixing a real tank adds.
 struct PlantSpec {
@@ -33,12 +55,7 @@ struct PlantSpec {
   double noise_mv = 3.0;
   double noise_echo_us = 10.0;
   double ph_offset = 0.0;           // probe offset: the controller reads pH - offset
-};
-
-struct StartSpec {
-  double ph = 6.0;
-  double tds_ppm = 1000.0;
-  std::string label;  // "table2 exp 6", "grid", "random"
+  std::optional<GrowSpec> grow;     // a crop cycle; nullopt: the first tank alone
 };
 
 struct RunSpec {
@@ -72,6 +89,30 @@ struct DoseRecord {
   double ph_before;  // bulk, at the decision
 };
 
+// What a grow is judged by (RunResult::grow): the well-mixed bulk at every
+// reading, time weighted.
+struct GrowPoint {
+  double t_s, ph, tds_ppm;
+};
+struct GrowResult {
+  double days = 0.0;
+  double judged_s = 0.0, ph_in_band_s = 0.0;
+  double tds_judged_s = 0.0, tds_in_band_s = 0.0;  // TDS above the band's top is not judged: nothing lowers it
+  double ph_sq_dev_s = 0.0;          // integral of (pH - band centre)^2 dt
+  double worst_excursion_ph = 0.0;   // furthest past either edge
+  double ph_up_ms = 0.0, ph_down_ms = 0.0;
+  // The model's minimum: the exact dose to the band centre of each fill
+  // (start and refill, where out of band) plus the crop's integrated base
+  // flux and the top-ups' alkalinity, on the bottle that neutralises it.
+  double min_ph_up_ms = 0.0, min_ph_down_ms = 0.0;
+  // Each time a finite bottle ran dry: how long until its pump's no_effect
+  // alarm (infinity: none came). The grower refills it an hour after the alarm.
+  std::vector<double> bottle_alarm_latency_s;
+  int false_alarms = 0;  // every other alarm
+  std::vector<std::string> false_alarm_codes;
+  std::vector<GrowPoint> trace;          // every 10 minutes, for the plots
+};
+
 struct RunResult {
   bool available = true;
   std::optional<int> cycles_to_band;  // dose cycles until pH (and TDS where reachable) in band
@@ -87,6 +128,7 @@ struct RunResult {
   std::vector<DoseRecord> doses;
   std::vector<std::string> alarms;  // "code: message" of every alarm raised, in order
   std::vector<std::string> events;  // with RunOptions::trace: "t_s from -> to: detail"
+  std::optional<GrowResult> grow;   // for a plant with a GrowSpec
 };
 
 // Runs one plant from one start with this config and dose function.
