@@ -46,7 +46,7 @@ const GrowResult& grow_of(const std::string& policy, std::size_t run) {
   return *res.grow;
 }
 
-TEST(Grow, FiguresAreSane) {
+TEST(GrowBench, FiguresAreSane) {
   for (const auto& s : summarize_grows(grows())) {
     SCOPED_TRACE(s.policy);
     ASSERT_TRUE(s.available) << s.unavailable;
@@ -65,7 +65,7 @@ TEST(Grow, FiguresAreSane) {
   }
 }
 
-TEST(Grow, TheModelsMinimumFollowsTheDrift) {
+TEST(GrowBench, TheModelsMinimumFollowsTheDrift) {
   // Nitrate on hard water: base to neutralise, pH Down only; ammonium:
   // acid, pH Up only. 12 mmol/day plus 4 meq/L of the top-ups (2.2 L/day
   // drunk, 0.24 L/day evaporated; the level control refills up to a litre
@@ -81,7 +81,7 @@ TEST(Grow, TheModelsMinimumFollowsTheDrift) {
 // Today (2026-12-22): pH in band 100 %, TDS 99.79 %, SD 0.233, worst
 // excursion 0, 0 reversals, 1.7 pH doses a day, chemical 1.29 x the
 // minimum, bottle dry -> alarm 10.7 h at worst, 0 false alarms.
-TEST(Grow, ShippedPolicyHoldsWhatItHoldsToday) {
+TEST(GrowBench, ShippedPolicyHoldsWhatItHoldsToday) {
   const auto s = summary_of("shipped");
   EXPECT_GE(s.ph_in_band_pct, 99.5);
   EXPECT_GE(s.tds_in_band_pct, 99.5);
@@ -97,13 +97,13 @@ TEST(Grow, ShippedPolicyHoldsWhatItHoldsToday) {
 
 // The baselines are worse than the shipped policy where the issue says a
 // grower suffers: the paper's FIS reverses, the PID overshoots on a soft buffer.
-TEST(Grow, BaselinesShowTheirKnownWeaknesses) {
+TEST(GrowBench, BaselinesShowTheirKnownWeaknesses) {
   EXPECT_GT(summary_of("paper").reversals, 10);
   EXPECT_GT(summary_of("mycodo-pid").worst_excursion_ph, 1.0);
   EXPECT_LT(summary_of("paper").ph_in_band_pct, summary_of("shipped").ph_in_band_pct);
 }
 
-TEST(Grow, CsvHasOneRowPerPolicyAndBadOptionsExitTwo) {
+TEST(GrowBench, CsvHasOneRowPerPolicyAndBadOptionsExitTwo) {
   std::ostringstream out, err;
   EXPECT_EQ(run_cli({"--grow", "--set", "regression", "--days", "0.05", "--policy", "shipped", "--csv"}, kRoot, out,
                     err),

@@ -1,11 +1,14 @@
 #pragma once
-// Number formatting and order statistics shared by the first-tank and the
+// Number formatting, order statistics and table heads shared by the first-tank and the
 // grow reports (report.cpp, grow.cpp).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <ostream>
 #include <string>
 #include <vector>
+
+#include "hydro/bench/bench.hpp"
 
 namespace hydro::bench {
 
@@ -26,6 +29,18 @@ inline std::string f(double v, int decimals) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
   return buf;
+}
+
+// A Markdown table's head: the leading columns, then one per available policy.
+inline void policy_columns(std::ostream& o, const BenchResult& r, const std::string& lead, int lead_columns) {
+  o << lead;
+  for (std::size_t p = 0; p < r.policies.size(); ++p)
+    if (r.unavailable[p].empty()) o << " " << r.policies[p] << " |";
+  o << "\n|";
+  for (int c = 0; c < lead_columns; ++c) o << "---|";
+  for (std::size_t p = 0; p < r.policies.size(); ++p)
+    if (r.unavailable[p].empty()) o << "---|";
+  o << "\n";
 }
 
 }  // namespace hydro::bench

@@ -65,6 +65,11 @@ reservoir::ProbeAgeing ageing(double offset_per_day, std::uint64_t seed) {
 
 constexpr double kNone = std::numeric_limits<double>::quiet_NaN();  // nothing to judge
 
+double ph_doses(const RunResult& res) {
+  return static_cast<double>(std::count_if(res.doses.begin(), res.doses.end(),
+                                           [](const DoseRecord& d) { return d.pump != core::Pump::ab_mix; }));
+}
+
 const StartSpec kGrowStart{6.0, 1200.0, "grow"};
 
 }  // namespace
@@ -145,9 +150,7 @@ std::vector<GrowSummary> summarize_grows(const BenchResult& r) {
       sq += g.ph_sq_dev_s;
       s.worst_excursion_ph = std::max(s.worst_excursion_ph, g.worst_excursion_ph);
       s.reversals += res.reversals;
-      const auto ph_doses = std::count_if(res.doses.begin(), res.doses.end(),
-                                          [](const DoseRecord& d) { return d.pump != core::Pump::ab_mix; });
-      doses_per_day.push_back(static_cast<double>(ph_doses) / g.days);
+      doses_per_day.push_back(ph_doses(res) / g.days);
       const double minimum = g.min_ph_up_ms + g.min_ph_down_ms;
       if (minimum > 0) chemical.push_back((g.ph_up_ms + g.ph_down_ms) / minimum);
       s.dry_bottles += static_cast<int>(g.bottle_alarm_latency_s.size());
@@ -211,13 +214,7 @@ std::string grow_table_csv(const std::vector<GrowSummary>& summaries) {
 
 std::string grow_by_run(const BenchResult& r) {
   std::ostringstream o;
-  o << "| grow |";
-  for (std::size_t p = 0; p < r.policies.size(); ++p)
-    if (r.unavailable[p].empty()) o << " " << r.policies[p] << " |";
-  o << "\n|---|";
-  for (std::size_t p = 0; p < r.policies.size(); ++p)
-    if (r.unavailable[p].empty()) o << "---|";
-  o << "\n";
+  policy_columns(o, r, "| grow |", 1);
   for (std::size_t i = 0; i < r.runs.size(); ++i) {
     o << "| " << r.runs[i].plant.name << " |";
     for (std::size_t p = 0; p < r.policies.size(); ++p) {
@@ -228,10 +225,8 @@ std::string grow_by_run(const BenchResult& r) {
         continue;
       }
       const auto& g = *res.grow;
-      const auto ph_doses = std::count_if(res.doses.begin(), res.doses.end(),
-                                          [](const DoseRecord& d) { return d.pump != core::Pump::ab_mix; });
       o << " " << f(100.0 * g.ph_in_band_s / g.judged_s, 1) << " % / " << f(g.worst_excursion_ph, 2) << " / "
-        << f(static_cast<double>(ph_doses) / g.days, 1);
+        << f(ph_doses(res) / g.days, 1);
       for (const auto& code : g.false_alarm_codes) o << " " << code;
       o << " |";
     }
@@ -268,10 +263,8 @@ std::string grow_svg(const BenchResult& r, std::size_t policy, std::size_t run, 
   }
   ph.polyline(ph_line, svg::category(0), 1.5);
   tds.polyline(tds_line, svg::category(1), 1.5);
-  const auto ph_doses = std::count_if(res.doses.begin(), res.doses.end(),
-                                      [](const DoseRecord& d) { return d.pump != core::Pump::ab_mix; });
   doc.text(80, 600,
-           "band shaded; every 10 min of the well-mixed bulk; " + std::to_string(ph_doses) + " pH doses, " +
+           "band shaded; every 10 min of the well-mixed bulk; " + f(ph_doses(res), 0) + " pH doses, " +
                std::to_string(res.reversals) + " reversals, pH in band " +
                f(100.0 * g.ph_in_band_s / std::max(g.judged_s, 1e-9), 2) + " %",
            {11, svg::Anchor::start, 0, svg::kGrey});

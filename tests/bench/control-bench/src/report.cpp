@@ -155,13 +155,7 @@ std::string table_by_plant(const BenchResult& r) {
     if (std::find(groups.begin(), groups.end(), group_of(run.plant.name)) == groups.end())
       groups.push_back(group_of(run.plant.name));
   std::ostringstream o;
-  o << "| plant | runs |";
-  for (std::size_t p = 0; p < r.policies.size(); ++p)
-    if (r.unavailable[p].empty()) o << " " << r.policies[p] << " |";
-  o << "\n|---|---|";
-  for (std::size_t p = 0; p < r.policies.size(); ++p)
-    if (r.unavailable[p].empty()) o << "---|";
-  o << "\n";
+  policy_columns(o, r, "| plant | runs |", 2);
   for (const auto& g : groups) {
     int n = 0;
     for (const auto& run : r.runs) n += group_of(run.plant.name) == g && !run.previous_tank ? 1 : 0;
