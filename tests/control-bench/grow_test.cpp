@@ -112,7 +112,7 @@ TEST(GrowBench, CsvHasOneRowPerPolicyAndBadOptionsExitTwo) {
   const std::string text = out.str();
   EXPECT_EQ(text.substr(0, text.find('\n')),
             "policy,grows,ph_in_band_pct,tds_in_band_pct,ph_sd,worst_excursion_ph,reversals,ph_doses_per_day,"
-            "chemical_ratio,bottle_alarm_latency_h,false_alarms");
+            "chemical_ratio,bottle_alarm_latency_h,false_alarms,level_high_alarms");
   EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 2);
   std::ostringstream o2, e2;
   EXPECT_EQ(run_cli({"--grow", "--days", "0"}, kRoot, o2, e2), 2);

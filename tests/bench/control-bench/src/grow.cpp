@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <sstream>
 
 #include "format.hpp"
@@ -159,6 +160,7 @@ std::vector<GrowSummary> summarize_grows(const BenchResult& r) {
                                        ? latency_s / 3600.0
                                        : std::max(s.bottle_alarm_latency_h, latency_s / 3600.0);
       s.false_alarms += g.false_alarms;
+      s.level_high_alarms += g.level_high_alarms;
     }
     s.ph_in_band_pct = judged > 0 ? 100.0 * ph_in / judged : kNone;
     s.tds_in_band_pct = tds_judged > 0 ? 100.0 * tds_in / tds_judged : kNone;
@@ -182,18 +184,20 @@ std::string latency_text(double h, int decimals) {
 std::string grow_table_text(const std::vector<GrowSummary>& summaries) {
   std::ostringstream o;
   o << "| policy | grows | pH in band | TDS in band (where reachable) | pH SD about centre | worst excursion past band (pH)"
-       " | reversals | pH doses/day (median) | pH chemical / minimum (median) | bottle dry -> alarm (h) | false alarms |\n";
-  o << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+       " | reversals | pH doses/day (median) | pH chemical / minimum (median) | bottle dry -> alarm (h) | false alarms"
+       " | overfilled (level_high) |\n";
+  o << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& s : summaries) {
     if (!s.available) {
       o << "| " << s.policy << " | unavailable: " << s.unavailable.substr(0, s.unavailable.find('\n'))
-        << " |||||||||\n";
+        << " ||||||||||\n";
       continue;
     }
     o << "| " << s.policy << " | " << s.grows << " | " << f(s.ph_in_band_pct, 2) << " % | "
       << f(s.tds_in_band_pct, 2) << " % | " << f(s.ph_sd, 3) << " | " << f(s.worst_excursion_ph, 2) << " | "
       << s.reversals << " | " << f(s.ph_doses_per_day, 1) << " | " << f(s.chemical_ratio, 2) << " | "
-      << latency_text(s.bottle_alarm_latency_h, 1) << " | " << s.false_alarms << " |\n";
+      << latency_text(s.bottle_alarm_latency_h, 1) << " | " << s.false_alarms << " | " << s.level_high_alarms
+      << " |\n";
   }
   return o.str();
 }
@@ -201,13 +205,13 @@ std::string grow_table_text(const std::vector<GrowSummary>& summaries) {
 std::string grow_table_csv(const std::vector<GrowSummary>& summaries) {
   std::ostringstream o;
   o << "policy,grows,ph_in_band_pct,tds_in_band_pct,ph_sd,worst_excursion_ph,reversals,ph_doses_per_day,"
-       "chemical_ratio,bottle_alarm_latency_h,false_alarms\n";
+       "chemical_ratio,bottle_alarm_latency_h,false_alarms,level_high_alarms\n";
   for (const auto& s : summaries) {
     if (!s.available) continue;
     o << s.policy << "," << s.grows << "," << f(s.ph_in_band_pct, 3) << "," << f(s.tds_in_band_pct, 3) << ","
       << f(s.ph_sd, 4) << "," << f(s.worst_excursion_ph, 3) << "," << s.reversals << "," << f(s.ph_doses_per_day, 2)
       << "," << f(s.chemical_ratio, 3) << "," << latency_text(s.bottle_alarm_latency_h, 2) << "," << s.false_alarms
-      << "\n";
+      << "," << s.level_high_alarms << "\n";
   }
   return o.str();
 }
@@ -227,7 +231,11 @@ std::string grow_by_run(const BenchResult& r) {
       const auto& g = *res.grow;
       o << " " << f(100.0 * g.ph_in_band_s / g.judged_s, 1) << " % / " << f(g.worst_excursion_ph, 2) << " / "
         << f(ph_doses(res) / g.days, 1);
-      for (const auto& code : g.false_alarm_codes) o << " " << code;
+      // Each false alarm's code once, with how often it came.
+      std::map<std::string, int> codes;
+      for (const auto& code : g.false_alarm_codes) ++codes[code];
+      for (const auto& [code, n] : codes) o << " " << code << (n > 1 ? " x" + std::to_string(n) : "");
+      if (g.level_high_alarms > 0) o << " (overfilled: level_high x" << g.level_high_alarms << ")";
       o << " |";
     }
     o << "\n";

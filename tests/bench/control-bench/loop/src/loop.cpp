@@ -112,7 +112,7 @@ void minimum(RunResult& res, const reservoir::Reservoir& r, const core::Controll
 class GrowJudge {
  public:
   GrowJudge(const core::ControllerConfig& cfg, const GrowSpec& spec, double sample_s)
-      : band_(cfg.control.band), alkalinity_meq_per_l_(spec.supply_alkalinity_meq_per_l.value_or(0.0)),
+      : band_(cfg.control.band), high_l_(cfg.level.high_l), alkalinity_meq_per_l_(spec.supply_alkalinity_meq_per_l.value_or(0.0)),
         sample_s_(sample_s) {
     for (std::size_t i = 0; i < spec.params.bottle_ml.size(); ++i)
       if (spec.params.bottle_ml[i]) finite_.push_back(static_cast<core::Pump>(i));  // the channels' order
@@ -120,6 +120,7 @@ class GrowJudge {
   // The exact dose from a fill to the band centre (pH only, where out of band).
   void fill(const reservoir::Reservoir& r) {
     if (ph_in_band(band_, r.ph())) return;
+    recovering_ = true;  // a fresh fill starts out of band: that is not an excursion
     const auto dose = r.dose_to((band_.ph_min + band_.ph_max) / 2, 0.0);
     res_.min_ph_up_ms += dose.ph_up_l * ms_per_l(r);
     res_.min_ph_down_ms += dose.ph_down_l * ms_per_l(r);
@@ -130,7 +131,9 @@ class GrowJudge {
     if (ph_in_band(band_, ph)) res_.ph_in_band_s += sample_s_;
     const double centre = (band_.ph_min + band_.ph_max) / 2;
     res_.ph_sq_dev_s += (ph - centre) * (ph - centre) * sample_s_;
-    res_.worst_excursion_ph = std::max({res_.worst_excursion_ph, ph - band_.ph_max, band_.ph_min - ph});
+    if (recovering_ && ph_in_band(band_, ph)) recovering_ = false;
+    if (!recovering_)
+      res_.worst_excursion_ph = std::max({res_.worst_excursion_ph, ph - band_.ph_max, band_.ph_min - ph});
     if (tds <= band_.tds_max_ppm) {
       res_.tds_judged_s += sample_s_;
       if (tds >= band_.tds_min_ppm) res_.tds_in_band_s += sample_s_;
@@ -147,7 +150,12 @@ class GrowJudge {
     if (res_.trace.empty() || t_s >= res_.trace.back().t_s + kTraceS) res_.trace.push_back({t_s, ph, tds});
   }
   // The pump whose bottle is dry, when this is its alarm (the first since it ran dry).
-  std::optional<core::Pump> alarm(double t_s, const std::string& code) {
+  std::optional<core::Pump> alarm(double t_s, const std::string& code, const reservoir::Reservoir& r) {
+    // A policy that overdoses fills the tank: the level alarm is then true.
+    if (code == "level_high" && r.volume_l() > high_l_ - 0.5) {
+      ++res_.level_high_alarms;
+      return std::nullopt;
+    }
     for (const auto pump : finite_) {
       const auto i = core::index(pump);
       if (dry_since_[i] && !alarmed_[i] && code == "no_effect_" + std::string(core::to_string(pump))) {
@@ -178,6 +186,8 @@ class GrowJudge {
  private:
   static constexpr double kTraceS = 600.0;
   core::Band band_;
+  double high_l_;
+  bool recovering_ = false;
   double alkalinity_meq_per_l_;
   double sample_s_;
   std::vector<core::Pump> finite_;
@@ -316,7 +326,7 @@ class Run {
       if (const auto* r = std::get_if<core::AlarmRaised>(&a)) {
         res_.alarms.push_back(r->code + ": " + r->message);
         if (grow_)
-          if (const auto pump = grow_->alarm(t_s(), r->code))
+          if (const auto pump = grow_->alarm(t_s(), r->code, plant_.reservoir()))
             grower_fix_ = GrowerFix{t_s() + kGrowerResponseS, r->alarm_id, *pump};
       }
     }

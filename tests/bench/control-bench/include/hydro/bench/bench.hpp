@@ -183,6 +183,7 @@ struct GrowSummary {
   int dry_bottles = 0;                             // times a bottle ran dry, all grows
   double bottle_alarm_latency_h = std::numeric_limits<double>::quiet_NaN();            // worst; infinity: no alarm; NaN: no bottle ran dry
   int false_alarms = 0;                            // all grows
+  int level_high_alarms = 0;                       // the policy overfilled the tank (true alarms), all grows
 };
 std::vector<GrowSummary> summarize_grows(const BenchResult& r);
 std::string grow_table_text(const std::vector<GrowSummary>& s);

@@ -99,7 +99,7 @@ struct GrowResult {
   double judged_s = 0.0, ph_in_band_s = 0.0;
   double tds_judged_s = 0.0, tds_in_band_s = 0.0;  // TDS above the band's top is not judged: nothing lowers it
   double ph_sq_dev_s = 0.0;          // integral of (pH - band centre)^2 dt
-  double worst_excursion_ph = 0.0;   // furthest past either edge
+  double worst_excursion_ph = 0.0;   // furthest past either edge (not while a fresh fill comes in)
   double ph_up_ms = 0.0, ph_down_ms = 0.0;
   // The model's minimum: the exact dose to the band centre of each fill
   // (start and refill, where out of band) plus the crop's integrated base
@@ -108,7 +108,8 @@ struct GrowResult {
   // Each time a finite bottle ran dry: how long until its pump's no_effect
   // alarm (infinity: none came). The grower refills it an hour after the alarm.
   std::vector<double> bottle_alarm_latency_s;
-  int false_alarms = 0;  // every other alarm
+  int level_high_alarms = 0;  // the policy's doses overfilled the tank (a true alarm)
+  int false_alarms = 0;       // every other alarm
   std::vector<std::string> false_alarm_codes;
   std::vector<GrowPoint> trace;          // every 10 minutes, for the plots
 };
