@@ -245,7 +245,7 @@ std::string grow_by_run(const BenchResult& r) {
 
 std::string grow_svg(const BenchResult& r, std::size_t policy, std::size_t run, const core::Band& band) {
   const auto& res = r.results[policy][run];
-  svg::Document doc(1000, 620);
+  svg::Document doc(1000, 640);
   if (!res.grow) return doc.str();
   const auto& g = *res.grow;
   const double days = std::max(g.days, 1e-9);
@@ -264,15 +264,19 @@ std::string grow_svg(const BenchResult& r, std::size_t policy, std::size_t run, 
   svg::Plot tds(doc, 80, 340, 860, 220, {0, days}, {tds_lo, tds_hi});
   tds.cell(0, band.tds_min_ppm, days, band.tds_max_ppm, band_fill);
   tds.axes("day", "TDS (ppm, bulk)", 10, 6);
+  // Every third point (30 min) and the last: 30 days is then about a point
+  // per 0.6 px, and the file a third of the size.
   std::vector<svg::XY> ph_line, tds_line;
-  for (const auto& pt : g.trace) {
+  for (std::size_t i = 0; i < g.trace.size(); ++i) {
+    if (i % 3 != 0 && i + 1 != g.trace.size()) continue;
+    const auto& pt = g.trace[i];
     ph_line.emplace_back(pt.t_s / reservoir::kSecondsPerDay, pt.ph);
     tds_line.emplace_back(pt.t_s / reservoir::kSecondsPerDay, pt.tds_ppm);
   }
   ph.polyline(ph_line, svg::category(0), 1.5);
   tds.polyline(tds_line, svg::category(1), 1.5);
-  doc.text(80, 600,
-           "band shaded; every 10 min of the well-mixed bulk; " + f(ph_doses(res), 0) + " pH doses, " +
+  doc.text(80, 630,
+           "band shaded; the well-mixed bulk every 30 min; " + f(ph_doses(res), 0) + " pH doses, " +
                std::to_string(res.reversals) + " reversals, pH in band " +
                f(100.0 * g.ph_in_band_s / std::max(g.judged_s, 1e-9), 2) + " %",
            {11, svg::Anchor::start, 0, svg::kGrey});
