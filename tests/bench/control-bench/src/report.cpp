@@ -4,30 +4,13 @@
 #include <cstdio>
 #include <sstream>
 
+#include "format.hpp"
 #include "hydro/bench/bench.hpp"
 #include "hydro/common/svg.hpp"
 
 namespace hydro::bench {
 
 namespace {
-
-double pct(int n, int of) { return of == 0 ? 0.0 : 100.0 * n / of; }
-
-double quantile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const double pos = q * static_cast<double>(v.size() - 1);
-  const auto i = static_cast<std::size_t>(pos);
-  const double frac = pos - static_cast<double>(i);
-  return i + 1 < v.size() ? v[i] + frac * (v[i + 1] - v[i]) : v[i];
-}
-
-std::string f(double v, int decimals) {
-  if (std::isnan(v)) return "-";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
-  return buf;
-}
 
 std::string table2_text(const std::vector<std::optional<int>>& cycles) {
   std::string out;
@@ -172,13 +155,7 @@ std::string table_by_plant(const BenchResult& r) {
     if (std::find(groups.begin(), groups.end(), group_of(run.plant.name)) == groups.end())
       groups.push_back(group_of(run.plant.name));
   std::ostringstream o;
-  o << "| plant | runs |";
-  for (std::size_t p = 0; p < r.policies.size(); ++p)
-    if (r.unavailable[p].empty()) o << " " << r.policies[p] << " |";
-  o << "\n|---|---|";
-  for (std::size_t p = 0; p < r.policies.size(); ++p)
-    if (r.unavailable[p].empty()) o << "---|";
-  o << "\n";
+  policy_columns(o, r, "| plant | runs |", 2);
   for (const auto& g : groups) {
     int n = 0;
     for (const auto& run : r.runs) n += group_of(run.plant.name) == g && !run.previous_tank ? 1 : 0;
