@@ -82,9 +82,12 @@ TEST(AlertDigest, AddsUpDosesChemicalAndTimeInBand) {
   EXPECT_NE(text.find("ph_down: 2 doses, 2.0 s (4.0 mL)"), std::string::npos) << text;
   EXPECT_NE(text.find("ph_up: 1 dose, 0.3 s (mL not known)"), std::string::npos) << text;
   EXPECT_NE(text.find("pH 75%, TDS 75%"), std::string::npos) << text;
-  EXPECT_NE(text.find("Bottles: not tracked"), std::string::npos) << text;
-  in.bottles = {{"ph_down", 812}};
-  EXPECT_NE(digest_message(in, s).find("ph_down: 812 mL left"), std::string::npos);
+  EXPECT_NE(text.find("Bottles: none stated"), std::string::npos) << text;
+  in.bottles = {{"ph_down", 812, 10.25}, {"ph_up", 40, std::nullopt}};
+  const auto with_bottles = digest_message(in, s);
+  EXPECT_NE(with_bottles.find("ph_down: 812 mL left, 10.2 days at the recent use"), std::string::npos)
+      << with_bottles;
+  EXPECT_TRUE(with_bottles.ends_with("\n  ph_up: 40 mL left")) << with_bottles;
   EXPECT_EQ(digest_title("rack1", in.day), "rack1: daily digest 2027-01-14");
 }
 

@@ -229,7 +229,7 @@ TEST(AlertsEndToEnd, AReloadMendsARejectedChannelAndKeepsItsQueue) {
 }
 
 // The daily digest on real hydrod: due at once (at 00:00), about yesterday
-// (an empty history: no doses, no readings, bottles not tracked), and not
+// (an empty history: no doses, no readings, no bottle stated), and not
 // sent again by a restart the same day.
 TEST(AlertsEndToEnd, DailyDigestOnceADayAcrossARestart) {
   at::Dir dir;
@@ -245,7 +245,7 @@ TEST(AlertsEndToEnd, DailyDigestOnceADayAcrossARestart) {
   const auto text = digest["message"].get<std::string>();
   EXPECT_NE(text.find(": none"), std::string::npos) << text;
   EXPECT_NE(text.find("pH no readings"), std::string::npos) << text;
-  EXPECT_NE(text.find("Bottles: not tracked"), std::string::npos) << text;
+  EXPECT_NE(text.find("Bottles: none stated"), std::string::npos) << text;
   rig.stop_hydrod();
   auto& again = rig.start_hydrod(patch);
   ASSERT_TRUE(again.wait_for(

@@ -105,8 +105,10 @@ std::string digest_message(const DigestInput& in, const DigestSummary& s) {
        fixed(in.band.tds_min_ppm, 0) + "-" + fixed(in.band.tds_max_ppm, 0) + " ppm): pH " +
        percent(s.ph_in_band) + ", TDS " + percent(s.tds_in_band);
   m += "\nBottles:";
-  if (in.bottles.empty()) m += " not tracked";
-  for (const auto& b : in.bottles) m += "\n  " + b.pump + ": " + fixed(b.remaining_ml, 0) + " mL left";
+  if (in.bottles.empty()) m += " none stated (hydroctl bottle set PUMP ML)";
+  for (const auto& b : in.bottles)
+    m += "\n  " + b.pump + ": " + fixed(b.remaining_ml, 0) + " mL left" +
+         (b.days_left ? ", " + fixed(*b.days_left, 1) + " days at the recent use" : "");
   return m;
 }
 

@@ -104,6 +104,7 @@ void AlertService::finish_digest(const alerts::Day& day, alerts::DigestInput in,
   }
   in.day = day;
   in.band = digest_.band();
+  in.bottles = digest_.bottles();
   const auto summary = alerts::summarize(in);
   delivery_->submit(rules_.digest(day, alerts::digest_title(reservoir_, day),
                                   alerts::digest_message(in, summary), time_of(last_now_)));

@@ -32,6 +32,7 @@ class AlertService {
   struct DigestSources {
     std::function<bool(history::HistoryQuery, history::QueryWorker::Done)> query;
     std::function<alerts::DigestBand()> band;
+    std::function<std::vector<alerts::BottleLevel>()> bottles;  // the stated ones
   };
   // `blynk` publishes a Blynk channel's events (through telemetry's link).
   AlertService(const alerts::AlertsConfig& cfg, const std::string& reservoir,

@@ -157,6 +157,14 @@ void Daemon::start_alerts(const core::Now& n) {
           [this] {
             const auto& b = controller_->band();
             return alerts::DigestBand{b.ph_min, b.ph_max, b.tds_min_ppm, b.tds_max_ppm};
+          },
+          [this] {
+            std::vector<alerts::BottleLevel> out;
+            const auto st = controller_->status(system_now(), core::Controller::Detail::brief);
+            for (std::size_t i = 0; i < st.bottles.size(); ++i)  // by index(Pump)
+              if (const auto& b = st.bottles[i]; b.remaining_ml)
+                out.push_back({core::to_string(core::kPumps[i]), *b.remaining_ml, b.days_left});
+            return out;
           }});
   alerts_->restore(controller_->persistent(), n);
   executor_->on_event([this](const json& e) { alerts_->on_event(e, system_now()); });

@@ -40,11 +40,12 @@ struct DigestBand {
   double ph_min = 0, ph_max = 0, tds_min_ppm = 0, tds_max_ppm = 0;
 };
 
-// A bottle's level. The app has no bottle tracking yet: it passes none, and
-// the digest says "not tracked".
+// A bottle whose size the grower stated (hydroctl bottle set): what the
+// doses sent have left of it, and the days that lasts at the recent use.
 struct BottleLevel {
   std::string pump;
   double remaining_ml = 0;
+  std::optional<double> days_left;
 };
 
 struct DigestInput {
