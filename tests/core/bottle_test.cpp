@@ -207,6 +207,25 @@ TEST(Bottles, SurviveARestart) {
   EXPECT_FALSE(persistent_state_from_json(old).bottles[index(Pump::ph_up)].size_ml);
 }
 
+// A wall clock stepped back (NTP correcting a clock that ran ahead) must not
+// grow the hourly use list past the window: a state that restore refuses
+// would keep hydrod from starting.
+TEST(Bottles, AClockSteppedBackStillSavesAStateThatLoads) {
+  BottleRig r(100000);
+  const std::int64_t t0 = r.now.wall_ms;
+  for (int round = 0; round < 3; ++round) {
+    r.now.wall_ms = t0;  // back to the start, each round
+    for (int h = 0; h < 60; ++h) {
+      r.now.wall_ms += 3'600'000;
+      r.dose(Pump::ph_up, 100);
+    }
+  }
+  const auto j = nlohmann::json::parse(to_json(r.c.persistent()).dump());
+  EXPECT_LE(j["bottles"]["ph_up"]["use"].size(), 72u);
+  EXPECT_NO_THROW((void)persistent_state_from_json(j)) << j["bottles"]["ph_up"].dump();
+  EXPECT_GT(r.bottle().use_ml_per_day, 0);
+}
+
 TEST(Bottles, PendingDoseOfACrashIsTakenFromTheBottle) {
   BottleRig r(500);
   auto ps = r.c.persistent();

@@ -92,7 +92,12 @@ void AlertService::start_digest(const core::Now& n) {
           if (!alive.expired()) finish_digest(day, std::move(in), error);
         });
       });
-  if (!queued) finish_digest(day, {}, "the history's query queue is full");
+  if (!queued) {
+    // Not lost: the next tick asks again.
+    digest_done_.reset();
+    digest_running_ = false;
+    spdlog::warn("alerts: the digest of {} waits: the history's query queue is full", day.str());
+  }
 }
 
 void AlertService::finish_digest(const alerts::Day& day, alerts::DigestInput in,

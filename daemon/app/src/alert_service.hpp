@@ -26,9 +26,9 @@ class AlertService {
   using Post = std::function<void(std::function<void()>)>;
   using OnRejected = std::function<void(const std::string& channel, const std::string& why)>;
   // Where the daily digest's figures come from: yesterday's rows through the
-  // history's query worker (off the loop; false: its queue is full), and
-  // the band in force. Bottle levels: none yet (no bottle tracking), so the
-  // digest says "not tracked".
+  // history's query worker (off the loop; false: its queue is full), the
+  // band in force, and the bottles whose size was stated (the controller's
+  // bottle tracking).
   struct DigestSources {
     std::function<bool(history::HistoryQuery, history::QueryWorker::Done)> query;
     std::function<alerts::DigestBand()> band;

@@ -36,9 +36,15 @@ void Controller::count_bottle(const Now& now, Pump pump, double ml) {
   auto& b = ps_.bottles[index(pump)];
   if (b.size_ml) b.remaining_ml = std::clamp(b.remaining_ml - ml, 0.0, *b.size_ml);
   const std::int64_t hour = hour_of(now.wall_ms);
-  std::erase_if(b.use, [&](const UseBucket& u) { return u.hour <= hour - kBottleUseWindowH; });
-  if (b.use.empty() || b.use.back().hour != hour) b.use.push_back({hour, 0});
-  b.use.back().ml = std::max(0.0, b.use.back().ml + ml);
+  // Hours past the window go, and so do hours after this one: a wall clock
+  // stepped back (NTP, `date`) would otherwise add a second bucket for an
+  // hour, and the list could outgrow the window that restore checks it by.
+  std::erase_if(b.use, [&](const UseBucket& u) {
+    return u.hour <= hour - kBottleUseWindowH || u.hour > hour;
+  });
+  auto it = std::find_if(b.use.begin(), b.use.end(), [&](const UseBucket& u) { return u.hour == hour; });
+  if (it == b.use.end()) it = b.use.insert(b.use.end(), {hour, 0});
+  it->ml = std::max(0.0, it->ml + ml);
   if (!b.use_since_ms) b.use_since_ms = now.wall_ms;
   touch();
 }
@@ -87,7 +93,9 @@ void Controller::judge_dry(const Now& now, Actions& out, Pump pump, double moved
             (ab ? "TDS " + fixed(moved, 0) + " ppm" : "pH " + fixed(moved, 2)) +
             " where the learned response expected at least " +
             (ab ? fixed(assured, 0) + " ppm" : fixed(assured, 2)) + "; " + name +
-            " locked out until `hydroctl bottle refill " + name + "` (or set, or ack)",
+            " locked out until " +
+            (b.size_ml ? "`hydroctl bottle refill " + name + "` (or set, or ack)"
+                       : "`hydroctl bottle set " + name + " ML` (or ack)"),
         true, pump);
 }
 

@@ -93,15 +93,12 @@ int cmd_alerts(const Args& args, Context& ctx) {
     json req = {{"cmd", "alerts_test"}};
     if (!channel.empty()) req["channel"] = channel;
     const json r = call(ctx, req);
-    const bool all = as_json ? field(r, "all_accepted") == true : print_test(r, ctx.out);
-    if (as_json) ctx.out << r.dump(2) << '\n';
+    const bool all = print_json(r, as_json, ctx) ? field(r, "all_accepted") == true
+                                                 : print_test(r, ctx.out);
     return all ? kOk : kFailed;
   }
   const json r = call(ctx, {{"cmd", "alerts"}});
-  if (as_json) {
-    ctx.out << r.dump(2) << '\n';
-    return kOk;
-  }
+  if (print_json(r, as_json, ctx)) return kOk;
   print_channels(r, ctx.out);
   print_rows(field(r, "queued"), "Queued (oldest first):", true, ctx.out);
   print_rows(field(r, "recent"), "Recent (newest first):", false, ctx.out);

@@ -66,9 +66,8 @@ int cmd_bottle(const Args& args, Context& ctx) {
     throw UsageError("expected list, set or refill, not '" + action + "'");
   }
   const json r = call(ctx, req);
-  if (as_json) {
-    ctx.out << r.dump(2) << "\n";
-  } else if (action == "list") {
+  if (print_json(r, as_json, ctx)) return kOk;
+  if (action == "list") {
     print_bottles(r, ctx.out);
   } else {
     const json& b = r["bottle"];

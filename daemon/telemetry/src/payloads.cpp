@@ -77,7 +77,8 @@ std::vector<Sensor> sensors() {
     s.push_back({"today_" + id + "_ml", std::string(p.label) + " dosed today",
                  "{{ value_json.today." + id + ".ml }}",
                  {{"device_class", "volume"}, {"unit_of_measurement", "mL"},
-                  {"state_class", "total_increasing"}}});    // The bottle (docs/control.md, "Know the bottles"): none until its size is set.
+                  {"state_class", "total_increasing"}}});
+    // The bottle (docs/control.md, "Know the bottles"): none until its size is set.
     const std::string bottle = "value_json.bottles." + id;
     s.push_back({"bottle_" + id + "_remaining_ml", std::string(p.label) + " bottle left",
                  "{{ " + bottle + ".remaining_ml }}",

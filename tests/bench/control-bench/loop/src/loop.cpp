@@ -156,13 +156,17 @@ class GrowJudge {
       ++res_.level_high_alarms;
       return std::nullopt;
     }
+    // A dry bottle shows as bottle_empty_<pump> (two doses the learned
+    // response was sure of moved nothing) or no_effect_<pump> (three doses):
+    // the first is its alarm, a second one for the same dry spell is no false one.
     for (const auto pump : finite_) {
       const auto i = core::index(pump);
-      if (dry_since_[i] && !alarmed_[i] && code == "no_effect_" + std::string(core::to_string(pump))) {
-        alarmed_[i] = true;
-        res_.bottle_alarm_latency_s.push_back(t_s - *dry_since_[i]);
-        return pump;
-      }
+      const std::string name = core::to_string(pump);
+      if (!dry_since_[i] || (code != "bottle_empty_" + name && code != "no_effect_" + name)) continue;
+      if (alarmed_[i]) return std::nullopt;
+      alarmed_[i] = true;
+      res_.bottle_alarm_latency_s.push_back(t_s - *dry_since_[i]);
+      return pump;
     }
     ++res_.false_alarms;
     res_.false_alarm_codes.push_back(code);

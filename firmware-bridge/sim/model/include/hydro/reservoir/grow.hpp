@@ -24,7 +24,7 @@ struct Crop {
   double base_mmol_per_day = 0.0;  // OH-/HCO3- released by nitrate uptake at full size; < 0: H+ (ammonium)
   double uptake_ratio = 1.0;       // TDS of what the plants take up / bulk TDS; < 1: TDS rises as they drink
   double growth_days = 0.0;        // logistic size over this many days; 0: full size throughout
-  double seedling_size = 0.1;      // size at day 0 (with growth_days > 0); growth_days is then 1 - this
+  double seedling_size = 0.1;      // size at day 0 (with growth_days > 0); the size at growth_days is 1 - this
   double light_hours = 24.0;       // lights on from sim time 0 each day; 24: no day/night shape
   double night_rate = 0.2;         // night uptake / day uptake
 };
