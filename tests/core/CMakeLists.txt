@@ -1,7 +1,7 @@
 add_executable(test_core sensors_test.cpp config_test.cpp controller_test.cpp cycle_rules_test.cpp
                          done_test.cpp fill_test.cpp level_test.cpp manual_water_test.cpp response_test.cpp
                          state_test.cpp profiles_test.cpp probe_health_test.cpp refill_test.cpp
-                         bottle_test.cpp)
+                         bottle_test.cpp drift_test.cpp)
 target_link_libraries(test_core PRIVATE hydro::core GTest::gtest_main)
 hydro_warnings(test_core)
 hydro_discover_tests(test_core)

@@ -157,6 +157,10 @@ ControlConfig read_control(ObjectReader r, conductivity::TdsScale scale) {
   c.reversal_hold_s = r.number("reversal_hold_s", c.reversal_hold_s, 60, 7 * 86400);
   c.prior_spread = r.number("prior_spread", c.prior_spread, 1.1, 16);
   c.far_edge_risk = r.number("far_edge_risk", c.far_edge_risk, 0.001, 0.5);
+  c.predictive = r.boolean("predictive", c.predictive);
+  c.predict_doses_per_day = r.number("predict_doses_per_day", c.predict_doses_per_day, 0.5, 48);
+  c.drift_memory_days = r.number("drift_memory_days", c.drift_memory_days, 0.25, 30);
+  c.response_memory_days = r.number("response_memory_days", c.response_memory_days, 0.5, 365);
   r.finish();
   return c;
 }

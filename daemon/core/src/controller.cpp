@@ -64,7 +64,9 @@ Controller::Controller(ControllerConfig config, FisFunction fis, PersistentState
       ph_(cfg_.sensors.ph_limits, cfg_.sensors.filter, "pH"),
       tds_(cfg_.sensors.tds_limits, cfg_.sensors.filter, "ppm"),
       temp_(cfg_.sensors.temperature_limits, cfg_.sensors.filter, "°C"),
-      vol_(cfg_.sensors.volume_limits, cfg_.sensors.filter, "L") {}
+      vol_(cfg_.sensors.volume_limits, cfg_.sensors.filter, "L"),
+      ph_drift_(kDriftNoisePh, cfg_.control.drift_memory_days, kDriftPriorPh),
+      tds_drift_(kDriftNoisePpm, cfg_.control.drift_memory_days, kDriftPriorPpm) {}
 
 Actions Controller::on_start(const Now& now, const std::vector<PendingDose>& pending) {
   Actions out;
@@ -80,7 +82,10 @@ Actions Controller::on_start(const Now& now, const std::vector<PendingDose>& pen
       ps_.today[index(d.pump)].ms += d.pulse_ms;
       ps_.today[index(d.pump)].ml += d.volume_ml;
     }
-    if (d.pump == Pump::water && d.pulse_ms > 0) ps_.fills.push_back({d.wall_ms, d.pulse_ms});
+    if (d.pump == Pump::water && d.pulse_ms > 0) {
+      ps_.fills.push_back({d.wall_ms, d.pulse_ms});
+      ps_.water_l += d.volume_ml / 1000.0;
+    }
     count_bottle(Now{now.mono_ms, d.wall_ms, now.utc_offset_s}, d.pump, d.volume_ml);
     touch();
   }
@@ -168,6 +173,7 @@ Actions Controller::on_pulse_rejected(const Now& now, std::int64_t dose_id,
     total.ml = std::max(0.0, total.ml - f.volume_ml);
     count_bottle(now, f.pump, -f.volume_ml);  // nothing left the bottle
     if (f.pump == Pump::water) {
+      ps_.water_l = std::max(0.0, ps_.water_l - f.volume_ml / 1000.0);
       if (!ps_.fills.empty()) ps_.fills.pop_back();
       if (fill_) fill_->pumped_ms -= f.pulse_ms;
     }

@@ -28,6 +28,7 @@ bool Controller::step_measuring(const Now& now, Actions& out) {
   clear(out, "readings_unsettled");
 
   evaluate_effect(now, out, ph, tds);
+  observe_drift(now, ph, tds);
   vol = plausible_volume(now, out, vol);
 
   std::vector<std::string> notes;
@@ -76,7 +77,7 @@ bool Controller::step_measuring(const Now& now, Actions& out) {
   std::string detail;
   for (const auto& n : notes) detail += (detail.empty() ? "" : "; ") + n;
   if (!queue_.empty()) {
-    effect_ = Effect{ph.value_or(0), tds.value_or(0), decision_->volume_l, {}, {}};
+    effect_ = Effect{ph.value_or(0), tds.value_or(0), decision_->volume_l, {}, {}, {}, {}, now.wall_ms};
     enter(now, out, CycleState::dosing, detail.empty() ? why : why + "; " + detail);
     return true;
   }
@@ -133,10 +134,11 @@ void Controller::plan_ph(const Now& now, const FisOutput& f, double ph, const st
   }
   if (up > 0) plan(now, Pump::ph_up, up, why, notes, blocked);
   if (down > 0) plan(now, Pump::ph_down, down, why, notes, blocked);
+  if (up == 0 && down == 0 && trim.empty()) plan_ahead(now, ph, why, notes, blocked);
 }
 
 void Controller::plan(const Now& now, Pump pump, double fis_ms, const std::string& why,
-                      std::vector<std::string>& notes, bool& blocked) {
+                      std::vector<std::string>& notes, bool& blocked, std::optional<Aim> aim) {
   const auto& pc = cfg_.dosing.pumps[index(pump)];
   const std::string name = to_string(pump);
   if (locked(pump)) {
@@ -144,8 +146,8 @@ void Controller::plan(const Now& now, Pump pump, double fis_ms, const std::strin
     blocked = true;
     return;
   }
-  const auto model = response_model(pump);
-  const auto shaped = model ? std::optional(shape_dose(*model, pump)) : std::nullopt;
+  const auto model = response_model(now, pump);
+  const auto shaped = model ? std::optional(shape_dose(*model, pump, aim)) : std::nullopt;
   auto ms = static_cast<std::int64_t>(std::llround(std::min(shaped ? shaped->pulse_ms : fis_ms, 1e9)));
   std::string reason = why + " -> " + name + " " + std::to_string(ms) + " ms";
   // The FIS may ask for more than a pump may give at once; the firmware would
@@ -161,9 +163,11 @@ void Controller::plan(const Now& now, Pump pump, double fis_ms, const std::strin
   }
   // Out of band with even the minimum pulse held back by the far edge: that
   // would leave the reservoir out of band for good. The minimum pulse goes
-  // if the model gives it a small chance of passing the far edge.
+  // if the model gives it a small chance of passing the far edge. So does a
+  // dose held near the centre (an Aim): its far side is still in the band,
+  // and a fresh model would otherwise let pH wander to the edge first.
   if (ms < pc.min_pulse_ms && shaped && shaped->far_edge_limited && left >= pc.min_pulse_ms &&
-      fis_ms > kTrimMs) {
+      (fis_ms > kTrimMs || aim)) {
     const double from = pump == Pump::ab_mix ? decision_->tds_ppm : decision_->ph;
     const double risk = model->crossing_risk(from, pc.min_pulse_ms, shaped->far, decision_->volume_l);
     if (risk <= kMinPulseRisk) {
@@ -300,7 +304,14 @@ void Controller::send_pulse(const Now& now, Actions& out, Pump pump, int pulse_m
   if (pump == Pump::water) ps_.fills.push_back({now.wall_ms, pulse_ms});
   if (pump == Pump::ph_up) ps_.last_ph_direction = PhDirection::up;
   if (pump == Pump::ph_down) ps_.last_ph_direction = PhDirection::down;
-  if (pump == Pump::ph_up || pump == Pump::ph_down) ps_.last_ph_dose_ms = now.wall_ms;
+  if (pump == Pump::ph_up || pump == Pump::ph_down) {
+    ps_.last_ph_dose_ms = now.wall_ms;
+    last_ph_pump_ = pump;
+  }
+  if (pump == Pump::water) ps_.water_l += ml / 1000.0;
+  // Any pulse moves the level the drift fits see: a new stretch.
+  ph_drift_.break_stretch();
+  tds_drift_.break_stretch();
   touch();
   count_bottle(now, pump, ml);
   inflight_ = Inflight{id, pump, pulse_ms, now.mono_ms, std::nullopt, manual, ml};

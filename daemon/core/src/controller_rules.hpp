@@ -32,6 +32,32 @@ inline constexpr double kDryMinStepPh = 5 * kLearnMinPh;
 inline constexpr double kDryMinStepPpm = 5 * kLearnMinPpm;
 inline constexpr double kDryFraction = 0.25;
 inline constexpr int kDryDoses = 2;
+// The drift fits (drift.hpp): a settled reading's noise, and the daily
+// wave thought likely before any data (pH and ppm per day).
+inline constexpr double kDriftNoisePh = 0.015;
+inline constexpr double kDriftNoisePpm = 4.0;
+inline constexpr double kDriftPriorPh = 0.5;
+inline constexpr double kDriftPriorPpm = 200.0;
+// A predictive dose needs a drift this well known: fitted over this much
+// time, at least this fast, and this many standard errors from none.
+inline constexpr double kDriftMinDays = 0.25;
+inline constexpr double kDriftMinPhPerDay = 0.02;
+inline constexpr double kDriftMinSigmas = 3.0;
+// A settled reading further than this from the drift fit's line (and this
+// many times its scatter) is a spike; this many in a row are a step.
+inline constexpr double kOutlierMinPh = 0.08;
+inline constexpr double kOutlierMinPpm = 30.0;
+inline constexpr double kOutlierSigmas = 6.0;
+inline constexpr int kOutliersForStep = 3;
+// The smallest swing about the centre a predictive dose keeps: a few times
+// a settled reading's noise.
+inline constexpr double kMinSwingPh = 0.05;
+// Off the centre by this share of the room to the guarded edge, pH is
+// dosed back to the centre whatever the drift (predictive dosing).
+inline constexpr double kCentreHoldShare = 0.4;
+// A predictive dose reverses the last pH dose only for a drift that would
+// take pH past the edge margin within this many hours.
+inline constexpr std::int64_t kReversalLookaheadH = 12;
 // A minimum pulse out of band may take this chance of passing the far edge.
 inline constexpr double kMinPulseRisk = 0.15;
 

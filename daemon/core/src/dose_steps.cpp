@@ -50,7 +50,7 @@ void Controller::expect_dose_step(const Now& now, Pump pump, int pulse_ms) {
   if (!from) return;  // faulty or empty: it relearns its median anyway
   // What this reservoir has shown so far (the prior before any dose), at its
   // far tail: about the furthest this dose can move the reading.
-  const PumpResponse model(pump, ps_.response, response_prior());
+  const PumpResponse model(pump, ps_.response, response_prior(now));
   const double reach = model.reach(*from, pulse_ms, volume_l, 1.0 - kFarTail);
   channel.expect_step(now.mono_ms, {pump == Pump::ph_down ? StepDirection::down : StepDirection::up,
                                     std::fabs(reach - *from), until});

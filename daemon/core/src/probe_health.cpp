@@ -66,7 +66,7 @@ bool Controller::probe_response_plausible(const Now& now, Actions& out, const Ef
     if (!e.dosed[index(p)]) continue;
     const int sign = p == Pump::ph_up ? 1 : -1;
     // What this reservoir has shown so far (or the prior before any dose).
-    const PumpResponse model(p, ps_.response, response_prior());
+    const PumpResponse model(p, ps_.response, response_prior(now));
     // Its 99.9 % reach, not its 95 % one: a fresh model's first dose is
     // sized to cross the band with 2 % risk, so a real reservoir in the
     // prior's tail (soft water, a strong bottle) lands past the 95 % bound;

@@ -36,6 +36,9 @@ constexpr double kTdsNoise = 4.0;
 // AB mix's share of the prior's spread: one unknown, where a pH pump has two.
 constexpr double kAbSpreadShare = 0.6;
 
+// The least total weight forgetting leaves a pump's doses (Forgetting).
+constexpr double kMinRemembered = 1.0;
+
 constexpr double kLn10 = std::numbers::ln10;
 constexpr double kKw = 1e-14;
 
@@ -91,11 +94,28 @@ namespace {
 struct Seen {
   DoseObservation o;
   Basis b0, b1;
+  double weight = 1;  // Forgetting
 };
-std::vector<Seen> seen_of(Pump pump, const std::vector<DoseObservation>& doses) {
+double weight_of(Pump pump, const DoseObservation& o, const Forgetting& f) {
+  if (!(f.memory_days > 0)) return 1.0;
+  const double age_days = std::max(0.0, static_cast<double>(f.now_ms - o.wall_ms) / 86'400'000.0);
+  double x = age_days / f.memory_days;
+  if (is_ph(pump) && f.tank_l > 0) x += std::max(0.0, f.water_l - o.water_l) / f.tank_l;
+  return std::exp(-x);
+}
+std::vector<Seen> seen_of(Pump pump, const std::vector<DoseObservation>& doses, const Forgetting& f) {
   std::vector<Seen> seen;
-  for (const auto& o : doses)
-    seen.push_back({o, is_ph(pump) ? basis(o.before) : Basis{}, is_ph(pump) ? basis(o.after) : Basis{}});
+  double total = 0;
+  for (const auto& o : doses) {
+    seen.push_back({o, is_ph(pump) ? basis(o.before) : Basis{}, is_ph(pump) ? basis(o.after) : Basis{},
+                    weight_of(pump, o, f)});
+    total += seen.back().weight;
+  }
+  // Forgetting widens what the doses showed, down to one dose's worth: it
+  // never hands the pump back to the typical reservoir of the prior, which
+  // a reservoir dosed rarely (a strong buffer) may be far from.
+  if (total > 0 && total < kMinRemembered)
+    for (auto& s : seen) s.weight *= kMinRemembered / total;
   return seen;
 }
 
@@ -118,7 +138,7 @@ double log_likelihood(Pump pump, const std::vector<Seen>& seen, double inv_q, do
     const double r = std::log(s.o.pulse_ms / pred);
     const double var =
         kModelRel * kModelRel + noise * noise * (slope0 * slope0 + slope1 * slope1) / (pred * pred);
-    ll -= 0.5 * r * r / var + 0.5 * std::log(var);
+    ll -= s.weight * (0.5 * r * r / var + 0.5 * std::log(var));
   }
   return ll;
 }
@@ -182,10 +202,10 @@ namespace {
 struct PhHistory {
   std::vector<Seen> own_now, own_before, other_now, other_before;
 };
-PhHistory ph_history(Pump pump, Pump other, const ResponseState& state) {
+PhHistory ph_history(Pump pump, Pump other, const ResponseState& state, const Forgetting& f) {
   PhHistory h;
   auto split = [&](Pump p, std::vector<Seen>& now, std::vector<Seen>& before) {
-    for (const auto& s : seen_of(p, state.doses[index(p)])) (s.o.previous_tank ? before : now).push_back(s);
+    for (const auto& s : seen_of(p, state.doses[index(p)], f)) (s.o.previous_tank ? before : now).push_back(s);
   };
   split(pump, h.own_now, h.own_before);
   split(other, h.other_now, h.other_before);
@@ -201,7 +221,7 @@ void PumpResponse::init_ph(const ResponseState& state, const ResponsePrior& prio
   // (its likelihood, summed over its own bottle strength) is part of the
   // other's prior. A pH Down after a pH Up overshoot knows the buffer is weak.
   const Pump other_pump = pump == Pump::ph_up ? Pump::ph_down : Pump::ph_up;
-  const PhHistory h = ph_history(pump, other_pump, state);
+  const PhHistory h = ph_history(pump, other_pump, state, prior.forgetting);
   const double inv_q0 = inv_q_prior(pump, prior.ml_per_s[index(pump)]);
   const double other_q0 = inv_q_prior(other_pump, prior.ml_per_s[index(other_pump)]);
   const double s_buffer = 0.85 * sigma;
@@ -274,7 +294,7 @@ PumpResponse::PumpResponse(Pump pump, const ResponseState& state, const Response
   if (is_ph(pump)) {
     init_ph(state, prior, sigma, log_w);
   } else {
-    const auto own = seen_of(pump, state.doses[index(pump)]);
+    const auto own = seen_of(pump, state.doses[index(pump)], prior.forgetting);
     const double inv_g0 = inv_q_prior(pump, prior.ml_per_s[index(pump)]);
     // One unknown where a pH pump has two (its bottle and the shared
     // buffer): the spread is that of their product, so AB's is narrower.
@@ -366,6 +386,7 @@ ShapedDose PumpResponse::shape(double now, double target, double far, double vol
   const double safe = quantile_ms(now, far, volume_l, risk);
   ShapedDose d;
   d.far = far;
+  d.target = target;
   d.pulse_ms = std::min(centre, safe);
   d.far_edge_limited = safe < centre;
   return d;

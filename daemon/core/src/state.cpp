@@ -1,5 +1,6 @@
 // JSON of PersistentState and Status, and the status snapshot itself.
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <stdexcept>
 
@@ -78,7 +79,7 @@ json band_json(const Band& b) {
 // The learned response: each dose must be one the model could have learned
 // from (a move in the pump's direction, a pulse the firmware accepts), or
 // the next dose would be planned on garbage.
-void read_response(const json& r, ResponseState& out) {
+void read_response(const json& r, double water_l, ResponseState& out) {
   for (Pump p : {Pump::ph_up, Pump::ph_down, Pump::ab_mix}) {
     const std::string path = std::string("response.") + to_string(p);
     const json& doses = get_array(r, "response", to_string(p));
@@ -97,6 +98,12 @@ void read_response(const json& r, ResponseState& out) {
       if (const auto t = doses[i].find("previous_tank"); t != doses[i].end()) {
         if (!t->is_boolean()) bad(at + ".previous_tank", "must be true or false");
         o.previous_tank = t->get<bool>();
+      }
+      // Absent in states written before top-ups were counted: none since.
+      o.water_l = water_l;
+      if (doses[i].contains("water_l")) {
+        o.water_l = get_double(doses[i], at, "water_l");
+        if (!(o.water_l >= 0) || o.water_l > water_l) bad(at + ".water_l", "must be within 0..water_l");
       }
       if (auto err = validate_observation(p, o)) bad(at, *err);
       out.doses[index(p)].push_back(o);
@@ -163,7 +170,8 @@ json to_json(const PersistentState& s) {
                        {"pulse_ms", o.pulse_ms},
                        {"volume_l", o.volume_l},
                        {"wall_ms", o.wall_ms},
-                       {"previous_tank", o.previous_tank}});
+                       {"previous_tank", o.previous_tank},
+                       {"water_l", o.water_l}});
     response[to_string(p)] = doses;
   }
   json bottles = json::object();
@@ -191,7 +199,8 @@ json to_json(const PersistentState& s) {
           {"band", s.band ? band_json(*s.band) : json(nullptr)},
           {"response", response},
           {"last_ph_dose_ms", s.last_ph_dose_ms ? json(*s.last_ph_dose_ms) : json(nullptr)},
-          {"bottles", bottles}};
+          {"bottles", bottles},
+          {"water_l", s.water_l}};
 }
 
 PersistentState persistent_state_from_json(const json& j) {
@@ -262,8 +271,13 @@ PersistentState persistent_state_from_json(const json& j) {
     if (auto err = validate_band(band)) bad("band", *err);
     s.band = band;
   }
+  // Absent in states written before top-ups were counted.
+  if (j.contains("water_l")) {
+    s.water_l = get_double(j, root, "water_l");
+    if (!(s.water_l >= 0) || !std::isfinite(s.water_l)) bad("water_l", "must be a finite number >= 0");
+  }
   if (version >= 2) {
-    read_response(field(j, root, "response"), s.response);
+    read_response(field(j, root, "response"), s.water_l, s.response);
     if (const json& t = field(j, root, "last_ph_dose_ms"); !t.is_null())
       s.last_ph_dose_ms = get_int(j, root, "last_ph_dose_ms");
   }
@@ -321,7 +335,11 @@ Status Controller::status(const Now& now, Detail detail) const {
                                [](const Alarm& a) { return !a.acked; });
   s.unmatched_done = unmatched_done_;
   for (Pump p : {Pump::ph_up, Pump::ph_down, Pump::ab_mix}) s.bottles[index(p)] = bottle_status(now, p);
-  if (detail == Detail::full) fill_response_status(s);
+  if (detail == Detail::full) fill_response_status(now, s);
+  if (cfg_.control.adaptive) {  // a 3x3 solve each: cheap enough for every status
+    s.ph_drift = ph_drift_.mean();
+    s.tds_drift = tds_drift_.mean();
+  }
   return s;
 }
 
@@ -373,6 +391,13 @@ json to_json(const Status& s) {
             {"high", l->high},              {"target", l->target},
             {"far_edge_limited", l->far_edge_limited},
             {"learned_doses", l->learned_doses}, {"at", iso8601_utc(l->wall_ms)}};
+  json drift = nullptr;
+  if (s.ph_drift && s.tds_drift)
+    drift = {{"ph_per_day", s.ph_drift->per_day},
+             {"ph_sd_per_day", s.ph_drift->sd_per_day},
+             {"tds_ppm_per_day", s.tds_drift->per_day},
+             {"tds_sd_ppm_per_day", s.tds_drift->sd_per_day},
+             {"data_days", s.ph_drift->data_days}};
   json bottles = json::object();
   for (Pump p : {Pump::ph_up, Pump::ph_down, Pump::ab_mix}) {
     const auto& b = s.bottles[index(p)];
@@ -403,7 +428,7 @@ json to_json(const Status& s) {
           {"alarm_active", s.alarm_active},
           {"unmatched_done", s.unmatched_done},
           {"bottles", bottles},
-          {"adaptive", {{"enabled", s.adaptive}, {"response", response}, {"last_dose", last}}}};
+          {"adaptive", {{"enabled", s.adaptive}, {"response", response}, {"last_dose", last}, {"drift", drift}}}};
 }
 
 }  // namespace hydro::core

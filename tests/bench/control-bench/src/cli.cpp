@@ -40,6 +40,7 @@ struct Args {
   std::string runs_csv, svg;
   bool grow = false;
   std::optional<double> days;  // --grow: default 30 (3 for --set regression)
+  std::string grow_name;        // --grow: only the grows whose name holds this
 };
 
 // The rows of control-bench's command line, writing into `a`.
@@ -89,15 +90,16 @@ options::Parser parser(Args& a) {
   cli.value("--threads", "N", "worker threads (default 2); results do not depend on it",
             [&a](const std::string& v) { a.threads = static_cast<int>(parse_number(v, 1, 64)); });
   cli.value("--root", "DIR", "source tree the config paths are relative to", a.root);
-  cli.flag("--trace", "with --start: every cycle event of the run", a.run.trace);
+  cli.flag("--trace", "with --start (or --grow-name): every cycle event of the run", a.run.trace);
   cli.flag("--csv", "the summary as CSV instead of a table", a.csv);
-  cli.flag("--by-plant", "also: per plant, % in band at 2 h / % with a reversal\n(--grow: per grow, % pH in band / worst excursion / pH doses a day)", a.by_plant);
+  cli.flag("--by-plant", "also: per plant, % in band at 2 h / % with a reversal\n(--grow: per grow, % pH in band / worst excursion / pH doses a day / pH SD / reversals)", a.by_plant);
   cli.value("--runs-csv", "FILE", "every run as CSV (doses included)", a.runs_csv);
   cli.value("--svg", "FILE", "cycles-to-band and overshoot distributions\n(--grow: a DIR, one grow per policy)",
             a.svg);
   cli.flag("--grow", "whole crop cycles instead of first tanks (docs/performance.md)", a.grow);
   cli.value("--days", "N", "--grow: days per grow (default 30; 3 for --set regression)",
             [&a](const std::string& v) { a.days = parse_number(v, 0.01, 365); });
+  cli.value("--grow-name", "TEXT", "--grow: only the grows whose name contains TEXT", a.grow_name);
   return cli;
 }
 
@@ -143,7 +145,10 @@ void print_single(const BenchResult& r, std::ostream& out) {
 int run_grow(const Args& a, const std::vector<PolicySpec>& policies, std::ostream& out, std::ostream& err) {
   const bool regression = a.set == "regression";
   const double days = a.days.value_or(regression ? 3.0 : 30.0);
-  const auto runs = regression ? regression_grows() : default_grows(days);
+  auto runs = regression ? regression_grows() : default_grows(days);
+  std::erase_if(runs, [&](const RunSpec& r) { return r.plant.name.find(a.grow_name) == std::string::npos; });
+  if (runs.empty()) throw std::invalid_argument("no grow's name contains \"" + a.grow_name + "\"");
+  if (a.run.trace && runs.size() > 1) throw std::invalid_argument("--trace needs --grow-name naming one grow");
   RunOptions options = a.run;
   options.duration_s = days * 86'400.0;
   const auto t0 = std::chrono::steady_clock::now();
@@ -152,6 +157,8 @@ int run_grow(const Args& a, const std::vector<PolicySpec>& policies, std::ostrea
   const auto summaries = summarize_grows(result);
   out << (a.csv ? grow_table_csv(summaries) : grow_table_text(summaries));
   if (a.by_plant) out << "\n" << grow_by_run(result);
+  if (a.run.trace) print_single(result, out);
+  if (!a.runs_csv.empty()) write_file(a.runs_csv, runs_csv(result));
   if (!a.svg.empty()) {
     for (std::size_t p = 0; p < result.policies.size(); ++p) {
       if (!result.unavailable[p].empty()) continue;

@@ -230,7 +230,8 @@ std::string grow_by_run(const BenchResult& r) {
       }
       const auto& g = *res.grow;
       o << " " << f(100.0 * g.ph_in_band_s / g.judged_s, 1) << " % / " << f(g.worst_excursion_ph, 2) << " / "
-        << f(ph_doses(res) / g.days, 1);
+        << f(ph_doses(res) / g.days, 1) << " / " << f(std::sqrt(g.ph_sq_dev_s / g.judged_s), 3) << " / "
+        << res.reversals;
       // Each false alarm's code once, with how often it came.
       std::map<std::string, int> codes;
       for (const auto& code : g.false_alarm_codes) ++codes[code];

@@ -82,6 +82,13 @@ struct ControlConfig {
   double reversal_hold_s = 1800;  // adaptive: reversal allowed after this long outside the band
   double prior_spread = 8;        // adaptive: x weaker/stronger than typical before any dose
   double far_edge_risk = kFarEdgeRisk;  // adaptive: P(a dose crosses the far edge) allowed
+  // Drift (docs/control.md, "Drift"): with adaptive dosing, small doses
+  // ahead of the drift keep pH near the band centre, about this many a day
+  // at the present drift; false waits for the band's edge margin.
+  bool predictive = true;
+  double predict_doses_per_day = 4;
+  double drift_memory_days = 2;     // the drift fit forgets with this time constant
+  double response_memory_days = 7;  // the learned response forgets with this one (and top-ups)
 };
 
 struct PumpConfig {

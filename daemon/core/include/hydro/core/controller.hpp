@@ -16,6 +16,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include "hydro/core/config.hpp"
+#include "hydro/core/drift.hpp"
 #include "hydro/core/response.hpp"
 #include "hydro/core/sensors.hpp"
 
@@ -171,6 +172,7 @@ struct PersistentState {
   ResponseState response;          // what the doses taught (adaptive dosing)
   std::optional<std::int64_t> last_ph_dose_ms;  // wall clock of the last pH Up/Down pulse
   std::array<BottleState, kDosingPumpCount> bottles{};  // by index(Pump)
+  double water_l = 0;  // litres the water pump has sent, ever: top-ups (Forgetting)
 };
 nlohmann::json to_json(const PersistentState& s);
 // Throws std::runtime_error naming the bad field.
@@ -240,6 +242,9 @@ struct Status {
   std::array<ResponseSummary, kDosingPumpCount> response{};
   std::optional<DoseShaping> last_shaping;
   std::array<BottleStatus, kDosingPumpCount> bottles{};
+  // How the readings drift between doses (adaptive dosing; docs/control.md,
+  // "Drift"): pH per day and ppm per day.
+  std::optional<DriftRate> ph_drift, tds_drift;
   // DONEs that matched no pulse since hydrod started (the log reports them
   // at most once a minute; this is the whole count).
   std::uint64_t unmatched_done = 0;
@@ -358,6 +363,7 @@ class Controller {
     std::array<int, kPumpCount> ms{};
     std::array<double, kPumpCount> expected_move{};  // from Planned
     std::array<double, kPumpCount> assured_move{};   // from Planned
+    std::int64_t wall_ms = 0;  // when the reading before was taken (the drift since)
   };
   struct Decision { double ph = 0, tds_ppm = 0, volume_l = 0; };
   // room_ms: pumping that the bucket can take above the trusted start volume
@@ -389,19 +395,27 @@ class Controller {
   // probe_health.cpp: false (and probe_suspect raised) when a pH dose's
   // response is implausible for a working probe; it is then not learned.
   bool probe_response_plausible(const Now&, Actions&, const Effect&, std::optional<double> ph);
+  // Where the model aims a dose, and the far side it must not cross (by
+  // default the band centre and the band's guarded far edge).
+  struct Aim { double target, far; };
   void plan(const Now&, Pump, double fis_ms, const std::string& why, std::vector<std::string>& notes,
-            bool& blocked);
+            bool& blocked, std::optional<Aim> aim = std::nullopt);
+  // adaptive.cpp: a small dose ahead of the drift, inside the band.
+  void plan_ahead(const Now&, double ph, const std::string& why, std::vector<std::string>& notes,
+                  bool& blocked);
+  // The readings of a decision, into the drift fits.
+  void observe_drift(const Now&, std::optional<double> ph, std::optional<double> tds);
   // adaptive.cpp: learning, shaping, the reversal hold, the drift wait.
   void learn(const Now&, Pump, double before, double after, const Effect&);
-  [[nodiscard]] ResponsePrior response_prior() const;
+  [[nodiscard]] ResponsePrior response_prior(const Now&) const;
   // The model of a dosing pump when adaptive dosing plans this decision.
-  [[nodiscard]] std::optional<PumpResponse> response_model(Pump) const;
-  [[nodiscard]] ShapedDose shape_dose(const PumpResponse&, Pump) const;
+  [[nodiscard]] std::optional<PumpResponse> response_model(const Now&, Pump) const;
+  [[nodiscard]] ShapedDose shape_dose(const PumpResponse&, Pump, std::optional<Aim> aim) const;
   std::string record_shaping(const Now&, const PumpResponse&, Pump, double fis_ms, int sent_ms,
                              const ShapedDose&);
   [[nodiscard]] bool reversal_hold_over(const Now&) const;
   [[nodiscard]] bool still_moving(const Now&, MonoMs since) const;
-  void fill_response_status(Status&) const;
+  void fill_response_status(const Now&, Status&) const;
   bool fill_needed() const;
   void finish_fill(const Now&, Actions&, FillOutcome, std::string detail);
   void send_pulse(const Now&, Actions&, Pump, int pulse_ms, std::string reason, bool manual);
@@ -462,6 +476,14 @@ class Controller {
   std::optional<Decision> decision_;        // the reading the present plan is made for
   std::optional<DoseShaping> last_shaping_;
   std::optional<Band> profile_band_;  // set_profile_band; the app restores it at start
+  // Not persisted: a restart learns the drift again within hours, and the
+  // edge margin's trims hold the band meanwhile.
+  DriftEstimator ph_drift_, tds_drift_;
+  std::optional<Pump> last_ph_pump_;  // the last pH pump sent (predictive doses follow it)
+  // Readings in a row the drift fits refused as spikes (a third starts a
+  // new stretch: a step), and whether this decision's pH was one.
+  int ph_outliers_ = 0, tds_outliers_ = 0;
+  bool ph_outlier_now_ = false;
 };
 
 }  // namespace hydro::core

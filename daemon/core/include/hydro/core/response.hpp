@@ -47,6 +47,9 @@ struct DoseObservation {
   // strength (a property of the bottle and pump, not of the water), but only
   // roughly the buffer of the new water (kRefillBufferSpread).
   bool previous_tank = false;
+  // PersistentState::water_l when it was dosed: the top-ups since then
+  // dilute what it showed of the buffer (Forgetting).
+  double water_l = 0;
 };
 inline constexpr int kDosingPumpCount = 3;           // ph_up, ph_down, ab_mix
 inline constexpr std::size_t kMaxObservations = 12;  // newest kept per pump
@@ -75,6 +78,7 @@ struct ShapedDose {
   double low = 0, high = 0;  // central 95 % of the prediction
   bool far_edge_limited = false;  // cut so that the far edge is not crossed
   double far = 0;                 // the (guarded) far edge it was shaped against
+  double target = 0;              // where its median was aimed
 };
 
 // The learned response at one operating point, for status and telemetry.
@@ -91,10 +95,22 @@ struct ResponseSummary {
 // dose has been seen (~2 sigma). It sets how bold the first dose is.
 // A bottle the grower knows (dosing.pumps.<pump>.bottle) centres its pump's
 // prior on that strength, `spread` wide, instead (the buffer stays unknown).
+// How much an older dose still counts (docs/control.md, "Drift"): the
+// reservoir changes under the doses, so each one's likelihood is weighted by
+// exp(-age / memory_days - litres topped up since / tank_l) (pH pumps; AB
+// mix by its age alone: its ppm per ms is the bottle's). memory_days 0:
+// every dose counts in full (no clock).
+struct Forgetting {
+  std::int64_t now_ms = 0;
+  double memory_days = 0;
+  double water_l = 0;  // PersistentState::water_l now
+  double tank_l = 20;
+};
 struct ResponsePrior {
   std::array<double, kDosingPumpCount> ml_per_s{55.6, 55.6, 55.6};
   double spread = 4.0;
   std::array<std::optional<KnownBottle>, kDosingPumpCount> bottle{};
+  Forgetting forgetting{};
 };
 
 // The posterior of one dosing pump given the learned state (pH pumps share
