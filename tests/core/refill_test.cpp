@@ -104,6 +104,24 @@ TEST(Refill, ControllerKeepsTheBottlesOnARefillOnly) {
   EXPECT_EQ(r.c.persistent().response.doses[index(Pump::ph_up)].size(), 3u);
 }
 
+TEST(Refill, TheNewWatersJumpIsNoSensorFault) {
+  ControllerConfig cfg = test_config();
+  cfg.control.adaptive = true;
+  // The grower refills, then says so: the jump is the new water.
+  Rig r(cfg);
+  r.start();
+  r.run_s(120);
+  // The probes go from the old water into the new one at once.
+  r.plant.ph = 7.0;
+  r.plant.tds_ppm = 500;
+  r.plant.probe_ph = 7.0;
+  r.plant.probe_tds = 500;
+  r.handle(r.c.reset_response(r.now, std::nullopt, "tank refilled", true).actions);
+  r.run_s(120);
+  for (const auto& a : r.raised) ADD_FAILURE() << a.code << ": " << a.message;
+  EXPECT_TRUE(r.c.status(r.now).tds_ppm.has_value());
+}
+
 TEST(Refill, PersistedWithEachDose) {
   PersistentState s;
   s.response = first_tank();

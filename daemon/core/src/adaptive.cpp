@@ -194,7 +194,15 @@ Controller::CommandResult Controller::reset_response(const Now& now, std::option
     return {false, std::string(to_string(*pump)) + " has no learned response", {}};
   if (refill && pump) return {false, "a refill resets every pump, not one", {}};
   // A refill changes the water, not the bottles (docs/control.md, "Reset").
-  if (refill) forget_tank(ps_.response);
+  // The readings start again from the new water: its jump is no spike (no
+  // sensor alarm), and its drift is its own.
+  if (refill) {
+    forget_tank(ps_.response);
+    ph_.relearn();
+    tds_.relearn();
+    ph_drift_.reset();
+    tds_drift_.reset();
+  }
   for (Pump p : {Pump::ph_up, Pump::ph_down, Pump::ab_mix})
     if (!refill && (!pump || *pump == p)) ps_.response.doses[index(p)].clear();
   touch();

@@ -124,6 +124,12 @@ void SensorChannel::reset() {
   step_.reset();
 }
 
+void SensorChannel::relearn() {
+  const auto last = last_sample_ms_;
+  reset();
+  last_sample_ms_ = last;
+}
+
 void SensorChannel::expect_step(MonoMs now, const ExpectedStep& step) {
   // Nothing to compare with yet: the spike rule is not armed either.
   if (good_.empty() || !(step.max_step > 0) || step.until_ms <= now) return;

@@ -126,6 +126,9 @@ class SensorChannel {
   // median); the window ends at the latest until_ms.
   void expect_step(MonoMs now, const ExpectedStep& step);
   void reset();
+  // The medium changed (the tank was refilled): forget the readings and any
+  // fault of them, as reset(), but not when the last sample came (staleness).
+  void relearn();
 
   [[nodiscard]] bool healthy() const { return fault_ == SensorFault::none; }
   [[nodiscard]] SensorFault fault() const { return fault_; }
