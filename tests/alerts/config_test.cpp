@@ -63,6 +63,7 @@ TEST(AlertsConfig, EveryChannelTypeAndTheKeysBeside) {
        "to": ["a@example.org", "b@example.org"], "user": "hydro", "password_file": ")" +
                        password.path() + R"("}],
     "send_clears": false, "repeat_h": 6, "max_age_h": 24, "throttle_per_hour": 5,
+    "throttle_window_s": 600,
     "quiet_hours": {"start": "22:30", "end": "07:00"}})");
   ASSERT_TRUE(p.issues.ok()) << p.issues.str();
   ASSERT_EQ(p.cfg.channels.size(), 4u);
@@ -83,6 +84,7 @@ TEST(AlertsConfig, EveryChannelTypeAndTheKeysBeside) {
   EXPECT_EQ(p.cfg.repeat_h, 6);
   EXPECT_EQ(p.cfg.max_age_h, 24);
   EXPECT_EQ(p.cfg.throttle_per_hour, 5);
+  EXPECT_EQ(p.cfg.throttle_window_s, 600);
   ASSERT_TRUE(p.cfg.quiet_hours);
   EXPECT_EQ(p.cfg.quiet_hours->start_min, 22 * 60 + 30);
   EXPECT_EQ(p.cfg.quiet_hours->end_min, 7 * 60);
@@ -95,6 +97,7 @@ TEST(AlertsConfig, DefaultNamesAreUnique) {
   EXPECT_EQ(p.cfg.channels[1].name, "webhook_2");
   EXPECT_EQ(p.cfg.repeat_h, 12);
   EXPECT_EQ(p.cfg.throttle_per_hour, 10);
+  EXPECT_EQ(p.cfg.throttle_window_s, 3600);
   EXPECT_TRUE(p.cfg.send_clears);
 }
 
@@ -180,6 +183,8 @@ TEST(AlertsConfig, ErrorsNameTheJsonPath) {
       {R"({"quiet_hours": {"start": "07:00", "end": "07:00"}})", "alerts.quiet_hours.end",
        "differ"},
       {R"({"throttle_per_hour": 0})", "alerts.throttle_per_hour", ""},
+      {R"({"throttle_window_s": 0})", "alerts.throttle_window_s", ""},
+      {R"({"throttle_window_s": 2.5})", "alerts.throttle_window_s", ""},
       {R"({"digest": true})", "alerts.digest", ""},
       {R"({"digest": {}})", "alerts.digest.at", ""},
       {R"({"digest": {"at": "8am"}})", "alerts.digest.at", "HH:MM"},

@@ -203,6 +203,27 @@ TEST(AlertRules, FloodGivesThrottleCountThenOneSummary) {
   }
 }
 
+// throttle_window_s: the summary comes when the window ends, not an hour
+// later, and names the window; the next alert opens a fresh one.
+TEST(AlertRules, AShortThrottleWindowEndsWithItsSummary) {
+  AlertsConfig cfg;
+  cfg.channels = {channel("all")};
+  cfg.throttle_per_hour = 2;
+  cfg.throttle_window_s = 10;
+  Rules r(cfg, "rack1");
+  std::size_t sent = 0;
+  for (int i = 0; i < 5; ++i) sent += r.on_event(raised(i + 1, "sensor_tds"), at(i * 1000)).size();
+  EXPECT_EQ(sent, 2u);
+  EXPECT_TRUE(r.tick(at(9'999)).empty());
+  const auto end = r.tick(at(10'000));
+  ASSERT_EQ(end.size(), 1u);
+  EXPECT_EQ(end[0].kind, Notification::Kind::summary);
+  EXPECT_EQ(end[0].title, "rack1: 3 more alerts in the last 10 s");
+  EXPECT_EQ(end[0].message, "not sent one by one (at most 2 per 10 s): sensor_tds raised x3");
+  EXPECT_EQ(keys(r.on_event(raised(9, "sensor_ph"), at(10'001))),
+            (std::vector<std::string>{"0:a9.raised"}));
+}
+
 TEST(AlertRules, QuietHoursHoldInfoAndWarningNeverCritical) {
   auto cfg = two_channels();
   cfg.quiet_hours = QuietHours{22 * 60, 7 * 60};  // spans midnight

@@ -11,11 +11,17 @@
 //    and stops being tried; the `alerts` and `alerts_test` commands report
 //    what each channel really did; the channel's token is in no log line,
 //    no status, no reply and no history row.
+//  - A flood: mega-sim's pH and TDS probes and the sonar pulled out and put
+//    back, cycle after cycle, as fast as hydrod's sampling can see it; the
+//    webhook gets at most the throttle's count per window and one summary
+//    naming how many were held back, and together they account for every
+//    raise and clear in hydrod's history.
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
-#include <cstdlib>
+#include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 
 #include "e2e_rig.hpp"
 #include "receivers.hpp"
@@ -225,6 +231,157 @@ TEST(AlertsEndToEnd, AReloadMendsARejectedChannelAndKeepsItsQueue) {
   EXPECT_EQ(read_file(fs::path(d.db_path()).parent_path().parent_path() / "hydrod.log")
                 .find("take effect after a restart"),
             std::string::npos);
+  rig.stop_hydrod();
+}
+
+int env_int(const char* name, int fallback) {
+  const char* env = std::getenv(name);
+  return env != nullptr ? std::atoi(env) : fallback;
+}
+
+// The flood through the real alarm path: mega-sim's fault injection, hydrod
+// sampling every 0.2 s (its fastest), a fault and its clear after one sample
+// each. That path allows about 3 codes x 2 events a cycle of 2 samples, so
+// the 1,000 raises and clears of the issue take about a minute and a half:
+// HYDRO_ALERTS_FLOOD_CYCLES=167 for them by hand; CI floods 16 cycles (96),
+// about 6 s, within one window of 8 s. Every window is checked, so a flood
+// longer than the window (a slow machine, or the by-hand run) checks the
+// same rules; HYDRO_ALERTS_FLOOD_WINDOW_S sets the window (by hand: 167
+// cycles in a window of 90 s are the issue's 1,000 and one summary).
+TEST(AlertsEndToEnd, AFloodGivesTheThrottlesCountAndOneSummaryAWindow) {
+  const int cycles = env_int("HYDRO_ALERTS_FLOOD_CYCLES", 16);
+  constexpr int kThrottle = 5;
+  const std::int64_t kWindowS = env_int("HYDRO_ALERTS_FLOOD_WINDOW_S", 8);
+  at::Dir dir;
+  at::HttpReceiver rx(dir);
+  Rig rig(start_sim({"--ph", "6.0", "--tds-ppm", "1200"}));
+  json patch = rack7({{{"type", "webhook"}, {"url", rx.url("/hook")}}},
+                     {{"throttle_per_hour", kThrottle}, {"throttle_window_s", kWindowS}});
+  patch["sampling"] = {{"interval_s", 0.2}, {"read_samples", 1}};
+  patch["sensors"] = {{"fault_after", 1}, {"clear_after", 1}};
+  auto& d = rig.start_hydrod(patch);
+  const char* const codes[] = {"sensor_ph", "sensor_tds", "sensor_volume"};
+  auto count = [&](const json& s) {
+    int n = 0;
+    for (const char* c : codes) n += has_alarm(s, c);
+    return n;
+  };
+  json last;
+  ASSERT_TRUE(d.wait_for(
+      [&](const json& s) {
+        return count(s) == 0 && s["ph"].is_number() && s["volume_l"].is_number();
+      },
+      20s, &last))
+      << last.dump(2);
+  const auto flood_start = std::chrono::steady_clock::now();
+  for (int i = 0; i < cycles; ++i) {
+    rig.sim().control({{"cmd", "fault"},
+                       {"ph_probe", "disconnected"},
+                       {"tds_probe", "disconnected"},
+                       {"sonar", "no_echo"}});
+    ASSERT_TRUE(d.wait_for([&](const json& s) { return count(s) == 3; }, 10s, &last, 5ms))
+        << i << "\n"
+        << last.dump(2);
+    rig.sim().control({{"cmd", "fault"}, {"ph_probe", "ok"}, {"tds_probe", "ok"}, {"sonar", "ok"}});
+    ASSERT_TRUE(d.wait_for([&](const json& s) { return count(s) == 0; }, 10s, &last, 5ms))
+        << i << "\n"
+        << last.dump(2);
+  }
+  const double flood_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - flood_start).count();
+
+  // Every raise and clear hydrod made, from its history.
+  auto made = [&] {
+    const auto h = d.request({{"cmd", "history"}, {"kinds", {"alarms"}}});
+    int n = 0;
+    for (const auto& a : h["result"]["alarms"]) n += 1 + !a["cleared_at"].is_null();
+    return n;
+  };
+  // What reached the receiver, by throttle window: a window opens with the
+  // first alert past the previous one's end (the rules' clock is the
+  // alerts' created_ms), and its summary's id names its start.
+  struct Window {
+    std::int64_t start_ms = 0;
+    int sent = 0;
+    int held = -1;  // from its summary; -1: none
+  };
+  auto windows = [&] {
+    std::vector<json> alerts, summaries;
+    for (const auto& r : rx.requests()) {
+      auto b = json::parse(r["body"].get<std::string>());
+      (b["kind"] == "summary" ? summaries : alerts).push_back(std::move(b));
+    }
+    std::sort(alerts.begin(), alerts.end(), [](const json& a, const json& b) {
+      return a["created_ms"].get<std::int64_t>() < b["created_ms"].get<std::int64_t>();
+    });
+    std::vector<Window> out;
+    for (const auto& a : alerts) {
+      const auto t = a["created_ms"].get<std::int64_t>();
+      if (out.empty() || t - out.back().start_ms >= kWindowS * 1000) out.push_back({t, 0, -1});
+      ++out.back().sent;
+    }
+    for (const auto& s : summaries) {
+      const auto id = s["id"].get<std::string>();
+      const auto title = s["title"].get<std::string>();
+      // "rack7: 81 more alerts in the last 8 s"
+      const std::string tail = " more alerts in the last " + std::to_string(kWindowS) + " s";
+      int held = -1;
+      if (title.starts_with("rack7: ") && title.ends_with(tail))
+        held = std::atoi(title.c_str() + 7);
+      EXPECT_GT(held, 0) << title;
+      // The message names each code and kind held back; they add up.
+      const auto text = s["message"].get<std::string>();
+      int named = 0;
+      for (auto at = text.find(" x"); at != std::string::npos; at = text.find(" x", at + 2))
+        named += std::atoi(text.c_str() + at + 2);
+      EXPECT_EQ(named, held) << text;
+      auto w = std::find_if(out.begin(), out.end(), [&](const Window& x) {
+        return id == "summary." + std::to_string(x.start_ms);
+      });
+      EXPECT_NE(w, out.end()) << id << " opens no window the alerts show";
+      if (w != out.end()) {
+        EXPECT_EQ(w->held, -1) << id << " twice";
+        w->held = held;
+      }
+    }
+    return out;
+  };
+  auto accounted = [&](const std::vector<Window>& ws) {
+    int n = 0;
+    for (const auto& w : ws) n += w.sent + std::max(w.held, 0);
+    return n;
+  };
+  // The last window's summary comes at its end (the tick after it).
+  int total = 0;
+  std::vector<Window> ws;
+  ASSERT_TRUE(at::eventually(
+      [&] {
+        total = made();
+        ws = windows();
+        return !ws.empty() && ws.back().held >= 0 && accounted(ws) == total;
+      },
+      std::chrono::seconds(kWindowS + 10)))
+      << "made " << total << ", accounted " << accounted(ws);
+  int sent = 0, summaries = 0;
+  for (const auto& w : ws) {
+    EXPECT_LE(w.sent, kThrottle) << "window at " << w.start_ms;
+    if (w.held >= 0) {
+      EXPECT_EQ(w.sent, kThrottle)
+          << "a window with a summary sent other than the throttle's count";
+      EXPECT_GT(w.held, 0);
+    }
+    sent += w.sent;
+    summaries += w.held >= 0;
+  }
+  std::printf(
+      "flood: %d cycles in %.1f s, %d raises and clears -> %d alerts + %d summary "
+      "(%zu windows of %lld s, throttle %d)\n",
+      cycles, flood_s, total, sent, summaries, ws.size(), static_cast<long long>(kWindowS),
+      kThrottle);
+  EXPECT_GE(total, 6 * cycles);
+  // Nothing trickles in after the summary.
+  std::this_thread::sleep_for(1s);
+  EXPECT_EQ(rx.requests().size(), static_cast<std::size_t>(sent + summaries));
   rig.stop_hydrod();
 }
 

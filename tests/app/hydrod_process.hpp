@@ -148,9 +148,9 @@ class HydrodProcess {
     if (r["ok"] != true) throw std::runtime_error("status failed: " + r.dump());
     return r["result"];
   }
-  // Polls status until `done` holds; false after `timeout`.
+  // Polls status every `every` until `done` holds; false after `timeout`.
   bool wait_for(const std::function<bool(const json&)>& done, std::chrono::seconds timeout,
-                json* last = nullptr) const {
+                json* last = nullptr, std::chrono::milliseconds every = 250ms) const {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     json s;
     while (std::chrono::steady_clock::now() < deadline) {
@@ -161,7 +161,7 @@ class HydrodProcess {
           return true;
         }
       }
-      std::this_thread::sleep_for(250ms);
+      std::this_thread::sleep_for(every);
     }
     if (last) *last = s;
     return false;

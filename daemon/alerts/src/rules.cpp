@@ -9,6 +9,14 @@ namespace {
 
 constexpr std::int64_t kHourMs = 3'600'000;
 
+// "hour", "10 s", "5 min", "2 h": the throttle window in a summary's words.
+std::string window_text(int s) {
+  if (s == 3600) return "hour";
+  if (s % 3600 == 0) return std::to_string(s / 3600) + " h";
+  if (s % 60 == 0) return std::to_string(s / 60) + " min";
+  return std::to_string(s) + " s";
+}
+
 bool in_quiet(const QuietHours& q, int minute) {
   if (q.start_min == q.end_min) return false;
   if (q.start_min < q.end_min) return minute >= q.start_min && minute < q.end_min;
@@ -140,7 +148,8 @@ void Rules::pass_throttle(Notification n, const Time& t, std::vector<Notificatio
 void Rules::close_windows(const Time& t, std::vector<Notification>& out) {
   for (std::size_t c = 0; c < channels_.size(); ++c) {
     auto& s = channels_[c];
-    if (s.window_start_ms < 0 || t.wall_ms - s.window_start_ms < kHourMs) continue;
+    const std::int64_t window_ms = std::int64_t{cfg_.throttle_window_s} * 1000;
+    if (s.window_start_ms < 0 || t.wall_ms - s.window_start_ms < window_ms) continue;
     if (s.suppressed > 0) {
       Notification n;
       n.kind = Notification::Kind::summary;
@@ -148,9 +157,11 @@ void Rules::close_windows(const Time& t, std::vector<Notification>& out) {
       n.key = "summary." + std::to_string(s.window_start_ms);
       n.severity = s.suppressed_max;
       n.created_ms = t.wall_ms;
-      n.title = reservoir_ + ": " + std::to_string(s.suppressed) + " more alerts in the last hour";
-      n.message =
-          "not sent one by one (at most " + std::to_string(cfg_.throttle_per_hour) + " an hour):";
+      const auto window = window_text(cfg_.throttle_window_s);
+      n.title =
+          reservoir_ + ": " + std::to_string(s.suppressed) + " more alerts in the last " + window;
+      n.message = "not sent one by one (at most " + std::to_string(cfg_.throttle_per_hour) +
+                  " per " + window + "):";
       for (const auto& [what, count] : s.suppressed_codes)
         n.message += " " + what + " x" + std::to_string(count) + ";";
       n.message.pop_back();

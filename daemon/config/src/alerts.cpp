@@ -166,6 +166,8 @@ AlertsConfig parse_alerts_config(ObjectReader r, config::Issues& issues) {
   cfg.max_age_h = r.number("max_age_h", cfg.max_age_h, 0.1, 24 * 30);
   cfg.throttle_per_hour =
       static_cast<int>(r.integer("throttle_per_hour", cfg.throttle_per_hour, 1, 1000));
+  cfg.throttle_window_s =
+      static_cast<int>(r.integer("throttle_window_s", cfg.throttle_window_s, 1, 86'400));
   if (auto q = r.object("quiet_hours"); q.present()) {
     QuietHours qh;
     const auto before = issues.errors().size();

@@ -47,7 +47,12 @@ struct AlertsConfig {
   bool send_clears = true;
   double repeat_h = 12;        // re-send an unacknowledged alarm this often; 0: never
   double max_age_h = 48;       // an undelivered alert is dropped after this
-  int throttle_per_hour = 10;  // per channel; then one summary at the hour's end
+  // Per channel: at most throttle_per_hour alerts in a window of
+  // throttle_window_s from its first alert, then one summary when it ends.
+  // The key keeps its name (docs and scripts use it); the window is an hour
+  // unless set shorter or longer.
+  int throttle_per_hour = 10;
+  int throttle_window_s = 3600;
   std::optional<QuietHours> quiet_hours;
   std::optional<DigestConfig> digest;  // absent: no digest
   [[nodiscard]] bool enabled() const { return !channels.empty(); }
