@@ -54,6 +54,7 @@ case ${1:-} in
       fuzzylite  # its CLI: tests/bench/batch_vs_fuzzylite.sh
       mosquitto mosquitto-clients openssl
       python3-aiosmtpd  # tests/alerts: a real SMTP receiver
+      python3-jinja2  # tests/telemetry: Home Assistant's templates rendered as HA does
       librsvg2-bin
       groff-base  # tests/packaging checks the man pages
     )

@@ -48,6 +48,11 @@ if(TARGET hydro::simtest AND TARGET hydrod)
   hydro_telemetry_hydrod_test(test_telemetry_hostile hostile_test.cpp 120 hydro::simtest)
   # Alerts through Blynk's event/<code> (docs/alerts.md), queued while Blynk is down.
   hydro_telemetry_hydrod_test(test_telemetry_blynk_alerts blynk_alerts_test.cpp 120 hydro::simtest)
+  # Home Assistant's entities against HA's device-class tables, their
+  # templates rendered by Jinja2 (python3-jinja2), driving a real hydrod.
+  hydro_telemetry_hydrod_test(test_telemetry_ha_entities ha_entities_test.cpp 120 hydro::app hydro::simtest)
+  target_compile_definitions(test_telemetry_ha_entities PRIVATE
+                             HYDRO_TELEMETRY_TESTS="${CMAKE_CURRENT_SOURCE_DIR}")
   # Random kills, resets, pulled links and broker restarts (scripts/chaos.sh runs it longer).
   hydro_telemetry_hydrod_test(test_telemetry_chaos chaos_test.cpp 600 hydro::simtest SQLite::SQLite3)
 endif()

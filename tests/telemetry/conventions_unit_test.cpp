@@ -25,6 +25,11 @@ TEST(HaDiscovery, DefaultEntityIdAndOriginOnEveryConfig) {
   ASSERT_GT(pubs.size(), 20u);
   for (const auto& p : pubs) {
     SCOPED_TRACE(p.topic);
+    // The read-only profile sensor is emptied while the select shows it.
+    if (p.topic == "homeassistant/sensor/hydroctl_t1/crop_profile/config") {
+      EXPECT_TRUE(p.payload.empty());
+      continue;
+    }
     ASSERT_FALSE(p.payload.empty());
     const json j = json::parse(p.payload);
     // homeassistant/<component>/hydroctl_t1/<object>/config
@@ -36,8 +41,10 @@ TEST(HaDiscovery, DefaultEntityIdAndOriginOnEveryConfig) {
                             {"support_url", "https://example.org/help"}}));
   }
   // No support URL (the default build): no placeholder link in HA.
-  for (const auto& p : ha_discovery(c, "9.8.7", ""))
+  for (const auto& p : ha_discovery(c, "9.8.7", "")) {
+    if (p.payload.empty()) continue;  // the profile sensor, replaced by the select
     EXPECT_EQ(json::parse(p.payload)["o"], (json{{"name", "hydroctl"}, {"sw_version", "9.8.7"}})) << p.topic;
+  }
 }
 
 TEST(RetainedTopics, OwnedFollowTheConfig) {
@@ -49,7 +56,7 @@ TEST(RetainedTopics, OwnedFollowTheConfig) {
   EXPECT_TRUE(owned.contains("hydroctl/a/ha_dose_amount"));
   EXPECT_TRUE(owned.contains("homeassistant/sensor/hydroctl_a/ph/config"));
   // Commands off: their buttons are cleared by ha_discovery, not owned.
-  EXPECT_FALSE(owned.contains("homeassistant/button/hydroctl_a/pause/config"));
+  EXPECT_FALSE(owned.contains("homeassistant/switch/hydroctl_a/pause/config"));
 
   const auto off = mqtt_config({{"device_id", "a"}, {"homeassistant", {{"enabled", false}}}});
   EXPECT_EQ(owned_retained_topics(off, {}),

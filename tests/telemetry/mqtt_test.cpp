@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <mutex>
 #include <set>
@@ -228,6 +229,7 @@ TEST(TelemetryMqtt, HomeAssistantDiscoveryFieldByField) {
   common(vol, "volume");
   EXPECT_EQ(vol["device_class"], "volume_storage");
   EXPECT_EQ(vol["unit_of_measurement"], "L");
+  EXPECT_EQ(vol["suggested_display_precision"], 1);
   EXPECT_EQ(vol["value_template"], "{{ value_json.volume_l }}");
 
   for (const std::string pump : {"ph_up", "ph_down", "ab_mix"}) {
@@ -252,14 +254,26 @@ TEST(TelemetryMqtt, HomeAssistantDiscoveryFieldByField) {
   json link = wait_json(ha, p + "binary_sensor/hydroctl_t1/link_up/config");
   EXPECT_EQ(link["device_class"], "connectivity");
 
-  json pause = wait_json(ha, p + "button/hydroctl_t1/pause/config");
+  // Pause is a switch with the paused state; its payloads are commands.
+  json pause = wait_json(ha, p + "switch/hydroctl_t1/pause/config");
   common(pause, "pause");
   EXPECT_EQ(pause["command_topic"], "hydroctl/t1/cmd");
-  // The press payload is itself a valid command.
-  EXPECT_EQ(json::parse(pause["payload_press"].get<std::string>()),
+  EXPECT_EQ(json::parse(pause["payload_on"].get<std::string>()),
             (json{{"id", "ha-pause"}, {"cmd", "pause"}}));
-  json resume = wait_json(ha, p + "button/hydroctl_t1/resume/config");
-  EXPECT_EQ(json::parse(resume["payload_press"].get<std::string>())["cmd"], "resume");
+  EXPECT_EQ(json::parse(pause["payload_off"].get<std::string>()),
+            (json{{"id", "ha-resume"}, {"cmd", "resume"}}));
+  EXPECT_EQ(pause["state_topic"], "hydroctl/t1/state");
+  EXPECT_EQ(pause["value_template"], "{{ 'ON' if value_json.paused else 'OFF' }}");
+  json ack = wait_json(ha, p + "button/hydroctl_t1/ack_alarms/config");
+  EXPECT_EQ(ack["command_topic"], "hydroctl/t1/cmd/ha_ack");
+  json band = wait_json(ha, p + "number/hydroctl_t1/band_ph_min/config");
+  EXPECT_EQ(band["device_class"], "ph");
+  EXPECT_EQ(band["min"], 0.0);
+  EXPECT_EQ(band["max"], 14.0);
+  json select = wait_json(ha, p + "select/hydroctl_t1/crop_profile/config");
+  EXPECT_EQ(select["options"].front(), "none");
+  EXPECT_NE(std::find(select["options"].begin(), select["options"].end(), "kale/all"),
+            select["options"].end());
 
   json num = wait_json(ha, p + "number/hydroctl_t1/dose_amount/config");
   common(num, "dose_amount");
@@ -283,7 +297,7 @@ TEST(TelemetryMqtt, CommandEntitiesAreRemovedWhenCommandsAreDisabled) {
   Client ha(broker.url());
   ha.subscribe("homeassistant/button/#");
   Rig rig(base_mqtt(broker), state.path);
-  auto m = ha.wait("homeassistant/button/hydroctl_t1/pause/config");
+  auto m = ha.wait("homeassistant/button/hydroctl_t1/ack_alarms/config");
   ASSERT_TRUE(m);
   EXPECT_EQ((*m)->to_string(), "");
 }

@@ -1,7 +1,9 @@
 #include "hydro/telemetry/payloads.hpp"
 
+#include "hydro/common/crops.hpp"
 #include "hydro/common/json_text.hpp"
 #include "hydro/common/limits.hpp"
+#include "hydro/common/operator_commands.hpp"
 
 #include <array>
 #include <charconv>
@@ -22,6 +24,7 @@ Topics::Topics(const MqttConfig& c)
       ha_dose_prefix(base + "/cmd/ha_dose/"),
       ha_dose_amount_cmd(base + "/cmd/ha_dose_amount"),
       ha_dose_amount_state(base + "/ha_dose_amount"),
+      ha_ack(base + "/cmd/ha_ack"),
       ha_status(c.homeassistant.discovery_prefix + "/status") {}
 
 namespace {
@@ -38,6 +41,12 @@ struct Sensor {
   json extra;  // device_class, unit_of_measurement, state_class, icon, ...
 };
 
+// "lettuce/seedling", or "none": the crop profile in force, as the select's
+// options name it.
+constexpr const char* kProfileTemplate =
+    "{{ value_json.profile.profile ~ '/' ~ value_json.profile.stage if value_json.profile.profile "
+    "else 'none' }}";
+
 std::vector<Sensor> sensors() {
   std::vector<Sensor> s = {
       {"ph", "pH", "{{ value_json.ph }}",
@@ -46,24 +55,22 @@ std::vector<Sensor> sensors() {
       // HA has no device class for dissolved solids: a plain ppm measurement.
       {"tds", "TDS", "{{ value_json.tds_ppm }}",
        {{"unit_of_measurement", "ppm"}, {"state_class", "measurement"},
-        {"icon", "mdi:water-opacity"}}},
+        {"suggested_display_precision", 0}, {"icon", "mdi:water-opacity"}}},
       // The same channel as EC (ppm / sensors.tds.ec_scale), in HA's
       // conductivity device class, which is in µS/cm.
       {"ec", "EC", "{{ (value_json.ec_ms_cm * 1000) | round(0) if value_json.ec_ms_cm is number else none }}",
        {{"device_class", "conductivity"}, {"unit_of_measurement", "µS/cm"},
-        {"state_class", "measurement"}}},
+        {"state_class", "measurement"}, {"suggested_display_precision", 0}}},
       {"temperature", "Water temperature", "{{ value_json.temperature_c }}",
        {{"device_class", "temperature"}, {"unit_of_measurement", "°C"},
-        {"state_class", "measurement"}}},
+        {"state_class", "measurement"}, {"suggested_display_precision", 1}}},
       {"volume", "Reservoir volume", "{{ value_json.volume_l }}",
        {{"device_class", "volume_storage"}, {"unit_of_measurement", "L"},
-        {"state_class", "measurement"}}},
+        {"state_class", "measurement"}, {"suggested_display_precision", 1}}},
       {"cycle_state", "Cycle state", "{{ value_json.cycle.state }}",
        {{"icon", "mdi:state-machine"}}},
-      // Grower features: the crop profile in force and the pH probe's health.
-      {"crop_profile", "Crop profile",
-       "{{ value_json.profile.profile ~ '/' ~ value_json.profile.stage if value_json.profile.profile else 'none' }}",
-       {{"icon", "mdi:sprout"}}},
+      // Grower features: the pH probe's health (the crop profile is a
+      // select, or a sensor without commands: below).
       {"ph_probe_slope", "pH probe slope", "{{ value_json.probe_health.ph.slope_pct }}",
        {{"unit_of_measurement", "%"}, {"entity_category", "diagnostic"},
         {"suggested_display_precision", 1}, {"icon", "mdi:test-tube"}}},
@@ -73,11 +80,11 @@ std::vector<Sensor> sensors() {
     s.push_back({"today_" + id + "_ms", std::string(p.label) + " dosed today (time)",
                  "{{ value_json.today." + id + ".ms }}",
                  {{"device_class", "duration"}, {"unit_of_measurement", "ms"},
-                  {"state_class", "total_increasing"}}});
+                  {"state_class", "total_increasing"}, {"suggested_display_precision", 0}}});
     s.push_back({"today_" + id + "_ml", std::string(p.label) + " dosed today",
                  "{{ value_json.today." + id + ".ml }}",
                  {{"device_class", "volume"}, {"unit_of_measurement", "mL"},
-                  {"state_class", "total_increasing"}}});
+                  {"state_class", "total_increasing"}, {"suggested_display_precision", 1}}});
     // The bottle (docs/control.md, "Know the bottles"): none until its size is set.
     const std::string bottle = "value_json.bottles." + id;
     s.push_back({"bottle_" + id + "_remaining_ml", std::string(p.label) + " bottle left",
@@ -154,13 +161,75 @@ std::vector<Publication> ha_discovery(const MqttConfig& c, std::string_view sw_v
        {"value_template", "{{ 'ON' if value_json.link.up else 'OFF' }}"}});
 
   const bool cmds = c.commands_enabled;
-  for (const char* verb : {"pause", "resume"}) {
-    add("button", verb, verb == std::string("pause") ? "Pause dosing" : "Resume dosing",
-        {{"command_topic", t.cmd},
-         {"payload_press", json_text::dump({{"id", std::string("ha-") + verb}, {"cmd", verb}})},
-         {"icon", verb == std::string("pause") ? "mdi:pause" : "mdi:play"}},
-        cmds);
+  // Paused or not, from the state (a pause from the socket or Blynk shows
+  // too); switching runs the pause and resume commands.
+  add("switch", "pause", "Pause dosing",
+      {{"command_topic", t.cmd},
+       {"payload_on", json_text::dump({{"id", "ha-pause"}, {"cmd", "pause"}})},
+       {"payload_off", json_text::dump({{"id", "ha-resume"}, {"cmd", "resume"}})},
+       {"state_topic", t.state},
+       {"value_template", "{{ 'ON' if value_json.paused else 'OFF' }}"},
+       {"state_on", "ON"},
+       {"state_off", "OFF"},
+       {"icon", "mdi:pause"}},
+      cmds);
+  // Acknowledges every open alarm not yet acknowledged: a button carries no
+  // alarm id, so its press goes to its own topic and Telemetry sends one
+  // `ack` per alarm of the last state (validated like any command).
+  add("button", "ack_alarms", "Acknowledge alarms",
+      {{"command_topic", t.ha_ack}, {"payload_press", "PRESS"}, {"icon", "mdi:bell-check"}}, cmds);
+  // The band as numbers: each sends `set_band` with its one bound, in the
+  // command table's range; hydrod checks it against the other bound (min
+  // below max, the least width) and refuses with the reason on cmd/result.
+  const auto& set_band = *ops::find("set_band");
+  struct BandBound {
+    const char* field;
+    const char* name;
+  };
+  for (const auto b :
+       {BandBound{"ph_min", "pH band low"}, BandBound{"ph_max", "pH band high"},
+        BandBound{"tds_min_ppm", "TDS band low"}, BandBound{"tds_max_ppm", "TDS band high"}}) {
+    const auto& f = *ops::find_field(set_band, b.field);
+    const bool ph = f.unit == "pH";
+    const std::string field = b.field;
+    json n = {{"command_topic", t.cmd},
+              {"command_template", R"({"id":"ha-band-)" + field + R"(","cmd":"set_band",")" +
+                                       field + R"(":{{ value }}})"},
+              {"state_topic", t.state},
+              {"value_template", "{{ value_json.band." + field + " }}"},
+              {"min", f.min},
+              {"max", f.max},
+              {"step", ph ? 0.01 : 1.0},
+              {"mode", "box"},
+              {"entity_category", "config"}};
+    if (ph)
+      n["device_class"] = "ph";
+    else
+      n["unit_of_measurement"] = std::string(f.unit);
+    add("number", "band_" + field, b.name, std::move(n), cmds);
   }
+  // The crop profile: "crop/stage" of every row of the built-in table, or
+  // "none" (back to the config's schedule or band). Without commands a
+  // read-only sensor shows it instead.
+  json options = json::array({"none"});
+  for (const auto& st : crops::kStages)
+    options.push_back(std::string(st.crop) + "/" + std::string(st.stage));
+  add("select", "crop_profile", "Crop profile",
+      {{"command_topic", t.cmd},
+       {"command_template",
+        "{% if value == 'none' %}"
+        R"({"id":"ha-profile","cmd":"profile","action":"clear"})"
+        "{% else %}{% set p = value.split('/') %}"
+        R"({"id":"ha-profile","cmd":"profile","action":"set","name":"{{ p[0] }}","stage":"{{ p[1] }}"})"
+        "{% endif %}"},
+       {"state_topic", t.state},
+       {"value_template", kProfileTemplate},
+       {"options", options},
+       {"icon", "mdi:sprout"}},
+      cmds);
+  add("sensor", "crop_profile", "Crop profile",
+      {{"state_topic", t.state}, {"value_template", kProfileTemplate}, {"icon", "mdi:sprout"}},
+      !cmds);
   // A button cannot carry the number entity's value, so its press goes to a
   // per-pump topic and Telemetry builds the full dose command from the amount
   // last set on the number entity (then validates it like any command).
@@ -224,7 +293,9 @@ bool moved(const json& a, const json& b, const char* key, double threshold) {
 
 json discrete(const json& s) {
   json d = json::object();
-  for (const char* k : {"cycle", "paused", "alarms", "alarm_active"})
+  // The band and the profile too: Home Assistant's band numbers and profile
+  // select show what was just set, not the value of the last interval.
+  for (const char* k : {"cycle", "paused", "alarms", "alarm_active", "band", "profile"})
     if (s.contains(k)) d[k] = s[k];
   if (auto it = s.find("pumps"); it != s.end() && it->is_object())
     for (const auto& [name, p] : it->items())

@@ -76,6 +76,7 @@ class Telemetry::Impl : public std::enable_shared_from_this<Impl> {
   void reply(const json& r);
   void ha_dose(const std::string& pump);
   void ha_dose_amount(const std::string& payload);
+  void ha_ack();
   // Blynk side
   void blynk_connected();
   void blynk_message(const std::string& topic, const std::string& payload, bool retained);
@@ -165,6 +166,7 @@ void Telemetry::Impl::mqtt_connected() {
   mqtt_->subscribe(topics_.cmd, 0);
   mqtt_->subscribe(topics_.ha_dose_prefix + "+", 0);
   mqtt_->subscribe(topics_.ha_dose_amount_cmd, 1);
+  mqtt_->subscribe(topics_.ha_ack, 0);
   const std::vector<Publication> configs = discovery();
   clear_stale_retained(configs);
   if (cfg_.mqtt.homeassistant.enabled) {
@@ -269,7 +271,36 @@ void Telemetry::Impl::mqtt_message(const std::string& topic, const std::string& 
     ha_dose(pump);
     return;
   }
+  if (topic == topics_.ha_ack) {
+    if (!refuse_stale("ha-ack", Delivery(retained))) ha_ack();
+    return;
+  }
   if (topic == topics_.ha_dose_amount_cmd) ha_dose_amount(payload);
+}
+
+// The acknowledge button: one `ack` per alarm of the last state not yet
+// acknowledged, each validated and answered like any command.
+void Telemetry::Impl::ha_ack() {
+  if (!cfg_.mqtt.commands_enabled) {
+    commands_.refused("commands are disabled");
+    reply(error_reply("ha-ack", "refused",
+                      "MQTT commands are disabled (set mqtt.commands_enabled to true)"));
+    return;
+  }
+  std::vector<json> ids;
+  if (latest_state_.is_object() && latest_state_.contains("alarms") &&
+      latest_state_["alarms"].is_array())
+    for (const auto& a : latest_state_["alarms"])
+      if (a.is_object() && a.value("acked", true) == false && a.contains("id"))
+        ids.push_back(a["id"]);
+  if (ids.empty()) {
+    reply({{"id", "ha-ack"}, {"ok", true}, {"result", {{"acked", json::array()}}}});
+    return;
+  }
+  for (const auto& id : ids)
+    reply(execute(validate_command(
+                      {{"id", "ha-ack-" + json_text::dump(id)}, {"cmd", "ack"}, {"alarm_id", id}}),
+                  "home assistant"));
 }
 
 void Telemetry::Impl::ha_dose(const std::string& pump) {

@@ -20,8 +20,8 @@ struct Publication {
 // Topics under <prefix>/<device_id>/ (see docs/mqtt.md).
 struct Topics {
   explicit Topics(const MqttConfig& c);
-  std::string base, state, event, availability, cmd, cmd_result, ha_dose_prefix,
-      ha_dose_amount_cmd, ha_dose_amount_state, ha_status;
+  std::string base, state, event, availability, cmd, cmd_result, ha_dose_prefix, ha_dose_amount_cmd,
+      ha_dose_amount_state, ha_ack, ha_status;
 };
 
 // Every Home Assistant discovery config (retained). Command entities are
@@ -32,7 +32,7 @@ std::vector<Publication> ha_discovery(const MqttConfig& c, std::string_view sw_v
                                       std::string_view support_url);
 
 // Whether `next` differs from `prev` enough to publish before the interval:
-// any discrete field (pumps, cycle, paused, alarms, link up) or a reading moved
+// any discrete field (pumps, cycle, paused, alarms, link up, band, profile) or a reading moved
 // by more than its threshold (pH 0.05, TDS 10 ppm, 0.5 °C, 0.5 L).
 bool significant_change(const nlohmann::json& prev, const nlohmann::json& next);
 
