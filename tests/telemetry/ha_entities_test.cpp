@@ -313,7 +313,9 @@ TEST(HomeAssistantEntities, PauseSwitchBandNumbersProfileSelectAndAckButtonDrive
   const double ph_max = s["band"]["ph_max"].get<double>();
   const auto refused = set("ph_min", ph_max + 0.5);
   EXPECT_EQ(refused["ok"], false) << refused.dump();
-  EXPECT_NE(refused.dump().find("ph"), std::string::npos) << refused.dump();
+  EXPECT_NE(refused["error"]["message"].get<std::string>().find("pH band must lie within"),
+            std::string::npos)
+      << refused.dump();
   EXPECT_EQ(rig.hydrod->status()["band"]["ph_min"], 5.6);
 
   // The crop profile: every option renders to a command the table takes
