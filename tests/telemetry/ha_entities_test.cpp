@@ -18,6 +18,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -275,6 +276,14 @@ TEST(HomeAssistantEntities, ClassesUnitsAndStateClassesAreHomeAssistants) {
       ASSERT_TRUE(e["options"].is_array() && !e["options"].empty());
       const std::set<json> options(e["options"].begin(), e["options"].end());
       EXPECT_EQ(options.size(), e["options"].size()) << "options repeat";
+      // HA's MQTT select: at least 2 options, and a state "none" (in any
+      // case) is no option at all, so no option may be called that.
+      EXPECT_GE(options.size(), 2u);
+      for (const auto& o : options) {
+        std::string lower = o.get<std::string>();
+        for (auto& ch : lower) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+        EXPECT_NE(lower, "none");
+      }
       EXPECT_TRUE(options.contains(rendered[id])) << rendered[id];
     } else {
       ADD_FAILURE() << "a component the test does not know: " << component;
@@ -319,7 +328,7 @@ TEST(HomeAssistantEntities, PauseSwitchBandNumbersProfileSelectAndAckButtonDrive
   EXPECT_EQ(rig.hydrod->status()["band"]["ph_min"], 5.6);
 
   // The crop profile: every option renders to a command the table takes
-  // from afar; choosing one sets it, "none" clears it.
+  // from afar; choosing one sets it, "no profile" clears it.
   const auto& sel = rig.entity("select.crop_profile");
   const auto tmpl = sel["command_template"].get<std::string>();
   std::vector<std::pair<std::string, json>> jobs;
@@ -335,9 +344,10 @@ TEST(HomeAssistantEntities, PauseSwitchBandNumbersProfileSelectAndAckButtonDrive
       true);
   s = state_where(rig.ha, [](const json& j) { return j["profile"]["profile"] == "tomato"; });
   EXPECT_EQ(rig.jinja.state(sel, s), "tomato/flowering");
-  EXPECT_EQ(rig.command(sel, rig.jinja.one(tmpl, {{"value", "none"}}), "ha-profile")["ok"], true);
+  EXPECT_EQ(rig.command(sel, rig.jinja.one(tmpl, {{"value", "no profile"}}), "ha-profile")["ok"],
+            true);
   s = state_where(rig.ha, [](const json& j) { return j["profile"]["profile"].is_null(); });
-  EXPECT_EQ(rig.jinja.state(sel, s), "none");
+  EXPECT_EQ(rig.jinja.state(sel, s), "no profile");
 
   // Acknowledge: every open alarm not yet acknowledged (the pH probe
   // pulled out in mega-sim: sensor_ph).

@@ -271,7 +271,7 @@ TEST(TelemetryMqtt, HomeAssistantDiscoveryFieldByField) {
   EXPECT_EQ(band["min"], 0.0);
   EXPECT_EQ(band["max"], 14.0);
   json select = wait_json(ha, p + "select/hydroctl_t1/crop_profile/config");
-  EXPECT_EQ(select["options"].front(), "none");
+  EXPECT_EQ(select["options"].front(), "no profile");
   EXPECT_NE(std::find(select["options"].begin(), select["options"].end(), "kale/all"),
             select["options"].end());
 

@@ -41,11 +41,16 @@ struct Sensor {
   json extra;  // device_class, unit_of_measurement, state_class, icon, ...
 };
 
-// "lettuce/seedling", or "none": the crop profile in force, as the select's
-// options name it.
-constexpr const char* kProfileTemplate =
-    "{{ value_json.profile.profile ~ '/' ~ value_json.profile.stage if value_json.profile.profile "
-    "else 'none' }}";
+// "lettuce/seedling", or `none_text` without a profile: the crop profile in
+// force, as the select's options name it.
+std::string profile_template(const std::string& none_text) {
+  return "{{ value_json.profile.profile ~ '/' ~ value_json.profile.stage if "
+         "value_json.profile.profile else '" +
+         none_text + "' }}";
+}
+// The select's option for no profile. Not "none": HA's MQTT select reads a
+// state "none" (in any case) as no option chosen at all.
+constexpr const char* kNoProfile = "no profile";
 
 std::vector<Sensor> sensors() {
   std::vector<Sensor> s = {
@@ -209,26 +214,29 @@ std::vector<Publication> ha_discovery(const MqttConfig& c, std::string_view sw_v
     add("number", "band_" + field, b.name, std::move(n), cmds);
   }
   // The crop profile: "crop/stage" of every row of the built-in table, or
-  // "none" (back to the config's schedule or band). Without commands a
-  // read-only sensor shows it instead.
-  json options = json::array({"none"});
+  // "no profile" (back to the config's schedule or band). Without commands
+  // a read-only sensor shows it instead (as before, "none" without one).
+  json options = json::array({kNoProfile});
   for (const auto& st : crops::kStages)
     options.push_back(std::string(st.crop) + "/" + std::string(st.stage));
+  const std::string profile_command =
+      "{% if value == '" + std::string(kNoProfile) + "' %}" +
+      R"({"id":"ha-profile","cmd":"profile","action":"clear"})" +
+      "{% else %}{% set p = value.split('/') %}" +
+      R"({"id":"ha-profile","cmd":"profile","action":"set","name":"{{ p[0] }}","stage":"{{ p[1] }}"})" +
+      "{% endif %}";
   add("select", "crop_profile", "Crop profile",
       {{"command_topic", t.cmd},
-       {"command_template",
-        "{% if value == 'none' %}"
-        R"({"id":"ha-profile","cmd":"profile","action":"clear"})"
-        "{% else %}{% set p = value.split('/') %}"
-        R"({"id":"ha-profile","cmd":"profile","action":"set","name":"{{ p[0] }}","stage":"{{ p[1] }}"})"
-        "{% endif %}"},
+       {"command_template", profile_command},
        {"state_topic", t.state},
-       {"value_template", kProfileTemplate},
+       {"value_template", profile_template(kNoProfile)},
        {"options", options},
        {"icon", "mdi:sprout"}},
       cmds);
   add("sensor", "crop_profile", "Crop profile",
-      {{"state_topic", t.state}, {"value_template", kProfileTemplate}, {"icon", "mdi:sprout"}},
+      {{"state_topic", t.state},
+       {"value_template", profile_template("none")},
+       {"icon", "mdi:sprout"}},
       !cmds);
   // A button cannot carry the number entity's value, so its press goes to a
   // per-pump topic and Telemetry builds the full dose command from the amount
