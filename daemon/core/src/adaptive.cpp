@@ -120,9 +120,9 @@ void Controller::plan_ahead(const Now& now, double ph, const std::string& why,
   }
   // A new tank is the band's business (the FIS and the trims): pH is held
   // about the centre once the readings have been watched long enough to
-  // tell a drift (kDriftMinDays).
+  // tell a drift from the daily wave (kDriftKnownDays).
   const DriftRate d = ph_drift_.mean();
-  if (d.data_days < kDriftMinDays) return;
+  if (d.data_days < kDriftKnownDays) return;
   const bool known = std::fabs(d.per_day) >= kDriftMinPhPerDay && std::fabs(d.per_day) >= kDriftMinSigmas * d.sd_per_day;
   // The saw-tooth about the centre: dosed back past it by `swing`, the
   // drift carries pH through it to `swing` on the other side, which takes
@@ -135,10 +135,12 @@ void Controller::plan_ahead(const Now& now, double ph, const std::string& why,
   // Where the next decision would find it.
   const double ahead = ph + (known ? ph_drift_.change(now.wall_ms, seconds_ms(c.recheck_s + c.mix_s)) : 0.0);
   const double off = ahead - centre;
-  // Ahead of a known drift, past the swing on the side it drifts to. Else
-  // (the steps of AB mix or top-ups, a drift too slow to know) further out,
-  // on either side: held near the centre, not only inside the band.
+  // Ahead of a known drift, past the swing on the side it drifts to; a
+  // known drift back towards the centre brings pH back by itself. Without
+  // one (the steps of AB mix or top-ups, a drift too slow to know) further
+  // out, on either side: held near the centre, not only inside the band.
   const bool with_drift = known && off * d.per_day > 0;
+  if (known && !with_drift) return;
   const double hold = std::max(swing, kCentreHoldShare * room);
   if (std::fabs(off) < (with_drift ? swing : hold)) return;
   const double sign = off > 0 ? 1.0 : -1.0;

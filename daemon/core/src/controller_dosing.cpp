@@ -77,7 +77,7 @@ bool Controller::step_measuring(const Now& now, Actions& out) {
   std::string detail;
   for (const auto& n : notes) detail += (detail.empty() ? "" : "; ") + n;
   if (!queue_.empty()) {
-    effect_ = Effect{ph.value_or(0), tds.value_or(0), decision_->volume_l, {}, {}, {}, {}, now.wall_ms};
+    effect_ = Effect{ph.value_or(0), tds.value_or(0), decision_->volume_l, {}, {}, {}, {}, {}, now.wall_ms};
     enter(now, out, CycleState::dosing, detail.empty() ? why : why + "; " + detail);
     return true;
   }
@@ -194,7 +194,7 @@ void Controller::plan(const Now& now, Pump pump, double fis_ms, const std::strin
     // The near end of the central 95 %, in the pump's direction.
     assured_move = pump == Pump::ph_down ? s.from - s.high : s.low - s.from;
   }
-  queue_.push_back({pump, static_cast<int>(ms), reason, expected_move, assured_move});
+  queue_.push_back({pump, static_cast<int>(ms), reason, expected_move, assured_move, aim.has_value()});
 }
 
 bool Controller::step_dosing(const Now& now, Actions& out) {
@@ -221,6 +221,7 @@ bool Controller::step_dosing(const Now& now, Actions& out) {
       effect_->ms[index(p.pump)] = ms;
       effect_->expected_move[index(p.pump)] = p.expected_move;
       effect_->assured_move[index(p.pump)] = p.assured_move;
+      effect_->aimed[index(p.pump)] = p.aimed;
     }
     return false;  // one pulse at a time: the next waits for DONE
   }
@@ -243,6 +244,10 @@ void Controller::evaluate_effect(const Now& now, Actions& out, std::optional<dou
   const auto& d = cfg_.dosing;
   const bool probe_ok = probe_response_plausible(now, out, e, ph);
   auto judge = [&](Pump p, bool worked, const std::string& expected) {
+    // A small dose held near the centre, of a model not yet sure it moves
+    // pH beyond the noise (a strong buffer not yet learned), tells nothing
+    // of the pump: it is learned from, not judged.
+    if (!worked && e.aimed[index(p)] && e.assured_move[index(p)] < kAimedJudgedMinPh) return;
     int& n = ps_.no_effect[index(p)];
     touch();
     if (worked) {

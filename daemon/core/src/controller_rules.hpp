@@ -38,9 +38,11 @@ inline constexpr double kDriftNoisePh = 0.015;
 inline constexpr double kDriftNoisePpm = 4.0;
 inline constexpr double kDriftPriorPh = 0.5;
 inline constexpr double kDriftPriorPpm = 200.0;
-// A predictive dose needs a drift this well known: fitted over this much
-// time, at least this fast, and this many standard errors from none.
-inline constexpr double kDriftMinDays = 0.25;
+// A predictive dose needs a drift this well known: fitted over about a day
+// of readings, to tell it from the daily wave (data_days, forgetting
+// included: a day at 2 days' memory is 0.79), at least this fast, and this
+// many standard errors from none.
+inline constexpr double kDriftKnownDays = 0.75;
 inline constexpr double kDriftMinPhPerDay = 0.02;
 inline constexpr double kDriftMinSigmas = 3.0;
 // A settled reading further than this from the drift fit's line (and this
@@ -55,6 +57,9 @@ inline constexpr double kMinSwingPh = 0.05;
 // Off the centre by this share of the room to the guarded edge, pH is
 // dosed back to the centre whatever the drift (predictive dosing).
 inline constexpr double kCentreHoldShare = 0.4;
+// An aimed dose (held near the centre) counts towards no_effect only when
+// the model was sure (its 2.5 % quantile) it moves pH at least this much.
+inline constexpr double kAimedJudgedMinPh = 2 * kLearnMinPh;
 // A predictive dose reverses the last pH dose only for a drift that would
 // take pH past the edge margin within this many hours.
 inline constexpr std::int64_t kReversalLookaheadH = 12;

@@ -73,6 +73,14 @@ void print_adaptive(const json& s, std::ostream& o) {
       << (ab ? " ppm" : "") << ", " << fixed(r.value("volume_l", json()), 1) << " L ("
       << r.value("doses", 0) << " doses learned)\n";
   }
+  // The drift between doses (docs/control.md, "Drift").
+  const json& dr = ad.contains("drift") ? ad["drift"] : json();
+  if (dr.is_object())
+    o << "  drift    " << (dr.value("ph_per_day", 0.0) >= 0 ? "+" : "") << fixed(dr.value("ph_per_day", json()), 2)
+      << " pH/day +-" << fixed(dr.value("ph_sd_per_day", json()), 2) << ", TDS "
+      << (dr.value("tds_ppm_per_day", 0.0) >= 0 ? "+" : "") << fixed(dr.value("tds_ppm_per_day", json()), 0)
+      << " ppm/day +-" << fixed(dr.value("tds_sd_ppm_per_day", json()), 0) << " (over "
+      << fixed(dr.value("data_days", json()), 1) << " days of readings)\n";
   const json& l = ad.contains("last_dose") ? ad["last_dose"] : json();
   if (l.is_object()) {
     const bool ab = l.value("pump", "") == "ab_mix";

@@ -80,6 +80,16 @@ std::vector<Sensor> sensors() {
        {{"unit_of_measurement", "%"}, {"entity_category", "diagnostic"},
         {"suggested_display_precision", 1}, {"icon", "mdi:test-tube"}}},
   };
+  // The drift between doses (docs/control.md, "Drift"); none without
+  // adaptive dosing.
+  s.push_back({"ph_drift", "pH drift",
+               "{{ value_json.adaptive.drift.ph_per_day if value_json.adaptive.drift else none }}",
+               {{"unit_of_measurement", "pH/d"}, {"state_class", "measurement"},
+                {"suggested_display_precision", 2}, {"icon", "mdi:trending-up"}}});
+  s.push_back({"tds_drift", "TDS drift",
+               "{{ value_json.adaptive.drift.tds_ppm_per_day if value_json.adaptive.drift else none }}",
+               {{"unit_of_measurement", "ppm/d"}, {"state_class", "measurement"},
+                {"suggested_display_precision", 0}, {"icon", "mdi:trending-up"}}});
   for (const auto& p : kDosingPumps) {
     const std::string id = p.id;
     s.push_back({"today_" + id + "_ms", std::string(p.label) + " dosed today (time)",

@@ -347,6 +347,7 @@ class Controller {
     std::string reason;
     double expected_move = 0;
     double assured_move = 0;
+    bool aimed = false;  // a dose held near the centre (plan's Aim)
   };
   struct Inflight {
     std::int64_t dose_id;
@@ -363,6 +364,7 @@ class Controller {
     std::array<int, kPumpCount> ms{};
     std::array<double, kPumpCount> expected_move{};  // from Planned
     std::array<double, kPumpCount> assured_move{};   // from Planned
+    std::array<bool, kPumpCount> aimed{};             // from Planned
     std::int64_t wall_ms = 0;  // when the reading before was taken (the drift since)
   };
   struct Decision { double ph = 0, tds_ppm = 0, volume_l = 0; };

@@ -117,6 +117,10 @@ class GrowJudge {
     for (std::size_t i = 0; i < spec.params.bottle_ml.size(); ++i)
       if (spec.params.bottle_ml[i]) finite_.push_back(static_cast<core::Pump>(i));  // the channels' order
   }
+  // A dose of `pump` was sent: one more on a dry bottle, if it is dry.
+  void dosed(core::Pump pump) {
+    if (dry_since_[core::index(pump)]) ++dry_doses_[core::index(pump)];
+  }
   // The exact dose from a fill to the band centre (pH only, where out of band).
   void fill(const reservoir::Reservoir& r) {
     if (ph_in_band(band_, r.ph())) return;
@@ -145,6 +149,7 @@ class GrowJudge {
       } else if (!since) {
         since = t_s;
         alarmed_[core::index(pump)] = false;
+        dry_doses_[core::index(pump)] = 0;
       }
     }
     if (res_.trace.empty() || t_s >= res_.trace.back().t_s + kTraceS) res_.trace.push_back({t_s, ph, tds});
@@ -175,7 +180,10 @@ class GrowJudge {
   GrowResult finish(const reservoir::Reservoir& r, const RunResult& run) {
     res_.days = r.time_s() / reservoir::kSecondsPerDay;
     for (std::size_t i = 0; i < dry_since_.size(); ++i)
-      if (dry_since_[i] && !alarmed_[i]) res_.bottle_alarm_latency_s.push_back(std::numeric_limits<double>::infinity());
+      // Missed only if the controller had its kDryDoses doses on the dry
+      // bottle to tell (a bottle that ran dry near the end may have had none).
+      if (dry_since_[i] && !alarmed_[i] && dry_doses_[i] > kDryDosesToTell)
+        res_.bottle_alarm_latency_s.push_back(std::numeric_limits<double>::infinity());
     for (const auto& d : run.doses) (d.pump == core::Pump::ph_up ? res_.ph_up_ms : res_.ph_down_ms) +=
         d.pump == core::Pump::ab_mix ? 0 : d.pulse_ms;
     // What the crop and the supply water added, neutralised by the bottle
@@ -197,6 +205,8 @@ class GrowJudge {
   std::vector<core::Pump> finite_;
   std::array<std::optional<double>, core::kPumpCount> dry_since_{};  // dry now, since then
   std::array<bool, core::kPumpCount> alarmed_{};                     // its alarm came since
+  std::array<int, core::kPumpCount> dry_doses_{};                    // doses sent to it since
+  static constexpr int kDryDosesToTell = 2;  // bottle_empty's two dry doses (core's kDryDoses)
 
   GrowResult res_;
 };
@@ -307,7 +317,12 @@ class Run {
       const auto reply =
           plant_.control({{"cmd", "refill_bottle"}, {"bottle", core::to_string(grower_fix_->pump)}}, t_s());
       if (!reply.value("ok", false)) throw std::logic_error("refill_bottle: " + reply.dump());
-      handle(controller_.ack_alarm(now_, grower_fix_->alarm_id).actions);
+      // Every alarm that locks the pump out (no_effect_ and bottle_empty_
+      // may both have come in one dry spell), as `hydroctl alarms ack` does.
+      std::vector<std::int64_t> ids{grower_fix_->alarm_id};
+      for (const auto& al : controller_.persistent().alarms)
+        if (al.lockout == grower_fix_->pump && al.id != grower_fix_->alarm_id) ids.push_back(al.id);
+      for (const auto id : ids) handle(controller_.ack_alarm(now_, id).actions);
       grower_fix_.reset();
     }
     grow_->sample(t_s(), plant_.reservoir());
@@ -342,6 +357,7 @@ class Run {
     pulse_ = Pulse{p.pump, p.pulse_ms, now_.mono_ms + p.pulse_ms};
     if (p.pump != core::Pump::water) {
       res_.doses.push_back({t_s(), p.pump, p.pulse_ms, plant_.reservoir().ph()});
+      if (grow_) grow_->dosed(p.pump);
       (p.pump == core::Pump::ab_mix ? res_.ab_ms : res_.ph_ms) += p.pulse_ms;
       if (p.pump != core::Pump::ab_mix) {
         if (last_ph_pump_ && *last_ph_pump_ != p.pump) ++res_.reversals;
