@@ -24,3 +24,15 @@ target_link_libraries(hydro_history PUBLIC hydro::history_read hydro::common hyd
                                            nlohmann_json::nlohmann_json Threads::Threads
                                      PRIVATE SQLite::SQLite3)
 hydro_warnings(hydro_history)
+
+# The backup archive (docs/history.md, "Backup and restore"): hydrod writes
+# it, hydroctl verifies and restores it, so it is in neither's library.
+# OpenSSL's libcrypto for SHA-256: hydrod links it already (Paho, curl).
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+add_library(hydro_backup src/backup.cpp)
+add_library(hydro::backup ALIAS hydro_backup)
+target_include_directories(hydro_backup PUBLIC include PRIVATE src)
+target_link_libraries(hydro_backup PUBLIC hydro::common
+                                   PRIVATE hydro::history_read nlohmann_json::nlohmann_json SQLite::SQLite3
+                                           OpenSSL::Crypto)
+hydro_warnings(hydro_backup)
