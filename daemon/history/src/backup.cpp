@@ -227,7 +227,7 @@ std::vector<TarEntry> read_tar(File& in, std::uint64_t file_size, const std::str
     const auto stored = parse_octal(&h[148], 8);
     unsigned sum = 0;
     for (std::size_t i = 0; i < kBlock; ++i)
-      sum += (i >= 148 && i < 156) ? ' ' : static_cast<unsigned char>(h[i]);
+      sum += (i >= 148 && i < 156) ? 32u : static_cast<unsigned char>(h[i]);
     if (!stored || *stored != sum)
       throw BackupError(path + ": not a tar archive, or damaged: the header " + after +
                         " fails its checksum");
@@ -380,7 +380,7 @@ Manifest write_backup(int fd, const Sources& s, const std::string& scratch_dir, 
   m.version = s.version;
   m.instance = s.instance;
   m.created_ms = now_ms;
-  m.created = iso8601_utc(now_ms);
+  m.created = time_text::iso8601_utc(now_ms);
   m.config_file = s.config_file;
   TarWriter tar(fd, now_ms / 1000);
   std::error_code ec;
