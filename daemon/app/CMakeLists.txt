@@ -8,6 +8,7 @@ pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 
 add_library(hydro_app
   src/alert_service.cpp
+  src/backup_service.cpp
   src/control_server.cpp
   src/requests.cpp
   src/calibration.cpp
@@ -29,7 +30,7 @@ add_library(hydro::app ALIAS hydro_app)
 target_include_directories(hydro_app PUBLIC include)
 target_link_libraries(hydro_app
   PUBLIC hydro::common hydro::config hydro::fis hydro::core hydro::link hydro::history hydro::telemetry
-         hydro::alerts_delivery
+         hydro::alerts_delivery hydro::backup
          Boost::headers spdlog::spdlog
   PRIVATE PkgConfig::SYSTEMD)
 hydro_warnings(hydro_app)

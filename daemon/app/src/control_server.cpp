@@ -6,6 +6,7 @@
 
 #include <grp.h>
 #include <sys/socket.h>
+#include <sys/uio.h>
 #include <sys/stat.h>
 #include <sys/un.h>
 #include <unistd.h>
@@ -136,28 +137,59 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
     });
   }
 
+  // recvmsg rather than async_read_some: a request may come with a file
+  // descriptor (PassedFd), which a plain read would close unseen.
   void read() {
     reading_ = true;
-    socket_.async_read_some(
-        asio::buffer(chunk_),
-        [self = shared_from_this()](const boost::system::error_code& ec, std::size_t n) {
-          self->reading_ = false;
-          if (self->closed_) return;
-          if (ec == asio::error::eof) {
-            // A half-close (nc -N, socat) ends the requests, not the replies:
-            // every line before it was handled, so close once they are sent.
-            self->close_after_flush_ = true;
-            if (self->queue_.empty()) self->close();
-            return;
-          }
-          if (ec) {
-            self->close();
-            return;
-          }
-          self->arm_idle_timer();
-          self->input_.append(self->chunk_.data(), n);
-          self->process();
-        });
+    socket_.async_wait(local::socket::wait_read,
+                       [self = shared_from_this()](const boost::system::error_code& ec) {
+                         self->reading_ = false;
+                         if (self->closed_) return;
+                         if (ec) {
+                           self->close();
+                           return;
+                         }
+                         self->receive();
+                       });
+  }
+
+  void receive() {
+    iovec iov{chunk_.data(), chunk_.size()};
+    alignas(cmsghdr) std::array<char, CMSG_SPACE(sizeof(int) * 4)> control{};
+    msghdr msg{};
+    msg.msg_iov = &iov;
+    msg.msg_iovlen = 1;
+    msg.msg_control = control.data();
+    msg.msg_controllen = control.size();
+    const ssize_t n = ::recvmsg(socket_.native_handle(), &msg, MSG_DONTWAIT | MSG_CMSG_CLOEXEC);
+    for (cmsghdr* c = CMSG_FIRSTHDR(&msg); n >= 0 && c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
+      if (c->cmsg_level != SOL_SOCKET || c->cmsg_type != SCM_RIGHTS) continue;
+      const std::size_t count = (c->cmsg_len - CMSG_LEN(0)) / sizeof(int);
+      for (std::size_t k = 0; k < count; ++k) {
+        int fd = -1;
+        std::memcpy(&fd, CMSG_DATA(c) + k * sizeof(int), sizeof fd);
+        if (!passed_) passed_ = std::make_shared<ControlServer::PassedFd>(fd);
+        else ::close(fd);  // one per request
+      }
+    }
+    if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) {
+      read();
+      return;
+    }
+    if (n == 0) {
+      // A half-close (nc -N, socat) ends the requests, not the replies:
+      // every line before it was handled, so close once they are sent.
+      close_after_flush_ = true;
+      if (queue_.empty()) close();
+      return;
+    }
+    if (n < 0) {
+      close();
+      return;
+    }
+    arm_idle_timer();
+    input_.append(chunk_.data(), static_cast<std::size_t>(n));
+    process();
   }
 
   // Handles buffered lines until one waits for an asynchronous reply (a
@@ -257,7 +289,7 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
     };
     in_handler_ = true;
     try {
-      server_.handler_(request, reply);
+      server_.handler_(request, reply, std::move(passed_));
     } catch (const std::exception& e) {
       // A bug in a command must not take the daemon down with it.
       spdlog::error("control socket: command failed: {}", e.what());
@@ -310,6 +342,7 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
   RateLimit limit_{ControlServer::kCommandsPerS, ControlServer::kCommandBurst};
   bool paused_ = false;
   std::array<char, 4096> chunk_{};
+  ControlServer::Passed passed_;  // came with the request being read
   std::string input_;  // read, not yet handled (while a reply is awaited)
   std::string line_;
   bool reading_ = false;
@@ -324,7 +357,17 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
 ControlServer::ControlServer(asio::io_context& io, SocketConfig config, Handler handler)
     : config_(std::move(config)), handler_(std::move(handler)), acceptor_(io), accept_retry_(io) {}
 
+ControlServer::ControlServer(asio::io_context& io, SocketConfig config, PlainHandler handler)
+    : ControlServer(io, std::move(config),
+                    [plain = std::move(handler)](const json& r, Reply reply, const Passed&) {
+                      plain(r, std::move(reply));
+                    }) {}
+
 ControlServer::~ControlServer() { stop(); }
+
+ControlServer::PassedFd::~PassedFd() {
+  if (fd_ >= 0) ::close(fd_);
+}
 
 void ControlServer::start() {
   const std::string& path = config_.path;

@@ -9,6 +9,8 @@
 #include <stdexcept>
 
 #include "alert_service.hpp"
+#include "backup_service.hpp"
+#include "hydro/common/version.hpp"
 #include "clock.hpp"
 #include "hydro/common/json_text.hpp"
 #include "record.hpp"
@@ -214,15 +216,21 @@ void Daemon::start_services() {
   // As many queued history queries as there can be clients.
   queries_ = std::make_unique<history::QueryWorker>(
       history_->path(), static_cast<std::size_t>(config_.app.socket.max_clients));
+  backups_ = std::make_unique<BackupService>(
+      [this](std::function<void()> f) { asio::post(io_, std::move(f)); },
+      backup::Sources{config_.app.state_dir, history_->path(), config_file_,
+                      overrides_.instance.value_or(""), version::text()},
+      config_.app.state_dir + "/.backup");
   dispatcher_ = std::make_unique<Dispatcher>(DispatcherParts{
       io_, config_, config_file_, *controller_, *executor_, *calibration_, *grower_, *history_,
       *queries_,
       system_now, [this] { return state_json(); },
       [this] { return link_->up(); }, [this] { return reload(); },
-      [this] { return alerts_.get(); }});
+      [this] { return alerts_.get(); }, *backups_});
   server_ = std::make_unique<ControlServer>(
-      io_, config_.app.socket, [this](const json& r, ControlServer::Reply reply) {
-        dispatcher_->handle_async(r, std::move(reply));
+      io_, config_.app.socket,
+      [this](const json& r, ControlServer::Reply reply, ControlServer::Passed passed) {
+        dispatcher_->handle_async(r, std::move(reply), std::move(passed));
       });
   server_->start();
   spdlog::info("control socket: {}", config_.app.socket.path);

@@ -7,6 +7,7 @@
 #include "hydro/common/json_text.hpp"
 #include "hydro/common/reply.hpp"
 #include "alert_service.hpp"
+#include "backup_service.hpp"
 #include "record.hpp"
 
 namespace hydro::app {
@@ -36,8 +37,13 @@ json Dispatcher::dispatch(const ParsedRequest& parsed) {
   return execute(parsed.id, *parsed.command);
 }
 
-void Dispatcher::handle_async(const json& request, ControlServer::Reply reply) {
+void Dispatcher::handle_async(const json& request, ControlServer::Reply reply,
+                              ControlServer::Passed passed) {
   const auto parsed = parse_request(request, p_.clock().wall_ms);
+  if (!stopping_ && parsed.command && std::holds_alternative<BackupCmd>(*parsed.command)) {
+    backup(parsed.id, std::move(passed), std::move(reply));
+    return;
+  }
   const auto* history = parsed.command ? std::get_if<HistoryCmd>(&*parsed.command) : nullptr;
   const auto* dose = parsed.command ? std::get_if<DoseCmd>(&*parsed.command) : nullptr;
   const auto* test = parsed.command ? std::get_if<AlertsTestCmd>(&*parsed.command) : nullptr;
@@ -125,6 +131,9 @@ json Dispatcher::execute(const json& id, const Command& command) {
           return alerts_test(id, cmd);
         } else if constexpr (std::is_same_v<T, BottleCmd>) {
           return bottle(id, cmd);
+        } else if constexpr (std::is_same_v<T, BackupCmd>) {
+          // Only from the socket, with the file (handle_async); never remote.
+          return error_reply(id, "refused", "backup is served on the control socket only");
         } else {
           static_assert(std::is_same_v<T, ReloadCmd>);
           return reload(id);
@@ -233,6 +242,34 @@ json Dispatcher::reload(const json& id) {
                                " errors); the running configuration is kept");
   reply["error"]["details"] = errors;
   return reply;
+}
+
+void Dispatcher::backup(const json& id, ControlServer::Passed file, ControlServer::Reply reply) {
+  if (!file) {
+    reply(error_reply(id, "refused",
+                      "backup writes into a file passed with the request (SCM_RIGHTS): use "
+                      "`hydroctl backup FILE`"));
+    return;
+  }
+  if (p_.backups.running()) {
+    reply(error_reply(id, "refused", "a backup is already being written; try again when it is done"));
+    return;
+  }
+  // The snapshot is read on another connection: buffered readings go into
+  // the file first, as for a history query.
+  p_.history.flush();
+  p_.history.after_queued([this, alive = std::weak_ptr<bool>(alive_), id, file = std::move(file),
+                           reply = std::move(reply)]() mutable {
+    if (alive.expired()) return;
+    const bool started = p_.backups.start(
+        std::move(file), p_.clock().wall_ms,
+        [alive, id, reply](json result, std::string error) mutable {
+          if (alive.expired()) return;
+          reply(error.empty() ? ok_reply(id, std::move(result)) : error_reply(id, "internal", error));
+        });
+    if (!started)
+      reply(error_reply(id, "refused", "a backup is already being written; try again when it is done"));
+  });
 }
 
 json Dispatcher::alerts_test(const json& id, const AlertsTestCmd& cmd,

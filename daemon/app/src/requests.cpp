@@ -271,6 +271,7 @@ constexpr std::array<Row, ops::kCommands.size()> kRows{{
     {"alerts", plain<AlertsCmd>},
     {"alerts_test", build_alerts_test},
     {"bottle", build_bottle},
+    {"backup", plain<BackupCmd>},
 }};
 constexpr bool rows_follow_the_table() {
   for (std::size_t i = 0; i < kRows.size(); ++i)

@@ -37,7 +37,26 @@ class ControlServer {
     std::string dumped;  // without the '\n'; used when not empty
   };
   using Reply = std::function<void(Answer reply)>;
-  using Handler = std::function<void(const nlohmann::json& request, Reply reply)>;
+  // A file descriptor the client passed with its request (SCM_RIGHTS):
+  // `hydroctl backup FILE` opens FILE itself, as the operator, and hydrod
+  // writes the archive into it, so hydrod (sandboxed: ProtectHome=,
+  // ProtectSystem=strict) never opens an operator's path. Closed with the
+  // last reference; a request without one gets null.
+  class PassedFd {
+   public:
+    explicit PassedFd(int fd) : fd_(fd) {}
+    ~PassedFd();
+    PassedFd(const PassedFd&) = delete;
+    PassedFd& operator=(const PassedFd&) = delete;
+    [[nodiscard]] int get() const { return fd_; }
+
+   private:
+    int fd_;
+  };
+  using Passed = std::shared_ptr<PassedFd>;
+  using Handler = std::function<void(const nlohmann::json& request, Reply reply, Passed passed)>;
+  // For handlers that take no file.
+  using PlainHandler = std::function<void(const nlohmann::json& request, Reply reply)>;
   static constexpr std::size_t kMaxLineBytes = 4096;
   // Work per client: at most kLinesPerTurn requests before the loop runs
   // its other work (timers, the serial link, other clients), and at most
@@ -48,6 +67,7 @@ class ControlServer {
   static constexpr double kCommandBurst = 20;
 
   ControlServer(boost::asio::io_context& io, SocketConfig config, Handler handler);
+  ControlServer(boost::asio::io_context& io, SocketConfig config, PlainHandler handler);
   ~ControlServer();
   ControlServer(const ControlServer&) = delete;
   ControlServer& operator=(const ControlServer&) = delete;

@@ -39,6 +39,7 @@
 namespace hydro::app {
 
 class AlertService;
+class BackupService;
 
 class Daemon {
  public:
@@ -96,6 +97,8 @@ class Daemon {
   std::unique_ptr<Executor> executor_;
   std::unique_ptr<Grower> grower_;
   std::unique_ptr<history::QueryWorker> queries_;
+  // Before the dispatcher, which refers to it; joins a backup in progress.
+  std::unique_ptr<BackupService> backups_;
   std::unique_ptr<Dispatcher> dispatcher_;
   std::unique_ptr<ControlServer> server_;
   std::unique_ptr<telemetry::Telemetry> telemetry_;

@@ -27,6 +27,7 @@
 namespace hydro::app {
 
 class AlertService;
+class BackupService;
 
 // What the commands act on. References outlive the dispatcher (the Daemon
 // owns them all).
@@ -46,6 +47,7 @@ struct DispatcherParts {
   std::function<std::vector<std::string>()> reload;  // errors; empty when applied
   // Null without alert channels; a reload may create or drop it.
   std::function<AlertService*()> alerts;
+  BackupService& backups;
 };
 
 class Dispatcher {
@@ -53,7 +55,9 @@ class Dispatcher {
   explicit Dispatcher(DispatcherParts parts) : p_(std::move(parts)) {}
 
   nlohmann::json handle(const nlohmann::json& request, const Origin& origin = {});
-  void handle_async(const nlohmann::json& request, ControlServer::Reply reply);
+  // `passed`: the file the client sent with the request (a backup's archive).
+  void handle_async(const nlohmann::json& request, ControlServer::Reply reply,
+                    ControlServer::Passed passed = nullptr);
   // From now on every command is refused: hydrod is shutting down.
   void stop() { stopping_ = true; }
 
@@ -74,6 +78,8 @@ class Dispatcher {
   nlohmann::json tune_reset(const nlohmann::json& id, const TuneResetCmd& cmd);
   nlohmann::json bottle(const nlohmann::json& id, const BottleCmd& cmd);
   nlohmann::json reload(const nlohmann::json& id);
+  // Replies once the archive is written (BackupService, off the loop).
+  void backup(const nlohmann::json& id, ControlServer::Passed file, ControlServer::Reply reply);
   // Without `settled` (MQTT: the reply cannot wait) it says the test started;
   // with it (the socket) the reply carries each channel's outcome.
   nlohmann::json alerts_test(const nlohmann::json& id, const AlertsTestCmd& cmd,

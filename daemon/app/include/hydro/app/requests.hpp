@@ -72,9 +72,12 @@ struct BottleCmd {
   core::Pump pump = core::Pump::ph_up;  // set and refill
   double size_ml = 0;                   // set
 };
+// A backup archive (docs/history.md, "Backup and restore"), written into
+// the file the socket client passed with the request.
+struct BackupCmd {};
 using Command = std::variant<StatusCmd, HistoryCmd, DoseCmd, PauseCmd, ResumeCmd, AlarmsCmd,
                              AckCmd, SetBandCmd, CalibrateCmd, ReloadCmd, TuneResetCmd, ProfileCmd,
-                             AlertsCmd, AlertsTestCmd, BottleCmd>;
+                             AlertsCmd, AlertsTestCmd, BottleCmd, BackupCmd>;
 
 struct ParsedRequest {
   nlohmann::json id;               // echoed in the reply (null when absent)

@@ -122,7 +122,7 @@ inline constexpr std::array<Field, 3> kBottle{{
 }};
 }  // namespace detail
 
-inline constexpr std::array<Command, 15> kCommands{{
+inline constexpr std::array<Command, 16> kCommands{{
     {"status", {}, false, "the whole state: readings, pumps, cycle, band, sensors, alarms"},
     {"history", detail::kHistory, false, "recorded readings, doses, cycles, alarms, fills and events"},
     {"dose", detail::kDose, true, "a manual dose, through the same caps and lockouts as automatic ones"},
@@ -139,6 +139,9 @@ inline constexpr std::array<Command, 15> kCommands{{
     {"alerts_test", detail::kAlertsTest, true,
      "send a test notification through every alert channel, or one, and report each result"},
     {"bottle", detail::kBottle, true, "the dosing bottles: list (remaining mL, days left, use per day), set a size, refill"},
+    {"backup", {}, false,
+     "write a backup archive (history, saved state, config, MQTT and alert outboxes) into the file "
+     "passed with the request"},
 }};
 
 inline constexpr const Command* find(std::string_view name) {
