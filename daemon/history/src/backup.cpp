@@ -213,37 +213,39 @@ std::string field_text(const char* field, std::size_t width) {
 
 // Every entry's header checked and its data within the file; the archive's
 // end marker present. `path` names the archive in the errors.
-std::vector<TarEntry> read_tar(File& in, std::uint64_t file_size, const std::string& path) {
+std::vector<TarEntry> read_tar(File& in, std::uint64_t file_size) {
   std::vector<TarEntry> out;
   std::array<char, kBlock> h{};
   std::uint64_t at = 0;
   for (;;) {
     const std::string after = out.empty() ? "at the start" : "after member " + out.back().name;
-    if (::lseek(in.fd(), static_cast<off_t>(at), SEEK_SET) < 0) throw BackupError(path + ": " + errno_text());
+    if (::lseek(in.fd(), static_cast<off_t>(at), SEEK_SET) < 0) throw BackupError(errno_text());
     const auto n = in.read(h.data(), kBlock);
-    if (n < kBlock)
-      throw BackupError(path + ": truncated " + after + " (no end-of-archive marker)");
+    if (n < kBlock && out.empty())
+      throw BackupError("not a hydroctl backup (not a tar archive: " + std::to_string(file_size) +
+                        " bytes)");
+    if (n < kBlock) throw BackupError("the archive is truncated " + after + " (no end-of-archive marker)");
     if (std::all_of(h.begin(), h.end(), [](char c) { return c == 0; })) return out;
     const auto stored = parse_octal(&h[148], 8);
     unsigned sum = 0;
     for (std::size_t i = 0; i < kBlock; ++i)
       sum += (i >= 148 && i < 156) ? 32u : static_cast<unsigned char>(h[i]);
     if (!stored || *stored != sum)
-      throw BackupError(path + ": not a tar archive, or damaged: the header " + after +
-                        " fails its checksum");
+      throw BackupError(std::string(out.empty() ? "not a hydroctl backup (not a tar archive: " : "damaged: ") +
+                        "the tar header " + after + " fails its checksum" + (out.empty() ? ")" : ""));
     const std::string prefix = field_text(&h[345], 155);
     TarEntry e;
     e.name = (prefix.empty() ? "" : prefix + "/") + field_text(h.data(), 100);
     const auto size = parse_octal(&h[124], 12);
-    if (!size) throw BackupError(path + ": member " + e.name + " has no valid size");
+    if (!size) throw BackupError("member " + e.name + " has no valid size");
     e.size = *size;
     e.offset = at + kBlock;
     const char type = h[156];
     if (type != '0' && type != '\0')
-      throw BackupError(path + ": member " + e.name + " is not a regular file (tar type '" +
+      throw BackupError("member " + e.name + " is not a regular file (tar type '" +
                         std::string(1, type) + "')");
     if (e.offset + e.size > file_size)
-      throw BackupError(path + ": member " + e.name + " is truncated: " +
+      throw BackupError("member " + e.name + " is truncated: " +
                         std::to_string(file_size > e.offset ? file_size - e.offset : 0) + " of its " +
                         std::to_string(e.size) + " bytes are in the file");
     at = e.offset + (e.size + kBlock - 1) / kBlock * kBlock;
@@ -320,18 +322,18 @@ std::string manifest_text(const Manifest& m) {
          "\n";
 }
 
-Manifest parse_manifest(const std::string& text, const std::string& path) {
+Manifest parse_manifest(const std::string& text) {
   const auto parsed = json_text::parse(text);
   const json& j = parsed.value;
   const auto foreign = [&](const std::string& why) {
-    return BackupError(path + ": not a hydroctl backup (" + kManifest + ": " + why + ")");
+    return BackupError(std::string("not a hydroctl backup (") + kManifest + ": " + why + ")");
   };
   if (!parsed.ok() || !j.is_object()) throw foreign("not a JSON object");
   if (j.value("format", json()) != kFormat) throw foreign("format is not \"" + std::string(kFormat) + "\"");
   const auto v = j.value("format_version", json());
   if (!v.is_number_integer() || v.get<int>() < 1) throw foreign("no format_version");
   if (v.get<int>() > kFormatVersion)
-    throw BackupError(path + ": archive format " + std::to_string(v.get<int>()) +
+    throw BackupError("archive format " + std::to_string(v.get<int>()) +
                       " is newer than this hydroctl reads (" + std::to_string(kFormatVersion) + ")");
   Manifest m;
   try {
@@ -430,23 +432,25 @@ Manifest write_backup(int fd, const Sources& s, const std::string& scratch_dir, 
   tar.add_text(kManifestSum, sum.hex() + "\n");
   tar.finish();
   fsync_fd(fd, "the archive");
+  fs::remove(scratch_dir, ec);  // when empty
   return m;
 }
 
-Verified verify_archive(const std::string& path, const std::string& scratch_dir) {
-  File in(path, O_RDONLY);
+namespace {
+
+Verified check_archive(File& in, const std::string& path, const std::string& scratch_dir) {
   struct stat st {};
-  if (::fstat(in.fd(), &st) != 0) throw BackupError(path + ": " + errno_text());
-  if (!S_ISREG(st.st_mode)) throw BackupError(path + ": not a regular file");
-  const auto entries = read_tar(in, static_cast<std::uint64_t>(st.st_size), path);
+  if (::fstat(in.fd(), &st) != 0) throw BackupError(errno_text());
+  if (!S_ISREG(st.st_mode)) throw BackupError("not a regular file");
+  const auto entries = read_tar(in, static_cast<std::uint64_t>(st.st_size));
   std::map<std::string, TarEntry> by_name;
   for (const auto& e : entries)
-    if (!by_name.emplace(e.name, e).second) throw BackupError(path + ": member " + e.name + " appears twice");
+    if (!by_name.emplace(e.name, e).second) throw BackupError("member " + e.name + " appears twice");
   const auto text_of = [&](const char* name) {
     const auto it = by_name.find(name);
     if (it == by_name.end())
-      throw BackupError(path + ": not a hydroctl backup (no " + name + " in the archive)");
-    if (it->second.size > (1u << 20)) throw BackupError(path + ": member " + name + " is too big");
+      throw BackupError(std::string("not a hydroctl backup (no ") + name + " in the archive)");
+    if (it->second.size > (1u << 20)) throw BackupError(std::string("member ") + name + " is too big");
     std::string s(it->second.size, '\0');
     ::lseek(in.fd(), static_cast<off_t>(it->second.offset), SEEK_SET);
     in.read(s.data(), s.size());
@@ -459,10 +463,10 @@ Verified verify_archive(const std::string& path, const std::string& scratch_dir)
     Sha256 sum;
     sum.add(manifest.data(), manifest.size());
     if (sum.hex() != recorded)
-      throw BackupError(path + ": member " + std::string(kManifest) +
-                        " is damaged (its SHA-256 is not the one in " + kManifestSum + ")");
+      throw BackupError("member " + std::string(kManifest) + " is damaged (its SHA-256 is not the one in " +
+                        kManifestSum + ")");
   }
-  Verified v{path, parse_manifest(manifest, path), {}};
+  Verified v{path, parse_manifest(manifest), {}};
   std::vector<std::string> problems;
   std::set<std::string> listed{kManifest, kManifestSum};
   bool has_history = false;
@@ -508,13 +512,25 @@ Verified verify_archive(const std::string& path, const std::string& scratch_dir)
       }
       fs::remove(copy, ec);
     }
+    fs::remove(scratch_dir, ec);
   }
   if (!problems.empty()) {
-    std::string msg = path + ": refused, nothing was changed:";
-    for (const auto& p : problems) msg += "\n  " + p;
+    std::string msg;
+    for (const auto& p : problems) msg += (msg.empty() ? "" : "\n  ") + p;
     throw BackupError(msg);
   }
   return v;
+}
+
+}  // namespace
+
+Verified verify_archive(const std::string& path, const std::string& scratch_dir) {
+  try {
+    File in(path, O_RDONLY);
+    return check_archive(in, path, scratch_dir);
+  } catch (const BackupError& e) {
+    throw BackupError(path + ": refused, nothing was changed:\n  " + e.what());
+  }
 }
 
 void extract_member(const Verified& archive, const Member& member, const std::string& dest) {

@@ -76,6 +76,11 @@ constexpr Command kCommands[] = {
      cmd_profile, profile_words},
     {"bottle", "[list]|set PUMP ML|refill PUMP", "the dosing bottles: mL left, days left, use per day",
      cmd_bottle, bottle_words},
+    {"backup", "FILE|DIR [--keep N]",
+     "a consistent snapshot of the running hydrod: history,\nstate, config, outboxes (one archive)",
+     cmd_backup, no_words},
+    {"restore", "FILE [-i NAME | --state-dir DIR]",
+     "put a backup back, hydrod stopped (checked first;\noffline)", cmd_restore, no_words},
     {"config", "check FILE", "validate a hydrod config file (offline)", cmd_config, config_words},
     {"ports", "[--json]",
      "serial ports, their USB ids and which hydrod uses\neach (from the configs in /etc/hydroctl; "

@@ -4,6 +4,7 @@
 
 #include <poll.h>
 #include <sys/socket.h>
+#include <sys/uio.h>
 #include <sys/un.h>
 #include <unistd.h>
 
@@ -50,9 +51,27 @@ void connect_to(const Fd& fd, const std::string& path) {
 // its reason and closes, so the send may fail with EPIPE: the error is
 // returned, not thrown, so that the reason is read before the broken pipe is
 // reported.
-std::string send_line(const Fd& fd, const std::string& line, const std::string& path) {
+// `pass_fd`, when not -1, goes with the line's first byte (SCM_RIGHTS).
+std::string send_line(const Fd& fd, const std::string& line, const std::string& path, int pass_fd) {
   for (std::size_t sent = 0; sent < line.size();) {
-    const ssize_t n = ::send(fd.get(), line.data() + sent, line.size() - sent, MSG_NOSIGNAL);
+    ssize_t n = 0;
+    if (sent == 0 && pass_fd >= 0) {
+      iovec iov{const_cast<char*>(line.data()), line.size()};
+      alignas(cmsghdr) char control[CMSG_SPACE(sizeof(int))] = {};
+      msghdr msg{};
+      msg.msg_iov = &iov;
+      msg.msg_iovlen = 1;
+      msg.msg_control = control;
+      msg.msg_controllen = sizeof control;
+      cmsghdr* c = CMSG_FIRSTHDR(&msg);
+      c->cmsg_level = SOL_SOCKET;
+      c->cmsg_type = SCM_RIGHTS;
+      c->cmsg_len = CMSG_LEN(sizeof(int));
+      std::memcpy(CMSG_DATA(c), &pass_fd, sizeof pass_fd);
+      n = ::sendmsg(fd.get(), &msg, MSG_NOSIGNAL);
+    } else {
+      n = ::send(fd.get(), line.data() + sent, line.size() - sent, MSG_NOSIGNAL);
+    }
     if (n < 0) {
       if (errno == EINTR) continue;
       return "sending to hydrod at " + path + ": " + errno_text();
@@ -121,7 +140,7 @@ nlohmann::json checked_reply(const std::string& line, int id) {
 Client::Client(std::string socket_path, std::chrono::milliseconds timeout)
     : path_(std::move(socket_path)), timeout_(timeout) {}
 
-nlohmann::json Client::request(nlohmann::json req) {
+nlohmann::json Client::request(nlohmann::json req, int pass_fd) {
   const int id = next_id_++;
   req["id"] = id;
   // Arguments are outside text: a byte that is not UTF-8 must not throw here.
@@ -132,7 +151,7 @@ nlohmann::json Client::request(nlohmann::json req) {
   }
   const Fd fd(::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0));
   connect_to(fd, path_);
-  const std::string send_error = send_line(fd, line, path_);
+  const std::string send_error = send_line(fd, line, path_, pass_fd);
   return checked_reply(read_line(fd, path_, timeout_, send_error), id);
 }
 

@@ -68,8 +68,8 @@ double parse_number(const std::string& text, const std::string& what);
 std::string fixed_text(const nlohmann::json& v, int decimals);
 
 // One request to hydrod; returns `result` or throws Refused / Unreachable /
-// ProtocolError.
-nlohmann::json call(Context& ctx, nlohmann::json request);
+// ProtocolError. `pass_fd` goes with the request (Client::request).
+nlohmann::json call(Context& ctx, nlohmann::json request, int pass_fd = -1);
 // --json: prints `result` as is and returns true; false (print nothing)
 // without it.
 bool print_json(const nlohmann::json& result, bool as_json, Context& ctx);
@@ -101,6 +101,8 @@ int cmd_config(const Args& args, Context& ctx);
 int cmd_ports(const Args& args, Context& ctx);
 int cmd_flash(const Args& args, Context& ctx);
 int cmd_alerts(const Args& args, Context& ctx);
+int cmd_backup(const Args& args, Context& ctx);
+int cmd_restore(const Args& args, Context& ctx);
 // The band with EC, the crop profile and probe health, for `status`.
 void print_grower(const nlohmann::json& state, std::ostream& o);
 // The learned response and the last shaped dose, for `status`.

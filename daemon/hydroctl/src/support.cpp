@@ -25,9 +25,9 @@ double parse_number(const std::string& text, const std::string& what) {
   return v;
 }
 
-json call(Context& ctx, json request) {
+json call(Context& ctx, json request, int pass_fd) {
   Client client(ctx.socket_path, ctx.timeout);
-  json reply = client.request(std::move(request));
+  json reply = client.request(std::move(request), pass_fd);
   if (reply["ok"].get<bool>()) return reply["result"];
   const json& e = reply["error"];
   std::vector<std::string> details;

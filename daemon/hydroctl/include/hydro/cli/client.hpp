@@ -26,8 +26,9 @@ class Client {
   static constexpr std::size_t kMaxRequestBytes = 4096;
   Client(std::string socket_path, std::chrono::milliseconds timeout);
   // Sends {"id":..,"cmd":..,...} and returns the whole reply object (with
-  // "ok"). Throws Unreachable or ProtocolError.
-  nlohmann::json request(nlohmann::json request);
+  // "ok"). Throws Unreachable or ProtocolError. `pass_fd`, when not -1, is
+  // sent with the request (SCM_RIGHTS): `backup` writes into it.
+  nlohmann::json request(nlohmann::json request, int pass_fd = -1);
   [[nodiscard]] const std::string& socket_path() const { return path_; }
 
  private:
