@@ -19,7 +19,7 @@ member of group *hydroctl* (or root):
 sudo usermod -aG hydroctl "$USER"     # then log in again
 ```
 
-*config check*, *ports*, *flash* and *fis* work offline, without a daemon.
+*config check*, *ports*, *flash*, *restore* and *fis* work offline, without a daemon.
 
 # COMMANDS
 
@@ -75,6 +75,32 @@ sudo usermod -aG hydroctl "$USER"     # then log in again
 	days. *set* states a bottle's size (it is full now), *refill* fills it
 	again to the last size set; both clear *bottle_low_*_PUMP_ and
 	*bottle_empty_*_PUMP_ and lift the latter's lockout.
+
+*backup* _FILE_|_DIR_ [*--keep* _N_] [*--json*]
+	A consistent snapshot of the running hydrod, taken while it doses on:
+	the history with every saved state (calibration, learned response,
+	profile, pause, lockouts, bottles), the config file and the MQTT and
+	alert outboxes, in one tar archive whose _manifest.json_ gives the
+	version, instance, time and each member's size and SHA-256. hydroctl
+	opens _FILE_ (it must not exist) and passes it to hydrod, which writes
+	into it; the archive is read back and checked before it is renamed from
+	_FILE.partial_. Given a directory, the archive is
+	_DIR/hydrod[@NAME]-YYYYmmddTHHMMSSZ.tar_, and *--keep* _N_ then removes all
+	but the newest _N_ of them (*hydroctl-backup.timer* runs this daily).
+	The default *--timeout* is 600 s here.
+
+*restore* _FILE_ [*-i* _NAME_ | *--state-dir* _DIR_] [*--config* _FILE_] [*--json*]
+	Put a backup back, with hydrod stopped (offline; refused while the
+	instance's socket answers or its databases are open). Every member's
+	SHA-256 and each database's *PRAGMA integrity_check* are checked before
+	anything is touched: a torn, truncated, damaged or foreign archive is
+	refused with the bad member named, and nothing changes. The state goes
+	into _/var/lib/hydroctl/NAME_ (*-i* _NAME_), _/var/lib/hydroctl_ (neither)
+	or _DIR_ (*--state-dir*, created if missing); the config into *--config*
+	_FILE_, by default _/etc/hydroctl/NAME.json_ or _hydroctl.json_ (not
+	written with *--state-dir* unless *--config* is given). What it replaces
+	is moved to _DIR/replaced-<UTC time>_ and _FILE.replaced-<UTC time>_:
+	remove them once the restored hydrod runs.
 
 *config check* _FILE_ [*--json*]
 	Validate a hydrod configuration offline; every error names its JSON path.
