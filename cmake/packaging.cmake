@@ -96,6 +96,9 @@ add_custom_target(hydro_changelogs ALL DEPENDS ${changelogs})
 # default component, which the top level names "hydroctl".
 install(FILES ${PROJECT_SOURCE_DIR}/systemd/hydrod.service ${CMAKE_BINARY_DIR}/systemd/hydrod@.service
         DESTINATION ${unit_dir} COMPONENT hydroctl)
+# The optional daily backup (docs/history.md): installed, not enabled.
+install(FILES ${PROJECT_SOURCE_DIR}/systemd/hydroctl-backup.service ${PROJECT_SOURCE_DIR}/systemd/hydroctl-backup.timer
+        DESTINATION ${unit_dir} COMPONENT hydroctl)
 # bash-completion loads it on demand by the command's name.
 install(FILES ${PROJECT_SOURCE_DIR}/daemon/hydroctl/completion/hydroctl.bash
         DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions RENAME hydroctl

@@ -15,6 +15,10 @@ add_test(NAME app.systemd_unit
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/systemd_unit_test.sh
                  ${PROJECT_SOURCE_DIR}/systemd/hydrod.service $<TARGET_FILE:hydrod>
                  $<TARGET_FILE:hydroctl>)
+add_test(NAME app.backup_timer
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/backup_timer_test.sh
+                 ${PROJECT_SOURCE_DIR}/systemd/hydroctl-backup.timer
+                 ${PROJECT_SOURCE_DIR}/systemd/hydroctl-backup.service $<TARGET_FILE:hydroctl>)
 
 # End to end against the real firmware in mega-sim (needs the AVR build).
 if(TARGET hydro_simtest)
