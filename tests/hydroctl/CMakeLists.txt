@@ -1,9 +1,10 @@
 find_program(RSVG_CONVERT rsvg-convert)
+find_package(SQLite3 REQUIRED)
 add_executable(test_hydroctl cli_test.cpp fis_cli_test.cpp history_output_test.cpp
                              history_plot_test.cpp history_db_test.cpp instance_test.cpp
-                             flash_test.cpp fis_tune_test.cpp test_server.cpp)
-target_link_libraries(test_hydroctl PRIVATE hydro::cli hydro::app hydro::history hydro::bench_loop Threads::Threads
-                                            GTest::gtest_main)
+                             flash_test.cpp fis_tune_test.cpp backup_test.cpp test_server.cpp)
+target_link_libraries(test_hydroctl PRIVATE hydro::cli hydro::app hydro::history hydro::backup hydro::bench_loop
+                                            SQLite::SQLite3 Threads::Threads GTest::gtest_main)
 target_include_directories(test_hydroctl PRIVATE ${PROJECT_SOURCE_DIR}/daemon/hydroctl/src)
 target_compile_definitions(test_hydroctl PRIVATE
   HYDRO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
