@@ -25,9 +25,10 @@ hydro_discover_tests(test_hydroctl NEEDS_THREADS
 # --db against a real hydrod on mega-sim (needs the AVR build, like tests/app's e2e).
 if(TARGET hydro_simtest AND TARGET hydrod)
   # plants_e2e_test.cpp: issue 8's plant variations end to end, and `fis tune` on a real history.
-  add_executable(test_hydroctl_e2e history_db_e2e_test.cpp plants_e2e_test.cpp)
+  # backup_e2e_test.cpp: a backup taken while hydrod doses, restored (issue 25).
+  add_executable(test_hydroctl_e2e history_db_e2e_test.cpp plants_e2e_test.cpp backup_e2e_test.cpp)
   target_link_libraries(test_hydroctl_e2e PRIVATE hydro::simtest hydro::common nlohmann_json::nlohmann_json
-                                                  GTest::gtest_main)
+                                                  SQLite::SQLite3 Threads::Threads GTest::gtest_main)
   target_include_directories(test_hydroctl_e2e PRIVATE ${PROJECT_SOURCE_DIR}/tests/app)
   target_compile_definitions(test_hydroctl_e2e PRIVATE HYDRO_HYDROD="$<TARGET_FILE:hydrod>"
                                                        HYDRO_HYDROCTL="$<TARGET_FILE:hydroctl>"

@@ -50,6 +50,7 @@ bool BackupService::start(ControlServer::Passed file, std::int64_t now_ms, Done 
         bytes += e.size;
       }
       result = {{"created", m.created},
+                {"created_ms", m.created_ms},
                 {"instance", m.instance.empty() ? json() : json(m.instance)},
                 {"version", m.version},
                 {"members", members},
