@@ -72,7 +72,7 @@ std::size_t data_of(const std::string& tar, const std::string& name) {
   return 0;
 }
 
-class Restore : public ::testing::Test {
+class RestoreArchive : public ::testing::Test {
  protected:
   void SetUp() override {
     state_ = tmp_.file("state");
@@ -108,7 +108,7 @@ class Restore : public ::testing::Test {
   std::string state_, archive_, good_, target_;
 };
 
-TEST_F(Restore, AGoodArchiveRestoresTheSameRowsAndTarListsIt) {
+TEST_F(RestoreArchive, AGoodArchiveRestoresTheSameRowsAndTarListsIt) {
   for (const char* table : {"readings", "kv", "schema_version"})
     EXPECT_EQ(rows(target_ + "/history.sqlite", table), rows(state_ + "/history.sqlite", table)) << table;
   EXPECT_NE(rows(target_ + "/history.sqlite", "kv").find("57.1"), std::string::npos);
@@ -131,7 +131,7 @@ TEST_F(Restore, AGoodArchiveRestoresTheSameRowsAndTarListsIt) {
   }
 }
 
-TEST_F(Restore, EveryDamageIsRefusedNamingTheMemberAndNothingChanges) {
+TEST_F(RestoreArchive, EveryDamageIsRefusedNamingTheMemberAndNothingChanges) {
   const auto before = tree(target_);
   const auto flipped = [&](std::size_t at) {
     auto b = good_;
@@ -172,7 +172,7 @@ TEST_F(Restore, EveryDamageIsRefusedNamingTheMemberAndNothingChanges) {
 
 // Right checksums over a wrong database (it was corrupt when backed up):
 // SQLite's own check names it.
-TEST_F(Restore, ACorruptDatabaseBehindGoodChecksumsFailsIntegrityCheck) {
+TEST_F(RestoreArchive, ACorruptDatabaseBehindGoodChecksumsFailsIntegrityCheck) {
   const auto before = tree(target_);
   auto bytes = slurp(state_ + "/history.sqlite");
   // Page 2 onwards are b-tree pages (schema_version, readings, ...): garble
