@@ -20,7 +20,7 @@ GATEWAY_LIBS=(
   libboost-dev libboost-system-dev
   libspdlog-dev libfmt-dev
   libserialport-dev
-  libpaho-mqttpp-dev libpaho-mqtt-dev libssl-dev
+  libpaho-mqttpp-dev libpaho-mqtt-dev libssl-dev  # libssl: MQTT TLS, and SHA-256 for backups
   libsqlite3-dev
   libsystemd-dev
   libcurl4-openssl-dev  # alerts: ntfy, webhook and e-mail delivery

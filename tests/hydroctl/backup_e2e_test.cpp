@@ -112,6 +112,10 @@ TEST(BackupEndToEnd, ABackupTakenWhileDosingRestoresTheSameRowsCalibrationAndRes
   // way (recorded durably, then PULSE) and the backup must not hold them up.
   ASSERT_EQ(d.request({{"cmd", "pause"}})["ok"], true);
   ASSERT_TRUE(d.wait_for([](const json& s) { return s["pumps"]["ph_up"]["on"] == false; }, 10s));
+  // Without a file passed along there is nothing to write into.
+  const json no_file = d.request({{"cmd", "backup"}});
+  EXPECT_EQ(no_file["ok"], false);
+  EXPECT_NE(no_file["error"]["message"].get<std::string>().find("hydroctl backup FILE"), std::string::npos) << no_file;
   std::atomic<bool> done{false};
   Ran backup;
   std::thread taker([&] {
