@@ -1,5 +1,8 @@
 #include "hydro/app/dispatcher.hpp"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+
 #include <boost/asio/post.hpp>
 
 #include <fmt/format.h>
@@ -249,6 +252,14 @@ void Dispatcher::backup(const json& id, ControlServer::Passed file, ControlServe
     reply(error_reply(id, "refused",
                       "backup writes into a file passed with the request (SCM_RIGHTS): use "
                       "`hydroctl backup FILE`"));
+    return;
+  }
+  // A pipe or socket nobody reads would hold the backup thread, and with
+  // it hydrod's exit, for ever: only a regular file, opened for writing.
+  struct stat st {};
+  const int mode = ::fcntl(file->get(), F_GETFL);
+  if (::fstat(file->get(), &st) != 0 || !S_ISREG(st.st_mode) || mode < 0 || (mode & O_ACCMODE) == O_RDONLY) {
+    reply(error_reply(id, "refused", "the file passed for the backup is not a regular file open for writing"));
     return;
   }
   if (p_.backups.running()) {
