@@ -20,7 +20,8 @@ hydro_discover_tests(test_hydroctl NEEDS_THREADS
   Fixture.* CliTest.BrokenDaemonRepliesAreFailures CliTest.AFullServersReasonIsShown
   CliTest.RangesAreTheDaemonsAndItsReasonIsPrinted CliTest.SocketComesFromTheOption HistoryFixture.*
   HistoryPlotSpans.FiveMinutesOneDayThirtyDaysRender HistoryPlotSpans.TicksStayOnLocalHoursAcrossAClockChange
-  InstanceOption.ReachesThatInstancesSocket StatusAll.OneLinePerHydrodRunningOrNot)
+  InstanceOption.ReachesThatInstancesSocket StatusAll.OneLinePerHydrodRunningOrNot
+  RestoreArchive.TarListsOursAndATarOfItsOwnIsForeign)
 
 # --db against a real hydrod on mega-sim (needs the AVR build, like tests/app's e2e).
 if(TARGET hydro_simtest AND TARGET hydrod)

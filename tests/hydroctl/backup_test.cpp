@@ -1,9 +1,10 @@
 // `hydroctl restore` against real archives of real SQLite files (written by
 // hydro::backup::write_backup, as hydrod writes them): a good one restores
-// the same rows into a fresh directory and `tar` lists it; a flipped bit in
+// the same rows into a fresh directory and GNU tar lists it; a flipped bit in
 // any member, a truncation, a corrupt database behind a correct checksum, a
 // foreign tar and a file that is no tar at all are each refused with the bad
 // member named, and the target directory is left as it was, byte for byte.
+// (GNU tar runs as a process: that test is labelled needs_threads.)
 // The archive taken from a running hydrod is tests/hydroctl/backup_e2e_test.cpp's.
 #include <fcntl.h>
 #include <sqlite3.h>
@@ -108,7 +109,7 @@ class RestoreArchive : public ::testing::Test {
   std::string state_, archive_, good_, target_;
 };
 
-TEST_F(RestoreArchive, AGoodArchiveRestoresTheSameRowsAndTarListsIt) {
+TEST_F(RestoreArchive, AGoodArchiveRestoresTheSameRowsAndKeepsWhatItReplaced) {
   for (const char* table : {"readings", "kv", "schema_version"})
     EXPECT_EQ(rows(target_ + "/history.sqlite", table), rows(state_ + "/history.sqlite", table)) << table;
   EXPECT_NE(rows(target_ + "/history.sqlite", "kv").find("57.1"), std::string::npos);
@@ -121,14 +122,6 @@ TEST_F(RestoreArchive, AGoodArchiveRestoresTheSameRowsAndTarListsIt) {
   ASSERT_TRUE(out["replaced"].is_string()) << r.out;
   EXPECT_TRUE(fs::exists(out["replaced"].get<std::string>() + "/history.sqlite"));
   EXPECT_EQ(slurp(tmp_.file("restored.json")), slurp(tmp_.file("hydrod.json")));
-  if (std::system("command -v tar >/dev/null") == 0) {
-    FILE* p = ::popen(("tar tf " + archive_).c_str(), "r");
-    std::string listing;
-    char buf[512];
-    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) listing.append(buf, n);
-    EXPECT_EQ(::pclose(p), 0);
-    EXPECT_EQ(listing, "state/history.sqlite\nconfig/hydrod.json\nmanifest.json\nmanifest.json.sha256\n");
-  }
 }
 
 TEST_F(RestoreArchive, EveryDamageIsRefusedNamingTheMemberAndNothingChanges) {
@@ -161,13 +154,24 @@ TEST_F(RestoreArchive, EveryDamageIsRefusedNamingTheMemberAndNothingChanges) {
     EXPECT_NE(r.err.find("refused, nothing was changed"), std::string::npos) << c.what << ": " << r.err;
     EXPECT_EQ(tree(target_), before) << c.what;
   }
-  // A foreign tar: a real one, made by tar, without a manifest.
-  if (std::system(("tar cf " + tmp_.file("foreign.tar") + " -C " + tmp_.path() + " hydrod.json").c_str()) == 0) {
-    const auto r = restore(slurp(tmp_.file("foreign.tar")));
-    EXPECT_EQ(r.code, 1);
-    EXPECT_NE(r.err.find("not a hydroctl backup (no manifest.json in the archive)"), std::string::npos) << r.err;
-    EXPECT_EQ(tree(target_), before);
-  }
+}
+
+// GNU tar lists our archive, and refuses nothing of it; an archive GNU tar
+// made (no manifest) is foreign to restore.
+TEST_F(RestoreArchive, TarListsOursAndATarOfItsOwnIsForeign) {
+  FILE* p = ::popen(("tar tf " + archive_).c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string listing;
+  char buf[512];
+  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) listing.append(buf, n);
+  ASSERT_EQ(::pclose(p), 0) << "is GNU tar installed?";
+  EXPECT_EQ(listing, "state/history.sqlite\nconfig/hydrod.json\nmanifest.json\nmanifest.json.sha256\n");
+  const auto before = tree(target_);
+  ASSERT_EQ(std::system(("tar cf " + tmp_.file("foreign.tar") + " -C " + tmp_.path() + " hydrod.json").c_str()), 0);
+  const auto r = restore(slurp(tmp_.file("foreign.tar")));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("not a hydroctl backup (no manifest.json in the archive)"), std::string::npos) << r.err;
+  EXPECT_EQ(tree(target_), before);
 }
 
 // Right checksums over a wrong database (it was corrupt when backed up):
