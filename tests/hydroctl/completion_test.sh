@@ -59,6 +59,9 @@ expect --point calibrate ph --
 expect ph_down tune reset ""
 expect tomato profile set ""
 expect --stage profile set tomato --s
+expect --keep backup /tmp --k
+expect --state-dir restore a.tar --st
+expect_none backup --keep ""
 expect --explain fis eval --
 expect check config ""
 expect_none history --since ""

@@ -26,6 +26,7 @@ root=$dest$prefix
 
 expect=(sbin/hydrod bin/hydroctl bin/mega-sim
         lib/systemd/system/hydrod.service lib/systemd/system/hydrod@.service
+        lib/systemd/system/hydroctl-backup.service lib/systemd/system/hydroctl-backup.timer
         lib/sysusers.d/hydroctl.conf lib/tmpfiles.d/hydroctl.conf
         share/doc/hydroctl/README.md share/doc/hydroctl/configuration.md share/doc/hydroctl/copyright
         share/doc/hydroctl/changelog.gz share/doc/hydroctl-firmware/copyright share/doc/hydroctl-sim/copyright
