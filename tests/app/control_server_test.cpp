@@ -6,15 +6,18 @@
 
 #include <boost/asio/steady_timer.hpp>
 
+#include <fcntl.h>
 #include <grp.h>
 #include <poll.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/uio.h>
 #include <sys/un.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstring>
 #include <filesystem>
@@ -65,7 +68,18 @@ class ControlServerTest : public ::testing::Test {
 
   void start() {
     server_ = std::make_unique<hydro::app::ControlServer>(
-        io_, config_, [this](const json& r, hydro::app::ControlServer::Reply reply) {
+        io_, config_,
+        [this](const json& r, hydro::app::ControlServer::Reply reply,
+               const hydro::app::ControlServer::Passed& passed) {
+          // "file" writes into the file passed with it, as `backup` does.
+          if (r.is_object() && r.value("cmd", "") == "file") {
+            if (passed) {
+              const std::string text = "written by the server\n";
+              EXPECT_EQ(::write(passed->get(), text.data(), text.size()), static_cast<ssize_t>(text.size()));
+            }
+            reply(json{{"id", r["id"]}, {"ok", true}, {"result", {{"passed", passed != nullptr}}}});
+            return;
+          }
           // "slow" answers later, from the loop, as a history query does.
           if (r.is_object() && r.value("cmd", "") == "slow") {
             auto timer = std::make_shared<boost::asio::steady_timer>(io_, std::chrono::milliseconds(300));
@@ -108,6 +122,50 @@ TEST_F(ControlServerTest, AnswersPipelinedRequestsInOrder) {
     EXPECT_EQ((*r)["id"], id);
     EXPECT_EQ((*r)["ok"], true);
   }
+}
+
+// A file descriptor sent with a request (SCM_RIGHTS, as `hydroctl backup`
+// sends the archive's file) reaches the handler with that request only.
+TEST_F(ControlServerTest, AFilePassedWithARequestReachesItsHandler) {
+  start();
+  const auto file = dir_ / "passed.txt";
+  const int fd = ::open(file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+  ASSERT_GE(fd, 0);
+  const int s = ::socket(AF_UNIX, SOCK_STREAM, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::strncpy(addr.sun_path, config_.path.c_str(), sizeof addr.sun_path - 1);
+  ASSERT_EQ(::connect(s, reinterpret_cast<const sockaddr*>(&addr), sizeof addr), 0);
+  std::string line = "{\"id\":1,\"cmd\":\"file\"}\n{\"id\":2,\"cmd\":\"file\"}\n";
+  iovec iov{line.data(), line.size()};
+  alignas(cmsghdr) char control[CMSG_SPACE(sizeof(int))] = {};
+  msghdr msg{};
+  msg.msg_iov = &iov;
+  msg.msg_iovlen = 1;
+  msg.msg_control = control;
+  msg.msg_controllen = sizeof control;
+  cmsghdr* c = CMSG_FIRSTHDR(&msg);
+  c->cmsg_level = SOL_SOCKET;
+  c->cmsg_type = SCM_RIGHTS;
+  c->cmsg_len = CMSG_LEN(sizeof(int));
+  std::memcpy(CMSG_DATA(c), &fd, sizeof fd);
+  ASSERT_EQ(::sendmsg(s, &msg, 0), static_cast<ssize_t>(line.size()));
+  ::close(fd);
+  std::string got;
+  char buf[512];
+  while (std::count(got.begin(), got.end(), '\n') < 2) {
+    const ssize_t n = ::recv(s, buf, sizeof buf, 0);
+    ASSERT_GT(n, 0);
+    got.append(buf, static_cast<std::size_t>(n));
+  }
+  ::close(s);
+  const auto nl = got.find('\n');
+  EXPECT_EQ(json::parse(got.substr(0, nl))["result"]["passed"], true) << got;
+  EXPECT_EQ(json::parse(got.substr(nl + 1))["result"]["passed"], false) << got;
+  stop();  // the server's copy of the descriptor is closed by now
+  std::ifstream in(file);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(text, "written by the server\n");
 }
 
 // A reply that comes later holds back the next request's, so replies stay
@@ -404,7 +462,7 @@ TEST_F(ControlServerTest, SocketFileHasConfiguredModeAndGroupAndIsRemovedOnStop)
 
 TEST_F(ControlServerTest, UnknownGroupIsAClearError) {
   config_.group = "no-such-group-hydro";
-  hydro::app::ControlServer server(io_, config_, [](const json& r, hydro::app::ControlServer::Reply reply) { reply(r); });
+  hydro::app::ControlServer server(io_, config_, [](const json& r, hydro::app::ControlServer::Reply reply, const hydro::app::ControlServer::Passed&) { reply(r); });
   try {
     server.start();
     FAIL() << "start() accepted an unknown group";
@@ -433,7 +491,7 @@ TEST_F(ControlServerTest, StaleSocketFileIsReplaced) {
 TEST_F(ControlServerTest, RefusesToStealALiveSocketOrRemoveAFile) {
   start();
   boost::asio::io_context other_io;
-  hydro::app::ControlServer second(other_io, config_, [](const json& r, hydro::app::ControlServer::Reply reply) { reply(r); });
+  hydro::app::ControlServer second(other_io, config_, [](const json& r, hydro::app::ControlServer::Reply reply, const hydro::app::ControlServer::Passed&) { reply(r); });
   EXPECT_THROW(second.start(), std::runtime_error);
   // The first server still serves.
   Client c(config_.path);
@@ -443,7 +501,7 @@ TEST_F(ControlServerTest, RefusesToStealALiveSocketOrRemoveAFile) {
   auto file_config = config_;
   file_config.path = (dir_ / "not-a-socket").string();
   std::ofstream(file_config.path) << "precious";
-  hydro::app::ControlServer third(other_io, file_config, [](const json& r, hydro::app::ControlServer::Reply reply) { reply(r); });
+  hydro::app::ControlServer third(other_io, file_config, [](const json& r, hydro::app::ControlServer::Reply reply, const hydro::app::ControlServer::Passed&) { reply(r); });
   EXPECT_THROW(third.start(), std::runtime_error);
   EXPECT_TRUE(fs::exists(file_config.path));
 }

@@ -436,7 +436,7 @@ TEST(CliTest, AFullServersReasonIsShown) {
   app::SocketConfig sc;
   sc.path = dir.file("full.sock");
   sc.max_clients = 1;
-  app::ControlServer server(io, sc, [](const json& req, app::ControlServer::Reply reply) {
+  app::ControlServer server(io, sc, [](const json& req, app::ControlServer::Reply reply, const app::ControlServer::Passed&) {
     reply(json{{"id", req["id"]}, {"ok", true}, {"result", json::object()}});
   });
   server.start();

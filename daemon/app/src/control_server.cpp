@@ -357,12 +357,6 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
 ControlServer::ControlServer(asio::io_context& io, SocketConfig config, Handler handler)
     : config_(std::move(config)), handler_(std::move(handler)), acceptor_(io), accept_retry_(io) {}
 
-ControlServer::ControlServer(asio::io_context& io, SocketConfig config, PlainHandler handler)
-    : ControlServer(io, std::move(config),
-                    [plain = std::move(handler)](const json& r, Reply reply, const Passed&) {
-                      plain(r, std::move(reply));
-                    }) {}
-
 ControlServer::~ControlServer() { stop(); }
 
 ControlServer::PassedFd::~PassedFd() {

@@ -290,19 +290,29 @@ int cmd_restore(const Args& args, Context& ctx) {
   const bool created = !fs::exists(dir, ec);
   if (created) fs::create_directories(dir);
   std::optional<fs::path> aside;
-  for (const char* entry : kStateEntries) {
-    if (!fs::exists(dir / entry, ec)) continue;
-    if (!aside) {
-      aside = dir / ("replaced-" + when);
-      fs::create_directory(*aside);
+  std::vector<std::string> moved, restored;
+  try {
+    for (const char* entry : kStateEntries) {
+      if (!fs::exists(dir / entry, ec)) continue;
+      if (!aside) {
+        aside = dir / ("replaced-" + when);
+        fs::create_directory(*aside);
+      }
+      fs::rename(dir / entry, *aside / entry);
+      moved.emplace_back(entry);
     }
-    fs::rename(dir / entry, *aside / entry);
-  }
-  std::vector<std::string> restored;
-  for (const auto& e : fs::directory_iterator(staging / "state")) {
-    fs::rename(e.path(), dir / e.path().filename());
-    own_like(dir / e.path().filename(), dir);
-    restored.push_back((dir / e.path().filename()).string());
+    for (const auto& e : fs::directory_iterator(staging / "state")) {
+      fs::rename(e.path(), dir / e.path().filename());
+      restored.push_back((dir / e.path().filename()).string());
+      own_like(dir / e.path().filename(), dir);
+    }
+  } catch (const std::exception& e) {
+    // Half swapped: the previous state goes back where it was.
+    for (const auto& r : restored) fs::remove_all(r, ec);
+    for (const auto& m : moved) fs::rename(*aside / m, dir / m, ec);
+    if (aside) fs::remove(*aside, ec);
+    throw std::runtime_error(std::string("restore failed while swapping the files in (") + e.what() +
+                             "); the previous state was put back");
   }
   fsync_dir(dir);
   std::optional<std::string> config_aside;

@@ -55,8 +55,6 @@ class ControlServer {
   };
   using Passed = std::shared_ptr<PassedFd>;
   using Handler = std::function<void(const nlohmann::json& request, Reply reply, Passed passed)>;
-  // For handlers that take no file.
-  using PlainHandler = std::function<void(const nlohmann::json& request, Reply reply)>;
   static constexpr std::size_t kMaxLineBytes = 4096;
   // Work per client: at most kLinesPerTurn requests before the loop runs
   // its other work (timers, the serial link, other clients), and at most
@@ -67,7 +65,6 @@ class ControlServer {
   static constexpr double kCommandBurst = 20;
 
   ControlServer(boost::asio::io_context& io, SocketConfig config, Handler handler);
-  ControlServer(boost::asio::io_context& io, SocketConfig config, PlainHandler handler);
   ~ControlServer();
   ControlServer(const ControlServer&) = delete;
   ControlServer& operator=(const ControlServer&) = delete;
