@@ -75,7 +75,8 @@ class ControlServerTest : public ::testing::Test {
           if (r.is_object() && r.value("cmd", "") == "file") {
             if (passed) {
               const std::string text = "written by the server\n";
-              EXPECT_EQ(::write(passed->get(), text.data(), text.size()), static_cast<ssize_t>(text.size()));
+              EXPECT_EQ(::write(passed->get(), text.data(), text.size()),
+                        static_cast<ssize_t>(text.size()));
             }
             reply(json{{"id", r["id"]}, {"ok", true}, {"result", {{"passed", passed != nullptr}}}});
             return;
@@ -462,7 +463,9 @@ TEST_F(ControlServerTest, SocketFileHasConfiguredModeAndGroupAndIsRemovedOnStop)
 
 TEST_F(ControlServerTest, UnknownGroupIsAClearError) {
   config_.group = "no-such-group-hydro";
-  hydro::app::ControlServer server(io_, config_, [](const json& r, hydro::app::ControlServer::Reply reply, const hydro::app::ControlServer::Passed&) { reply(r); });
+  hydro::app::ControlServer server(io_, config_,
+                                   [](const json& r, hydro::app::ControlServer::Reply reply,
+                                      const hydro::app::ControlServer::Passed&) { reply(r); });
   try {
     server.start();
     FAIL() << "start() accepted an unknown group";
@@ -491,7 +494,9 @@ TEST_F(ControlServerTest, StaleSocketFileIsReplaced) {
 TEST_F(ControlServerTest, RefusesToStealALiveSocketOrRemoveAFile) {
   start();
   boost::asio::io_context other_io;
-  hydro::app::ControlServer second(other_io, config_, [](const json& r, hydro::app::ControlServer::Reply reply, const hydro::app::ControlServer::Passed&) { reply(r); });
+  hydro::app::ControlServer second(other_io, config_,
+                                   [](const json& r, hydro::app::ControlServer::Reply reply,
+                                      const hydro::app::ControlServer::Passed&) { reply(r); });
   EXPECT_THROW(second.start(), std::runtime_error);
   // The first server still serves.
   Client c(config_.path);
@@ -501,7 +506,9 @@ TEST_F(ControlServerTest, RefusesToStealALiveSocketOrRemoveAFile) {
   auto file_config = config_;
   file_config.path = (dir_ / "not-a-socket").string();
   std::ofstream(file_config.path) << "precious";
-  hydro::app::ControlServer third(other_io, file_config, [](const json& r, hydro::app::ControlServer::Reply reply, const hydro::app::ControlServer::Passed&) { reply(r); });
+  hydro::app::ControlServer third(other_io, file_config,
+                                  [](const json& r, hydro::app::ControlServer::Reply reply,
+                                     const hydro::app::ControlServer::Passed&) { reply(r); });
   EXPECT_THROW(third.start(), std::runtime_error);
   EXPECT_TRUE(fs::exists(file_config.path));
 }

@@ -32,7 +32,8 @@ Ran hydroctl(const std::string& args) { return hydro::ctltest::hydroctl(args, "T
 // One query's rows as text, "|" between columns, one row a line.
 std::string rows(const std::string& db, const std::string& sql) {
   sqlite3* h = nullptr;
-  sqlite3_open_v2(("file:" + db + "?immutable=1").c_str(), &h, SQLITE_OPEN_READONLY | SQLITE_OPEN_URI, nullptr);
+  sqlite3_open_v2(("file:" + db + "?immutable=1").c_str(), &h,
+                  SQLITE_OPEN_READONLY | SQLITE_OPEN_URI, nullptr);
   std::string out;
   sqlite3_stmt* st = nullptr;
   if (sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr) != SQLITE_OK) out = sqlite3_errmsg(h);
@@ -79,13 +80,18 @@ TEST(BackupEndToEnd, ABackupTakenWhileDosingRestoresTheSameRowsCalibrationAndRes
     sqlite3* h = nullptr;
     ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
     const auto now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
-                            std::chrono::system_clock::now().time_since_epoch()).count();
-    ASSERT_EQ(sqlite3_exec(h, ("WITH RECURSIVE n(i) AS (SELECT 1 UNION ALL SELECT i + 1 FROM n WHERE i < 150000) "
-                               "INSERT INTO readings (t_ms, ph, tds_ppm, temperature_c, volume_l, ph_adc, tds_adc) "
-                               "SELECT " + std::to_string(now_ms) + " - (150001 - i) * 2000, 6.0, 1200, 25, 20, 600, 400 FROM n")
-                                  .c_str(),
-                           nullptr, nullptr, nullptr),
-              SQLITE_OK);
+                            std::chrono::system_clock::now().time_since_epoch())
+                            .count();
+    ASSERT_EQ(
+        sqlite3_exec(
+            h,
+            ("WITH RECURSIVE n(i) AS (SELECT 1 UNION ALL SELECT i + 1 FROM n WHERE i < 150000) "
+             "INSERT INTO readings (t_ms, ph, tds_ppm, temperature_c, volume_l, ph_adc, tds_adc) "
+             "SELECT " +
+             std::to_string(now_ms) + " - (150001 - i) * 2000, 6.0, 1200, 25, 20, 600, 400 FROM n")
+                .c_str(),
+            nullptr, nullptr, nullptr),
+        SQLITE_OK);
     sqlite3_close(h);
   }
   auto& d = rig.start_hydrod();
@@ -100,8 +106,9 @@ TEST(BackupEndToEnd, ABackupTakenWhileDosingRestoresTheSameRowsCalibrationAndRes
   // Acid now: pH Up doses, and adaptive dosing learns from the first.
   ASSERT_EQ(d.request({{"cmd", "resume"}})["ok"], true);
   json last;
-  ASSERT_TRUE(d.wait_for([](const json& s) { return s["adaptive"]["response"]["ph_up"]["doses"].get<int>() > 0; },
-                         90s, &last))
+  ASSERT_TRUE(d.wait_for(
+      [](const json& s) { return s["adaptive"]["response"]["ph_up"]["doses"].get<int>() > 0; }, 90s,
+      &last))
       << last.dump(2);
 
   const std::string dir = fs::path(d.config_path()).parent_path().string();
@@ -115,7 +122,9 @@ TEST(BackupEndToEnd, ABackupTakenWhileDosingRestoresTheSameRowsCalibrationAndRes
   // Without a file passed along there is nothing to write into.
   const json no_file = d.request({{"cmd", "backup"}});
   EXPECT_EQ(no_file["ok"], false);
-  EXPECT_NE(no_file["error"]["message"].get<std::string>().find("hydroctl backup FILE"), std::string::npos) << no_file;
+  EXPECT_NE(no_file["error"]["message"].get<std::string>().find("hydroctl backup FILE"),
+            std::string::npos)
+      << no_file;
   std::atomic<bool> done{false};
   Ran backup;
   std::thread taker([&] {
@@ -136,7 +145,8 @@ TEST(BackupEndToEnd, ABackupTakenWhileDosingRestoresTheSameRowsCalibrationAndRes
   // hydrod has the target open: refused, named.
   const Ran busy = hydroctl("restore " + archive + " --state-dir " + dir + "/state");
   EXPECT_EQ(busy.code, 1) << busy.out;
-  EXPECT_NE(busy.out.find("is open in process " + std::to_string(d.pid())), std::string::npos) << busy.out;
+  EXPECT_NE(busy.out.find("is open in process " + std::to_string(d.pid())), std::string::npos)
+      << busy.out;
   rig.stop_hydrod();
 
   const std::string fresh = hydro::apptest::make_temp_dir("hydro-restored");
@@ -146,28 +156,31 @@ TEST(BackupEndToEnd, ABackupTakenWhileDosingRestoresTheSameRowsCalibrationAndRes
   // Doses were recorded while hydrod wrote the archive.
   const auto t0 = reply["created_ms"].get<long long>();
   const auto t1 = t0 + reply["duration_ms"].get<long long>();
-  EXPECT_GE(std::stoll(rows(live, "SELECT COUNT(*) FROM doses WHERE created_ms BETWEEN " + std::to_string(t0) +
-                                      " AND " + std::to_string(t1))),
+  EXPECT_GE(std::stoll(rows(live, "SELECT COUNT(*) FROM doses WHERE created_ms BETWEEN " +
+                                      std::to_string(t0) + " AND " + std::to_string(t1))),
             1)
       << "no dose recorded in the " << t1 - t0 << " ms the backup took";
   // Append-only tables: the snapshot is the live table up to its newest row.
-  for (const auto& [table, key] : {std::pair{"readings", "id"}, {"events", "seq"}, {"cycles", "id"}}) {
+  for (const auto& [table, key] :
+       {std::pair{"readings", "id"}, {"events", "seq"}, {"cycles", "id"}}) {
     const auto n = newest(copy, table, key);
     EXPECT_GT(n, 0) << table;
-    const std::string upto = std::string("SELECT * FROM ") + table + " WHERE " + key + " <= " + std::to_string(n) +
-                             " ORDER BY " + key;
+    const std::string upto = std::string("SELECT * FROM ") + table + " WHERE " + key +
+                             " <= " + std::to_string(n) + " ORDER BY " + key;
     EXPECT_EQ(rows(copy, upto), rows(live, upto)) << table;
   }
   // Doses and alarms: the same rows; what a row settles later (a dose's
   // state, an alarm's clearing) may have moved on, the rest is equal.
   const auto n_doses = newest(copy, "doses", "id");
   EXPECT_GT(n_doses, 0);
-  const std::string fixed = "SELECT id, pump, pulse_ms, volume_ml, reason, created_ms FROM doses WHERE id <= " +
-                            std::to_string(n_doses) + " ORDER BY id";
+  const std::string fixed =
+      "SELECT id, pump, pulse_ms, volume_ml, reason, created_ms FROM doses WHERE id <= " +
+      std::to_string(n_doses) + " ORDER BY id";
   EXPECT_EQ(rows(copy, fixed), rows(live, fixed));
   // A dose the snapshot has settled is the live row, every column.
   std::string settled_ids = "0";
-  for (const auto& line : lines(rows(copy, "SELECT id FROM doses WHERE state IN ('done', 'rejected')")))
+  for (const auto& line :
+       lines(rows(copy, "SELECT id FROM doses WHERE state IN ('done', 'rejected')")))
     settled_ids += "," + line.substr(0, line.find('|'));
   const std::string settled = "SELECT * FROM doses WHERE id IN (" + settled_ids + ") ORDER BY id";
   EXPECT_NE(settled_ids, "0");
@@ -195,10 +208,14 @@ TEST(BackupEndToEnd, ABackupTakenWhileDosingRestoresTheSameRowsCalibrationAndRes
   EXPECT_EQ(st["paused"], after["paused"]);
   // What was learned (the response's `at` is today's reading, not learned).
   for (const char* pump : {"ph_up", "ph_down", "ab_mix"})
-    EXPECT_EQ(st["adaptive"]["response"][pump]["doses"], after["adaptive"]["response"][pump]["doses"]) << pump;
+    EXPECT_EQ(st["adaptive"]["response"][pump]["doses"],
+              after["adaptive"]["response"][pump]["doses"])
+        << pump;
   EXPECT_GT(st["adaptive"]["response"]["ph_up"]["doses"].get<int>(), 0);
-  const json restored_cal = restored_d.request({{"cmd", "calibrate"}, {"sensor", "ph"}, {"action", "show"}});
-  EXPECT_EQ(restored_cal["result"]["active"], calibration["result"]["active"]) << restored_cal.dump(2);
+  const json restored_cal =
+      restored_d.request({{"cmd", "calibrate"}, {"sensor", "ph"}, {"action", "show"}});
+  EXPECT_EQ(restored_cal["result"]["active"], calibration["result"]["active"])
+      << restored_cal.dump(2);
   EXPECT_EQ(calibration["result"]["active"]["source"], "saved") << calibration.dump(2);
   EXPECT_EQ(restored_d.stop(), 0);
   fs::remove_all(fresh);

@@ -48,7 +48,8 @@ std::map<std::string, std::string> tree(const std::string& dir) {
 // The rows of a table, in key order, as text.
 std::string rows(const std::string& db, const std::string& table) {
   sqlite3* h = nullptr;
-  sqlite3_open_v2(("file:" + db + "?immutable=1").c_str(), &h, SQLITE_OPEN_READONLY | SQLITE_OPEN_URI, nullptr);
+  sqlite3_open_v2(("file:" + db + "?immutable=1").c_str(), &h,
+                  SQLITE_OPEN_READONLY | SQLITE_OPEN_URI, nullptr);
   std::string out;
   sqlite3_stmt* st = nullptr;
   sqlite3_prepare_v2(h, ("SELECT * FROM " + table + " ORDER BY 1").c_str(), -1, &st, nullptr);
@@ -67,7 +68,8 @@ std::string rows(const std::string& db, const std::string& table) {
 // The data offset of member `name` in a ustar archive.
 std::size_t data_of(const std::string& tar, const std::string& name) {
   for (std::size_t at = 0; at + 512 <= tar.size(); at += 512)
-    if (tar.compare(at, name.size() + 1, name + std::string(1, '\0')) == 0 && tar.compare(at + 257, 5, "ustar") == 0)
+    if (tar.compare(at, name.size() + 1, name + std::string(1, '\0')) == 0 &&
+        tar.compare(at + 257, 5, "ustar") == 0)
       return at + 512;
   ADD_FAILURE() << "no member " << name;
   return 0;
@@ -83,16 +85,19 @@ class RestoreArchive : public ::testing::Test {
     }
     sqlite3* db = nullptr;
     sqlite3_open((state_ + "/history.sqlite").c_str(), &db);
-    sqlite3_exec(db,
-                 "INSERT INTO readings (t_ms, ph, tds_ppm) VALUES (1000, 6.1, 900), (2000, 6.2, 910);"
-                 "INSERT INTO kv (key, value, updated_ms) VALUES ('calibration', '{\"ph\":{\"slope\":57.1}}', 5);",
-                 nullptr, nullptr, nullptr);
+    sqlite3_exec(
+        db,
+        "INSERT INTO readings (t_ms, ph, tds_ppm) VALUES (1000, 6.1, 900), (2000, 6.2, 910);"
+        "INSERT INTO kv (key, value, updated_ms) VALUES ('calibration', "
+        "'{\"ph\":{\"slope\":57.1}}', 5);",
+        nullptr, nullptr, nullptr);
     sqlite3_close(db);
     spit(tmp_.file("hydrod.json"), "{\"serial\": {\"port\": \"/dev/ttyACM0\"}}\n");
     archive_ = tmp_.file("good.tar");
     const int fd = ::open(archive_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0640);
-    backup::write_backup(fd, {state_, state_ + "/history.sqlite", tmp_.file("hydrod.json"), "rack1", "0.1.0"},
-                         tmp_.file("scratch"), kNow);
+    backup::write_backup(
+        fd, {state_, state_ + "/history.sqlite", tmp_.file("hydrod.json"), "rack1", "0.1.0"},
+        tmp_.file("scratch"), kNow);
     ::close(fd);
     good_ = slurp(archive_);
     // The target: a restored state dir the refused archives must not touch.
@@ -111,9 +116,11 @@ class RestoreArchive : public ::testing::Test {
 
 TEST_F(RestoreArchive, AGoodArchiveRestoresTheSameRowsAndKeepsWhatItReplaced) {
   for (const char* table : {"readings", "kv", "schema_version"})
-    EXPECT_EQ(rows(target_ + "/history.sqlite", table), rows(state_ + "/history.sqlite", table)) << table;
+    EXPECT_EQ(rows(target_ + "/history.sqlite", table), rows(state_ + "/history.sqlite", table))
+        << table;
   EXPECT_NE(rows(target_ + "/history.sqlite", "kv").find("57.1"), std::string::npos);
-  const auto r = run_cli({"restore", archive_, "--state-dir", target_, "--config", tmp_.file("restored.json"), "--json"},
+  const auto r = run_cli({"restore", archive_, "--state-dir", target_, "--config",
+                          tmp_.file("restored.json"), "--json"},
                          "/nonexistent");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto out = json::parse(r.out);
@@ -140,18 +147,22 @@ TEST_F(RestoreArchive, EveryDamageIsRefusedNamingTheMemberAndNothingChanges) {
   };
   const Case cases[] = {
       {"a bit in the database", flipped(db + 5000), "member state/history.sqlite is damaged"},
-      {"a bit in the config", flipped(data_of(good_, "config/hydrod.json") + 3), "member config/hydrod.json is damaged"},
+      {"a bit in the config", flipped(data_of(good_, "config/hydrod.json") + 3),
+       "member config/hydrod.json is damaged"},
       {"a bit in the manifest", flipped(manifest + 40), "member manifest.json is damaged"},
       {"a bit in a header", flipped(db - 512 + 130), "fails its checksum"},
-      {"cut inside the database", good_.substr(0, db + 4096), "member state/history.sqlite is truncated"},
-      {"cut before the end marker", good_.substr(0, good_.size() - 1024), "truncated after member manifest.json.sha256"},
+      {"cut inside the database", good_.substr(0, db + 4096),
+       "member state/history.sqlite is truncated"},
+      {"cut before the end marker", good_.substr(0, good_.size() - 1024),
+       "truncated after member manifest.json.sha256"},
       {"no tar at all", "hello\n", "not a hydroctl backup (not a tar archive"},
   };
   for (const auto& c : cases) {
     const auto r = restore(c.bytes);
     EXPECT_EQ(r.code, 1) << c.what;
     EXPECT_NE(r.err.find(c.names), std::string::npos) << c.what << ": " << r.err;
-    EXPECT_NE(r.err.find("refused, nothing was changed"), std::string::npos) << c.what << ": " << r.err;
+    EXPECT_NE(r.err.find("refused, nothing was changed"), std::string::npos)
+        << c.what << ": " << r.err;
     EXPECT_EQ(tree(target_), before) << c.what;
   }
 }
@@ -165,12 +176,18 @@ TEST_F(RestoreArchive, TarListsOursAndATarOfItsOwnIsForeign) {
   char buf[512];
   for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) listing.append(buf, n);
   ASSERT_EQ(::pclose(p), 0) << "is GNU tar installed?";
-  EXPECT_EQ(listing, "state/history.sqlite\nconfig/hydrod.json\nmanifest.json\nmanifest.json.sha256\n");
+  EXPECT_EQ(listing,
+            "state/history.sqlite\nconfig/hydrod.json\nmanifest.json\nmanifest.json.sha256\n");
   const auto before = tree(target_);
-  ASSERT_EQ(std::system(("tar cf " + tmp_.file("foreign.tar") + " -C " + tmp_.path() + " hydrod.json").c_str()), 0);
+  ASSERT_EQ(
+      std::system(
+          ("tar cf " + tmp_.file("foreign.tar") + " -C " + tmp_.path() + " hydrod.json").c_str()),
+      0);
   const auto r = restore(slurp(tmp_.file("foreign.tar")));
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.err.find("not a hydroctl backup (no manifest.json in the archive)"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("not a hydroctl backup (no manifest.json in the archive)"),
+            std::string::npos)
+      << r.err;
   EXPECT_EQ(tree(target_), before);
 }
 
@@ -185,14 +202,18 @@ TEST_F(RestoreArchive, ACorruptDatabaseBehindGoodChecksumsFailsIntegrityCheck) {
   spit(state_ + "/history.sqlite", bytes);
   const int fd = ::open(tmp_.file("corrupt.tar").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0640);
   try {
-    backup::write_backup(fd, {state_, state_ + "/history.sqlite", "", "", "0.1.0"}, tmp_.file("scratch"), kNow);
+    backup::write_backup(fd, {state_, state_ + "/history.sqlite", "", "", "0.1.0"},
+                         tmp_.file("scratch"), kNow);
   } catch (const backup::BackupError& e) {
     GTEST_SKIP() << "SQLite refused to copy the garbled file: " << e.what();
   }
   ::close(fd);
-  const auto r = run_cli({"restore", tmp_.file("corrupt.tar"), "--state-dir", target_}, "/nonexistent");
+  const auto r =
+      run_cli({"restore", tmp_.file("corrupt.tar"), "--state-dir", target_}, "/nonexistent");
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.err.find("member state/history.sqlite fails PRAGMA integrity_check"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("member state/history.sqlite fails PRAGMA integrity_check"),
+            std::string::npos)
+      << r.err;
   EXPECT_EQ(tree(target_), before);
 }
 

@@ -6,8 +6,8 @@
 
 #include <grp.h>
 #include <sys/socket.h>
-#include <sys/uio.h>
 #include <sys/stat.h>
+#include <sys/uio.h>
 #include <sys/un.h>
 #include <unistd.h>
 
@@ -168,8 +168,10 @@ class ControlServer::Session : public std::enable_shared_from_this<Session> {
       for (std::size_t k = 0; k < count; ++k) {
         int fd = -1;
         std::memcpy(&fd, CMSG_DATA(c) + k * sizeof(int), sizeof fd);
-        if (!passed_) passed_ = std::make_shared<ControlServer::PassedFd>(fd);
-        else ::close(fd);  // one per request
+        if (!passed_)
+          passed_ = std::make_shared<ControlServer::PassedFd>(fd);
+        else
+          ::close(fd);  // one per request
       }
     }
     if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) {

@@ -7,10 +7,10 @@
 
 #include <fmt/format.h>
 
-#include "hydro/common/json_text.hpp"
-#include "hydro/common/reply.hpp"
 #include "alert_service.hpp"
 #include "backup_service.hpp"
+#include "hydro/common/json_text.hpp"
+#include "hydro/common/reply.hpp"
 #include "record.hpp"
 
 namespace hydro::app {
@@ -258,12 +258,15 @@ void Dispatcher::backup(const json& id, ControlServer::Passed file, ControlServe
   // it hydrod's exit, for ever: only a regular file, opened for writing.
   struct stat st {};
   const int mode = ::fcntl(file->get(), F_GETFL);
-  if (::fstat(file->get(), &st) != 0 || !S_ISREG(st.st_mode) || mode < 0 || (mode & O_ACCMODE) == O_RDONLY) {
-    reply(error_reply(id, "refused", "the file passed for the backup is not a regular file open for writing"));
+  if (::fstat(file->get(), &st) != 0 || !S_ISREG(st.st_mode) || mode < 0 ||
+      (mode & O_ACCMODE) == O_RDONLY) {
+    reply(error_reply(id, "refused",
+                      "the file passed for the backup is not a regular file open for writing"));
     return;
   }
   if (p_.backups.running()) {
-    reply(error_reply(id, "refused", "a backup is already being written; try again when it is done"));
+    reply(
+        error_reply(id, "refused", "a backup is already being written; try again when it is done"));
     return;
   }
   // The snapshot is read on another connection: buffered readings go into
@@ -272,14 +275,16 @@ void Dispatcher::backup(const json& id, ControlServer::Passed file, ControlServe
   p_.history.after_queued([this, alive = std::weak_ptr<bool>(alive_), id, file = std::move(file),
                            reply = std::move(reply)]() mutable {
     if (alive.expired()) return;
-    const bool started = p_.backups.start(
-        std::move(file), p_.clock().wall_ms,
-        [alive, id, reply](json result, std::string error) mutable {
-          if (alive.expired()) return;
-          reply(error.empty() ? ok_reply(id, std::move(result)) : error_reply(id, "internal", error));
-        });
+    const bool started =
+        p_.backups.start(std::move(file), p_.clock().wall_ms,
+                         [alive, id, reply](json result, std::string error) mutable {
+                           if (alive.expired()) return;
+                           reply(error.empty() ? ok_reply(id, std::move(result))
+                                               : error_reply(id, "internal", error));
+                         });
     if (!started)
-      reply(error_reply(id, "refused", "a backup is already being written; try again when it is done"));
+      reply(error_reply(id, "refused",
+                        "a backup is already being written; try again when it is done"));
   });
 }
 

@@ -106,7 +106,8 @@ void put_octal(char* field, std::size_t width, std::uint64_t v) {
   field[width - 1] = '\0';
 }
 
-std::array<char, kBlock> tar_header(const std::string& name, std::uint64_t size, std::int64_t mtime_s) {
+std::array<char, kBlock> tar_header(const std::string& name, std::uint64_t size,
+                                    std::int64_t mtime_s) {
   std::array<char, kBlock> h{};
   // Names past 100 bytes go in the prefix field, split at a '/'.
   std::string prefix, base = name;
@@ -179,7 +180,8 @@ class TarWriter {
  private:
   void pad(std::uint64_t size, const std::string& name) {
     static const std::array<char, kBlock> zeros{};
-    if (const auto rest = size % kBlock; rest != 0) write_all(fd_, zeros.data(), kBlock - rest, name);
+    if (const auto rest = size % kBlock; rest != 0)
+      write_all(fd_, zeros.data(), kBlock - rest, name);
   }
   int fd_;
   std::int64_t mtime_s_;
@@ -224,15 +226,17 @@ std::vector<TarEntry> read_tar(File& in, std::uint64_t file_size) {
     if (n < kBlock && out.empty())
       throw BackupError("not a hydroctl backup (not a tar archive: " + std::to_string(file_size) +
                         " bytes)");
-    if (n < kBlock) throw BackupError("the archive is truncated " + after + " (no end-of-archive marker)");
+    if (n < kBlock)
+      throw BackupError("the archive is truncated " + after + " (no end-of-archive marker)");
     if (std::all_of(h.begin(), h.end(), [](char c) { return c == 0; })) return out;
     const auto stored = parse_octal(&h[148], 8);
     unsigned sum = 0;
     for (std::size_t i = 0; i < kBlock; ++i)
       sum += (i >= 148 && i < 156) ? 32u : static_cast<unsigned char>(h[i]);
     if (!stored || *stored != sum)
-      throw BackupError(std::string(out.empty() ? "not a hydroctl backup (not a tar archive: " : "damaged: ") +
-                        "the tar header " + after + " fails its checksum" + (out.empty() ? ")" : ""));
+      throw BackupError(
+          std::string(out.empty() ? "not a hydroctl backup (not a tar archive: " : "damaged: ") +
+          "the tar header " + after + " fails its checksum" + (out.empty() ? ")" : ""));
     const std::string prefix = field_text(&h[345], 155);
     TarEntry e;
     e.name = (prefix.empty() ? "" : prefix + "/") + field_text(h.data(), 100);
@@ -246,8 +250,8 @@ std::vector<TarEntry> read_tar(File& in, std::uint64_t file_size) {
                         std::string(1, type) + "')");
     if (e.offset + e.size > file_size)
       throw BackupError("member " + e.name + " is truncated: " +
-                        std::to_string(file_size > e.offset ? file_size - e.offset : 0) + " of its " +
-                        std::to_string(e.size) + " bytes are in the file");
+                        std::to_string(file_size > e.offset ? file_size - e.offset : 0) +
+                        " of its " + std::to_string(e.size) + " bytes are in the file");
     at = e.offset + (e.size + kBlock - 1) / kBlock * kBlock;
     out.push_back(std::move(e));
   }
@@ -293,7 +297,8 @@ void snapshot_db(const std::string& from, const std::string& to) {
   {
     history::sql::Db dst(to, history::sql::Db::Mode::write);
     sqlite3_backup* b = sqlite3_backup_init(dst.handle(), "main", src.handle(), "main");
-    if (b == nullptr) throw BackupError(from + ": cannot start the backup: " + sqlite3_errmsg(dst.handle()));
+    if (b == nullptr)
+      throw BackupError(from + ": cannot start the backup: " + sqlite3_errmsg(dst.handle()));
     int rc = SQLITE_OK;
     for (int tries = 0;; ++tries) {
       rc = sqlite3_backup_step(b, -1);
@@ -301,15 +306,15 @@ void snapshot_db(const std::string& from, const std::string& to) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     sqlite3_backup_finish(b);
-    if (rc != SQLITE_DONE)
-      throw BackupError(from + ": backup failed: " + sqlite3_errstr(rc));
+    if (rc != SQLITE_DONE) throw BackupError(from + ": backup failed: " + sqlite3_errstr(rc));
     dst.exec("PRAGMA journal_mode=DELETE");
   }
 }
 
 std::string manifest_text(const Manifest& m) {
   json members = json::array();
-  for (const auto& e : m.members) members.push_back({{"name", e.name}, {"size", e.size}, {"sha256", e.sha256}});
+  for (const auto& e : m.members)
+    members.push_back({{"name", e.name}, {"size", e.size}, {"sha256", e.sha256}});
   return json_text::dump(json{{"format", kFormat},
                               {"format_version", kFormatVersion},
                               {"version", m.version},
@@ -329,12 +334,14 @@ Manifest parse_manifest(const std::string& text) {
     return BackupError(std::string("not a hydroctl backup (") + kManifest + ": " + why + ")");
   };
   if (!parsed.ok() || !j.is_object()) throw foreign("not a JSON object");
-  if (j.value("format", json()) != kFormat) throw foreign("format is not \"" + std::string(kFormat) + "\"");
+  if (j.value("format", json()) != kFormat)
+    throw foreign("format is not \"" + std::string(kFormat) + "\"");
   const auto v = j.value("format_version", json());
   if (!v.is_number_integer() || v.get<int>() < 1) throw foreign("no format_version");
   if (v.get<int>() > kFormatVersion)
     throw BackupError("archive format " + std::to_string(v.get<int>()) +
-                      " is newer than this hydroctl reads (" + std::to_string(kFormatVersion) + ")");
+                      " is newer than this hydroctl reads (" + std::to_string(kFormatVersion) +
+                      ")");
   Manifest m;
   try {
     m.version = j.at("version").get<std::string>();
@@ -377,7 +384,8 @@ std::string integrity_check(const std::string& sqlite_file) {
   }
 }
 
-Manifest write_backup(int fd, const Sources& s, const std::string& scratch_dir, std::int64_t now_ms) {
+Manifest write_backup(int fd, const Sources& s, const std::string& scratch_dir,
+                      std::int64_t now_ms) {
   Manifest m;
   m.version = s.version;
   m.instance = s.instance;
@@ -388,7 +396,8 @@ Manifest write_backup(int fd, const Sources& s, const std::string& scratch_dir, 
   std::error_code ec;
   fs::create_directories(scratch_dir, ec);
   const auto snapshot = [&](const std::string& name, const std::string& db) {
-    const auto copy = (fs::path(scratch_dir) / (fs::path(db).filename().string() + ".backup")).string();
+    const auto copy =
+        (fs::path(scratch_dir) / (fs::path(db).filename().string() + ".backup")).string();
     try {
       snapshot_db(db, copy);
       m.members.push_back(tar.add_file(name, copy));
@@ -403,12 +412,14 @@ Manifest write_backup(int fd, const Sources& s, const std::string& scratch_dir, 
     const auto outbox = fs::path(s.state_dir) / "alerts-outbox.sqlite";
     if (fs::exists(outbox, ec)) snapshot("state/alerts-outbox.sqlite", outbox.string());
     const auto retained = fs::path(s.state_dir) / "mqtt-retained.json";
-    if (fs::is_regular_file(retained, ec)) m.members.push_back(tar.add_file("state/mqtt-retained.json", retained));
+    if (fs::is_regular_file(retained, ec))
+      m.members.push_back(tar.add_file("state/mqtt-retained.json", retained));
     // Paho's offline buffer: small files it writes whole.
     const auto mqtt = fs::path(s.state_dir) / "mqtt";
     if (fs::is_directory(mqtt, ec)) {
       std::vector<fs::path> files;
-      for (auto it = fs::recursive_directory_iterator(mqtt, ec); !ec && it != fs::end(it); it.increment(ec))
+      for (auto it = fs::recursive_directory_iterator(mqtt, ec); !ec && it != fs::end(it);
+           it.increment(ec))
         if (it->is_regular_file(ec)) files.push_back(it->path());
       std::sort(files.begin(), files.end());
       for (const auto& f : files) {
@@ -421,7 +432,8 @@ Manifest write_backup(int fd, const Sources& s, const std::string& scratch_dir, 
       }
     }
     if (!s.config_file.empty())
-      m.members.push_back(tar.add_file("config/" + fs::path(s.config_file).filename().string(), s.config_file));
+      m.members.push_back(
+          tar.add_file("config/" + fs::path(s.config_file).filename().string(), s.config_file));
   } catch (const history::HistoryError& e) {
     throw BackupError(e.what());
   }
@@ -445,12 +457,14 @@ Verified check_archive(File& in, const std::string& path, const std::string& scr
   const auto entries = read_tar(in, static_cast<std::uint64_t>(st.st_size));
   std::map<std::string, TarEntry> by_name;
   for (const auto& e : entries)
-    if (!by_name.emplace(e.name, e).second) throw BackupError("member " + e.name + " appears twice");
+    if (!by_name.emplace(e.name, e).second)
+      throw BackupError("member " + e.name + " appears twice");
   const auto text_of = [&](const char* name) {
     const auto it = by_name.find(name);
     if (it == by_name.end())
       throw BackupError(std::string("not a hydroctl backup (no ") + name + " in the archive)");
-    if (it->second.size > (1u << 20)) throw BackupError(std::string("member ") + name + " is too big");
+    if (it->second.size > (1u << 20))
+      throw BackupError(std::string("member ") + name + " is too big");
     std::string s(it->second.size, '\0');
     ::lseek(in.fd(), static_cast<off_t>(it->second.offset), SEEK_SET);
     in.read(s.data(), s.size());
@@ -458,13 +472,14 @@ Verified check_archive(File& in, const std::string& path, const std::string& scr
   };
   const auto manifest = text_of(kManifest);
   auto recorded = text_of(kManifestSum);
-  while (!recorded.empty() && (recorded.back() == '\n' || recorded.back() == ' ')) recorded.pop_back();
+  while (!recorded.empty() && (recorded.back() == '\n' || recorded.back() == ' '))
+    recorded.pop_back();
   {
     Sha256 sum;
     sum.add(manifest.data(), manifest.size());
     if (sum.hex() != recorded)
-      throw BackupError("member " + std::string(kManifest) + " is damaged (its SHA-256 is not the one in " +
-                        kManifestSum + ")");
+      throw BackupError("member " + std::string(kManifest) +
+                        " is damaged (its SHA-256 is not the one in " + kManifestSum + ")");
   }
   Verified v{path, parse_manifest(manifest), {}};
   std::vector<std::string> problems;
@@ -473,7 +488,8 @@ Verified check_archive(File& in, const std::string& path, const std::string& scr
   for (const auto& m : v.manifest.members) {
     listed.insert(m.name);
     if (!safe_name(m.name)) {
-      problems.push_back("member " + m.name + ": not a name a backup has (outside state/ and config/)");
+      problems.push_back("member " + m.name +
+                         ": not a name a backup has (outside state/ and config/)");
       continue;
     }
     has_history = has_history || m.name == kHistoryMember;
@@ -502,7 +518,8 @@ Verified check_archive(File& in, const std::string& path, const std::string& scr
     fs::create_directories(scratch_dir, ec);
     for (const auto& m : v.manifest.members) {
       if (!m.name.ends_with(".sqlite")) continue;
-      const auto copy = (fs::path(scratch_dir) / ("check-" + fs::path(m.name).filename().string())).string();
+      const auto copy =
+          (fs::path(scratch_dir) / ("check-" + fs::path(m.name).filename().string())).string();
       try {
         extract_member(v, m, copy);
         if (const auto r = integrity_check(copy); r != "ok")
@@ -536,7 +553,8 @@ Verified verify_archive(const std::string& path, const std::string& scratch_dir)
 void extract_member(const Verified& archive, const Member& member, const std::string& dest) {
   File in(archive.path, O_RDONLY);
   File out(dest, O_WRONLY | O_CREAT | O_TRUNC, 0640);
-  if (sha256_range(in, archive.offsets.at(member.name), member.size, out.fd(), member.name) != member.sha256)
+  if (sha256_range(in, archive.offsets.at(member.name), member.size, out.fd(), member.name) !=
+      member.sha256)
     throw BackupError("member " + member.name + " changed while it was extracted");
   fsync_fd(out.fd(), dest);
 }

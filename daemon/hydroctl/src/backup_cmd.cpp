@@ -4,18 +4,18 @@
 // with hydrod stopped, and checks the whole archive before it touches the
 // state directory.
 #include <fcntl.h>
-#include <sys/stat.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/un.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
-#include <optional>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
+#include <optional>
 #include <ostream>
 
 #include "commands.hpp"
@@ -31,11 +31,11 @@ namespace {
 // What a state directory holds that a backup brings back (the SQLite files
 // with their journals, so that no stale -wal is replayed over a restored
 // database).
-constexpr const char* kStateEntries[] = {
-    "history.sqlite",       "history.sqlite-wal",       "history.sqlite-shm",
-    "history.sqlite-journal", "alerts-outbox.sqlite",   "alerts-outbox.sqlite-wal",
-    "alerts-outbox.sqlite-shm", "alerts-outbox.sqlite-journal", "mqtt-retained.json",
-    "mqtt"};
+constexpr const char* kStateEntries[] = {"history.sqlite",           "history.sqlite-wal",
+                                         "history.sqlite-shm",       "history.sqlite-journal",
+                                         "alerts-outbox.sqlite",     "alerts-outbox.sqlite-wal",
+                                         "alerts-outbox.sqlite-shm", "alerts-outbox.sqlite-journal",
+                                         "mqtt-retained.json",       "mqtt"};
 
 // 20261222T141900Z
 std::string stamp(std::int64_t wall_ms) {
@@ -103,15 +103,15 @@ int cmd_backup(const Args& args, Context& ctx) {
   std::string target;
   int keep = 0;
   bool as_json = false;
-  auto cli = command_parser(
-      "backup FILE|DIR [--keep N]",
-      "Asks hydrod for a consistent snapshot while it runs (dosing goes on): the\n"
-      "history with every saved state (calibration, learned response, profile,\n"
-      "pause, lockouts, bottles), the config file, and the MQTT and alert\n"
-      "outboxes, in one tar archive with a manifest (version, instance, time, a\n"
-      "SHA-256 per member). hydroctl opens FILE and hydrod writes into it; the\n"
-      "archive is then read back and checked before it gets its name.\n"
-      "Restore it with 'hydroctl restore'.");
+  auto cli =
+      command_parser("backup FILE|DIR [--keep N]",
+                     "Asks hydrod for a consistent snapshot while it runs (dosing goes on): the\n"
+                     "history with every saved state (calibration, learned response, profile,\n"
+                     "pause, lockouts, bottles), the config file, and the MQTT and alert\n"
+                     "outboxes, in one tar archive with a manifest (version, instance, time, a\n"
+                     "SHA-256 per member). hydroctl opens FILE and hydrod writes into it; the\n"
+                     "archive is then read back and checked before it gets its name.\n"
+                     "Restore it with 'hydroctl restore'.");
   cli.positional("FILE|DIR",
                  "the archive to write (it must not exist), or a directory:\n"
                  "then DIR/hydrod[@NAME]-<UTC time>.tar",
@@ -129,8 +129,9 @@ int cmd_backup(const Args& args, Context& ctx) {
   std::error_code ec;
   const bool into_dir = fs::is_directory(target, ec);
   if (keep > 0 && !into_dir) throw UsageError("--keep needs a directory to keep archives in");
-  const fs::path file = into_dir ? fs::path(target) / (unit_name(ctx) + "-" + stamp(now_ms(ctx)) + ".tar")
-                                 : fs::path(target);
+  const fs::path file =
+      into_dir ? fs::path(target) / (unit_name(ctx) + "-" + stamp(now_ms(ctx)) + ".tar")
+               : fs::path(target);
   if (fs::exists(file, ec)) throw std::runtime_error(file.string() + " exists; not overwritten");
   const fs::path partial = file.string() + ".partial";
   json r;
@@ -213,7 +214,8 @@ void own_like(const fs::path& p, const fs::path& like) {
   std::error_code ec;
   if (::lchown(p.c_str(), st.st_uid, st.st_gid) != 0) return;
   if (fs::is_directory(p, ec))
-    for (auto it = fs::recursive_directory_iterator(p, ec); !ec && it != fs::end(it); it.increment(ec))
+    for (auto it = fs::recursive_directory_iterator(p, ec); !ec && it != fs::end(it);
+         it.increment(ec))
       (void)::lchown(it->path().c_str(), st.st_uid, st.st_gid);
 }
 
@@ -222,16 +224,16 @@ void own_like(const fs::path& p, const fs::path& like) {
 int cmd_restore(const Args& args, Context& ctx) {
   std::string archive, state_dir, config_dest;
   bool as_json = false;
-  auto cli = command_parser(
-      "restore FILE [-i NAME | --state-dir DIR] [--config FILE]",
-      "Puts a backup back, with hydrod stopped: into hydrod@NAME's state\n"
-      "(-i NAME: /var/lib/hydroctl/NAME and /etc/hydroctl/NAME.json), the plain\n"
-      "hydrod's (neither), or any directory (--state-dir: a new machine, a test).\n"
-      "Every member's SHA-256 and each database's PRAGMA integrity_check are\n"
-      "checked before anything is touched: a torn, truncated, damaged or\n"
-      "foreign archive is refused, naming the bad member, and nothing changes.\n"
-      "What it replaces is kept in DIR/replaced-<UTC time> (and the config as\n"
-      "FILE.replaced-<UTC time>): remove them once the restored hydrod runs.");
+  auto cli =
+      command_parser("restore FILE [-i NAME | --state-dir DIR] [--config FILE]",
+                     "Puts a backup back, with hydrod stopped: into hydrod@NAME's state\n"
+                     "(-i NAME: /var/lib/hydroctl/NAME and /etc/hydroctl/NAME.json), the plain\n"
+                     "hydrod's (neither), or any directory (--state-dir: a new machine, a test).\n"
+                     "Every member's SHA-256 and each database's PRAGMA integrity_check are\n"
+                     "checked before anything is touched: a torn, truncated, damaged or\n"
+                     "foreign archive is refused, naming the bad member, and nothing changes.\n"
+                     "What it replaces is kept in DIR/replaced-<UTC time> (and the config as\n"
+                     "FILE.replaced-<UTC time>): remove them once the restored hydrod runs.");
   cli.positional("FILE", "an archive made by 'hydroctl backup'", archive).required();
   cli.value("--state-dir", "DIR", "restore the state into DIR (created if missing)", state_dir);
   cli.value("--config", "FILE",
@@ -245,17 +247,22 @@ int cmd_restore(const Args& args, Context& ctx) {
     throw UsageError("give -i NAME or --state-dir DIR, not both");
   const bool own_dir = state_dir.empty();
   if (own_dir) {
-    state_dir = ctx.instance.empty() ? std::string(instance::kStateDir) : instance::state_dir(ctx.instance);
+    state_dir =
+        ctx.instance.empty() ? std::string(instance::kStateDir) : instance::state_dir(ctx.instance);
     if (config_dest.empty())
-      config_dest = (fs::path(ctx.config_dir) / (ctx.instance.empty() ? "hydroctl.json" : ctx.instance + ".json")).string();
+      config_dest = (fs::path(ctx.config_dir) /
+                     (ctx.instance.empty() ? "hydroctl.json" : ctx.instance + ".json"))
+                        .string();
   }
   const fs::path dir = fs::absolute(state_dir).lexically_normal();
   const fs::path parent = dir.parent_path();
   std::error_code ec;
-  if (!fs::is_directory(parent, ec)) throw std::runtime_error(parent.string() + ": no such directory");
+  if (!fs::is_directory(parent, ec))
+    throw std::runtime_error(parent.string() + ": no such directory");
   const std::string when = stamp(now_ms(ctx));
   // Beside DIR, so that moving the restored files in is a rename.
-  const fs::path staging = parent / ("." + dir.filename().string() + ".restore-" + std::to_string(::getpid()));
+  const fs::path staging =
+      parent / ("." + dir.filename().string() + ".restore-" + std::to_string(::getpid()));
   struct Cleanup {
     fs::path p;
     ~Cleanup() {
@@ -311,8 +318,8 @@ int cmd_restore(const Args& args, Context& ctx) {
     for (const auto& r : restored) fs::remove_all(r, ec);
     for (const auto& m : moved) fs::rename(*aside / m, dir / m, ec);
     if (aside) fs::remove(*aside, ec);
-    throw std::runtime_error(std::string("restore failed while swapping the files in (") + e.what() +
-                             "); the previous state was put back");
+    throw std::runtime_error(std::string("restore failed while swapping the files in (") +
+                             e.what() + "); the previous state was put back");
   }
   fsync_dir(dir);
   std::optional<std::string> config_aside;
@@ -346,8 +353,9 @@ int cmd_restore(const Args& args, Context& ctx) {
                     {"config", config_staged && !config_dest.empty() ? json(config_dest) : json()},
                     {"config_replaced", config_aside ? json(*config_aside) : json()}};
   if (print_json(out, as_json, ctx)) return kOk;
-  ctx.out << "restored " << archive << " (" << (v.manifest.instance.empty() ? "hydrod" : "hydrod@" + v.manifest.instance)
-          << " at " << show_time(v.manifest.created) << ", hydroctl " << v.manifest.version << ") into "
+  ctx.out << "restored " << archive << " ("
+          << (v.manifest.instance.empty() ? "hydrod" : "hydrod@" + v.manifest.instance) << " at "
+          << show_time(v.manifest.created) << ", hydroctl " << v.manifest.version << ") into "
           << dir.string() << (created ? " (created)" : "") << "\n";
   ctx.out << "  checked: " << members.size() << " members' SHA-256, PRAGMA integrity_check\n";
   if (aside) ctx.out << "  the state it replaced is in " << aside->string() << "\n";
