@@ -152,6 +152,11 @@ int cmd_backup(const Args& args, Context& ctx) {
   const fs::path scratch = partial.string() + ".check";
   try {
     backup::verify_archive(partial.string(), scratch.string());
+  } catch (const backup::BackupError& e) {
+    fs::remove_all(scratch, ec);
+    fs::remove(partial, ec);
+    throw std::runtime_error(std::string("the archive hydrod wrote does not check out, so it was removed: ") +
+                             e.what());
   } catch (...) {
     fs::remove_all(scratch, ec);
     fs::remove(partial, ec);
