@@ -1,9 +1,10 @@
 find_program(RSVG_CONVERT rsvg-convert)
+find_package(SQLite3 REQUIRED)
 add_executable(test_hydroctl cli_test.cpp fis_cli_test.cpp history_output_test.cpp
                              history_plot_test.cpp history_db_test.cpp instance_test.cpp
-                             flash_test.cpp fis_tune_test.cpp test_server.cpp)
-target_link_libraries(test_hydroctl PRIVATE hydro::cli hydro::app hydro::history hydro::bench_loop Threads::Threads
-                                            GTest::gtest_main)
+                             flash_test.cpp fis_tune_test.cpp backup_test.cpp test_server.cpp)
+target_link_libraries(test_hydroctl PRIVATE hydro::cli hydro::app hydro::history hydro::backup hydro::bench_loop
+                                            SQLite::SQLite3 Threads::Threads GTest::gtest_main)
 target_include_directories(test_hydroctl PRIVATE ${PROJECT_SOURCE_DIR}/daemon/hydroctl/src)
 target_compile_definitions(test_hydroctl PRIVATE
   HYDRO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -19,14 +20,16 @@ hydro_discover_tests(test_hydroctl NEEDS_THREADS
   Fixture.* CliTest.BrokenDaemonRepliesAreFailures CliTest.AFullServersReasonIsShown
   CliTest.RangesAreTheDaemonsAndItsReasonIsPrinted CliTest.SocketComesFromTheOption HistoryFixture.*
   HistoryPlotSpans.FiveMinutesOneDayThirtyDaysRender HistoryPlotSpans.TicksStayOnLocalHoursAcrossAClockChange
-  InstanceOption.ReachesThatInstancesSocket StatusAll.OneLinePerHydrodRunningOrNot)
+  InstanceOption.ReachesThatInstancesSocket StatusAll.OneLinePerHydrodRunningOrNot
+  RestoreArchive.TarListsOursAndATarOfItsOwnIsForeign)
 
 # --db against a real hydrod on mega-sim (needs the AVR build, like tests/app's e2e).
 if(TARGET hydro_simtest AND TARGET hydrod)
   # plants_e2e_test.cpp: issue 8's plant variations end to end, and `fis tune` on a real history.
-  add_executable(test_hydroctl_e2e history_db_e2e_test.cpp plants_e2e_test.cpp)
+  # backup_e2e_test.cpp: a backup taken while hydrod doses, restored (issue 25).
+  add_executable(test_hydroctl_e2e history_db_e2e_test.cpp plants_e2e_test.cpp backup_e2e_test.cpp)
   target_link_libraries(test_hydroctl_e2e PRIVATE hydro::simtest hydro::common nlohmann_json::nlohmann_json
-                                                  GTest::gtest_main)
+                                                  SQLite::SQLite3 Threads::Threads GTest::gtest_main)
   target_include_directories(test_hydroctl_e2e PRIVATE ${PROJECT_SOURCE_DIR}/tests/app)
   target_compile_definitions(test_hydroctl_e2e PRIVATE HYDRO_HYDROD="$<TARGET_FILE:hydrod>"
                                                        HYDRO_HYDROCTL="$<TARGET_FILE:hydroctl>"
