@@ -23,7 +23,7 @@ add_test(NAME app.backup_timer
 # End to end against the real firmware in mega-sim (needs the AVR build).
 if(TARGET hydro_simtest)
   add_executable(test_app_e2e e2e_test.cpp hostile_input_test.cpp probe_health_e2e_test.cpp
-                              systemd_notify_test.cpp bottle_e2e_test.cpp)
+                              systemd_notify_test.cpp bottle_e2e_test.cpp grow_e2e_test.cpp)
   target_link_libraries(test_app_e2e PRIVATE hydro::simtest hydro::app nlohmann_json::nlohmann_json
                                              GTest::gtest_main)
   target_compile_definitions(test_app_e2e PRIVATE HYDRO_HYDROD="$<TARGET_FILE:hydrod>"

@@ -39,15 +39,15 @@ struct Feed {
   }
 };
 
-TEST(Drift, NoDataMeansNoDriftWithThePriorsWidth) {
-  const DriftEstimator d(kNoise, 2.0, 0.5);
+TEST(Drift, NoDataMeansNoDriftWithThePriorsWidth) {  // the mean's prior: 1 pH/day
+  const DriftEstimator d(kNoise, 2.0, 1.0, 0.5);
   EXPECT_DOUBLE_EQ(d.mean().per_day, 0.0);
   EXPECT_NEAR(d.mean().sd_per_day, 1.0, 1e-9);
   EXPECT_DOUBLE_EQ(d.mean().data_days, 0.0);
 }
 
 TEST(Drift, ASteadyDriftIsFoundThroughDosesThatMoveTheLevel) {
-  DriftEstimator d(kNoise, 2.0, 0.5);
+  DriftEstimator d(kNoise, 2.0, 1.0, 0.5);
   Feed feed{[](double t) { return 6.0 + 0.2 * t; }};
   feed.run(d, 0, kDayMs);
   const auto m = d.mean();
@@ -60,7 +60,7 @@ TEST(Drift, ASteadyDriftIsFoundThroughDosesThatMoveTheLevel) {
 }
 
 TEST(Drift, TheDailyWaveIsFoundAndIntegrated) {
-  DriftEstimator d(kNoise, 3.0, 0.5);
+  DriftEstimator d(kNoise, 3.0, 1.0, 0.5);
   // rate = 0.1 + 0.3 cos(2 pi t): faster by day, reversed by night.
   const double w = 2 * std::numbers::pi;
   Feed feed{[w](double t) { return 6.0 + 0.1 * t + 0.3 * std::sin(w * t) / w; }};
@@ -75,7 +75,7 @@ TEST(Drift, TheDailyWaveIsFoundAndIntegrated) {
 }
 
 TEST(Drift, ADriftThatTurnsIsFollowedWithinItsMemory) {
-  DriftEstimator d(kNoise, 1.0, 0.5);
+  DriftEstimator d(kNoise, 1.0, 1.0, 0.5);
   Feed feed{[](double t) { return t < 3 ? 6.0 + 0.2 * t : 6.6 - 0.2 * (t - 3); }};
   feed.run(d, 0, 3 * kDayMs);
   EXPECT_NEAR(d.mean().per_day, 0.2, 0.04);
@@ -84,7 +84,7 @@ TEST(Drift, ADriftThatTurnsIsFollowedWithinItsMemory) {
 }
 
 TEST(Drift, NoisyReadingsWidenTheUncertainty) {
-  DriftEstimator quiet(kNoise, 2.0, 0.5), noisy(kNoise, 2.0, 0.5);
+  DriftEstimator quiet(kNoise, 2.0, 1.0, 0.5), noisy(kNoise, 2.0, 1.0, 0.5);
   Feed a{[](double t) { return 6.0 + 0.1 * t; }};
   a.run(quiet, 0, kDayMs / 2);
   std::mt19937 rng(3);
@@ -95,7 +95,7 @@ TEST(Drift, NoisyReadingsWidenTheUncertainty) {
 }
 
 TEST(Drift, AClockSteppedBackAndResetAreHarmless) {
-  DriftEstimator d(kNoise, 2.0, 0.5);
+  DriftEstimator d(kNoise, 2.0, 1.0, 0.5);
   Feed feed{[](double t) { return 6.0 + 0.2 * t; }};
   feed.run(d, kDayMs, 2 * kDayMs);
   d.add(kDayMs / 2, 6.1);  // the clock stepped back half a day

@@ -29,10 +29,7 @@ ResponsePrior Controller::response_prior(const Now& now) const {
 }
 
 void Controller::learn(const Now& now, Pump pump, double before, double after, const Effect& e) {
-  // What the reservoir drifted by itself during the mixing wait is not the
-  // dose's doing.
-  const DriftEstimator& drift = pump == Pump::ab_mix ? tds_drift_ : ph_drift_;
-  after -= drift.change(e.wall_ms, now.wall_ms - e.wall_ms);
+  // `after` is corrected for the drift during the mixing wait (evaluate_effect).
   DoseObservation o{before, after, e.ms[index(pump)], e.volume_l, now.wall_ms, false, ps_.water_l};
   // A dose the model cannot use (an implausible move) teaches nothing.
   if (validate_observation(pump, o)) return;

@@ -65,8 +65,8 @@ Controller::Controller(ControllerConfig config, FisFunction fis, PersistentState
       tds_(cfg_.sensors.tds_limits, cfg_.sensors.filter, "ppm"),
       temp_(cfg_.sensors.temperature_limits, cfg_.sensors.filter, "°C"),
       vol_(cfg_.sensors.volume_limits, cfg_.sensors.filter, "L"),
-      ph_drift_(kDriftNoisePh, cfg_.control.drift_memory_days, kDriftPriorPh),
-      tds_drift_(kDriftNoisePpm, cfg_.control.drift_memory_days, kDriftPriorPpm) {}
+      ph_drift_(kDriftNoisePh, cfg_.control.drift_memory_days, kDriftPriorMeanPh, kDriftPriorWavePh),
+      tds_drift_(kDriftNoisePpm, cfg_.control.drift_memory_days, kDriftPriorMeanPpm, kDriftPriorWavePpm) {}
 
 Actions Controller::on_start(const Now& now, const std::vector<PendingDose>& pending) {
   Actions out;

@@ -241,6 +241,13 @@ void Controller::evaluate_effect(const Now& now, Actions& out, std::optional<dou
   if (!effect_) return;
   const Effect e = *effect_;
   effect_.reset();
+  // Adaptive: what the reservoir drifted by itself during the mixing wait
+  // (a crop's acid, a minute's worth) is not the dose's doing. The dose is
+  // judged and learned on the rest.
+  if (cfg_.control.adaptive) {
+    if (ph) ph = *ph - ph_drift_.change(e.wall_ms, now.wall_ms - e.wall_ms);
+    if (tds) tds = *tds - tds_drift_.change(e.wall_ms, now.wall_ms - e.wall_ms);
+  }
   const auto& d = cfg_.dosing;
   const bool probe_ok = probe_response_plausible(now, out, e, ph);
   auto judge = [&](Pump p, bool worked, const std::string& expected) {

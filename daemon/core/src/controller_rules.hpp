@@ -32,12 +32,17 @@ inline constexpr double kDryMinStepPh = 5 * kLearnMinPh;
 inline constexpr double kDryMinStepPpm = 5 * kLearnMinPpm;
 inline constexpr double kDryFraction = 0.25;
 inline constexpr int kDryDoses = 2;
-// The drift fits (drift.hpp): a settled reading's noise, and the daily
-// wave thought likely before any data (pH and ppm per day).
+// The drift fits (drift.hpp): a settled reading's noise, and the mean
+// drift and daily wave thought likely before any data (pH and ppm per
+// day). The mean's prior is far wider than any crop's drift: a test rig's
+// acid flux of hundreds of pH a day must be corrected for in the mixing
+// wait from its first minutes.
 inline constexpr double kDriftNoisePh = 0.015;
 inline constexpr double kDriftNoisePpm = 4.0;
-inline constexpr double kDriftPriorPh = 0.5;
-inline constexpr double kDriftPriorPpm = 200.0;
+inline constexpr double kDriftPriorMeanPh = 1000.0;
+inline constexpr double kDriftPriorWavePh = 0.5;
+inline constexpr double kDriftPriorMeanPpm = 1e6;
+inline constexpr double kDriftPriorWavePpm = 200.0;
 // A predictive dose needs a drift this well known: fitted over about a day
 // of readings, to tell it from the daily wave (data_days, forgetting
 // included: a day at 2 days' memory is 0.79), at least this fast, and this

@@ -45,10 +45,10 @@ void DriftEstimator::Sums::scale(double k) {
   }
 }
 
-DriftEstimator::DriftEstimator(double noise, double memory_days, double prior_rate_sd)
-    : noise_(noise), memory_days_(memory_days), prior_rate_sd_(prior_rate_sd) {}
+DriftEstimator::DriftEstimator(double noise, double memory_days, double prior_mean_sd, double prior_wave_sd)
+    : noise_(noise), memory_days_(memory_days), prior_mean_sd_(prior_mean_sd), prior_wave_sd_(prior_wave_sd) {}
 
-void DriftEstimator::reset() { *this = DriftEstimator(noise_, memory_days_, prior_rate_sd_); }
+void DriftEstimator::reset() { *this = DriftEstimator(noise_, memory_days_, prior_mean_sd_, prior_wave_sd_); }
 
 void DriftEstimator::decay_to(std::int64_t wall_ms) {
   // A clock stepped back forgets nothing and adds no time.
@@ -121,10 +121,9 @@ DriftEstimator::Fit DriftEstimator::fit() const {
   }
   const double ss = ss_closed_ + o.ss;
   const double n = n_closed_ + std::max(0.0, open_.w - 1.0);
-  // Prior: a mean drift and a wave of about prior_rate_sd_ a day (wider
-  // for the mean), none of them assumed.
-  const Vec prior_var{4.0 * prior_rate_sd_ * prior_rate_sd_, prior_rate_sd_ * prior_rate_sd_,
-                      prior_rate_sd_ * prior_rate_sd_};
+  // Prior: no drift and no wave assumed, each about its prior's size.
+  const Vec prior_var{prior_mean_sd_ * prior_mean_sd_, prior_wave_sd_ * prior_wave_sd_,
+                      prior_wave_sd_ * prior_wave_sd_};
   // The residual variance: the probe's noise at least, more where the
   // readings scatter about the fit (a first pass at the noise floor).
   auto solve = [&](double var) {

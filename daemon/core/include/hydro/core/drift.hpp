@@ -30,9 +30,10 @@ class DriftEstimator {
  public:
   // noise: one settled reading's standard deviation; the fit's own
   // residuals raise it where the reservoir is noisier than that.
-  // prior_rate_sd: the size of a daily wave thought likely before any
-  // data (the mean drift's prior is twice as wide).
-  DriftEstimator(double noise, double memory_days, double prior_rate_sd);
+  // prior_mean_sd, prior_wave_sd: the mean drift and the daily wave's
+  // size thought likely before any data (per day). The mean's is wide: the
+  // readings soon tell it; the wave's keeps a day of data from inventing one.
+  DriftEstimator(double noise, double memory_days, double prior_mean_sd, double prior_wave_sd);
 
   // A settled reading at wall clock `wall_ms`.
   void add(std::int64_t wall_ms, double value);
@@ -83,7 +84,7 @@ class DriftEstimator {
 
   double noise_;
   double memory_days_;
-  double prior_rate_sd_;
+  double prior_mean_sd_, prior_wave_sd_;
   std::int64_t origin_ms_ = 0;   // t = 0 of the linear feature (first reading)
   std::int64_t last_ms_ = 0;
   bool any_ = false;
