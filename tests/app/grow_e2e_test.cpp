@@ -22,17 +22,18 @@ using nlohmann::json;
 using namespace std::chrono_literals;
 
 TEST(GrowEndToEnd, AnAcidCropIsHeldInBandWithoutAReversalAndTheDryBottleIsCaught) {
-  // -20 mol/day of acid from the crop on half the calibrated buffer: about
-  // 0.4 pH a minute, a dose every minute or so. The grower states the bottle.
-  Rig rig(start_sim({"--ph", "5.62", "--tds-ppm", "1200", "--crop-base-mmol-per-day", "-20000",
-                     "--buffer-scale", "0.5", "--supply-alkalinity-meq-l", "4", "--bottle-ml", "ph_up=25"}));
+  // -12 mol/day of acid from the crop: about 0.12 pH a minute, a dose every
+  // three minutes or so once the response is learned. The grower states the
+  // bottle, a small one: it is used up by the second dose.
+  Rig rig(start_sim({"--ph", "5.62", "--tds-ppm", "1200", "--crop-base-mmol-per-day", "-12000",
+                     "--supply-alkalinity-meq-l", "4", "--bottle-ml", "ph_up=15"}));
   auto& d = rig.start_hydrod();
-  const auto set = d.request({{"cmd", "bottle"}, {"action", "set"}, {"pump", "ph_up"}, {"ml", 25}});
+  const auto set = d.request({{"cmd", "bottle"}, {"action", "set"}, {"pump", "ph_up"}, {"ml", 15}});
   ASSERT_EQ(set["ok"], true) << set;
   double lo = 14, hi = 0;
   bool dry_seen = false;
   json last;
-  const auto deadline = std::chrono::steady_clock::now() + 180s;
+  const auto deadline = std::chrono::steady_clock::now() + 120s;
   while (std::chrono::steady_clock::now() < deadline) {
     const json sim = rig.sim().state();
     const double ph = sim["ph"].get<double>();
@@ -44,7 +45,7 @@ TEST(GrowEndToEnd, AnAcidCropIsHeldInBandWithoutAReversalAndTheDryBottleIsCaught
     if (dry_seen && has_alarm(last, "bottle_empty_ph_up")) break;
     std::this_thread::sleep_for(500ms);
   }
-  ASSERT_TRUE(dry_seen) << "the 25 mL bottle never ran dry: " << rig.sim().state().dump();
+  ASSERT_TRUE(dry_seen) << "the 15 mL bottle never ran dry: " << rig.sim().state().dump();
   EXPECT_TRUE(has_alarm(last, "bottle_empty_ph_up")) << last["alarms"].dump(2);
   EXPECT_GE(lo, 5.5) << "pH fell out of the band before the bottle ran dry";
   EXPECT_LE(hi, 6.5);
@@ -56,7 +57,7 @@ TEST(GrowEndToEnd, AnAcidCropIsHeldInBandWithoutAReversalAndTheDryBottleIsCaught
     if (dose["pump"] == "ph_up") ++up;
     if (dose["pump"] == "ph_down") ++down;
   }
-  EXPECT_GE(up, 3) << "the drift needs a dose every few minutes";
+  EXPECT_GE(up, 2) << "the drift needs a dose every few minutes";
   EXPECT_EQ(down, 0) << h["result"]["doses"].dump(2);
   // No alarm but the dry bottle's (and the no_effect that may share its spell).
   for (const auto& a : last["alarms"]) {

@@ -2,8 +2,9 @@
 // strong nitrate drift on hard water, an ammonium drift on a soft buffer,
 // and a pH Down bottle that runs dry), every policy. These assert quality
 // figures the shipped policy reaches today (docs/performance.md, "A whole
-// grow"), so a change that makes it hold the band worse fails here; the
-// goals of issue 21 section 3 are not asserted until a controller meets them.
+// grow"), so a change that makes it hold the band worse fails here. The
+// goals of issue 21 section 3 are judged on the 30-day set (control-bench
+// --grow); three days are what a test can afford.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -78,18 +79,22 @@ TEST(GrowBench, TheModelsMinimumFollowsTheDrift) {
   EXPECT_GT(ammonium.min_ph_up_ms, 0.0);
 }
 
-// Today (2026-12-22): pH in band 100 %, TDS 99.79 %, SD 0.233, worst
-// excursion 0, 0 reversals, 1.7 pH doses a day, chemical 1.29 x the
-// minimum, bottle dry -> alarm 10.7 h at worst, 0 false alarms.
+// Today (2026-12-22, with the drift-aware controller of issue 21 section
+// 3): pH in band 100 %, TDS 99.82 %, SD 0.154, worst excursion 0, 0
+// reversals, 3.7 pH doses a day, chemical 1.40 x the minimum, bottle dry ->
+// alarm 8.6 h at worst, 0 false alarms. Three days of a grown crop start
+// with a day in which pH is left to the band (the drift is not yet told
+// from the daily wave), and holding the centre after it costs chemical a
+// 30-day grow does not show (1.09 x there, docs/performance.md).
 TEST(GrowBench, ShippedPolicyHoldsWhatItHoldsToday) {
   const auto s = summary_of("shipped");
   EXPECT_GE(s.ph_in_band_pct, 99.5);
   EXPECT_GE(s.tds_in_band_pct, 99.5);
-  EXPECT_LE(s.ph_sd, 0.25);
+  EXPECT_LE(s.ph_sd, 0.18);
   EXPECT_LE(s.worst_excursion_ph, 0.05);
   EXPECT_EQ(s.reversals, 0);
-  EXPECT_LE(s.ph_doses_per_day, 3.0);
-  EXPECT_LE(s.chemical_ratio, 1.4);
+  EXPECT_LE(s.ph_doses_per_day, 6.0);
+  EXPECT_LE(s.chemical_ratio, 1.5);
   EXPECT_GE(s.chemical_ratio, 0.9) << "no policy can hold the band on much less than the drift it neutralises";
   EXPECT_LE(s.bottle_alarm_latency_h, 12.0);
   EXPECT_EQ(s.false_alarms, 0);

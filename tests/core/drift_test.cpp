@@ -94,6 +94,20 @@ TEST(Drift, NoisyReadingsWidenTheUncertainty) {
   EXPECT_GT(noisy.mean().sd_per_day, 3 * quiet.mean().sd_per_day);
 }
 
+TEST(Drift, OnlyADriftEveryStretchShowsIsConsistent) {
+  DriftEstimator steady(kNoise, 2.0, 1000.0, 0.5);
+  Feed feed{[](double t) { return 6.0 + 2.0 * t; }, 1.0};
+  feed.run(steady, 0, kDayMs / 4);
+  EXPECT_TRUE(steady.consistent());
+  // Flat stretches, then one in which the probe slides into other water:
+  // the fit may call that a drift; no stretch before bears it out.
+  DriftEstimator flat(kNoise, 2.0, 1000.0, 0.5);
+  Feed still{[](double) { return 6.0; }, 1.0};
+  still.run(flat, 0, kDayMs / 4);
+  for (int i = 0; i < 10; ++i) flat.add(kDayMs / 4 + i * kStepMs, 6.0 - 0.05 * i);
+  EXPECT_FALSE(flat.consistent());
+}
+
 TEST(Drift, AClockSteppedBackAndResetAreHarmless) {
   DriftEstimator d(kNoise, 2.0, 1.0, 0.5);
   Feed feed{[](double t) { return 6.0 + 0.2 * t; }};

@@ -79,6 +79,32 @@ TEST(Response, LearnsFromSyntheticDosesAndGetsSure) {
   EXPECT_NEAR(three.shape(5.0, 6.0, 6.45, 40).pulse_ms / d.pulse_ms, 2.0, 0.05);
 }
 
+// Forgetting (docs/control.md, "Drift"): the doses' evidence fades with
+// their age and the litres topped up since, widening the model back towards
+// one dose's worth, never past it, and never moving its median.
+TEST(Response, OldDosesAndTopUpsWidenTheModelButKeepItsCentre) {
+  ResponseState st;
+  st.doses[index(Pump::ph_up)] = {synthetic(Pump::ph_up, 4.5, 5.1, 2.0), synthetic(Pump::ph_up, 5.1, 5.9, 2.0),
+                                  synthetic(Pump::ph_up, 4.0, 4.8, 2.0)};
+  auto at = [&](double days, double water_l) {
+    ResponsePrior p;
+    p.forgetting = {kStartWall + static_cast<std::int64_t>(days * 86'400'000), 7.0, water_l, 20.0};
+    return PumpResponse(Pump::ph_up, st, p).summary(5.0, 20);
+  };
+  const auto fresh = at(0, 0), days3 = at(3, 0), week = at(7, 0), month = at(30, 0), topped = at(0, 20);
+  const auto never = PumpResponse(Pump::ph_up, st, {}).summary(5.0, 20);
+  EXPECT_DOUBLE_EQ(fresh.uncertainty_pct, never.uncertainty_pct) << "no time has passed";
+  EXPECT_GT(days3.uncertainty_pct, fresh.uncertainty_pct);
+  EXPECT_GT(month.uncertainty_pct, days3.uncertainty_pct);
+  EXPECT_NEAR(topped.uncertainty_pct, week.uncertainty_pct, 1e-9) << "a tank volume of top-ups weighs as a memory";
+  st.doses[index(Pump::ph_up)].resize(1);
+  const auto one_dose = PumpResponse(Pump::ph_up, st, {}).summary(5.0, 20);
+  EXPECT_NEAR(month.uncertainty_pct, one_dose.uncertainty_pct, 0.5 * one_dose.uncertainty_pct)
+      << "a month forgets down to about one dose's worth";
+  const double prior_gain = PumpResponse(Pump::ph_up, {}, {}).summary(5.0, 20).per_ms;
+  EXPECT_NEAR(month.per_ms / prior_gain, 0.5, 0.15) << "and still knows the reservoir is twice as hard to move";
+}
+
 // A bottle the grower states (dosing.pumps.<pump>.bottle) centres that
 // pump's prior on it: a typical AB bottle stated to +-20 % lets the first
 // dose go further, still short of the far edge; a bottle stated twice as

@@ -243,10 +243,15 @@ void Controller::evaluate_effect(const Now& now, Actions& out, std::optional<dou
   effect_.reset();
   // Adaptive: what the reservoir drifted by itself during the mixing wait
   // (a crop's acid, a minute's worth) is not the dose's doing. The dose is
-  // judged and learned on the rest.
+  // judged and learned on the rest, once the drift is told from the noise
+  // and from a step: a correction the readings do not bear out could hide
+  // a dry bottle.
+  auto drifted = [&](const DriftEstimator& d) {
+    return d.consistent() ? d.change(e.wall_ms, now.wall_ms - e.wall_ms) : 0.0;
+  };
   if (cfg_.control.adaptive) {
-    if (ph) ph = *ph - ph_drift_.change(e.wall_ms, now.wall_ms - e.wall_ms);
-    if (tds) tds = *tds - tds_drift_.change(e.wall_ms, now.wall_ms - e.wall_ms);
+    if (ph) ph = *ph - drifted(ph_drift_);
+    if (tds) tds = *tds - drifted(tds_drift_);
   }
   const auto& d = cfg_.dosing;
   const bool probe_ok = probe_response_plausible(now, out, e, ph);

@@ -100,6 +100,12 @@ DriftEstimator::Centred DriftEstimator::centred(const Sums& s) const {
 void DriftEstimator::break_stretch() {
   if (!open_started_) return;
   const Centred c = centred(open_);
+  // Its own slope (the linear term alone), for consistent().
+  if (open_count_ >= kMinStretchReadings && c.a[0][0] > 0) {
+    std::rotate(recent_slopes_.begin(), recent_slopes_.begin() + 1, recent_slopes_.end());
+    recent_slopes_.back() = c.b[0] / c.a[0][0];
+    recent_count_ = std::min(recent_count_ + 1, kConsistentStretches);
+  }
   for (std::size_t i = 0; i < kN; ++i) {
     b_closed_[i] += c.b[i];
     for (std::size_t j = 0; j < kN; ++j) a_closed_[i][j] += c.a[i][j];
@@ -165,6 +171,13 @@ std::optional<double> DriftEstimator::expected(std::int64_t wall_ms) const {
 }
 
 double DriftEstimator::scatter() const { return std::sqrt(fit().var); }
+
+bool DriftEstimator::consistent() const {
+  const DriftRate m = mean();
+  if (!(std::fabs(m.per_day) >= kSigmas * m.sd_per_day) || recent_count_ < kConsistentStretches) return false;
+  return std::all_of(recent_slopes_.begin(), recent_slopes_.end(),
+                     [&](double s) { return s * m.per_day > 0; });
+}
 
 DriftRate DriftEstimator::mean() const {
   const Fit f = fit();

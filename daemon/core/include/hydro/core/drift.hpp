@@ -55,6 +55,13 @@ class DriftEstimator {
   [[nodiscard]] std::optional<double> expected(std::int64_t wall_ms) const;
   [[nodiscard]] double scatter() const;
   static constexpr int kMinStretchReadings = 3;
+  // The mean drift stands out of the noise (kSigmas standard errors) and
+  // the last kConsistentStretches stretches of kMinStretchReadings each
+  // drifted its way on their own: one step that no pulse explains (a probe
+  // slid into other water) is no drift to correct doses for.
+  [[nodiscard]] bool consistent() const;
+  static constexpr int kConsistentStretches = 3;
+  static constexpr double kSigmas = 3.0;
 
  private:
   static constexpr std::size_t kN = 3;
@@ -96,6 +103,8 @@ class DriftEstimator {
   Sums open_;
   bool open_started_ = false;
   int open_count_ = 0;  // readings in the present stretch
+  std::array<double, kConsistentStretches> recent_slopes_{};  // per day, newest last
+  int recent_count_ = 0;
 };
 
 }  // namespace hydro::core
