@@ -117,10 +117,11 @@ void Controller::plan_ahead(const Now& now, double ph, const std::string& why,
   }
   // A new tank is the band's business (the FIS and the trims): pH is held
   // about the centre once the readings have been watched long enough to
-  // tell a drift from the daily wave (kDriftKnownDays).
+  // tell a drift from the daily wave (about a day: kDriftKnownShare).
   const DriftRate d = ph_drift_.mean();
-  if (d.data_days < kDriftKnownDays) return;
-  const bool known = std::fabs(d.per_day) >= kDriftMinPhPerDay && std::fabs(d.per_day) >= kDriftMinSigmas * d.sd_per_day;
+  const double m = c.drift_memory_days;
+  if (d.data_days < std::min(kDriftKnownDays, kDriftKnownShare * m * (1.0 - std::exp(-1.0 / m)))) return;
+  const bool known = std::fabs(d.per_day) >= kDriftMinPhPerDay && std::fabs(d.per_day) >= DriftEstimator::kSigmas * d.sd_per_day;
   // The saw-tooth about the centre: dosed back past it by `swing`, the
   // drift carries pH through it to `swing` on the other side, which takes
   // 1 / predict_doses_per_day at this drift.

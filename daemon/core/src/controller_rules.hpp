@@ -44,12 +44,13 @@ inline constexpr double kDriftPriorWavePh = 0.5;
 inline constexpr double kDriftPriorMeanPpm = 1e6;
 inline constexpr double kDriftPriorWavePpm = 200.0;
 // A predictive dose needs a drift this well known: fitted over about a day
-// of readings, to tell it from the daily wave (data_days, forgetting
-// included: a day at 2 days' memory is 0.79), at least this fast, and this
-// many standard errors from none.
+// of readings, to tell it from the daily wave (data_days of kDriftKnownDays,
+// or kDriftKnownShare of what a day of readings leaves under a shorter
+// memory: m (1 - e^(-1/m)) for m days, 0.79 at the default 2), at least
+// this fast, and DriftEstimator::kSigmas standard errors from none.
 inline constexpr double kDriftKnownDays = 0.75;
+inline constexpr double kDriftKnownShare = 0.96;
 inline constexpr double kDriftMinPhPerDay = 0.02;
-inline constexpr double kDriftMinSigmas = 3.0;
 // A settled reading further than this from the drift fit's line (and this
 // many times its scatter) is a spike; this many in a row are a step.
 inline constexpr double kOutlierMinPh = 0.08;
