@@ -7,6 +7,7 @@
 #include <iostream>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "hydro/simtest/mega_sim.hpp"
@@ -33,6 +34,17 @@ inline bool has_alarm(const json& status, const std::string& code_prefix) {
   for (const auto& a : status["alarms"])
     if (a["code"].get<std::string>().rfind(code_prefix, 0) == 0) return true;
   return false;
+}
+
+// One pH calibration point, once the probe has settled in the buffer.
+inline void calibration_point(HydrodProcess& d, double ph) {
+  json reply;
+  for (int i = 0; i < 60; ++i) {
+    reply = d.request({{"cmd", "calibrate"}, {"sensor", "ph"}, {"action", "point"}, {"value", ph}});
+    if (reply["ok"] == true) return;
+    std::this_thread::sleep_for(500ms);
+  }
+  FAIL() << "no settled point at pH " << ph << ": " << reply.dump();
 }
 
 // A temp dir with the symlink hydrod opens as its serial port, pointed at a

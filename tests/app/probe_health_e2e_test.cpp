@@ -16,28 +16,17 @@ bool contains(const json& list, const char* value) {
   return std::find(list.begin(), list.end(), value) != list.end();
 }
 
-// One calibration point once the probe has settled in the buffer.
-void point(HydrodProcess& d, double ph) {
-  json reply;
-  for (int i = 0; i < 60; ++i) {
-    reply = d.request({{"cmd", "calibrate"}, {"sensor", "ph"}, {"action", "point"}, {"value", ph}});
-    if (reply["ok"] == true) return;
-    std::this_thread::sleep_for(500ms);
-  }
-  FAIL() << "no settled point at pH " << ph << ": " << reply.dump();
-}
-
 TEST(ProbeHealthEndToEnd, AWornElectrodeRaisesProbeWornAtCalibration) {
   Rig rig(start_sim({"--ph", "7.0", "--tds-ppm", "1200", "--ph-slope-pct", "80"}));
   auto& d = rig.start_hydrod({{"control", {{"ph_min", 3.0}, {"ph_max", 9.0}}}});
   ASSERT_TRUE(d.wait_for([](const json& s) { return s["link"]["up"] == true; }, 30s));
-  point(d, 7.0);
+  calibration_point(d, 7.0);
   rig.sim().control({{"cmd", "set"}, {"ph", 4.0}});
   // The worn electrode reads 4.6 in the pH 4 buffer; the point waits for the
   // raw window to hold only readings from it.
   ASSERT_TRUE(d.wait_for([](const json& s) { return s["ph"].is_number() && s["ph"] < 5.0; }, 20s));
   std::this_thread::sleep_for(4s);
-  point(d, 4.0);
+  calibration_point(d, 4.0);
   const auto saved = d.request({{"cmd", "calibrate"}, {"sensor", "ph"}, {"action", "save"}});
   ASSERT_EQ(saved["ok"], true) << saved.dump();
   json last;

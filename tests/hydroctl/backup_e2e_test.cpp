@@ -15,39 +15,23 @@
 #include <vector>
 
 #include "e2e_rig.hpp"
+#include "sqlite_rows.hpp"
 #include "hydroctl_process.hpp"
 
 namespace {
 
 using hydro::apptest::HydrodProcess;
+using hydro::apptest::calibration_point;
 using hydro::apptest::Rig;
 using hydro::apptest::start_sim;
 using hydro::ctltest::Ran;
+using hydro::ctltest::rows;
 using nlohmann::json;
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 
 Ran hydroctl(const std::string& args) { return hydro::ctltest::hydroctl(args, "TZ=UTC"); }
 
-// One query's rows as text, "|" between columns, one row a line.
-std::string rows(const std::string& db, const std::string& sql) {
-  sqlite3* h = nullptr;
-  sqlite3_open_v2(("file:" + db + "?immutable=1").c_str(), &h,
-                  SQLITE_OPEN_READONLY | SQLITE_OPEN_URI, nullptr);
-  std::string out;
-  sqlite3_stmt* st = nullptr;
-  if (sqlite3_prepare_v2(h, sql.c_str(), -1, &st, nullptr) != SQLITE_OK) out = sqlite3_errmsg(h);
-  while (st != nullptr && sqlite3_step(st) == SQLITE_ROW) {
-    for (int c = 0; c < sqlite3_column_count(st); ++c) {
-      const auto* t = sqlite3_column_text(st, c);
-      out += (t ? reinterpret_cast<const char*>(t) : "NULL") + std::string("|");
-    }
-    out += "\n";
-  }
-  sqlite3_finalize(st);
-  sqlite3_close(h);
-  return out;
-}
 std::vector<std::string> lines(const std::string& text) {
   std::vector<std::string> out;
   for (std::size_t at = 0, nl; (nl = text.find('\n', at)) != std::string::npos; at = nl + 1)
@@ -57,16 +41,6 @@ std::vector<std::string> lines(const std::string& text) {
 long long newest(const std::string& db, const std::string& table, const std::string& key) {
   const auto r = rows(db, "SELECT COALESCE(MAX(" + key + "), 0) FROM " + table);
   return std::stoll(r);
-}
-
-void point(HydrodProcess& d, double ph) {
-  json reply;
-  for (int i = 0; i < 60; ++i) {
-    reply = d.request({{"cmd", "calibrate"}, {"sensor", "ph"}, {"action", "point"}, {"value", ph}});
-    if (reply["ok"] == true) return;
-    std::this_thread::sleep_for(500ms);
-  }
-  FAIL() << "no settled point at pH " << ph << ": " << reply.dump();
 }
 
 TEST(BackupEndToEnd, ABackupTakenWhileDosingRestoresTheSameRowsCalibrationAndResponse) {
@@ -97,11 +71,11 @@ TEST(BackupEndToEnd, ABackupTakenWhileDosingRestoresTheSameRowsCalibrationAndRes
   auto& d = rig.start_hydrod();
   ASSERT_EQ(d.request({{"cmd", "pause"}})["ok"], true);  // still while calibrating
   ASSERT_TRUE(d.wait_for([](const json& s) { return s["link"]["up"] == true; }, 30s));
-  point(d, 7.0);
+  calibration_point(d, 7.0);
   rig.sim().control({{"cmd", "set"}, {"ph", 4.0}});
   ASSERT_TRUE(d.wait_for([](const json& s) { return s["ph"].is_number() && s["ph"] < 4.5; }, 20s));
   std::this_thread::sleep_for(4s);
-  point(d, 4.0);
+  calibration_point(d, 4.0);
   ASSERT_EQ(d.request({{"cmd", "calibrate"}, {"sensor", "ph"}, {"action", "save"}})["ok"], true);
   // Acid now: pH Up doses, and adaptive dosing learns from the first.
   ASSERT_EQ(d.request({{"cmd", "resume"}})["ok"], true);

@@ -18,6 +18,7 @@
 #include <gtest/gtest.h>
 
 #include "hydro/history/backup.hpp"
+#include "sqlite_rows.hpp"
 #include "hydro/history/history.hpp"
 #include "test_server.hpp"
 
@@ -46,23 +47,8 @@ std::map<std::string, std::string> tree(const std::string& dir) {
 }
 
 // The rows of a table, in key order, as text.
-std::string rows(const std::string& db, const std::string& table) {
-  sqlite3* h = nullptr;
-  sqlite3_open_v2(("file:" + db + "?immutable=1").c_str(), &h,
-                  SQLITE_OPEN_READONLY | SQLITE_OPEN_URI, nullptr);
-  std::string out;
-  sqlite3_stmt* st = nullptr;
-  sqlite3_prepare_v2(h, ("SELECT * FROM " + table + " ORDER BY 1").c_str(), -1, &st, nullptr);
-  while (sqlite3_step(st) == SQLITE_ROW) {
-    for (int c = 0; c < sqlite3_column_count(st); ++c) {
-      const auto* t = sqlite3_column_text(st, c);
-      out += (t ? reinterpret_cast<const char*>(t) : "NULL") + std::string("|");
-    }
-    out += "\n";
-  }
-  sqlite3_finalize(st);
-  sqlite3_close(h);
-  return out;
+std::string table_rows(const std::string& db, const std::string& table) {
+  return hydro::ctltest::rows(db, "SELECT * FROM " + table + " ORDER BY 1");
 }
 
 // The data offset of member `name` in a ustar archive.
@@ -116,9 +102,9 @@ class RestoreArchive : public ::testing::Test {
 
 TEST_F(RestoreArchive, AGoodArchiveRestoresTheSameRowsAndKeepsWhatItReplaced) {
   for (const char* table : {"readings", "kv", "schema_version"})
-    EXPECT_EQ(rows(target_ + "/history.sqlite", table), rows(state_ + "/history.sqlite", table))
+    EXPECT_EQ(table_rows(target_ + "/history.sqlite", table), table_rows(state_ + "/history.sqlite", table))
         << table;
-  EXPECT_NE(rows(target_ + "/history.sqlite", "kv").find("57.1"), std::string::npos);
+  EXPECT_NE(table_rows(target_ + "/history.sqlite", "kv").find("57.1"), std::string::npos);
   const auto r = run_cli({"restore", archive_, "--state-dir", target_, "--config",
                           tmp_.file("restored.json"), "--json"},
                          "/nonexistent");
